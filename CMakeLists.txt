@@ -1,0 +1,47 @@
+cmake_minimum_required(VERSION 3.25)
+project(obm_coupling VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+add_compile_options(-Wall -Wextra)
+
+option(OBM_BUILD_TESTS "Build unit and integration tests" ON)
+
+# Dependencies, all from Debian's packages (scripts/install-deps.sh).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(NLopt REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(Threads REQUIRED)
+find_library(LCM_LIBRARY lcm REQUIRED)
+find_program(LCM_GEN lcm-gen REQUIRED)
+find_library(GMSH_LIBRARY gmsh REQUIRED)
+find_library(MUPARSER_LIBRARY muparser REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+find_library(UMFPACK_LIBRARY umfpack REQUIRED)
+find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
+find_path(SUITESPARSE_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+
+add_library(obm_suitesparse INTERFACE)
+target_include_directories(obm_suitesparse INTERFACE ${SUITESPARSE_INCLUDE_DIR})
+target_link_libraries(obm_suitesparse INTERFACE ${CHOLMOD_LIBRARY} ${UMFPACK_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
+
+add_library(obm_hdf5 INTERFACE)
+target_include_directories(obm_hdf5 INTERFACE ${HDF5_INCLUDE_DIRS})
+target_link_libraries(obm_hdf5 INTERFACE ${HDF5_C_LIBRARIES})
+
+add_subdirectory(protocol)
+add_subdirectory(coordinator)
+add_subdirectory(pd_solver)
+add_subdirectory(fe_solver)
+
+if(OBM_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

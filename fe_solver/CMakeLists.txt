@@ -1,0 +1,1 @@
+# fe_solver: to be written

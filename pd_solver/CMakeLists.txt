@@ -1,0 +1,1 @@
+# pd_solver: to be written

@@ -1,0 +1,85 @@
+#pragma once
+// The participant SDK: what a solver author implements to take part in a
+// coupled run. Implement Participant, then call participantMain() from main().
+//
+// Call order (the SDK guarantees it; a solver never sees messages):
+//   1. the factory builds the participant from the scene (set-up: read the
+//      scene, build the discretization, factorize). Heartbeats already flow.
+//   2. describe()                 once, announces role, sizes, capabilities.
+//   3. receiveOverlapCloud(cloud) once, local role only: the points where
+//      forward() must return values.
+//   4. forward(controls) / adjoint(seed), any number of times, any order.
+//   5. finalize(optimal_controls) once: write outputs. Then the program exits 0.
+// Any obm::Error thrown from these is sent to the coordinator as an error
+// message naming the cause, and the program exits non-zero.
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "obm/scene.hpp"
+
+namespace obm::sdk {
+
+enum class Role { kNonlocal, kLocal };
+
+// Points of the overlap Ω_o where both models are compared, with the
+// weights Ṽ_i of the objective (DESIGN §2). Coordinates are interleaved
+// x0 y0 z0 x1 y1 z1 ...; values sent over the bus use the same layout.
+struct OverlapCloud {
+  std::vector<double> coordinates;  // 3 N
+  std::vector<double> weights;      // N
+  size_t size() const { return weights.size(); }
+};
+
+struct Description {
+  Role role = Role::kNonlocal;
+  std::string name;     // e.g. "pd_solver"
+  std::string version;  // of the solver itself
+  size_t control_count = 0;
+  bool has_adjoint = true;
+  OverlapCloud cloud;  // the nonlocal role announces it; the local role leaves it empty
+};
+
+// Named numbers a solver reports with each forward reply (for instance its
+// error against an exact solution); the coordinator writes them to the history.
+using Diagnostics = std::vector<std::pair<std::string, double>>;
+
+struct ForwardResult {
+  std::vector<double> overlap_values;  // 3 N, interleaved like the cloud
+  Diagnostics diagnostics;
+};
+
+class Participant {
+ public:
+  virtual ~Participant() = default;
+  virtual Description describe() = 0;
+  virtual void receiveOverlapCloud(const OverlapCloud& /*cloud*/) {}
+  virtual ForwardResult forward(const std::vector<double>& controls) = 0;
+  // (∂d/∂ν)ᵀ seed: seed has 3 N entries, the result control_count entries.
+  virtual std::vector<double> adjoint(const std::vector<double>& seed);
+  virtual void finalize(const std::vector<double>& optimal_controls) = 0;
+};
+
+// What a participant's factory gets besides the scene.
+struct RunContext {
+  std::filesystem::path scene_file;
+  std::filesystem::path run_dir;  // outputs go here; created by the SDK
+  std::string run_id;
+  bool check_only = false;  // validate the scene and return nullptr; allocate nothing big
+};
+
+using ParticipantFactory =
+    std::function<std::unique_ptr<Participant>(scene::Scene& scene, const RunContext& context)>;
+
+// Command line shared by all participants:
+//   <program> check SCENE
+//   <program> serve SCENE [--run-dir DIR] [--run-id ID] [--lcm-url URL]
+//                         [--heartbeat-timeout S] [--drop-probability P]
+// Returns the process exit code; never throws.
+int participantMain(int argc, char** argv, const std::string& program_name,
+                    const ParticipantFactory& factory);
+
+}  // namespace obm::sdk

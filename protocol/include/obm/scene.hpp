@@ -1,0 +1,107 @@
+#pragma once
+// Scene files: one TOML file per experiment, read by every program, each
+// taking its own sections. Every key a program reads goes through Table, so
+// that wrong types, missing keys and unknown keys are errors naming the key
+// and its line, and so that the fully resolved scene (defaults included) can
+// be written into the run folder.
+#include <toml++/toml.h>
+
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace obm::scene {
+
+class Table {
+ public:
+  // `path` is the dotted name of this table, e.g. "pd.lattice".
+  Table(std::string file, std::string path, const toml::table* table, toml::table* resolved);
+
+  const std::string& path() const { return path_; }
+  bool has(std::string_view key) const;
+
+  // Required values: a missing key or a wrong type is a ConfigError.
+  double number(std::string_view key);
+  long long integer(std::string_view key);
+  std::string text(std::string_view key);
+  bool flag(std::string_view key);
+  // Optional values: the fallback is recorded in the resolved scene.
+  double number(std::string_view key, double fallback);
+  long long integer(std::string_view key, long long fallback);
+  std::string text(std::string_view key, std::string fallback);
+  bool flag(std::string_view key, bool fallback);
+
+  // Checked numbers, the check named in the error.
+  double positiveNumber(std::string_view key);
+  double positiveNumber(std::string_view key, double fallback);
+  double nonNegativeNumber(std::string_view key, double fallback);
+  long long positiveInteger(std::string_view key, long long fallback);
+
+  // Arrays; `expected_size` 0 accepts any non-empty size.
+  std::vector<double> numbers(std::string_view key, size_t expected_size = 0);
+  std::vector<double> numbers(std::string_view key, std::vector<double> fallback,
+                              size_t expected_size = 0);
+  std::vector<std::string> texts(std::string_view key, size_t expected_size = 0);
+  // A string that must be one of `choices`.
+  std::string choice(std::string_view key, const std::vector<std::string>& choices,
+                     std::string fallback);
+  std::string choice(std::string_view key, const std::vector<std::string>& choices);
+
+  // Sub-tables and arrays of tables.
+  std::optional<Table> subtable(std::string_view key);
+  Table requireSubtable(std::string_view key);
+  std::vector<Table> tables(std::string_view key);
+
+  // Throws ConfigError naming the first key that nobody read. Call it after a
+  // program has read everything it understands in this table.
+  void finish() const;
+
+  // An error about `key` of this table: "scene.toml:12: pd.horizon: <message>".
+  [[noreturn]] void fail(std::string_view key, const std::string& message) const;
+  // Source line of `key` (0 when unknown or absent).
+  int lineOf(std::string_view key) const;
+
+ private:
+  const toml::node* lookup(std::string_view key, bool required);
+  void record(std::string_view key, toml::node&& value);
+  std::string where(std::string_view key) const;
+
+  std::string file_;
+  std::string path_;
+  const toml::table* table_;
+  toml::table* resolved_;
+  std::set<std::string, std::less<>> read_keys_;
+};
+
+class Scene {
+ public:
+  // Parses the file; a syntax error is a ConfigError with file and line.
+  static Scene load(const std::filesystem::path& file);
+  static Scene parse(std::string_view text, std::string file_name = "scene.toml");
+
+  // All top-level sections a scene may have. Anything else is an error
+  // (a typo in a section name must not silently drop a whole section).
+  static const std::vector<std::string>& knownSections();
+  void checkTopLevel() const;
+
+  bool hasSection(std::string_view name) const;
+  std::optional<Table> section(std::string_view name);
+  Table requireSection(std::string_view name);
+
+  const std::string& fileName() const { return file_; }
+  // The sections read so far with every default filled in.
+  std::string resolvedText() const;
+  void writeResolved(const std::filesystem::path& file) const;
+
+ private:
+  Scene(std::string file, toml::table root);
+  std::string file_;
+  std::shared_ptr<toml::table> root_;
+  std::shared_ptr<toml::table> resolved_;
+};
+
+}  // namespace obm::scene

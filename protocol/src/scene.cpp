@@ -1,0 +1,367 @@
+#include "obm/scene.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "obm/errors.hpp"
+
+namespace obm::scene {
+namespace {
+
+std::string typeName(const toml::node& node) {
+  switch (node.type()) {
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a number";
+    case toml::node_type::boolean: return "a boolean";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::table: return "a table";
+    default: return "a date or time";
+  }
+}
+
+std::string joinKey(const std::string& path, std::string_view key) {
+  return path.empty() ? std::string(key) : path + "." + std::string(key);
+}
+
+}  // namespace
+
+Table::Table(std::string file, std::string path, const toml::table* table, toml::table* resolved)
+    : file_(std::move(file)), path_(std::move(path)), table_(table), resolved_(resolved) {}
+
+bool Table::has(std::string_view key) const { return table_ && table_->contains(key); }
+
+int Table::lineOf(std::string_view key) const {
+  if (!table_) return 0;
+  const toml::node* node = table_->get(key);
+  if (node) return static_cast<int>(node->source().begin.line);
+  return static_cast<int>(table_->source().begin.line);
+}
+
+std::string Table::where(std::string_view key) const {
+  std::ostringstream out;
+  out << file_;
+  if (int line = lineOf(key); line > 0) out << ":" << line;
+  out << ": " << joinKey(path_, key);
+  return out.str();
+}
+
+void Table::fail(std::string_view key, const std::string& message) const {
+  throw ConfigError(where(key) + ": " + message);
+}
+
+const toml::node* Table::lookup(std::string_view key, bool required) {
+  read_keys_.insert(std::string(key));
+  const toml::node* node = table_ ? table_->get(key) : nullptr;
+  if (!node && required) fail(key, "required key is missing");
+  return node;
+}
+
+void Table::record(std::string_view key, toml::node&& value) {
+  if (resolved_) resolved_->insert_or_assign(key, std::move(value));
+}
+
+double Table::number(std::string_view key) {
+  const toml::node* node = lookup(key, true);
+  std::optional<double> value = node->value<double>();
+  if (!node->is_number() || !value) fail(key, "expected a number, found " + typeName(*node));
+  if (!std::isfinite(*value)) fail(key, "must be finite");
+  record(key, toml::value<double>(*value));
+  return *value;
+}
+
+double Table::number(std::string_view key, double fallback) {
+  if (!has(key)) {
+    lookup(key, false);
+    record(key, toml::value<double>(fallback));
+    return fallback;
+  }
+  return number(key);
+}
+
+long long Table::integer(std::string_view key) {
+  const toml::node* node = lookup(key, true);
+  if (!node->is_integer()) fail(key, "expected an integer, found " + typeName(*node));
+  long long value = node->value<long long>().value();
+  record(key, toml::value<int64_t>(value));
+  return value;
+}
+
+long long Table::integer(std::string_view key, long long fallback) {
+  if (!has(key)) {
+    lookup(key, false);
+    record(key, toml::value<int64_t>(fallback));
+    return fallback;
+  }
+  return integer(key);
+}
+
+std::string Table::text(std::string_view key) {
+  const toml::node* node = lookup(key, true);
+  if (!node->is_string()) fail(key, "expected a string, found " + typeName(*node));
+  std::string value = node->value<std::string>().value();
+  record(key, toml::value<std::string>(value));
+  return value;
+}
+
+std::string Table::text(std::string_view key, std::string fallback) {
+  if (!has(key)) {
+    lookup(key, false);
+    record(key, toml::value<std::string>(fallback));
+    return fallback;
+  }
+  return text(key);
+}
+
+bool Table::flag(std::string_view key) {
+  const toml::node* node = lookup(key, true);
+  if (!node->is_boolean()) fail(key, "expected true or false, found " + typeName(*node));
+  bool value = node->value<bool>().value();
+  record(key, toml::value<bool>(value));
+  return value;
+}
+
+bool Table::flag(std::string_view key, bool fallback) {
+  if (!has(key)) {
+    lookup(key, false);
+    record(key, toml::value<bool>(fallback));
+    return fallback;
+  }
+  return flag(key);
+}
+
+double Table::positiveNumber(std::string_view key) {
+  double value = number(key);
+  if (!(value > 0)) fail(key, "must be positive, found " + std::to_string(value));
+  return value;
+}
+
+double Table::positiveNumber(std::string_view key, double fallback) {
+  double value = number(key, fallback);
+  if (!(value > 0)) fail(key, "must be positive, found " + std::to_string(value));
+  return value;
+}
+
+double Table::nonNegativeNumber(std::string_view key, double fallback) {
+  double value = number(key, fallback);
+  if (value < 0) fail(key, "must not be negative, found " + std::to_string(value));
+  return value;
+}
+
+long long Table::positiveInteger(std::string_view key, long long fallback) {
+  long long value = integer(key, fallback);
+  if (value <= 0) fail(key, "must be a positive integer, found " + std::to_string(value));
+  return value;
+}
+
+std::vector<double> Table::numbers(std::string_view key, size_t expected_size) {
+  const toml::node* node = lookup(key, true);
+  const toml::array* array = node->as_array();
+  if (!array) fail(key, "expected an array of numbers, found " + typeName(*node));
+  if (array->empty()) fail(key, "must not be empty");
+  if (expected_size && array->size() != expected_size)
+    fail(key, "expected " + std::to_string(expected_size) + " numbers, found " +
+                  std::to_string(array->size()));
+  std::vector<double> values;
+  toml::array resolved;
+  for (size_t i = 0; i < array->size(); ++i) {
+    const toml::node& item = *array->get(i);
+    if (!item.is_number())
+      fail(key, "element " + std::to_string(i) + ": expected a number, found " + typeName(item));
+    double value = item.value<double>().value();
+    if (!std::isfinite(value)) fail(key, "element " + std::to_string(i) + " must be finite");
+    values.push_back(value);
+    resolved.push_back(value);
+  }
+  record(key, std::move(resolved));
+  return values;
+}
+
+std::vector<double> Table::numbers(std::string_view key, std::vector<double> fallback,
+                                   size_t expected_size) {
+  if (!has(key)) {
+    lookup(key, false);
+    toml::array resolved;
+    for (double v : fallback) resolved.push_back(v);
+    record(key, std::move(resolved));
+    return fallback;
+  }
+  return numbers(key, expected_size);
+}
+
+std::vector<std::string> Table::texts(std::string_view key, size_t expected_size) {
+  const toml::node* node = lookup(key, true);
+  const toml::array* array = node->as_array();
+  if (!array) fail(key, "expected an array of strings, found " + typeName(*node));
+  if (array->empty()) fail(key, "must not be empty");
+  if (expected_size && array->size() != expected_size)
+    fail(key, "expected " + std::to_string(expected_size) + " strings, found " +
+                  std::to_string(array->size()));
+  std::vector<std::string> values;
+  toml::array resolved;
+  for (size_t i = 0; i < array->size(); ++i) {
+    const toml::node& item = *array->get(i);
+    if (!item.is_string())
+      fail(key, "element " + std::to_string(i) + ": expected a string, found " + typeName(item));
+    values.push_back(item.value<std::string>().value());
+    resolved.push_back(values.back());
+  }
+  record(key, std::move(resolved));
+  return values;
+}
+
+std::string Table::choice(std::string_view key, const std::vector<std::string>& choices) {
+  std::string value = text(key);
+  for (const auto& c : choices)
+    if (c == value) return value;
+  std::string list;
+  for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
+  fail(key, "'" + value + "' is not one of: " + list);
+}
+
+std::string Table::choice(std::string_view key, const std::vector<std::string>& choices,
+                          std::string fallback) {
+  if (!has(key)) {
+    lookup(key, false);
+    record(key, toml::value<std::string>(fallback));
+    return fallback;
+  }
+  return choice(key, choices);
+}
+
+std::optional<Table> Table::subtable(std::string_view key) {
+  const toml::node* node = lookup(key, false);
+  if (!node) return std::nullopt;
+  if (!node->is_table()) fail(key, "expected a table, found " + typeName(*node));
+  toml::table* resolved = nullptr;
+  if (resolved_) {
+    resolved_->insert_or_assign(key, toml::table{});
+    resolved = resolved_->get(key)->as_table();
+  }
+  return Table(file_, joinKey(path_, key), node->as_table(), resolved);
+}
+
+Table Table::requireSubtable(std::string_view key) {
+  lookup(key, true);
+  return *subtable(key);
+}
+
+std::vector<Table> Table::tables(std::string_view key) {
+  const toml::node* node = lookup(key, false);
+  std::vector<Table> result;
+  if (!node) return result;
+  const toml::array* array = node->as_array();
+  if (!array || !array->is_array_of_tables())
+    fail(key, "expected an array of tables ([[" + joinKey(path_, key) + "]]), found " +
+                  typeName(*node));
+  toml::array* resolved_array = nullptr;
+  if (resolved_) {
+    resolved_->insert_or_assign(key, toml::array{});
+    resolved_array = resolved_->get(key)->as_array();
+  }
+  for (size_t i = 0; i < array->size(); ++i) {
+    toml::table* resolved = nullptr;
+    if (resolved_array) {
+      resolved_array->push_back(toml::table{});
+      resolved = resolved_array->back().as_table();
+    }
+    result.emplace_back(file_, joinKey(path_, key) + "[" + std::to_string(i) + "]",
+                        array->get(i)->as_table(), resolved);
+  }
+  return result;
+}
+
+void Table::finish() const {
+  if (!table_) return;
+  for (const auto& [key, node] : *table_) {
+    if (!read_keys_.count(key.str())) {
+      std::ostringstream out;
+      out << file_ << ":" << node.source().begin.line << ": " << joinKey(path_, key.str())
+          << ": unknown key";
+      throw ConfigError(out.str());
+    }
+  }
+}
+
+Scene::Scene(std::string file, toml::table root)
+    : file_(std::move(file)),
+      root_(std::make_shared<toml::table>(std::move(root))),
+      resolved_(std::make_shared<toml::table>()) {}
+
+Scene Scene::parse(std::string_view text, std::string file_name) {
+  try {
+    return Scene(file_name, toml::parse(text, file_name));
+  } catch (const toml::parse_error& e) {
+    std::ostringstream out;
+    out << file_name << ":" << e.source().begin.line << ": syntax error: " << e.description();
+    throw ConfigError(out.str());
+  }
+}
+
+Scene Scene::load(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw ConfigError(file.string() + ": cannot open scene file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return parse(buffer.str(), file.string());
+}
+
+const std::vector<std::string>& Scene::knownSections() {
+  static const std::vector<std::string> sections = {
+      "scene", "material", "exact", "coordinator", "pd", "fe", "launcher", "bus", "participant"};
+  return sections;
+}
+
+void Scene::checkTopLevel() const {
+  const auto& known = knownSections();
+  for (const auto& [key, node] : *root_) {
+    bool found = false;
+    for (const auto& s : known) found = found || s == key.str();
+    std::ostringstream out;
+    out << file_ << ":" << node.source().begin.line << ": ";
+    if (!found) {
+      std::string list;
+      for (const auto& s : known) list += (list.empty() ? "" : ", ") + s;
+      throw ConfigError(out.str() + std::string(key.str()) + ": unknown section (known: " + list + ")");
+    }
+    if (!node.is_table() && !node.is_array_of_tables())
+      throw ConfigError(out.str() + std::string(key.str()) + ": expected a section [" +
+                        std::string(key.str()) + "]");
+  }
+}
+
+bool Scene::hasSection(std::string_view name) const { return root_->contains(name); }
+
+std::optional<Table> Scene::section(std::string_view name) {
+  const toml::node* node = root_->get(name);
+  if (!node) return std::nullopt;
+  if (!node->is_table()) {
+    std::ostringstream out;
+    out << file_ << ":" << node->source().begin.line << ": " << name
+        << ": expected a section [" << name << "]";
+    throw ConfigError(out.str());
+  }
+  resolved_->insert_or_assign(name, toml::table{});
+  return Table(file_, std::string(name), node->as_table(), resolved_->get(name)->as_table());
+}
+
+Table Scene::requireSection(std::string_view name) {
+  auto table = section(name);
+  if (!table) throw ConfigError(file_ + ": required section [" + std::string(name) + "] is missing");
+  return *table;
+}
+
+std::string Scene::resolvedText() const {
+  std::ostringstream out;
+  out << "# Resolved from " << file_ << " (every default filled in)\n" << *resolved_ << "\n";
+  return out.str();
+}
+
+void Scene::writeResolved(const std::filesystem::path& file) const {
+  std::ofstream out(file);
+  if (!out) throw ConfigError(file.string() + ": cannot write resolved scene");
+  out << resolvedText();
+}
+
+}  // namespace obm::scene

@@ -1,0 +1,91 @@
+#include <gtest/gtest.h>
+
+#include "obm/errors.hpp"
+#include "obm/expression.hpp"
+#include "obm/material.hpp"
+#include "obm/scene.hpp"
+
+using obm::ConfigError;
+using obm::scene::Scene;
+
+namespace {
+
+std::string messageOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+}  // namespace
+
+TEST(Scene, ReadsValuesAndRecordsDefaults) {
+  auto scene = Scene::parse("[pd]\nhorizon = 1.5\nspacing = 0.5\n");
+  auto pd = scene.requireSection("pd");
+  EXPECT_DOUBLE_EQ(pd.positiveNumber("horizon"), 1.5);
+  EXPECT_DOUBLE_EQ(pd.number("spacing"), 0.5);
+  EXPECT_EQ(pd.text("solver", "direct"), "direct");
+  pd.finish();
+  EXPECT_NE(scene.resolvedText().find("solver = 'direct'"), std::string::npos);
+}
+
+TEST(Scene, UnknownKeyNamesKeyAndLine) {
+  auto scene = Scene::parse("[pd]\nhorizon = 1.5\nhorizn = 2\n");
+  auto pd = scene.requireSection("pd");
+  pd.number("horizon");
+  EXPECT_EQ(messageOf([&] { pd.finish(); }), "scene.toml:3: pd.horizn: unknown key");
+}
+
+TEST(Scene, WrongTypeNamesKey) {
+  auto scene = Scene::parse("[pd]\nhorizon = \"big\"\n");
+  auto pd = scene.requireSection("pd");
+  EXPECT_EQ(messageOf([&] { pd.number("horizon"); }),
+            "scene.toml:2: pd.horizon: expected a number, found a string");
+}
+
+TEST(Scene, MissingAndNegativeValues) {
+  auto scene = Scene::parse("[pd]\nhorizon = -1.0\n");
+  auto pd = scene.requireSection("pd");
+  EXPECT_NE(messageOf([&] { pd.positiveNumber("horizon"); }).find("pd.horizon: must be positive"),
+            std::string::npos);
+  EXPECT_NE(messageOf([&] { pd.number("spacing"); }).find("pd.spacing: required key is missing"),
+            std::string::npos);
+}
+
+TEST(Scene, UnknownSectionAndSyntaxError) {
+  EXPECT_NE(messageOf([] { Scene::parse("[pdd]\nx = 1\n").checkTopLevel(); })
+                .find("pdd: unknown section"),
+            std::string::npos);
+  EXPECT_NE(messageOf([] { Scene::parse("[pd\nx = 1\n"); }).find("scene.toml:1: syntax error"),
+            std::string::npos);
+}
+
+TEST(Scene, SubtablesAndArraysOfTablesNameTheirPath) {
+  auto scene = Scene::parse("[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [1, 1]\n");
+  auto pd = scene.requireSection("pd");
+  auto boxes = pd.tables("boxes");
+  ASSERT_EQ(boxes.size(), 1u);
+  boxes[0].numbers("min", 3);
+  EXPECT_NE(messageOf([&] { boxes[0].numbers("max", 3); })
+                .find("pd.boxes[0].max: expected 3 numbers, found 2"),
+            std::string::npos);
+}
+
+TEST(Material, DerivesLameFromBulkAndPoisson) {
+  auto m = obm::Material::fromBulkAndPoisson(140e3, 0.3);
+  EXPECT_NEAR(m.lambda + 2 * m.shear_modulus / 3, 140e3, 1e-9);
+  EXPECT_NEAR(m.lambda / (2 * (m.lambda + m.shear_modulus)), 0.3, 1e-14);
+  auto scene = Scene::parse("[material]\nbulk_modulus = 1.0\npoisson_ratio = 0.5\n");
+  auto table = scene.requireSection("material");
+  EXPECT_NE(messageOf([&] { obm::Material::read(table); }).find("material.poisson_ratio"),
+            std::string::npos);
+}
+
+TEST(Expression, EvaluatesWithConstantsAndRejectsUnknownNames) {
+  obm::Expression e("-2*(lambda+2*mu) + x*y*z", {{"lambda", 1.0}, {"mu", 2.0}}, "exact.b[0]");
+  EXPECT_DOUBLE_EQ(e(1, 2, 3), -10 + 6);
+  EXPECT_NE(messageOf([] { obm::Expression("x + w", {}, "exact.u[0]"); }).find("exact.u[0]"),
+            std::string::npos);
+}
