@@ -1,1 +1,20 @@
-# pd_solver: to be written
+# pd_solver/: the peridynamic participant.
+#   pd_core       discretization, families, LPS operator, solver, output (what tests link)
+#   pd_solver     thin main (needs obm_protocol, the LCM transport of participantMain)
+#   pd_benchmark  timing/memory study, not part of the test suite
+file(GLOB PD_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(pd_core STATIC ${PD_CORE_SOURCES})
+target_include_directories(pd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                   PRIVATE ${NANOFLANN_INCLUDE_DIR})
+target_link_libraries(pd_core PUBLIC obm_common Eigen3::Eigen obm_suitesparse obm_hdf5)
+
+add_executable(pd_benchmark benchmark/pd_benchmark.cpp)
+target_link_libraries(pd_benchmark PRIVATE pd_core)
+
+if(TARGET obm_protocol)
+  add_executable(pd_solver main.cpp participant/pd_participant.cpp)
+  target_include_directories(pd_solver PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/participant)
+  target_link_libraries(pd_solver PRIVATE pd_core obm_protocol)
+else()
+  message(STATUS "pd_solver: obm_protocol not available yet, building pd_core and tests only")
+endif()

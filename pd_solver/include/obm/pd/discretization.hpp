@@ -1,0 +1,98 @@
+#pragma once
+// The PD discretization read from a scene's [pd] section: material points at
+// the cell centres of a regular lattice (paper §4, meshfree approach of
+// Silling and Askari), each with its volume, region and data.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "obm/material.hpp"
+#include "obm/scene.hpp"
+
+namespace obm::pd {
+
+using Vec3 = Eigen::Vector3d;
+
+// ω (free), η_D (Dirichlet data g), η_c (controls ν_n), paper eq. (8).
+enum class Region : int { kFree = 0, kDirichlet = 1, kControl = 2 };
+enum class InfluenceKind { kConstant, kInverseDistance, kSmooth };
+enum class QuadratureKind { kFull, kPartial };
+enum class SolverKind { kDirect, kMatrixFree };
+// How a loaded constraints file acts in η_c: as displacement data, or as body
+// force densities with η_c points becoming unknowns.
+enum class ConstraintMode { kDisplacement, kForce };
+
+struct Box {
+  Vec3 min = Vec3::Zero();
+  Vec3 max = Vec3::Zero();
+  bool contains(const Vec3& x) const;
+};
+
+struct Cylinder {
+  Vec3 base = Vec3::Zero();
+  Vec3 axis = Vec3::UnitZ();  // from base to top; its length is the height
+  double radius = 0;
+  bool contains(const Vec3& x) const;
+};
+
+// A finite rectangle origin + s a + t b, (s, t) ∈ [0,1]²; bonds whose segment
+// crosses it are omitted (prenotch, DESIGN §5).
+struct Rectangle {
+  Vec3 origin = Vec3::Zero();
+  Vec3 edge_a = Vec3::Zero();
+  Vec3 edge_b = Vec3::Zero();
+  std::string name;  // the scene key, for messages
+  bool cuts(const Vec3& x_i, const Vec3& x_j) const;
+};
+
+struct Settings {
+  double spacing = 0;  // h
+  double horizon = 0;  // δ
+  InfluenceKind influence = InfluenceKind::kSmooth;
+  QuadratureKind quadrature = QuadratureKind::kFull;
+  SolverKind solver = SolverKind::kDirect;
+  double cg_tolerance = 1e-12;
+  long long cg_max_iterations = 20000;
+  double memory_limit_gib = 16;
+  ConstraintMode constraint_mode = ConstraintMode::kDisplacement;
+  std::string constraints_file;  // empty: none
+  std::vector<Box> boxes;
+  std::vector<Box> box_holes;
+  std::vector<Cylinder> cylinder_holes;
+  std::vector<Rectangle> bond_filters;
+  Material material;
+};
+
+struct PointCloud {
+  std::vector<Vec3> x;
+  std::vector<double> volume;
+  std::vector<Region> region;
+  std::vector<char> in_overlap;
+  std::vector<Vec3> prescribed;  // g on η_D (zero elsewhere)
+  std::vector<Vec3> body_force;  // b
+  std::vector<Vec3> exact;       // exact solution when the scene has [exact] u
+  bool has_exact = false;
+  size_t size() const { return x.size(); }
+  size_t count(Region r) const;
+  size_t overlapCount() const;
+};
+
+struct Discretization {
+  Settings settings;
+  PointCloud points;
+};
+
+enum class RunMode { kCoupled, kStandalone };
+
+// Reads [pd], [material] and [exact]. In coupled mode η_c and the overlap must
+// not be empty. With `build_points` false only the settings are validated
+// (the memory estimate included) and no lattice is generated.
+Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_points = true);
+
+// Upper estimate of the memory (bytes) the families and the operator will take,
+// from N and (δ/h)³, before anything is allocated.
+double estimateMemoryBytes(double point_count, const Settings& settings, size_t free_count);
+
+}  // namespace obm::pd

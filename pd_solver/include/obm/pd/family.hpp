@@ -1,0 +1,56 @@
+#pragma once
+// Families F_i (DESIGN §2): neighbours within δ from a KD-tree radius search,
+// stored CSR-style once and reused by every kernel; influence functions and
+// quadrature weights as small structs, apart from the loops that use them.
+#include <cstdint>
+#include <iosfwd>
+#include <vector>
+
+#include "obm/pd/discretization.hpp"
+
+namespace obm::pd {
+
+struct InfluenceFunction {
+  InfluenceKind kind = InfluenceKind::kSmooth;
+  double horizon = 1;
+  // ω(r): constant 1, 1/r, or (1 − r²/δ²)², which vanishes at δ (DESIGN §2:
+  // the smooth one converges under refinement at fixed δ; the constant one
+  // with full volumes does not, erratically).
+  double operator()(double r) const;
+};
+
+// Quadrature weight V_ij = V_j · fraction(|ξ|). Depending on |ξ| only keeps
+// V_i·V_ij = V_j·V_ji on a uniform lattice (symmetry of K, DESIGN §2).
+struct Quadrature {
+  QuadratureKind kind = QuadratureKind::kFull;
+  double horizon = 1;
+  double spacing = 1;
+  // Search radius: δ, or δ + h/2 when cells cut by the horizon sphere count.
+  double reach() const;
+  // Full: 1 inside δ. Partial: the fraction of a cell of width h centred at
+  // |ξ| that lies inside δ, linear across [δ − h/2, δ + h/2].
+  double fraction(double r) const;
+};
+
+struct Family {
+  std::vector<int64_t> offsets;     // N + 1
+  std::vector<int32_t> neighbours;  // sorted within each family
+  std::vector<double> weight;       // ω_ij V_ij per directed bond
+  std::vector<double> m;            // weighted volume m_i = Σ ω_ij |ξ|² V_ij
+  std::vector<size_t> cut_by_filter;  // directed bonds omitted, per filter
+  size_t size() const { return m.size(); }
+  size_t bondCount() const { return neighbours.size(); }  // directed
+  int64_t begin(size_t i) const { return offsets[i]; }
+  int64_t end(size_t i) const { return offsets[i + 1]; }
+};
+
+// Builds families, applies the bond filters (a filter that cuts no bond lies
+// outside the body: ConfigError naming it), checks symmetry.
+Family buildFamilies(const PointCloud& points, const Settings& settings);
+
+// Throws NumericalError listing points with no bonds, or whose bonds cannot
+// carry load in every direction (Σ ω ξ⊗ξ V_ij singular or ill-conditioned).
+// Called before any factorization.
+void checkLoadCarrying(const PointCloud& points, const Family& family);
+
+}  // namespace obm::pd

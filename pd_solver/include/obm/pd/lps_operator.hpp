@@ -1,0 +1,43 @@
+#pragma once
+// The linearized LPS stiffness (DESIGN §2): K = ∂²E/∂u² with rows scaled by
+// V_i (forces), in product form K = Bᵀ W_b B + Dᵀ W_θ D. Applied matrix-free
+// from the families, or assembled (rows of selected points only) for CHOLMOD.
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <vector>
+
+#include "obm/pd/family.hpp"
+
+namespace obm::pd {
+
+class LpsOperator {
+ public:
+  LpsOperator(const PointCloud& points, const Family& family, const Material& material);
+
+  // y = K u, both 3N interleaved; the product form, no matrix stored.
+  Eigen::VectorXd apply(const Eigen::VectorXd& u) const;
+  // θ_i = (3/m_i) Σ ω_ij (ξ·η) V_ij (DESIGN §2).
+  Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const;
+  // L_i from the force formula of DESIGN §2 / paper eq. (5), a direct loop over
+  // bonds, independent of apply(): K u = −V_i L_i. Used to check assembly.
+  Eigen::VectorXd forceDensityByBondLoop(const Eigen::VectorXd& u) const;
+  // Rows of K for the points with row_mask[i] != 0, all columns (3N × 3N,
+  // other rows empty). The dilatation part couples points up to 2δ apart.
+  Eigen::SparseMatrix<double> assemble(const std::vector<char>& row_mask) const;
+  // 3×3 diagonal blocks K_ii, for block-Jacobi preconditioning.
+  std::vector<Eigen::Matrix3d> diagonalBlocks() const;
+
+ private:
+  const PointCloud& points_;
+  const Family& family_;
+  double dilatation_modulus_;      // 3K − 5G (negative for ν < 1/4)
+  double shear_modulus_;           // G
+  std::vector<double> bond_stiffness_;  // 15G V_i ω V_ij (1/m_i + 1/m_j), per directed bond
+  std::vector<Vec3> bond_unit_;         // ξ/|ξ|
+  std::vector<Vec3> theta_coefficient_;  // ∂θ_i/∂u_j = (3/m_i) ω V_ij ξ, per bond
+  std::vector<Vec3> theta_self_;         // ∂θ_i/∂u_i = −Σ_j of the above
+  std::vector<double> theta_weight_;     // W_θ = (3K − 5G) V_i / 3
+  std::vector<double> inverse_m_;
+};
+
+}  // namespace obm::pd

@@ -1,0 +1,87 @@
+#pragma once
+// The nonlocal problem of paper eq. (8), PD side:
+//   K_FF u_F = f_F − K_FD g − K_FC ν_n   (f_i = V_i b_i, DESIGN §2)
+// with F = ω_n, D = η_D, C = η_c. K_FF is factorized once (CHOLMOD) or
+// applied matrix-free with block-Jacobi CG; forward and adjoint reuse it.
+#include <Eigen/CholmodSupport>
+#include <Eigen/SparseCore>
+#include <iosfwd>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "obm/pd/discretization.hpp"
+#include "obm/pd/family.hpp"
+#include "obm/pd/lps_operator.hpp"
+
+namespace obm::pd {
+
+using NamedValues = std::vector<std::pair<std::string, double>>;
+
+class NonlocalProblem {
+ public:
+  // `log` may be null (silent).
+  NonlocalProblem(Discretization discretization, std::ostream* log);
+
+  // Families, filters and the load-carrying check (before any factorization).
+  void setup();
+  // Direct: rows of K for F and K_FF; matrix-free: diagonal blocks.
+  void assemble();
+  // CHOLMOD factorization of K_FF (direct path only).
+  void factorize();
+  // setup(); assemble(); factorize().
+  void run();
+
+  // Full displacement (3N, interleaved) for the controls ν_n (3|η_c|).
+  Eigen::VectorXd solve(const std::vector<double>& controls);
+  // S_n u: overlap values, interleaved.
+  std::vector<double> overlapValues(const Eigen::VectorXd& u) const;
+  // (∂d/∂ν)ᵀ s = S_Cᵀ s − K_CF K_FF⁻¹ S_Fᵀ s (DESIGN §2), same factor.
+  std::vector<double> adjoint(const std::vector<double>& seed);
+
+  // Force density −L_i = (K u)_i / V_i: equals b_i in ω, holds η_c and η_D.
+  Eigen::VectorXd forceDensity(const Eigen::VectorXd& u) const;
+  Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const;
+  // error_l2 (paper eq. 13), error_weighted = sqrt Σ V_i |e_i|², and relative ones.
+  NamedValues errors(const Eigen::VectorXd& u) const;
+  // ν taken from [exact] u at the control points (standalone without a file).
+  std::vector<double> exactControls() const;
+
+  const Discretization& discretization() const { return discretization_; }
+  const PointCloud& points() const { return discretization_.points; }
+  const Family& family() const { return family_; }
+  const LpsOperator& lpsOperator() const { return *operator_; }
+  const std::vector<size_t>& controlPoints() const { return control_points_; }
+  const std::vector<size_t>& overlapPoints() const { return overlap_points_; }
+  size_t controlCount() const { return 3 * control_points_.size(); }
+  size_t lastIterations() const { return last_iterations_; }
+  double factorizationSeconds() const { return factorization_seconds_; }
+
+ private:
+  Eigen::VectorXd solveFree(const Eigen::VectorXd& rhs);
+  // K v restricted to the rows of F (direct: assembled rows; else matrix-free).
+  Eigen::VectorXd applyRowsF(const Eigen::VectorXd& v) const;
+  Eigen::VectorXd extendFree(const Eigen::VectorXd& u_free) const;
+  void log(const std::string& line) const;
+
+  Discretization discretization_;
+  std::ostream* log_;
+  Family family_;
+  std::unique_ptr<LpsOperator> operator_;
+  std::vector<size_t> free_points_, control_points_, dirichlet_points_, overlap_points_;
+  std::vector<long long> free_index_;  // point → index in F, −1 if not free
+  Eigen::SparseMatrix<double> k_rows_;  // rows of F, all columns (direct)
+  Eigen::SparseMatrix<double> k_ff_;
+  std::unique_ptr<Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>> cholesky_;
+  std::vector<Eigen::Matrix3d> preconditioner_;  // inverse diagonal blocks of K_FF
+  Eigen::VectorXd f_free_;
+  size_t last_iterations_ = 0;
+  double factorization_seconds_ = 0;
+  bool set_up_ = false, assembled_ = false;
+};
+
+// Peak resident memory of this process in bytes (VmHWM), 0 when unknown.
+double peakMemoryBytes();
+
+}  // namespace obm::pd

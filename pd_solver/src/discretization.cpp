@@ -1,0 +1,299 @@
+#include "obm/pd/discretization.hpp"
+
+#include <cmath>
+#include <memory>
+#include <optional>
+#include <sstream>
+
+#include "obm/errors.hpp"
+#include "obm/expression.hpp"
+
+namespace obm::pd {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+Vec3 vec3(scene::Table& table, std::string_view key) {
+  auto v = table.numbers(key, 3);
+  return Vec3(v[0], v[1], v[2]);
+}
+
+Box readBox(scene::Table& table) {
+  Box box{vec3(table, "min"), vec3(table, "max")};
+  for (int k = 0; k < 3; ++k)
+    if (!(box.min[k] < box.max[k])) table.fail("max", "must exceed min in every component");
+  return box;
+}
+
+// A region or overlap entry: either a box (min, max) or a muParser condition
+// `where` in x, y, z (nonzero means inside).
+class Selector {
+ public:
+  Selector(scene::Table& table, const std::map<std::string, double>& constants) {
+    const bool has_where = table.has("where");
+    const bool has_box = table.has("min") || table.has("max");
+    if (has_where == has_box) table.fail("where", "give either `where` or a box `min`/`max`");
+    if (has_where) {
+      expression_ = std::make_unique<Expression>(table.text("where"), constants,
+                                                 table.path() + ".where");
+    } else {
+      box_ = readBox(table);
+    }
+  }
+  bool contains(const Vec3& x) const {
+    if (expression_) return (*expression_)(x[0], x[1], x[2]) != 0.0;
+    return box_->contains(x);
+  }
+
+ private:
+  std::unique_ptr<Expression> expression_;
+  std::optional<Box> box_;
+};
+
+}  // namespace
+
+bool Box::contains(const Vec3& x) const {
+  return (x.array() >= min.array()).all() && (x.array() <= max.array()).all();
+}
+
+bool Cylinder::contains(const Vec3& x) const {
+  const double length2 = axis.squaredNorm();
+  const double t = (x - base).dot(axis) / length2;
+  if (t < 0 || t > 1) return false;
+  return (x - base - t * axis).squaredNorm() <= radius * radius;
+}
+
+bool Rectangle::cuts(const Vec3& x_i, const Vec3& x_j) const {
+  const Vec3 normal = edge_a.cross(edge_b);
+  const double s_i = normal.dot(x_i - origin);
+  const double s_j = normal.dot(x_j - origin);
+  // Same side (or both in the plane): the segment does not cross the rectangle.
+  if (s_i * s_j > 0 || (s_i == 0 && s_j == 0)) return false;
+  const double t = s_i / (s_i - s_j);
+  const Vec3 p = x_i + t * (x_j - x_i) - origin;
+  const double a = p.dot(edge_a) / edge_a.squaredNorm();
+  const double b = p.dot(edge_b) / edge_b.squaredNorm();
+  return a >= 0 && a <= 1 && b >= 0 && b <= 1;
+}
+
+size_t PointCloud::count(Region r) const {
+  size_t n = 0;
+  for (Region q : region) n += q == r;
+  return n;
+}
+
+size_t PointCloud::overlapCount() const {
+  size_t n = 0;
+  for (char c : in_overlap) n += c != 0;
+  return n;
+}
+
+double estimateMemoryBytes(double point_count, const Settings& settings, size_t free_count) {
+  const double reach = settings.horizon / settings.spacing +
+                       (settings.quadrature == QuadratureKind::kPartial ? 0.5 : 0.0);
+  const double bonds_per_point = 4.0 / 3.0 * kPi * reach * reach * reach;
+  // Families: neighbour index + weight per directed bond, plus the D rows of
+  // the dilatation (3 coefficients + index per bond).
+  double bytes = point_count * bonds_per_point * (4 + 8 + 3 * 8 + 8);
+  if (settings.solver == SolverKind::kDirect) {
+    // Rows of K hold ≈ (4/3)π(2δ/h)³ blocks (DESIGN §2); 9 values + indices per
+    // block, twice for the assembly temporaries, and a Cholesky factor
+    // assumed three times the matrix.
+    const double blocks = 4.0 / 3.0 * kPi * std::pow(2 * reach, 3);
+    const double matrix = double(free_count) * 3.0 * blocks * 3.0 * 12.0;
+    bytes += matrix * (2 + 3);
+  }
+  return bytes;
+}
+
+Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_points) {
+  Discretization result;
+  Settings& s = result.settings;
+  {
+    auto material = scene.requireSection("material");
+    s.material = Material::read(material);
+  }
+  std::optional<std::vector<std::string>> exact_u, exact_b;
+  if (auto exact = scene.section("exact")) {
+    // [exact] is shared with the FE side: read what PD needs, leave the rest.
+    if (exact->has("u")) exact_u = exact->texts("u", 3);
+    if (exact->has("body_force")) exact_b = exact->texts("body_force", 3);
+  }
+
+  auto pd = scene.requireSection("pd");
+  s.spacing = pd.positiveNumber("spacing");
+  s.horizon = pd.positiveNumber("horizon");
+  if (s.horizon < s.spacing)
+    pd.fail("horizon", "must be at least the spacing h = " + std::to_string(s.spacing) +
+                           " (found " + std::to_string(s.horizon) + "): families would be empty");
+  const std::string influence =
+      pd.choice("influence", {"smooth", "constant", "inverse_distance"}, "smooth");
+  s.influence = influence == "smooth"     ? InfluenceKind::kSmooth
+                : influence == "constant" ? InfluenceKind::kConstant
+                                          : InfluenceKind::kInverseDistance;
+  s.quadrature =
+      pd.choice("quadrature", {"full", "partial"}, "full") == "full" ? QuadratureKind::kFull
+                                                                     : QuadratureKind::kPartial;
+  s.solver = pd.choice("solver", {"direct", "matrix_free"}, "direct") == "direct"
+                 ? SolverKind::kDirect
+                 : SolverKind::kMatrixFree;
+  s.cg_tolerance = pd.positiveNumber("cg_tolerance", 1e-12);
+  s.cg_max_iterations = pd.positiveInteger("cg_max_iterations", 20000);
+  s.memory_limit_gib = pd.positiveNumber("memory_limit_gib", 16.0);
+  s.constraint_mode =
+      pd.choice("constraint_mode", {"displacement", "force"}, "displacement") == "displacement"
+          ? ConstraintMode::kDisplacement
+          : ConstraintMode::kForce;
+  s.constraints_file = pd.text("constraints_file", "");
+
+  std::map<std::string, double> constants = s.material.constants();
+  constants["h"] = s.spacing;
+  constants["delta"] = s.horizon;
+
+  auto box_tables = pd.tables("boxes");
+  if (box_tables.empty()) pd.fail("boxes", "at least one [[pd.boxes]] with min and max is required");
+  for (auto& t : box_tables) {
+    s.boxes.push_back(readBox(t));
+    t.finish();
+  }
+  for (auto& t : pd.tables("holes")) {
+    const std::string shape = t.choice("shape", {"box", "cylinder"});
+    if (shape == "box") {
+      s.box_holes.push_back(readBox(t));
+    } else {
+      Cylinder c{vec3(t, "base"), vec3(t, "axis"), t.positiveNumber("radius")};
+      if (c.axis.norm() == 0) t.fail("axis", "must be a non-zero vector");
+      s.cylinder_holes.push_back(c);
+    }
+    t.finish();
+  }
+  for (auto& t : pd.tables("bond_filters")) {
+    Rectangle r{vec3(t, "origin"), vec3(t, "edge_a"), vec3(t, "edge_b"), ""};
+    if (r.edge_a.norm() == 0 || r.edge_b.norm() == 0)
+      t.fail("edge_a", "edges of a bond filter must be non-zero");
+    if (std::abs(r.edge_a.dot(r.edge_b)) > 1e-12 * r.edge_a.norm() * r.edge_b.norm())
+      t.fail("edge_b", "edges of a bond filter rectangle must be orthogonal");
+    std::ostringstream name;
+    name << scene.fileName() << ":" << t.lineOf("origin") << ": " << t.path();
+    r.name = name.str();
+    s.bond_filters.push_back(r);
+    t.finish();
+  }
+
+  // Memory: refuse before allocating (upper bound N from the box volumes).
+  Box bound = s.boxes.front();
+  double volume_sum = 0;
+  for (const Box& b : s.boxes) {
+    bound.min = bound.min.cwiseMin(b.min);
+    bound.max = bound.max.cwiseMax(b.max);
+    volume_sum += (b.max - b.min).prod();
+  }
+  const double n_estimate = volume_sum / std::pow(s.spacing, 3);
+  const double bytes = estimateMemoryBytes(n_estimate, s, size_t(n_estimate));
+  if (bytes > s.memory_limit_gib * 1073741824.0 || n_estimate > 2e9) {
+    std::ostringstream msg;
+    msg << "about " << n_estimate << " points with δ/h = " << s.horizon / s.spacing
+        << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
+        << s.memory_limit_gib << "); use a larger spacing, a smaller body or "
+        << "solver = \"matrix_free\"";
+    pd.fail("spacing", msg.str());
+  }
+
+  // Body force: [pd] body_force, else [exact] body_force, else zero.
+  std::optional<VectorExpression> body_force;
+  if (pd.has("body_force"))
+    body_force.emplace(pd.texts("body_force", 3), constants, "pd.body_force");
+  else if (exact_b)
+    body_force.emplace(*exact_b, constants, "exact.body_force");
+  std::optional<VectorExpression> exact;
+  if (exact_u) exact.emplace(*exact_u, constants, "exact.u");
+
+  struct RegionEntry {
+    Region region;
+    Selector selector;
+    std::optional<VectorExpression> values;
+  };
+  std::vector<RegionEntry> regions;
+  for (auto& t : pd.tables("regions")) {
+    const std::string kind = t.choice("kind", {"free", "dirichlet", "control"});
+    Region region = kind == "free"        ? Region::kFree
+                    : kind == "dirichlet" ? Region::kDirichlet
+                                          : Region::kControl;
+    Selector selector(t, constants);
+    std::optional<VectorExpression> values;
+    if (t.has("u")) {
+      if (region != Region::kDirichlet) t.fail("u", "only a dirichlet region takes values u");
+      values.emplace(t.texts("u", 3), constants, t.path() + ".u");
+    } else if (region == Region::kDirichlet && !exact) {
+      t.fail("u", "a dirichlet region needs values u = [..] or an [exact] u");
+    }
+    regions.push_back({region, std::move(selector), std::move(values)});
+    t.finish();
+  }
+  std::vector<Selector> overlap;
+  for (auto& t : pd.tables("overlap")) {
+    overlap.emplace_back(t, constants);
+    t.finish();
+  }
+  pd.finish();
+  if (mode == RunMode::kCoupled && overlap.empty())
+    pd.fail("overlap", "coupled mode needs an overlap ([[pd.overlap]] where = ...)");
+  if (!build_points) return result;
+
+  // Points at cell centres of the lattice anchored at the bounding box corner.
+  PointCloud& p = result.points;
+  const double h = s.spacing;
+  std::array<long long, 3> n{};
+  for (int k = 0; k < 3; ++k)
+    n[k] = std::max(1LL, (long long)std::llround((bound.max[k] - bound.min[k]) / h));
+  for (long long iz = 0; iz < n[2]; ++iz)
+    for (long long iy = 0; iy < n[1]; ++iy)
+      for (long long ix = 0; ix < n[0]; ++ix) {
+        const Vec3 x = bound.min + h * Vec3(ix + 0.5, iy + 0.5, iz + 0.5);
+        bool inside = false;
+        for (const Box& b : s.boxes) inside = inside || b.contains(x);
+        for (const Box& b : s.box_holes) inside = inside && !b.contains(x);
+        for (const Cylinder& c : s.cylinder_holes) inside = inside && !c.contains(x);
+        if (!inside) continue;
+        p.x.push_back(x);
+      }
+  const size_t count = p.x.size();
+  if (count == 0) pd.fail("boxes", "the boxes minus the holes contain no lattice point");
+  p.volume.assign(count, h * h * h);
+  p.region.assign(count, Region::kFree);
+  p.in_overlap.assign(count, 0);
+  p.prescribed.assign(count, Vec3::Zero());
+  p.body_force.assign(count, Vec3::Zero());
+  p.exact.assign(count, Vec3::Zero());
+  p.has_exact = exact.has_value();
+  for (size_t i = 0; i < count; ++i) {
+    const Vec3& x = p.x[i];
+    const RegionEntry* chosen = nullptr;
+    for (const RegionEntry& r : regions)  // later entries override earlier ones
+      if (r.selector.contains(x)) chosen = &r;
+    if (chosen) p.region[i] = chosen->region;
+    if (exact) {
+      auto e = (*exact)(x[0], x[1], x[2]);
+      p.exact[i] = Vec3(e[0], e[1], e[2]);
+    }
+    if (p.region[i] == Region::kDirichlet) {
+      auto g = chosen->values ? (*chosen->values)(x[0], x[1], x[2]) : (*exact)(x[0], x[1], x[2]);
+      p.prescribed[i] = Vec3(g[0], g[1], g[2]);
+    }
+    if (body_force) {
+      auto b = (*body_force)(x[0], x[1], x[2]);
+      p.body_force[i] = Vec3(b[0], b[1], b[2]);
+    }
+    for (const Selector& o : overlap) p.in_overlap[i] = p.in_overlap[i] || o.contains(x);
+  }
+  if (mode == RunMode::kCoupled && p.count(Region::kControl) == 0)
+    pd.fail("regions", "coupled mode needs a control region η_c ([[pd.regions]] kind = "
+                       "\"control\"), but no point was selected");
+  if (mode == RunMode::kCoupled && p.overlapCount() == 0)
+    pd.fail("overlap", "the overlap selects no point");
+  if (p.count(Region::kFree) == 0)
+    pd.fail("regions", "no free point is left: every point is dirichlet or control");
+  return result;
+}
+
+}  // namespace obm::pd

@@ -1,0 +1,158 @@
+#include "obm/pd/family.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <nanoflann.hpp>
+#include <sstream>
+
+#include "obm/errors.hpp"
+
+namespace obm::pd {
+namespace {
+
+struct CloudAdaptor {
+  const std::vector<Vec3>& x;
+  size_t kdtree_get_point_count() const { return x.size(); }
+  double kdtree_get_pt(size_t i, size_t k) const { return x[i][k]; }
+  template <class Bbox>
+  bool kdtree_get_bbox(Bbox&) const {
+    return false;
+  }
+};
+
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudAdaptor>,
+                                                   CloudAdaptor, 3, size_t>;
+
+}  // namespace
+
+double InfluenceFunction::operator()(double r) const {
+  switch (kind) {
+    case InfluenceKind::kConstant:
+      return 1.0;
+    case InfluenceKind::kInverseDistance:
+      return 1.0 / r;
+    case InfluenceKind::kSmooth: {
+      const double q = 1.0 - (r * r) / (horizon * horizon);
+      return q > 0 ? q * q : 0.0;
+    }
+  }
+  return 0;
+}
+
+double Quadrature::reach() const {
+  return kind == QuadratureKind::kPartial ? horizon + 0.5 * spacing : horizon;
+}
+
+double Quadrature::fraction(double r) const {
+  if (kind == QuadratureKind::kFull) return r <= horizon ? 1.0 : 0.0;
+  if (r <= horizon - 0.5 * spacing) return 1.0;
+  if (r >= horizon + 0.5 * spacing) return 0.0;
+  return (horizon + 0.5 * spacing - r) / spacing;
+}
+
+Family buildFamilies(const PointCloud& points, const Settings& settings) {
+  const size_t n = points.size();
+  const InfluenceFunction influence{settings.influence, settings.horizon};
+  const Quadrature quadrature{settings.quadrature, settings.horizon, settings.spacing};
+  // A hair of tolerance so that round-off in lattice coordinates does not
+  // decide membership; δ = 3.015h keeps lattice distances away from δ anyway.
+  const double radius = quadrature.reach() * (1 + 1e-12);
+
+  CloudAdaptor adaptor{points.x};
+  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  tree.buildIndex();
+
+  Family family;
+  family.offsets.assign(n + 1, 0);
+  family.m.assign(n, 0.0);
+  family.cut_by_filter.assign(settings.bond_filters.size(), 0);
+  std::vector<std::pair<size_t, double>> matches;
+  nanoflann::SearchParams params(32, 0, false);
+  std::vector<int32_t> row;
+  for (size_t i = 0; i < n; ++i) {
+    matches.clear();
+    tree.radiusSearch(points.x[i].data(), radius * radius, matches, params);
+    row.clear();
+    for (const auto& [j, d2] : matches) {
+      if (j == i) continue;
+      const double r = std::sqrt(d2);
+      if (quadrature.fraction(r) <= 0 || influence(r) <= 0) continue;  // zero-weight bond
+      bool cut = false;
+      for (size_t f = 0; f < settings.bond_filters.size(); ++f)
+        if (settings.bond_filters[f].cuts(points.x[i], points.x[j])) {
+          ++family.cut_by_filter[f];
+          cut = true;
+        }
+      if (!cut) row.push_back(int32_t(j));
+    }
+    std::sort(row.begin(), row.end());
+    for (int32_t j : row) {
+      const double r = (points.x[j] - points.x[i]).norm();
+      const double w = influence(r) * points.volume[j] * quadrature.fraction(r);
+      family.neighbours.push_back(j);
+      family.weight.push_back(w);
+      family.m[i] += w * r * r;  // m_i, DESIGN §2
+    }
+    family.offsets[i + 1] = int64_t(family.neighbours.size());
+  }
+  for (size_t f = 0; f < settings.bond_filters.size(); ++f)
+    if (family.cut_by_filter[f] == 0)
+      throw ConfigError(settings.bond_filters[f].name +
+                        ": the bond filter cuts no bond: it lies outside the body "
+                        "(check origin, edge_a, edge_b against pd.boxes)");
+
+  // j ∈ F_i ⇔ i ∈ F_j (DESIGN §2); a violation would make K unsymmetric.
+  for (size_t i = 0; i < n; ++i)
+    for (int64_t b = family.begin(i); b < family.end(i); ++b) {
+      const size_t j = size_t(family.neighbours[b]);
+      auto first = family.neighbours.begin() + family.begin(j);
+      auto last = family.neighbours.begin() + family.end(j);
+      if (!std::binary_search(first, last, int32_t(i)))
+        throw NumericalError("families are not symmetric: point " + std::to_string(j) +
+                             " misses neighbour " + std::to_string(i));
+    }
+  return family;
+}
+
+void checkLoadCarrying(const PointCloud& points, const Family& family) {
+  std::vector<size_t> no_bonds, weak;
+  for (size_t i = 0; i < family.size(); ++i) {
+    if (family.begin(i) == family.end(i)) {
+      no_bonds.push_back(i);
+      continue;
+    }
+    Eigen::Matrix3d shape = Eigen::Matrix3d::Zero();
+    for (int64_t b = family.begin(i); b < family.end(i); ++b) {
+      const Vec3 xi = points.x[family.neighbours[b]] - points.x[i];
+      shape += family.weight[b] * xi * xi.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(shape, Eigen::EigenvaluesOnly);
+    const auto ev = eig.eigenvalues();
+    if (!(ev[0] > 1e-8 * ev[2])) weak.push_back(i);
+  }
+  if (no_bonds.empty() && weak.empty()) return;
+  std::ostringstream msg;
+  auto list = [&](const std::vector<size_t>& ids) {
+    for (size_t k = 0; k < std::min<size_t>(ids.size(), 8); ++k) {
+      const Vec3& x = points.x[ids[k]];
+      msg << " (" << x[0] << ", " << x[1] << ", " << x[2] << ")";
+    }
+    if (ids.size() > 8) msg << " ...";
+  };
+  if (!no_bonds.empty()) {
+    msg << no_bonds.size() << " point(s) have no bond after filtering:";
+    list(no_bonds);
+    msg << ". ";
+  }
+  if (!weak.empty()) {
+    msg << weak.size() << " point(s) have bonds that cannot carry load in every direction "
+        << "(Σ ω ξ⊗ξ V singular or ill-conditioned):";
+    list(weak);
+    msg << ". ";
+  }
+  msg << "Check pd.bond_filters, pd.holes and the horizon.";
+  throw NumericalError(msg.str());
+}
+
+}  // namespace obm::pd

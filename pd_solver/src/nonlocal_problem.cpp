@@ -1,0 +1,311 @@
+#include "obm/pd/nonlocal_problem.hpp"
+
+#include <Eigen/LU>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "obm/errors.hpp"
+
+namespace obm::pd {
+namespace {
+
+double secondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
+double peakMemoryBytes() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) * 1024.0;
+  return 0;
+}
+
+NonlocalProblem::NonlocalProblem(Discretization discretization, std::ostream* log)
+    : discretization_(std::move(discretization)), log_(log) {}
+
+void NonlocalProblem::log(const std::string& line) const {
+  if (log_) *log_ << "pd_solver: " << line << std::endl;
+}
+
+void NonlocalProblem::run() {
+  setup();
+  assemble();
+  factorize();
+}
+
+void NonlocalProblem::setup() {
+  const PointCloud& p = points();
+  const Settings& s = discretization_.settings;
+  free_index_.assign(p.size(), -1);
+  free_points_.clear();
+  control_points_.clear();
+  dirichlet_points_.clear();
+  overlap_points_.clear();
+  for (size_t i = 0; i < p.size(); ++i) {
+    switch (p.region[i]) {
+      case Region::kFree:
+        free_index_[i] = (long long)free_points_.size();
+        free_points_.push_back(i);
+        break;
+      case Region::kControl:
+        control_points_.push_back(i);
+        break;
+      case Region::kDirichlet:
+        dirichlet_points_.push_back(i);
+        break;
+    }
+    if (p.in_overlap[i]) overlap_points_.push_back(i);
+  }
+  {
+    std::ostringstream out;
+    out << "points " << p.size() << " (free " << free_points_.size() << ", dirichlet "
+        << dirichlet_points_.size() << ", control " << control_points_.size() << ", overlap "
+        << overlap_points_.size() << "), h = " << s.spacing << ", delta = " << s.horizon;
+    log(out.str());
+  }
+  const auto start = std::chrono::steady_clock::now();
+  family_ = buildFamilies(p, s);
+  {
+    std::ostringstream out;
+    out << "families: " << family_.bondCount() << " directed bonds ("
+        << double(family_.bondCount()) / double(p.size()) << " per point) in "
+        << secondsSince(start) << " s";
+    log(out.str());
+    if (s.bond_filters.empty()) {
+      log("no bond filter built");
+    } else {
+      for (size_t f = 0; f < s.bond_filters.size(); ++f)
+        log("bond filter " + s.bond_filters[f].name + ": " +
+            std::to_string(family_.cut_by_filter[f]) + " directed bonds cut");
+    }
+  }
+  checkLoadCarrying(p, family_);
+  if (control_points_.empty() && dirichlet_points_.empty())
+    throw NumericalError(
+        "K_FF would be singular: no dirichlet or control point removes the rigid-body modes "
+        "(add [[pd.regions]] kind = \"dirichlet\" or \"control\" of width 2δ)");
+  operator_ = std::make_unique<LpsOperator>(p, family_, s.material);
+  f_free_.resize(Eigen::Index(3 * free_points_.size()));
+  for (size_t k = 0; k < free_points_.size(); ++k) {
+    const size_t i = free_points_[k];
+    f_free_.segment<3>(3 * k) = p.volume[i] * p.body_force[i];  // f_i = V_i b_i
+  }
+  set_up_ = true;
+}
+
+void NonlocalProblem::assemble() {
+  if (!set_up_) throw NumericalError("NonlocalProblem: setup() has to be called before assemble()");
+  const auto start = std::chrono::steady_clock::now();
+  const size_t nf = free_points_.size();
+  if (discretization_.settings.solver == SolverKind::kDirect) {
+    std::vector<char> mask(points().size(), 0);
+    for (size_t i : free_points_) mask[i] = 1;
+    k_rows_ = operator_->assemble(mask);
+    using Triplet = Eigen::Triplet<double>;
+    std::vector<Triplet> triplets;
+    triplets.reserve(size_t(k_rows_.nonZeros()));
+    for (Eigen::Index col = 0; col < k_rows_.outerSize(); ++col) {
+      const long long cf = free_index_[size_t(col / 3)];
+      if (cf < 0) continue;
+      for (Eigen::SparseMatrix<double>::InnerIterator it(k_rows_, col); it; ++it) {
+        const long long rf = free_index_[size_t(it.row() / 3)];
+        triplets.emplace_back(3 * rf + it.row() % 3, 3 * cf + col % 3, it.value());
+      }
+    }
+    k_ff_.resize(Eigen::Index(3 * nf), Eigen::Index(3 * nf));
+    k_ff_.setFromTriplets(triplets.begin(), triplets.end());
+    std::ostringstream out;
+    out << "assembled K rows of F: " << k_rows_.nonZeros() << " nonzeros, K_FF " << 3 * nf
+        << " x " << 3 * nf << " with " << k_ff_.nonZeros() << " nonzeros ("
+        << double(k_ff_.nonZeros()) * 12.0 / 1048576.0 << " MiB) in " << secondsSince(start)
+        << " s";
+    log(out.str());
+  } else {
+    const auto blocks = operator_->diagonalBlocks();
+    preconditioner_.resize(nf);
+    for (size_t k = 0; k < nf; ++k) preconditioner_[k] = blocks[free_points_[k]].inverse();
+    log("matrix-free operator: no matrix assembled, 3x3 block-Jacobi preconditioner");
+  }
+  assembled_ = true;
+}
+
+void NonlocalProblem::factorize() {
+  if (!assembled_) throw NumericalError("NonlocalProblem: assemble() has to be called before factorize()");
+  if (discretization_.settings.solver != SolverKind::kDirect) return;
+  const auto start = std::chrono::steady_clock::now();
+  cholesky_ = std::make_unique<Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>>();
+  cholesky_->compute(k_ff_);
+  factorization_seconds_ = secondsSince(start);
+  if (cholesky_->info() != Eigen::Success)
+    throw NumericalError(
+        "CHOLMOD: K_FF is not positive definite, the factorization failed. Likely causes: "
+        "rigid-body modes not removed (a free part of the body not reached by dirichlet or "
+        "control points through bonds), points cut loose by bond filters, or constraint "
+        "regions thinner than the horizon");
+  std::ostringstream out;
+  out << "CHOLMOD supernodal LLT of K_FF in " << factorization_seconds_
+      << " s, peak memory " << peakMemoryBytes() / 1048576.0 << " MiB";
+  log(out.str());
+}
+
+Eigen::VectorXd NonlocalProblem::extendFree(const Eigen::VectorXd& u_free) const {
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(Eigen::Index(3 * points().size()));
+  for (size_t k = 0; k < free_points_.size(); ++k)
+    u.segment<3>(3 * free_points_[k]) = u_free.segment<3>(3 * k);
+  return u;
+}
+
+Eigen::VectorXd NonlocalProblem::applyRowsF(const Eigen::VectorXd& v) const {
+  const Eigen::VectorXd y = discretization_.settings.solver == SolverKind::kDirect
+                                ? Eigen::VectorXd(k_rows_ * v)
+                                : operator_->apply(v);
+  Eigen::VectorXd out(Eigen::Index(3 * free_points_.size()));
+  for (size_t k = 0; k < free_points_.size(); ++k)
+    out.segment<3>(3 * k) = y.segment<3>(3 * free_points_[k]);
+  return out;
+}
+
+Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs) {
+  if (discretization_.settings.solver == SolverKind::kDirect) {
+    if (!cholesky_) throw NumericalError("NonlocalProblem: factorize() has to be called before solve()");
+    last_iterations_ = 0;
+    return cholesky_->solve(rhs);
+  }
+  if (!assembled_) throw NumericalError("NonlocalProblem: assemble() has to be called before solve()");
+  // Preconditioned CG on K_FF, applied through the product form.
+  const size_t nf = free_points_.size();
+  auto precondition = [&](const Eigen::VectorXd& r) {
+    Eigen::VectorXd z(r.size());
+    for (size_t k = 0; k < nf; ++k) z.segment<3>(3 * k) = preconditioner_[k] * r.segment<3>(3 * k);
+    return z;
+  };
+  const double tolerance = discretization_.settings.cg_tolerance;
+  const double rhs_norm = rhs.norm();
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(rhs.size());
+  last_iterations_ = 0;
+  if (rhs_norm == 0) return x;
+  Eigen::VectorXd r = rhs, z = precondition(r), p = z;
+  double rz = r.dot(z);
+  for (long long it = 1; it <= discretization_.settings.cg_max_iterations; ++it) {
+    const Eigen::VectorXd q = applyRowsF(extendFree(p));
+    const double pq = p.dot(q);
+    if (!(pq > 0))
+      throw NumericalError("matrix-free CG: K_FF is not positive definite (pᵀKp = " +
+                           std::to_string(pq) + "); rigid-body modes not removed?");
+    const double alpha = rz / pq;
+    x += alpha * p;
+    r -= alpha * q;
+    last_iterations_ = size_t(it);
+    if (r.norm() <= tolerance * rhs_norm) return x;
+    z = precondition(r);
+    const double rz_new = r.dot(z);
+    p = z + (rz_new / rz) * p;
+    rz = rz_new;
+  }
+  throw NumericalError("matrix-free CG did not reach pd.cg_tolerance = " +
+                       std::to_string(tolerance) + " in " +
+                       std::to_string(discretization_.settings.cg_max_iterations) +
+                       " iterations (relative residual " + std::to_string(r.norm() / rhs_norm) +
+                       ")");
+}
+
+Eigen::VectorXd NonlocalProblem::solve(const std::vector<double>& controls) {
+  if (controls.size() != controlCount())
+    throw NumericalError("solve: expected " + std::to_string(controlCount()) +
+                         " control values, got " + std::to_string(controls.size()));
+  const PointCloud& p = points();
+  Eigen::VectorXd known = Eigen::VectorXd::Zero(Eigen::Index(3 * p.size()));
+  for (size_t i : dirichlet_points_) known.segment<3>(3 * i) = p.prescribed[i];
+  for (size_t k = 0; k < control_points_.size(); ++k)
+    for (int c = 0; c < 3; ++c) known[Eigen::Index(3 * control_points_[k] + c)] = controls[3 * k + c];
+  const Eigen::VectorXd rhs = f_free_ - applyRowsF(known);
+  const Eigen::VectorXd u_free = solveFree(rhs);
+  Eigen::VectorXd u = known + extendFree(u_free);
+  if (!u.allFinite()) throw NumericalError("the PD solution contains NaN or Inf");
+  return u;
+}
+
+std::vector<double> NonlocalProblem::overlapValues(const Eigen::VectorXd& u) const {
+  std::vector<double> d;
+  d.reserve(3 * overlap_points_.size());
+  for (size_t i : overlap_points_)
+    for (int c = 0; c < 3; ++c) d.push_back(u[Eigen::Index(3 * i + c)]);
+  return d;
+}
+
+std::vector<double> NonlocalProblem::adjoint(const std::vector<double>& seed) {
+  if (seed.size() != 3 * overlap_points_.size())
+    throw NumericalError("adjoint: expected a seed of " + std::to_string(3 * overlap_points_.size()) +
+                         " values, got " + std::to_string(seed.size()));
+  std::vector<long long> control_index(points().size(), -1);
+  for (size_t k = 0; k < control_points_.size(); ++k) control_index[control_points_[k]] = (long long)k;
+  Eigen::VectorXd s_free = Eigen::VectorXd::Zero(Eigen::Index(3 * free_points_.size()));
+  std::vector<double> result(controlCount(), 0.0);
+  // Overlap points in F feed S_Fᵀ s, those in C give S_Cᵀ s directly, those
+  // in D carry fixed data and contribute nothing.
+  for (size_t o = 0; o < overlap_points_.size(); ++o) {
+    const size_t i = overlap_points_[o];
+    for (int c = 0; c < 3; ++c) {
+      if (free_index_[i] >= 0) s_free[3 * free_index_[i] + c] += seed[3 * o + c];
+      if (control_index[i] >= 0) result[size_t(3 * control_index[i] + c)] += seed[3 * o + c];
+    }
+  }
+  const Eigen::VectorXd lambda = solveFree(s_free);
+  const Eigen::VectorXd lambda_full = extendFree(lambda);
+  // K_CF λ = (K_FC)ᵀ λ by symmetry: columns of the F rows, or the operator.
+  const Eigen::VectorXd k_lambda = discretization_.settings.solver == SolverKind::kDirect
+                                       ? Eigen::VectorXd(k_rows_.transpose() * lambda_full)
+                                       : operator_->apply(lambda_full);
+  for (size_t k = 0; k < control_points_.size(); ++k)
+    for (int c = 0; c < 3; ++c) result[3 * k + c] -= k_lambda[Eigen::Index(3 * control_points_[k] + c)];
+  return result;
+}
+
+Eigen::VectorXd NonlocalProblem::forceDensity(const Eigen::VectorXd& u) const {
+  Eigen::VectorXd b = operator_->apply(u);
+  for (size_t i = 0; i < points().size(); ++i) b.segment<3>(3 * i) /= points().volume[i];
+  return b;
+}
+
+Eigen::VectorXd NonlocalProblem::dilatation(const Eigen::VectorXd& u) const {
+  return operator_->dilatation(u);
+}
+
+NamedValues NonlocalProblem::errors(const Eigen::VectorXd& u) const {
+  const PointCloud& p = points();
+  if (!p.has_exact) return {};
+  double e2 = 0, ew2 = 0, u2 = 0, uw2 = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    const double e = (u.segment<3>(3 * i) - p.exact[i]).squaredNorm();
+    const double x = p.exact[i].squaredNorm();
+    e2 += e;
+    ew2 += p.volume[i] * e;
+    u2 += x;
+    uw2 += p.volume[i] * x;
+  }
+  NamedValues out = {{"error_l2", std::sqrt(e2)}, {"error_weighted", std::sqrt(ew2)}};
+  if (u2 > 0) {
+    out.emplace_back("error_l2_relative", std::sqrt(e2 / u2));
+    out.emplace_back("error_weighted_relative", std::sqrt(ew2 / uw2));
+  }
+  return out;
+}
+
+std::vector<double> NonlocalProblem::exactControls() const {
+  if (!points().has_exact)
+    throw ConfigError(
+        "the control region η_c needs values: give --constraints FILE (pd.constraints_file) or "
+        "an [exact] u");
+  std::vector<double> nu;
+  for (size_t i : control_points_)
+    for (int c = 0; c < 3; ++c) nu.push_back(points().exact[i][c]);
+  return nu;
+}
+
+}  // namespace obm::pd

@@ -1,0 +1,102 @@
+// Bad scene data: each fails with a message naming the key.
+#include <gtest/gtest.h>
+
+#include "obm/errors.hpp"
+#include "obm/pd/nonlocal_problem.hpp"
+#include "pd_test_scenes.hpp"
+
+using namespace obm::pd;
+
+namespace {
+
+const std::string kMaterial = "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.3\n";
+const std::string kBody = "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [8, 6, 6]\n"
+                          "[[pd.regions]]\nkind = \"control\"\nwhere = \"x < 3\"\n"
+                          "[[pd.overlap]]\nwhere = \"x > 2\"\n";
+
+// The message of the ConfigError that building (families included) throws.
+std::string configMessage(const std::string& text, RunMode mode = RunMode::kCoupled) {
+  try {
+    NonlocalProblem problem(pdtest::read(text, mode), nullptr);
+    problem.setup();
+  } catch (const obm::ConfigError& e) {
+    return e.what();
+  }
+  return "no ConfigError";
+}
+
+}  // namespace
+
+TEST(PdScene, NonPositiveHorizon) {
+  const auto m = configMessage(kMaterial + "[pd]\nspacing = 1.0\nhorizon = 0.0\n" + kBody);
+  EXPECT_NE(m.find("pd.horizon"), std::string::npos) << m;
+}
+
+TEST(PdScene, NonPositiveSpacing) {
+  const auto m = configMessage(kMaterial + "[pd]\nspacing = -1.0\nhorizon = 2.0\n" + kBody);
+  EXPECT_NE(m.find("pd.spacing"), std::string::npos) << m;
+}
+
+TEST(PdScene, HorizonBelowSpacing) {
+  const auto m = configMessage(kMaterial + "[pd]\nspacing = 1.0\nhorizon = 0.5\n" + kBody);
+  EXPECT_NE(m.find("scene.toml:6: pd.horizon"), std::string::npos) << m;
+}
+
+TEST(PdScene, PoissonRatioOutsideRange) {
+  const auto m = configMessage("[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.5\n"
+                               "[pd]\nspacing = 1.0\nhorizon = 1.5\n" + kBody);
+  EXPECT_NE(m.find("material.poisson_ratio"), std::string::npos) << m;
+}
+
+TEST(PdScene, EmptyControlRegionInCoupledMode) {
+  const auto m = configMessage(kMaterial + "[pd]\nspacing = 1.0\nhorizon = 1.5\n"
+                               "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [8, 6, 6]\n"
+                               "[[pd.regions]]\nkind = \"control\"\nwhere = \"x > 100\"\n"
+                               "[[pd.overlap]]\nwhere = \"x > 2\"\n");
+  EXPECT_NE(m.find("pd.regions"), std::string::npos) << m;
+  EXPECT_NE(m.find("control"), std::string::npos) << m;
+}
+
+TEST(PdScene, EmptyOverlapInCoupledMode) {
+  const auto m = configMessage(kMaterial + "[pd]\nspacing = 1.0\nhorizon = 1.5\n"
+                               "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [8, 6, 6]\n"
+                               "[[pd.regions]]\nkind = \"control\"\nwhere = \"x < 3\"\n"
+                               "[[pd.overlap]]\nwhere = \"x > 100\"\n");
+  EXPECT_NE(m.find("pd.overlap"), std::string::npos) << m;
+}
+
+TEST(PdScene, BondFilterOutsideBody) {
+  const auto m = configMessage(kMaterial + "[pd]\nspacing = 1.0\nhorizon = 1.5\n" + kBody +
+                               "[[pd.bond_filters]]\norigin = [20, 0, 0]\nedge_a = [0, 3, 0]\n"
+                               "edge_b = [0, 0, 4]\n");
+  EXPECT_NE(m.find("pd.bond_filters[0]"), std::string::npos) << m;
+  EXPECT_NE(m.find("outside the body"), std::string::npos) << m;
+}
+
+TEST(PdScene, UnknownKeyIsAnError) {
+  const auto m = configMessage(kMaterial + "[pd]\nspacing = 1.0\nhorizon = 1.5\nhorizn = 2\n" + kBody);
+  EXPECT_NE(m.find("pd.horizn: unknown key"), std::string::npos) << m;
+}
+
+TEST(PdScene, MemoryEstimateRefusesHugeLattice) {
+  const auto m = configMessage(kMaterial + "[pd]\nspacing = 0.001\nhorizon = 0.003015\n" + kBody);
+  EXPECT_NE(m.find("pd.spacing"), std::string::npos) << m;
+  EXPECT_NE(m.find("GiB"), std::string::npos) << m;
+}
+
+// A one-layer slab: bonds all lie in a plane, so no point can carry load
+// across it; the check reports it before any factorization.
+TEST(PdScene, PointsThatCannotCarryLoadAreReported) {
+  const std::string text = kMaterial +
+                           "[pd]\nspacing = 1.0\nhorizon = 1.5\n"
+                           "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [8, 6, 1]\n"
+                           "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < 3\"\nu = [\"0\", \"0\", \"0\"]\n";
+  try {
+    NonlocalProblem problem(pdtest::read(text, RunMode::kStandalone), nullptr);
+    problem.setup();
+    FAIL() << "no error";
+  } catch (const obm::NumericalError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("48 point(s) have bonds that cannot carry load"), std::string::npos) << m;
+  }
+}

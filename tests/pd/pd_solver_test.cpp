@@ -1,0 +1,136 @@
+// Nonlocal problem: adjoint against central finite differences of forward,
+// direct (CHOLMOD) against matrix-free CG, and the prenotch bond filter.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <random>
+
+#include "obm/pd/nonlocal_problem.hpp"
+#include "pd_test_scenes.hpp"
+
+using namespace obm::pd;
+
+namespace {
+
+std::vector<double> randomVector(size_t n, unsigned seed, double scale = 1.0) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> uniform(-scale, scale);
+  std::vector<double> v(n);
+  for (auto& x : v) x = uniform(rng);
+  return v;
+}
+
+// J(ν) = ½ |d(ν) − t|² (W = I here; the coordinator applies W to the seed).
+double objective(NonlocalProblem& problem, const std::vector<double>& nu, const std::vector<double>& target) {
+  const auto d = problem.overlapValues(problem.solve(nu));
+  double j = 0;
+  for (size_t k = 0; k < d.size(); ++k) j += 0.5 * (d[k] - target[k]) * (d[k] - target[k]);
+  return j;
+}
+
+void checkAdjoint(const std::string& solver, double nu_poisson) {
+  NonlocalProblem problem(pdtest::read(pdtest::coupledScene(solver, nu_poisson), RunMode::kCoupled), nullptr);
+  problem.run();
+  const size_t nc = problem.controlCount();
+  const size_t no = 3 * problem.overlapPoints().size();
+  ASSERT_GT(nc, 0u);
+  const auto nu = randomVector(nc, 1, 1e-2);
+  const auto target = randomVector(no, 2, 1e-2);
+  const auto d = problem.overlapValues(problem.solve(nu));
+  std::vector<double> residual(no);
+  for (size_t k = 0; k < no; ++k) residual[k] = d[k] - target[k];
+  const auto gradient = problem.adjoint(residual);
+  ASSERT_EQ(gradient.size(), nc);
+  for (unsigned trial = 0; trial < 3; ++trial) {
+    const auto direction = randomVector(nc, 10 + trial);
+    const double eps = 1e-3;
+    std::vector<double> plus = nu, minus = nu;
+    for (size_t k = 0; k < nc; ++k) {
+      plus[k] += eps * direction[k];
+      minus[k] -= eps * direction[k];
+    }
+    const double fd = (objective(problem, plus, target) - objective(problem, minus, target)) / (2 * eps);
+    double g = 0;
+    for (size_t k = 0; k < nc; ++k) g += gradient[k] * direction[k];
+    std::cout << solver << " nu=" << nu_poisson << ": adjoint " << g << " central FD " << fd
+              << " relative difference " << std::abs(g - fd) / std::abs(fd) << "\n";
+    EXPECT_LT(std::abs(g - fd), 1e-6 * std::abs(fd));
+  }
+}
+
+}  // namespace
+
+TEST(PdAdjoint, MatchesCentralDifferencesDirect) { checkAdjoint("direct", 0.3); }
+TEST(PdAdjoint, MatchesCentralDifferencesDirectNu02) { checkAdjoint("direct", 0.2); }
+TEST(PdAdjoint, MatchesCentralDifferencesMatrixFree) { checkAdjoint("matrix_free", 0.3); }
+
+TEST(PdSolver, DirectAndMatrixFreeAgree) {
+  for (double nu_poisson : {0.3, 0.2}) {
+    NonlocalProblem direct(pdtest::read(pdtest::coupledScene("direct", nu_poisson), RunMode::kCoupled), nullptr);
+    NonlocalProblem free(pdtest::read(pdtest::coupledScene("matrix_free", nu_poisson), RunMode::kCoupled), nullptr);
+    direct.run();
+    free.run();
+    const auto nu = randomVector(direct.controlCount(), 3, 1e-2);
+    const Eigen::VectorXd a = direct.solve(nu);
+    const Eigen::VectorXd b = free.solve(nu);
+    const double difference = (a - b).norm() / a.norm();
+    std::cout << "nu=" << nu_poisson << ": direct vs matrix-free relative difference " << difference
+              << " (" << free.lastIterations() << " CG iterations)\n";
+    EXPECT_LT(difference, 1e-8);
+    const auto seed = randomVector(3 * direct.overlapPoints().size(), 4);
+    const auto ga = direct.adjoint(seed);
+    const auto gb = free.adjoint(seed);
+    double num = 0, den = 0;
+    for (size_t k = 0; k < ga.size(); ++k) {
+      num += (ga[k] - gb[k]) * (ga[k] - gb[k]);
+      den += ga[k] * ga[k];
+    }
+    EXPECT_LT(std::sqrt(num / den), 1e-8);
+  }
+}
+
+// Prenotch P = {0}×[1,4]×[−2,2] in the bar of §5.2.1 (PD part, coarse).
+TEST(PdBondFilter, NoBondCrossesPrenotchAndBondsBesideItAreKept) {
+  const std::string base =
+      "[material]\nbulk_modulus = 140e3\npoisson_ratio = 0.3\n"
+      "[pd]\nspacing = 0.5\nhorizon = 1.0\n"
+      "[[pd.boxes]]\nmin = [-5, -4, -2]\nmax = [5, 4, 2]\n"
+      "[[pd.regions]]\nkind = \"control\"\nwhere = \"abs(x) >= 3.5\"\n"
+      "[[pd.overlap]]\nwhere = \"abs(x) > 2\"\n";
+  const std::string notch =
+      "[[pd.bond_filters]]\norigin = [0, 1, -2]\nedge_a = [0, 3, 0]\nedge_b = [0, 0, 4]\n";
+  auto plain = pdtest::read(base, RunMode::kCoupled);
+  auto notched = pdtest::read(base + notch, RunMode::kCoupled);
+  const Family all = buildFamilies(plain.points, plain.settings);
+  const Family cut = buildFamilies(notched.points, notched.settings);
+  // Classify every bond crossing x = 0 by where it meets the plane.
+  auto count = [&](const Family& f, const PointCloud& p, size_t& through, size_t& beside) {
+    through = beside = 0;
+    for (size_t i = 0; i < f.size(); ++i)
+      for (int64_t b = f.begin(i); b < f.end(i); ++b) {
+        const Vec3& a = p.x[i];
+        const Vec3& c = p.x[f.neighbours[b]];
+        if (a[0] * c[0] >= 0) continue;
+        const double t = a[0] / (a[0] - c[0]);
+        const Vec3 q = a + t * (c - a);
+        if (q[1] >= 1 && q[1] <= 4) ++through;
+        else ++beside;
+      }
+  };
+  size_t through_all, beside_all, through_cut, beside_cut;
+  count(all, plain.points, through_all, beside_all);
+  count(cut, notched.points, through_cut, beside_cut);
+  std::cout << "bonds crossing x=0: without filter " << through_all << " through P, " << beside_all
+            << " beside; with filter " << through_cut << " through P, " << beside_cut
+            << " beside; filter reports " << cut.cut_by_filter[0] << " cut\n";
+  EXPECT_GT(through_all, 0u);
+  EXPECT_EQ(through_cut, 0u);
+  EXPECT_EQ(beside_cut, beside_all);
+  EXPECT_GT(beside_cut, 0u);
+  EXPECT_EQ(cut.cut_by_filter[0], through_all);
+  EXPECT_EQ(cut.bondCount(), all.bondCount() - through_all);
+  // And the notched problem still solves (every point keeps load-carrying bonds).
+  NonlocalProblem problem(std::move(notched), nullptr);
+  EXPECT_NO_THROW(problem.run());
+}
