@@ -1,0 +1,57 @@
+#include "pd_participant.hpp"
+
+#include <iostream>
+
+#include "obm/pd/output.hpp"
+
+namespace obm::pd {
+
+PdParticipant::PdParticipant(std::unique_ptr<NonlocalProblem> problem, std::filesystem::path run_dir)
+    : problem_(std::move(problem)), run_dir_(std::move(run_dir)) {}
+
+sdk::Description PdParticipant::describe() {
+  sdk::Description d;
+  d.role = sdk::Role::kNonlocal;
+  d.name = "pd_solver";
+  d.version = "0.1.0";
+  d.control_count = problem_->controlCount();
+  d.has_adjoint = true;
+  for (size_t i : problem_->overlapPoints()) {
+    for (int c = 0; c < 3; ++c) d.cloud.coordinates.push_back(problem_->points().x[i][c]);
+    d.cloud.weights.push_back(problem_->points().volume[i]);  // Ṽ_i = V_i (paper eq. 12)
+  }
+  return d;
+}
+
+sdk::ForwardResult PdParticipant::forward(const std::vector<double>& controls) {
+  const Eigen::VectorXd u = problem_->solve(controls);
+  sdk::ForwardResult result;
+  result.overlap_values = problem_->overlapValues(u);
+  for (auto& [name, value] : problem_->errors(u)) result.diagnostics.emplace_back(name, value);
+  if (problem_->lastIterations() > 0)
+    result.diagnostics.emplace_back("cg_iterations", double(problem_->lastIterations()));
+  return result;
+}
+
+std::vector<double> PdParticipant::adjoint(const std::vector<double>& seed) {
+  return problem_->adjoint(seed);
+}
+
+void PdParticipant::finalize(const std::vector<double>& optimal_controls) {
+  writeOutputs(run_dir_, *problem_, problem_->solve(optimal_controls));
+}
+
+void writeOutputs(const std::filesystem::path& run_dir, const NonlocalProblem& problem,
+                  const Eigen::VectorXd& u) {
+  writeSolution(run_dir, "pd_solution", problem, u);
+  if (!problem.controlPoints().empty()) writeConstraints(run_dir / "pd_constraints.csv", problem, u);
+  std::cout << "pd_solver: wrote " << (run_dir / "pd_solution.h5").string() << ", pd_solution.xmf"
+            << (problem.controlPoints().empty() ? "" : ", pd_constraints.csv") << "\n";
+  for (auto& [name, value] : problem.errors(u)) std::cout << "pd_solver: " << name << " = " << value << "\n";
+  double max_u = 0;
+  for (size_t i = 0; i < problem.points().size(); ++i) max_u = std::max(max_u, u.segment<3>(3 * i).norm());
+  std::cout << "pd_solver: max |u| = " << max_u << ", peak memory "
+            << peakMemoryBytes() / 1048576.0 << " MiB" << std::endl;
+}
+
+}  // namespace obm::pd

@@ -1,0 +1,31 @@
+#pragma once
+// The PD solver as a coupling participant (role kNonlocal, DESIGN §2–3): it
+// owns η_c's controls ν_n and announces the overlap cloud with Ṽ_i = V_i.
+#include <filesystem>
+#include <memory>
+
+#include "obm/participant.hpp"
+#include "obm/pd/nonlocal_problem.hpp"
+
+namespace obm::pd {
+
+class PdParticipant : public sdk::Participant {
+ public:
+  PdParticipant(std::unique_ptr<NonlocalProblem> problem, std::filesystem::path run_dir);
+
+  sdk::Description describe() override;
+  sdk::ForwardResult forward(const std::vector<double>& controls) override;
+  std::vector<double> adjoint(const std::vector<double>& seed) override;
+  // Solves for ν*, writes pd_solution.h5/.xmf and pd_constraints.csv.
+  void finalize(const std::vector<double>& optimal_controls) override;
+
+ private:
+  std::unique_ptr<NonlocalProblem> problem_;
+  std::filesystem::path run_dir_;
+};
+
+// What `pd_solver standalone` and finalize() write; prints a short summary.
+void writeOutputs(const std::filesystem::path& run_dir, const NonlocalProblem& problem,
+                  const Eigen::VectorXd& u);
+
+}  // namespace obm::pd
