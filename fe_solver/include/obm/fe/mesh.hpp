@@ -1,0 +1,52 @@
+#pragma once
+// The FE mesh of the local domain Ω_l, built once through the gmsh API from
+// the scene's [fe.mesh] table: a union of boxes meshed at run time, or a
+// .geo/.msh file. Only first-order tetrahedra (P1) or hexahedra (Q1).
+#include <array>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "obm/scene.hpp"
+
+namespace obm::fe {
+
+enum class ElementType { kTet4, kHex8 };
+
+inline int nodesPerElement(ElementType type) { return type == ElementType::kTet4 ? 4 : 8; }
+inline const char* elementName(ElementType type) {
+  return type == ElementType::kTet4 ? "P1 tetrahedron" : "Q1 hexahedron";
+}
+
+// A boundary face (triangle or quadrangle), with its nodes in the order that
+// gives the outward normal of the element it bounds.
+struct BoundaryFace {
+  std::vector<int> nodes;
+  int element = -1;
+};
+
+struct Mesh {
+  ElementType type = ElementType::kTet4;
+  std::vector<std::array<double, 3>> nodes;
+  std::vector<int> connectivity;  // nodesPerElement(type) per element
+  std::vector<int> cell_region;   // gmsh volume entity tag of each element
+  // Physical groups by name: the mesh nodes of every entity in the group.
+  std::map<std::string, std::vector<int>> groups;
+  std::vector<BoundaryFace> boundary_faces;
+
+  size_t nodeCount() const { return nodes.size(); }
+  size_t elementCount() const { return connectivity.size() / nodesPerElement(type); }
+  const int* element(size_t e) const { return connectivity.data() + e * nodesPerElement(type); }
+  // Lumped nodal volumes V_a = Σ_e |e| / n_e (for the weighted error, DESIGN §2).
+  std::vector<double> lumpedVolumes() const;
+  double totalVolume() const;
+};
+
+// Reads [fe.mesh] (relative file names resolve against `scene_dir`) and meshes.
+Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir);
+
+// Computes faces that belong to exactly one element.
+void findBoundaryFaces(Mesh& mesh);
+
+}  // namespace obm::fe

@@ -1,0 +1,78 @@
+#pragma once
+// The local problem of the coupling (paper eq. 8, right): Navier–Cauchy (eq. 7)
+// on Ω_l with Dirichlet data on Γ_D, tractions on Neumann faces, body force,
+// and the controls ν_l on the nodes of Γ_c. Dofs split into free F, data D
+// and controls C (DESIGN §2):
+//     K_FF u_F = f_F − K_FD g − K_FC ν_l
+// K_FF is factorized once with CHOLMOD and reused by every solve and adjoint.
+#include <Eigen/CholmodSupport>
+#include <Eigen/Sparse>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "obm/expression.hpp"
+#include "obm/fe/mesh.hpp"
+#include "obm/material.hpp"
+#include "obm/scene.hpp"
+
+namespace obm::fe {
+
+void log(const std::string& message);
+
+using SparseMatrix = Eigen::SparseMatrix<double>;
+
+class ElasticProblem {
+ public:
+  // Reads [material], [fe] and [exact] (u, body_force) of the scene. With
+  // check_only the scene and mesh are validated but nothing is assembled.
+  ElasticProblem(scene::Scene& scene, const std::filesystem::path& scene_dir, bool check_only = false);
+  ~ElasticProblem();
+
+  void assemble();
+  void factorize();
+  // Full nodal displacement (3 per node, node-major) for the controls ν_l.
+  Eigen::VectorXd solve(const Eigen::VectorXd& controls) const;
+  // For d = S u(ν): (∂d/∂ν)ᵀ s = S_Cᵀ s − K_CF K_FF⁻¹ S_Fᵀ s, given w = Sᵀ s (3 per node).
+  Eigen::VectorXd adjoint(const Eigen::VectorXd& w) const;
+
+  const Mesh& mesh() const { return mesh_; }
+  const Material& material() const { return material_; }
+  size_t controlCount() const { return 3 * control_nodes_.size(); }
+  const std::vector<int>& controlNodes() const { return control_nodes_; }
+  // Controls given by the scene for a standalone run: [fe.control].value, else
+  // [exact].u, else zero.
+  Eigen::VectorXd sceneControls() const;
+  bool hasExact() const { return exact_u_.has_value(); }
+  Eigen::VectorXd exactNodal() const;
+  double locateTolerance() const { return locate_tolerance_; }
+  // Per node: bit k set when component k is Dirichlet data; 8 when a control node.
+  std::vector<int> nodeTags() const;
+
+ private:
+  void checkRigidModes() const;
+
+  Mesh mesh_;
+  Material material_;
+  std::optional<VectorExpression> exact_u_, body_force_, control_value_;
+  struct Traction {
+    std::vector<int> faces;
+    VectorExpression value;
+  };
+  std::vector<Traction> tractions_;
+  // Per dof: 0 free, 1 Dirichlet, 2 control; block index of the dof.
+  std::vector<char> kind_;
+  std::vector<int> block_index_;
+  std::vector<int> free_dofs_, data_dofs_, control_dofs_;
+  std::vector<int> control_nodes_;
+  Eigen::VectorXd data_values_;
+  double locate_tolerance_ = 1e-6;
+
+  SparseMatrix k_ff_, k_fd_, k_fc_;
+  Eigen::VectorXd f_free_;  // f_F − K_FD g
+  std::unique_ptr<Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower>> factor_;
+};
+
+}  // namespace obm::fe

@@ -1,0 +1,98 @@
+#include "obm/fe/locator.hpp"
+
+#include <nanoflann.hpp>
+
+#include <sstream>
+
+#include "obm/errors.hpp"
+#include "obm/fe/element.hpp"
+
+namespace obm::fe {
+
+struct PointLocator::Index {
+  std::vector<std::array<double, 3>> centroids;
+  size_t kdtree_get_point_count() const { return centroids.size(); }
+  double kdtree_get_pt(size_t i, size_t k) const { return centroids[i][k]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const {
+    return false;
+  }
+  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Index>,
+                                                   Index, 3, size_t>;
+  std::unique_ptr<Tree> tree;
+};
+
+PointLocator::PointLocator(const Mesh& mesh) : mesh_(mesh), index_(std::make_unique<Index>()) {
+  const int n = nodesPerElement(mesh.type);
+  index_->centroids.resize(mesh.elementCount());
+  for (size_t e = 0; e < mesh.elementCount(); ++e) {
+    std::array<double, 3> c{0, 0, 0};
+    for (int a = 0; a < n; ++a)
+      for (int k = 0; k < 3; ++k) c[k] += mesh.nodes[mesh.element(e)[a]][k] / n;
+    double r2 = 0;
+    for (int a = 0; a < n; ++a) {
+      double d2 = 0;
+      for (int k = 0; k < 3; ++k) d2 += std::pow(mesh.nodes[mesh.element(e)[a]][k] - c[k], 2);
+      r2 = std::max(r2, d2);
+    }
+    search_radius_ = std::max(search_radius_, std::sqrt(r2));
+    index_->centroids[e] = c;
+  }
+  // Any element that contains a point has its centroid within its own
+  // radius of it, hence within the largest radius (plus a margin for tolerance).
+  search_radius_ *= 1.01;
+  index_->tree = std::make_unique<Index::Tree>(3, *index_, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  index_->tree->buildIndex();
+}
+
+PointLocator::~PointLocator() = default;
+
+Eigen::SparseMatrix<double> PointLocator::evaluationOperator(const std::vector<double>& coordinates,
+                                                             double tolerance) const {
+  const size_t count = coordinates.size() / 3;
+  std::vector<Eigen::Triplet<double>> triplets;
+  std::vector<size_t> outside;
+  std::vector<std::pair<size_t, double>> matches;
+  const int n = nodesPerElement(mesh_.type);
+  for (size_t i = 0; i < count; ++i) {
+    Eigen::Vector3d x(coordinates[3 * i], coordinates[3 * i + 1], coordinates[3 * i + 2]);
+    matches.clear();
+    index_->tree->radiusSearch(x.data(), search_radius_ * search_radius_, matches,
+                               nanoflann::SearchParams(32, 0, false));
+    size_t best = SIZE_MAX;
+    LocalPoint best_point;
+    best_point.outside = 1e300;
+    for (auto [e, d2] : matches) {
+      LocalPoint p = inverseMap(elementCoordinates(mesh_, e), mesh_.type, x);
+      if (p.outside < best_point.outside) {
+        best_point = p;
+        best = e;
+      }
+      if (p.outside <= 0) break;
+    }
+    if (best == SIZE_MAX || best_point.outside > tolerance) {
+      outside.push_back(i);
+      continue;
+    }
+    Eigen::VectorXd N = shapeValues(mesh_.type, best_point.xi);
+    for (int a = 0; a < n; ++a)
+      if (N(a) != 0.0) triplets.emplace_back(static_cast<int>(i), mesh_.element(best)[a], N(a));
+  }
+  if (!outside.empty()) {
+    std::ostringstream out;
+    out << outside.size() << " of " << count
+        << " overlap points lie outside the FE mesh (tolerance " << tolerance
+        << " in reference coordinates); first:";
+    for (size_t j = 0; j < std::min<size_t>(outside.size(), 5); ++j) {
+      size_t i = outside[j];
+      out << " #" << i << " (" << coordinates[3 * i] << ", " << coordinates[3 * i + 1] << ", "
+          << coordinates[3 * i + 2] << ")";
+    }
+    throw ConfigError(out.str());
+  }
+  Eigen::SparseMatrix<double> S(static_cast<int>(count), static_cast<int>(mesh_.nodeCount()));
+  S.setFromTriplets(triplets.begin(), triplets.end());
+  return S;
+}
+
+}  // namespace obm::fe

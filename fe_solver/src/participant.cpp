@@ -1,0 +1,139 @@
+#include "obm/fe/participant.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "obm/errors.hpp"
+#include "obm/fe/output.hpp"
+
+namespace obm::fe {
+namespace {
+
+std::filesystem::path sceneDir(const std::filesystem::path& scene_file) {
+  std::filesystem::path dir = scene_file.parent_path();
+  return dir.empty() ? std::filesystem::path(".") : dir;
+}
+
+void writeControls(const ElasticProblem& problem, const Eigen::VectorXd& controls,
+                   const std::filesystem::path& file) {
+  std::ofstream out(file);
+  if (!out) throw Error("cannot write " + file.string());
+  out.precision(17);
+  out << "node,x,y,z,nu_x,nu_y,nu_z\n";
+  for (size_t j = 0; j < problem.controlNodes().size(); ++j) {
+    const auto& p = problem.mesh().nodes[problem.controlNodes()[j]];
+    out << problem.controlNodes()[j] << "," << p[0] << "," << p[1] << "," << p[2] << ","
+        << controls(3 * j) << "," << controls(3 * j + 1) << "," << controls(3 * j + 2) << "\n";
+  }
+}
+
+}  // namespace
+
+FeParticipant::FeParticipant(scene::Scene& scene, const sdk::RunContext& context)
+    : problem_(std::make_unique<ElasticProblem>(scene, sceneDir(context.scene_file), context.check_only)),
+      run_dir_(context.run_dir) {
+  if (context.check_only) return;
+  problem_->assemble();
+  problem_->factorize();
+  volumes_ = problem_->mesh().lumpedVolumes();
+  locator_ = std::make_unique<PointLocator>(problem_->mesh());
+}
+
+sdk::Description FeParticipant::describe() {
+  sdk::Description d;
+  d.role = sdk::Role::kLocal;
+  d.name = "fe_solver";
+  d.version = "0.1.0";
+  d.control_count = problem_->controlCount();
+  d.has_adjoint = true;
+  return d;
+}
+
+void FeParticipant::receiveOverlapCloud(const sdk::OverlapCloud& cloud) {
+  if (cloud.coordinates.size() != 3 * cloud.size())
+    throw ProtocolError("overlap cloud: " + std::to_string(cloud.coordinates.size()) +
+                        " coordinates for " + std::to_string(cloud.size()) + " points");
+  SparseMatrix S = locator_->evaluationOperator(cloud.coordinates, problem_->locateTolerance());
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(3 * S.nonZeros());
+  for (int i = 0; i < S.outerSize(); ++i)
+    for (SparseMatrix::InnerIterator it(S, i); it; ++it)
+      for (int k = 0; k < 3; ++k) t.emplace_back(3 * it.row() + k, 3 * it.col() + k, it.value());
+  s3_.resize(3 * S.rows(), 3 * S.cols());
+  s3_.setFromTriplets(t.begin(), t.end());
+  has_cloud_ = true;
+  log("overlap cloud: " + std::to_string(cloud.size()) + " points located in the mesh");
+}
+
+void FeParticipant::requireCloud(const char* call) const {
+  if (!has_cloud_)
+    throw ProtocolError(std::string(call) + "() needs the overlap cloud: receiveOverlapCloud() has to be called first");
+}
+
+sdk::Diagnostics FeParticipant::errorDiagnostics(const Eigen::VectorXd& u) const {
+  sdk::Diagnostics d;
+  if (!problem_->hasExact()) return d;
+  Eigen::VectorXd exact = problem_->exactNodal();
+  Eigen::VectorXd e = u - exact;
+  double weighted = 0, weighted_exact = 0;
+  for (size_t a = 0; a < volumes_.size(); ++a) {
+    weighted += volumes_[a] * e.segment<3>(3 * a).squaredNorm();
+    weighted_exact += volumes_[a] * exact.segment<3>(3 * a).squaredNorm();
+  }
+  const double l2 = e.norm(), l2_exact = exact.norm();
+  d.emplace_back("error_l2", l2);  // paper eq. 13
+  d.emplace_back("error_weighted", std::sqrt(weighted));
+  d.emplace_back("relative_error_l2", l2_exact > 0 ? l2 / l2_exact : l2);
+  d.emplace_back("relative_error_weighted",
+                 weighted_exact > 0 ? std::sqrt(weighted / weighted_exact) : std::sqrt(weighted));
+  return d;
+}
+
+sdk::ForwardResult FeParticipant::forward(const std::vector<double>& controls) {
+  requireCloud("forward");
+  Eigen::VectorXd u = problem_->solve(Eigen::Map<const Eigen::VectorXd>(controls.data(), controls.size()));
+  Eigen::VectorXd d = s3_ * u;
+  sdk::ForwardResult result;
+  result.overlap_values.assign(d.data(), d.data() + d.size());
+  result.diagnostics = errorDiagnostics(u);
+  return result;
+}
+
+std::vector<double> FeParticipant::adjoint(const std::vector<double>& seed) {
+  requireCloud("adjoint");
+  if (seed.size() != static_cast<size_t>(s3_.rows()))
+    throw ProtocolError("adjoint seed has " + std::to_string(seed.size()) + " entries, expected " +
+                        std::to_string(s3_.rows()));
+  Eigen::VectorXd w = s3_.transpose() * Eigen::Map<const Eigen::VectorXd>(seed.data(), seed.size());
+  Eigen::VectorXd g = problem_->adjoint(w);
+  return std::vector<double>(g.data(), g.data() + g.size());
+}
+
+void FeParticipant::finalize(const std::vector<double>& optimal_controls) {
+  Eigen::VectorXd nu = Eigen::Map<const Eigen::VectorXd>(optimal_controls.data(), optimal_controls.size());
+  Eigen::VectorXd u = problem_->solve(nu);
+  writeSolution(*problem_, u, run_dir_);
+  writeControls(*problem_, nu, run_dir_ / "fe_controls.csv");
+  for (auto& [name, value] : errorDiagnostics(u)) {
+    std::ostringstream out;
+    out << name << " = " << value;
+    log(out.str());
+  }
+  log("wrote " + (run_dir_ / "fe_solution.xdmf").string());
+}
+
+void runStandalone(const std::filesystem::path& scene_file, const std::filesystem::path& run_dir) {
+  scene::Scene scene = scene::Scene::load(scene_file);
+  scene.checkTopLevel();
+  sdk::RunContext context;
+  context.scene_file = scene_file;
+  context.run_dir = run_dir;
+  FeParticipant participant(scene, context);
+  std::filesystem::create_directories(run_dir);
+  scene.writeResolved(run_dir / "fe_resolved_scene.toml");
+  Eigen::VectorXd nu = participant.problem().sceneControls();
+  participant.finalize(std::vector<double>(nu.data(), nu.data() + nu.size()));
+}
+
+}  // namespace obm::fe

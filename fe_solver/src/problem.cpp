@@ -1,0 +1,388 @@
+#include "obm/fe/problem.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <iostream>
+#include <numeric>
+#include <sstream>
+
+#include "obm/errors.hpp"
+#include "obm/fe/element.hpp"
+#include "obm/fe/region.hpp"
+
+namespace obm::fe {
+namespace {
+
+double secondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+int componentIndex(scene::Table& table, const std::string& name) {
+  if (name == "x") return 0;
+  if (name == "y") return 1;
+  if (name == "z") return 2;
+  table.fail("components", "'" + name + "' is not one of x, y, z");
+}
+
+// Quadrature on a boundary face: points (node weights N_a) and weights with dA.
+void faceQuadrature(const Mesh& mesh, const BoundaryFace& face,
+                    std::vector<std::pair<Eigen::Vector3d, Eigen::VectorXd>>& points,
+                    std::vector<double>& weights) {
+  points.clear();
+  weights.clear();
+  auto node = [&](int a) {
+    const auto& p = mesh.nodes[face.nodes[a]];
+    return Eigen::Vector3d(p[0], p[1], p[2]);
+  };
+  if (face.nodes.size() == 3) {
+    // 3-point rule, exact for quadratics on the triangle.
+    double area = 0.5 * (node(1) - node(0)).cross(node(2) - node(0)).norm();
+    const double s[3][2] = {{1.0 / 6, 1.0 / 6}, {2.0 / 3, 1.0 / 6}, {1.0 / 6, 2.0 / 3}};
+    for (auto& q : s) {
+      Eigen::VectorXd N(3);
+      N << 1 - q[0] - q[1], q[0], q[1];
+      points.push_back({N(0) * node(0) + N(1) * node(1) + N(2) * node(2), N});
+      weights.push_back(area / 3);
+    }
+    return;
+  }
+  const double g = 1 / std::sqrt(3.0);
+  for (double s : {-g, g})
+    for (double t : {-g, g}) {
+      Eigen::VectorXd N(4);
+      N << 0.25 * (1 - s) * (1 - t), 0.25 * (1 + s) * (1 - t), 0.25 * (1 + s) * (1 + t),
+          0.25 * (1 - s) * (1 + t);
+      Eigen::Vector3d dxs = 0.25 * (-(1 - t) * node(0) + (1 - t) * node(1) + (1 + t) * node(2) - (1 + t) * node(3));
+      Eigen::Vector3d dxt = 0.25 * (-(1 - s) * node(0) - (1 + s) * node(1) + (1 + s) * node(2) + (1 - s) * node(3));
+      Eigen::Vector3d x = Eigen::Vector3d::Zero();
+      for (int a = 0; a < 4; ++a) x += N(a) * node(a);
+      points.push_back({x, N});
+      weights.push_back(dxs.cross(dxt).norm());
+    }
+}
+
+}  // namespace
+
+void log(const std::string& message) {
+  static const bool quiet = std::getenv("OBM_FE_QUIET") != nullptr;
+  if (!quiet) std::cerr << "fe_solver: " << message << "\n";
+}
+
+ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path& scene_dir,
+                               bool check_only) {
+  scene::Table material_table = scene.requireSection("material");
+  material_ = Material::read(material_table);
+  const auto constants = material_.constants();
+  if (auto exact = scene.section("exact")) {
+    // [exact] is shared with the other programs: read what FE needs, no finish().
+    if (exact->has("u")) exact_u_.emplace(exact->texts("u", 3), constants, "exact.u");
+    if (exact->has("body_force"))
+      body_force_.emplace(exact->texts("body_force", 3), constants, "exact.body_force");
+  }
+  scene::Table fe = scene.requireSection("fe");
+  scene::Table mesh_table = fe.requireSubtable("mesh");
+  mesh_ = readMesh(mesh_table, scene_dir);
+  {
+    std::ostringstream out;
+    out << "mesh: " << mesh_.nodeCount() << " nodes, " << mesh_.elementCount() << " "
+        << elementName(mesh_.type) << " elements, " << mesh_.boundary_faces.size()
+        << " boundary faces, volume " << mesh_.totalVolume();
+    log(out.str());
+  }
+  if (fe.has("body_force"))  // [fe] overrides [exact]
+    body_force_.emplace(fe.texts("body_force", 3), constants, "fe.body_force");
+  locate_tolerance_ = fe.positiveNumber("locate_tolerance", 1e-6);
+
+  const size_t dofs = 3 * mesh_.nodeCount();
+  kind_.assign(dofs, 0);
+  data_values_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(dofs));
+  std::vector<double> full_data(dofs, 0.0);
+  for (scene::Table& t : fe.tables("dirichlet")) {
+    scene::Table where = t.requireSubtable("where");
+    Region region = readRegion(where, mesh_);
+    std::vector<int> comps = {0, 1, 2};
+    if (t.has("components")) {
+      comps.clear();
+      for (const std::string& c : t.texts("components")) comps.push_back(componentIndex(t, c));
+    }
+    const bool use_exact = t.flag("exact", false);
+    std::vector<Expression> values;
+    if (use_exact) {
+      if (!exact_u_) t.fail("exact", "the scene has no [exact] u");
+      if (t.has("value")) t.fail("value", "give either value or exact = true");
+    } else {
+      std::vector<std::string> texts = t.texts("value", comps.size());
+      for (size_t j = 0; j < texts.size(); ++j)
+        values.emplace_back(texts[j], constants, t.path() + ".value[" + std::to_string(j) + "]");
+    }
+    t.finish();
+    for (int a : region.nodes) {
+      const auto& p = mesh_.nodes[a];
+      std::array<double, 3> exact{};
+      if (use_exact) exact = (*exact_u_)(p[0], p[1], p[2]);
+      for (size_t j = 0; j < comps.size(); ++j) {
+        kind_[3 * a + comps[j]] = 1;
+        full_data[3 * a + comps[j]] = use_exact ? exact[comps[j]] : values[j](p[0], p[1], p[2]);
+      }
+    }
+    std::string comp_names;
+    for (int c : comps) comp_names += "xyz"[c];
+    log(t.path() + ": " + std::to_string(region.nodes.size()) + " nodes, components " + comp_names);
+  }
+  for (scene::Table& t : fe.tables("traction")) {
+    scene::Table where = t.requireSubtable("where");
+    Region region = readRegion(where, mesh_);
+    if (region.faces.empty()) where.fail("", "selects nodes but no boundary face for a traction");
+    tractions_.push_back({region.faces, VectorExpression(t.texts("value", 3), constants, t.path() + ".value")});
+    t.finish();
+    log(t.path() + ": " + std::to_string(region.faces.size()) + " faces, " +
+        std::to_string(region.nodes.size()) + " nodes");
+  }
+  if (tractions_.empty()) log("no traction assembled (free surfaces are traction-free)");
+  if (!body_force_) log("no body force");
+
+  if (auto control = fe.subtable("control")) {
+    scene::Table where = control->requireSubtable("where");
+    Region region = readRegion(where, mesh_);
+    if (control->has("value"))
+      control_value_.emplace(control->texts("value", 3), constants, control->path() + ".value");
+    control->finish();
+    size_t skipped = 0;
+    for (int a : region.nodes) {
+      if (kind_[3 * a] || kind_[3 * a + 1] || kind_[3 * a + 2]) {
+        ++skipped;  // Γ_c = Γ_l \ Γ_D (paper §3): Dirichlet data wins
+        continue;
+      }
+      control_nodes_.push_back(a);
+      for (int k = 0; k < 3; ++k) kind_[3 * a + k] = 2;
+    }
+    log("fe.control: " + std::to_string(control_nodes_.size()) + " control nodes (" +
+        std::to_string(controlCount()) + " controls); " + std::to_string(skipped) +
+        " nodes of Gamma_c also in Gamma_D keep their Dirichlet data and are not controls");
+  } else {
+    log("no control boundary Gamma_c");
+  }
+  fe.finish();
+
+  block_index_.assign(dofs, -1);
+  for (size_t d = 0; d < dofs; ++d) {
+    auto& list = kind_[d] == 0 ? free_dofs_ : kind_[d] == 1 ? data_dofs_ : control_dofs_;
+    block_index_[d] = static_cast<int>(list.size());
+    list.push_back(static_cast<int>(d));
+  }
+  data_values_.resize(static_cast<Eigen::Index>(data_dofs_.size()));
+  for (size_t j = 0; j < data_dofs_.size(); ++j) data_values_(j) = full_data[data_dofs_[j]];
+  log("dofs: " + std::to_string(free_dofs_.size()) + " free, " + std::to_string(data_dofs_.size()) +
+      " Dirichlet, " + std::to_string(control_dofs_.size()) + " control");
+  checkRigidModes();
+  (void)check_only;
+}
+
+ElasticProblem::~ElasticProblem() = default;
+
+void ElasticProblem::checkRigidModes() const {
+  // Each connected part of the mesh needs constraints that remove its six
+  // rigid motions, or K_FF is singular; name the motion instead of letting
+  // CHOLMOD fail (or, worse, succeed on round-off pivots).
+  const size_t n = mesh_.nodeCount();
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int a) {
+    while (parent[a] != a) a = parent[a] = parent[parent[a]];
+    return a;
+  };
+  const int per = nodesPerElement(mesh_.type);
+  for (size_t e = 0; e < mesh_.elementCount(); ++e)
+    for (int a = 1; a < per; ++a) parent[find(mesh_.element(e)[a])] = find(mesh_.element(e)[0]);
+  std::map<int, std::vector<int>> parts;
+  for (size_t a = 0; a < n; ++a) parts[find(static_cast<int>(a))].push_back(static_cast<int>(a));
+  for (const auto& [root, nodes] : parts) {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (int a : nodes) c += Eigen::Vector3d(mesh_.nodes[a][0], mesh_.nodes[a][1], mesh_.nodes[a][2]);
+    c /= static_cast<double>(nodes.size());
+    double length = 0;
+    for (int a : nodes)
+      length = std::max(length, (Eigen::Vector3d(mesh_.nodes[a][0], mesh_.nodes[a][1], mesh_.nodes[a][2]) - c).norm());
+    Eigen::Matrix<double, 6, 6> M = Eigen::Matrix<double, 6, 6>::Zero();
+    for (int a : nodes) {
+      Eigen::Vector3d r = (Eigen::Vector3d(mesh_.nodes[a][0], mesh_.nodes[a][1], mesh_.nodes[a][2]) - c) / length;
+      for (int k = 0; k < 3; ++k) {
+        if (kind_[3 * a + k] == 0) continue;
+        // Row of the rigid-motion basis for dof (a, k): translations e_k and
+        // rotations ω × r (scaled by the part size).
+        Eigen::Matrix<double, 6, 1> row = Eigen::Matrix<double, 6, 1>::Zero();
+        row(k) = 1;
+        Eigen::Vector3d e = Eigen::Vector3d::Unit(k);
+        for (int w = 0; w < 3; ++w) row(3 + w) = Eigen::Vector3d::Unit(w).cross(r).dot(e);
+        M += row * row.transpose();
+      }
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(M);
+    const double threshold = 1e-10 * std::max(1.0, eig.eigenvalues()(5));
+    if (eig.eigenvalues()(0) <= threshold) {
+      static const char* names[6] = {"translation x", "translation y", "translation z",
+                                     "rotation about x", "rotation about y", "rotation about z"};
+      std::string motions;
+      int free_count = 0;
+      for (int m = 0; m < 6 && eig.eigenvalues()(m) <= threshold; ++m, ++free_count) {
+        Eigen::Matrix<double, 6, 1> mode = eig.eigenvectors().col(m);
+        std::string motion;
+        for (int j = 0; j < 6; ++j)
+          if (std::abs(mode(j)) > 0.3) motion += (motion.empty() ? "" : " + ") + std::string(names[j]);
+        motions += (motions.empty() ? "" : "; ") + motion;
+      }
+      const auto& p = mesh_.nodes[nodes[0]];
+      std::ostringstream out;
+      out << "stiffness matrix K_FF is singular: the mesh part with " << nodes.size()
+          << " nodes (containing node at (" << p[0] << ", " << p[1] << ", " << p[2] << ")) has "
+          << free_count << " unconstrained rigid motion(s) (" << motions
+          << "); add Dirichlet data or controls that remove rigid motion";
+      throw NumericalError(out.str());
+    }
+  }
+}
+
+void ElasticProblem::assemble() {
+  auto start = std::chrono::steady_clock::now();
+  const Matrix6 D = elasticityMatrix(material_);
+  const int per = nodesPerElement(mesh_.type);
+  const int order = mesh_.type == ElementType::kTet4 ? 1 : 2;  // exact for P1; 2×2×2 for Q1
+  std::vector<Eigen::Triplet<double>> t_ff, t_fd, t_fc;
+  t_ff.reserve(mesh_.elementCount() * 9 * per * per / 2 + 16);
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(3 * static_cast<Eigen::Index>(mesh_.nodeCount()));
+  const QuadratureRule force_rule = volumeRule(mesh_.type, 2);
+  for (size_t e = 0; e < mesh_.elementCount(); ++e) {
+    Eigen::MatrixXd X = elementCoordinates(mesh_, e);
+    ElementMatrix Ke = elementStiffness(X, mesh_.type, D, order);
+    const int* nodes = mesh_.element(e);
+    for (int i = 0; i < 3 * per; ++i) {
+      int gi = 3 * nodes[i / 3] + i % 3;
+      if (kind_[gi] != 0) continue;
+      int fi = block_index_[gi];
+      for (int j = 0; j < 3 * per; ++j) {
+        int gj = 3 * nodes[j / 3] + j % 3;
+        int bj = block_index_[gj];
+        if (kind_[gj] == 0) {
+          if (bj >= fi) t_ff.emplace_back(bj, fi, Ke(i, j));  // lower triangle for CHOLMOD
+        } else if (kind_[gj] == 1) {
+          t_fd.emplace_back(fi, bj, Ke(i, j));
+        } else {
+          t_fc.emplace_back(fi, bj, Ke(i, j));
+        }
+      }
+    }
+    if (body_force_) {
+      // f_a = ∫ N_a b dV (weak form of eq. 7)
+      for (size_t q = 0; q < force_rule.points.size(); ++q) {
+        Eigen::VectorXd N = shapeValues(mesh_.type, force_rule.points[q]);
+        double dv = force_rule.weights[q] * (X * shapeGradients(mesh_.type, force_rule.points[q])).determinant();
+        Eigen::Vector3d x = X * N;
+        auto b = (*body_force_)(x(0), x(1), x(2));
+        for (int a = 0; a < per; ++a)
+          for (int k = 0; k < 3; ++k) f(3 * nodes[a] + k) += N(a) * b[k] * dv;
+      }
+    }
+  }
+  std::vector<std::pair<Eigen::Vector3d, Eigen::VectorXd>> points;
+  std::vector<double> weights;
+  for (const Traction& traction : tractions_)
+    for (int fi : traction.faces) {
+      const BoundaryFace& face = mesh_.boundary_faces[fi];
+      faceQuadrature(mesh_, face, points, weights);
+      for (size_t q = 0; q < points.size(); ++q) {
+        const Eigen::Vector3d& x = points[q].first;
+        auto t = traction.value(x(0), x(1), x(2));
+        for (size_t a = 0; a < face.nodes.size(); ++a)
+          for (int k = 0; k < 3; ++k) f(3 * face.nodes[a] + k) += points[q].second(a) * t[k] * weights[q];
+      }
+    }
+  const int nf = static_cast<int>(free_dofs_.size());
+  k_ff_.resize(nf, nf);
+  k_ff_.setFromTriplets(t_ff.begin(), t_ff.end());
+  k_fd_.resize(nf, static_cast<int>(data_dofs_.size()));
+  k_fd_.setFromTriplets(t_fd.begin(), t_fd.end());
+  k_fc_.resize(nf, static_cast<int>(control_dofs_.size()));
+  k_fc_.setFromTriplets(t_fc.begin(), t_fc.end());
+  f_free_.resize(nf);
+  for (int j = 0; j < nf; ++j) f_free_(j) = f(free_dofs_[j]);
+  if (data_dofs_.size()) f_free_ -= k_fd_ * data_values_;
+  std::ostringstream out;
+  out << "assembled K_FF (" << nf << " x " << nf << ", " << k_ff_.nonZeros()
+      << " stored lower entries) in " << secondsSince(start) << " s";
+  log(out.str());
+}
+
+void ElasticProblem::factorize() {
+  auto start = std::chrono::steady_clock::now();
+  factor_ = std::make_unique<Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower>>();
+  factor_->compute(k_ff_);
+  if (factor_->info() != Eigen::Success)
+    throw NumericalError("CHOLMOD could not factorize K_FF: the stiffness matrix is not positive "
+                         "definite (rigid motion not removed, or inverted elements)");
+  std::ostringstream out;
+  out << "CHOLMOD supernodal factorization in " << secondsSince(start) << " s";
+  log(out.str());
+}
+
+Eigen::VectorXd ElasticProblem::solve(const Eigen::VectorXd& controls) const {
+  if (!factor_) throw NumericalError("ElasticProblem::solve called before factorize()");
+  if (controls.size() != static_cast<Eigen::Index>(control_dofs_.size()))
+    throw ProtocolError("expected " + std::to_string(control_dofs_.size()) + " local controls, got " +
+                        std::to_string(controls.size()));
+  Eigen::VectorXd rhs = f_free_;
+  if (controls.size()) rhs -= k_fc_ * controls;
+  Eigen::VectorXd u_free = factor_->solve(rhs);
+  if (!u_free.allFinite()) throw NumericalError("FE solve produced non-finite displacements");
+  Eigen::VectorXd u(3 * static_cast<Eigen::Index>(mesh_.nodeCount()));
+  for (size_t j = 0; j < free_dofs_.size(); ++j) u(free_dofs_[j]) = u_free(j);
+  for (size_t j = 0; j < data_dofs_.size(); ++j) u(data_dofs_[j]) = data_values_(j);
+  for (size_t j = 0; j < control_dofs_.size(); ++j) u(control_dofs_[j]) = controls(j);
+  return u;
+}
+
+Eigen::VectorXd ElasticProblem::adjoint(const Eigen::VectorXd& w) const {
+  if (!factor_) throw NumericalError("ElasticProblem::adjoint called before factorize()");
+  Eigen::VectorXd w_free(static_cast<Eigen::Index>(free_dofs_.size()));
+  for (size_t j = 0; j < free_dofs_.size(); ++j) w_free(j) = w(free_dofs_[j]);
+  Eigen::VectorXd g(static_cast<Eigen::Index>(control_dofs_.size()));
+  for (size_t j = 0; j < control_dofs_.size(); ++j) g(j) = w(control_dofs_[j]);
+  // ∂u_F/∂ν = −K_FF⁻¹ K_FC, K_FF symmetric: one solve with the same factor.
+  if (g.size()) g -= k_fc_.transpose() * factor_->solve(w_free);
+  return g;
+}
+
+Eigen::VectorXd ElasticProblem::sceneControls() const {
+  Eigen::VectorXd nu = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(controlCount()));
+  const VectorExpression* source = control_value_ ? &*control_value_ : exact_u_ ? &*exact_u_ : nullptr;
+  if (!source) return nu;
+  for (size_t j = 0; j < control_nodes_.size(); ++j) {
+    const auto& p = mesh_.nodes[control_nodes_[j]];
+    auto v = (*source)(p[0], p[1], p[2]);
+    for (int k = 0; k < 3; ++k) nu(3 * j + k) = v[k];
+  }
+  return nu;
+}
+
+Eigen::VectorXd ElasticProblem::exactNodal() const {
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(3 * static_cast<Eigen::Index>(mesh_.nodeCount()));
+  if (!exact_u_) return u;
+  for (size_t a = 0; a < mesh_.nodeCount(); ++a) {
+    auto v = (*exact_u_)(mesh_.nodes[a][0], mesh_.nodes[a][1], mesh_.nodes[a][2]);
+    for (int k = 0; k < 3; ++k) u(3 * a + k) = v[k];
+  }
+  return u;
+}
+
+std::vector<int> ElasticProblem::nodeTags() const {
+  std::vector<int> tags(mesh_.nodeCount(), 0);
+  for (size_t a = 0; a < mesh_.nodeCount(); ++a)
+    for (int k = 0; k < 3; ++k) {
+      if (kind_[3 * a + k] == 1) tags[a] |= 1 << k;
+      if (kind_[3 * a + k] == 2) tags[a] |= 8;
+    }
+  return tags;
+}
+
+}  // namespace obm::fe
