@@ -230,13 +230,19 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
       std::string ext = path.extension().string();
       if (ext != ".geo" && ext != ".msh")
         table.fail("file", "expected a .geo or .msh file, found '" + path.string() + "'");
-      if (size > 0) {
-        gmsh::option::setNumber("Mesh.MeshSizeMax", size);
-      }
       gmsh::open(path.string());
       std::vector<int> types;
       gmsh::model::mesh::getElementTypes(types, 3);
-      if (types.empty()) gmsh::model::mesh::generate(3);
+      if (types.empty()) {
+        // After open(): a .geo sets its own sizes, the scene's size wins.
+        if (size > 0) {
+          gmsh::option::setNumber("Mesh.MeshSizeMax", size);
+          gmsh::option::setNumber("Mesh.MeshSizeMin", 0.25 * size);
+        }
+        gmsh::model::mesh::generate(3);
+      } else if (size > 0) {
+        table.fail("size", "'" + path.string() + "' already holds a mesh; size applies only to geometry (.geo) files");
+      }
     } else {
       source = where + ".box";
       gmsh::vectorpair volumes;
