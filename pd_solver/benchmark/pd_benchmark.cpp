@@ -1,1 +1,72 @@
-int main(){return 0;}
+// pd_benchmark: cost of the PD solver paths on growing lattices (not a test).
+// A block [0,n]³ (h = 1, δ = 3.015h) clamped on the slab x < 2δ, loaded by a
+// uniform body force; times to build families, assemble (direct) or set up the
+// preconditioner (matrix-free), factorize, solve, and peak memory (VmHWM).
+//
+// Usage: pd_benchmark                      run the default series, one process per case
+//        pd_benchmark N direct|matrix_free [max_seconds] run one case, print one row
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <string>
+
+#include "obm/pd/nonlocal_problem.hpp"
+
+namespace {
+
+double seconds(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+int runCase(int n, const std::string& solver) {
+  const std::string e = std::to_string(n);
+  const std::string text =
+      "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.3\n"
+      "[pd]\nspacing = 1.0\nhorizon = 3.015\nsolver = \"" + solver + "\"\nmemory_limit_gib = 20\n"
+      "body_force = [\"0\", \"0\", \"-1\"]\n[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [" + e + ", " + e +
+      ", " + e + "]\n[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < 2*delta\"\n"
+      "u = [\"0\", \"0\", \"0\"]\n";
+  auto scene = obm::scene::Scene::parse(text, "benchmark.toml");
+  obm::pd::NonlocalProblem problem(obm::pd::readDiscretization(scene, obm::pd::RunMode::kStandalone),
+                                   nullptr);
+  auto t = std::chrono::steady_clock::now();
+  problem.setup();
+  const double t_families = seconds(t);
+  t = std::chrono::steady_clock::now();
+  problem.assemble();
+  const double t_assemble = seconds(t);
+  t = std::chrono::steady_clock::now();
+  problem.factorize();
+  const double t_factorize = seconds(t);
+  t = std::chrono::steady_clock::now();
+  const Eigen::VectorXd u = problem.solve({});
+  const double t_solve = seconds(t);
+  const double peak = obm::pd::peakMemoryBytes();
+  const double points = double(problem.points().size());
+  const double bonds = double(problem.family().bondCount());
+  const size_t free_points = problem.points().count(obm::pd::Region::kFree);
+  std::printf("| %s | %d^3 | %.0f | %zu | %.0f | %.3f | %.3f | %.3f | %.3f | %zu | %.1f | %.0f | %.0f |\n",
+              solver.c_str(), n, points, 3 * free_points, bonds, t_families, t_assemble, t_factorize,
+              t_solve, problem.lastIterations(), peak / 1048576.0, peak / points, peak / bonds);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    if (argc >= 3) return runCase(std::atoi(argv[1]), argv[2]);
+    std::printf("| path | lattice | points | free dofs | directed bonds | families s | assemble s | "
+                "factorize s | solve s | CG its | peak MiB | peak B/point | peak B/bond |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    std::fflush(stdout);
+    const std::string self = argv[0];
+    for (int n : {10, 12, 14, 16, 18}) std::system((self + " " + std::to_string(n) + " direct").c_str());
+    for (int n : {10, 14, 18, 22, 26, 30}) std::system((self + " " + std::to_string(n) + " matrix_free").c_str());
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "pd_benchmark: " << e.what() << std::endl;
+    return 1;
+  }
+}

@@ -134,3 +134,42 @@ TEST(PdBondFilter, NoBondCrossesPrenotchAndBondsBesideItAreKept) {
   NonlocalProblem problem(std::move(notched), nullptr);
   EXPECT_NO_THROW(problem.run());
 }
+
+#include <filesystem>
+
+#include "obm/pd/output.hpp"
+
+// The volume constraints written by one run, loaded back as displacements or
+// as force densities, reproduce that run's solution (DESIGN §6).
+TEST(PdConstraints, RoundTripDisplacementAndForceModes) {
+  const std::string text =
+      "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.3\n"
+      "[pd]\nspacing = 1.0\nhorizon = 1.5\nbody_force = [\"1\", \"-2*x\", \"0.5*y\"]\n"
+      "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [12, 6, 6]\n"
+      "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < 3\"\nu = [\"0.01*y\", \"0\", \"-0.02*z\"]\n"
+      "[[pd.regions]]\nkind = \"control\"\nwhere = \"x > 9\"\n"
+      "[[pd.overlap]]\nwhere = \"x > 2\"\n";
+  NonlocalProblem original(pdtest::read(text, RunMode::kCoupled), nullptr);
+  original.run();
+  const auto nu = randomVector(original.controlCount(), 5, 1e-2);
+  const Eigen::VectorXd u = original.solve(nu);
+  const auto dir = std::filesystem::temp_directory_path() / "pd_constraints_test";
+  std::filesystem::create_directories(dir);
+  writeConstraints(dir / "pd_constraints.csv", original, u);
+  writeSolution(dir, "pd_solution", original, u);
+  EXPECT_TRUE(std::filesystem::exists(dir / "pd_solution.h5"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "pd_solution.xmf"));
+  const auto constraints = readConstraints(dir / "pd_constraints.csv");
+  ASSERT_EQ(constraints.x.size(), original.controlPoints().size());
+  for (ConstraintMode mode : {ConstraintMode::kDisplacement, ConstraintMode::kForce}) {
+    auto d = pdtest::read(text, RunMode::kStandalone);
+    const auto loaded = applyConstraints(d, constraints, mode, "pd_constraints.csv");
+    NonlocalProblem again(std::move(d), nullptr);
+    again.run();
+    const Eigen::VectorXd v = again.solve(loaded);
+    const double difference = (v - u).norm() / u.norm();
+    std::cout << (mode == ConstraintMode::kForce ? "force" : "displacement")
+              << " mode: relative difference to the original run " << difference << "\n";
+    EXPECT_LT(difference, 1e-10);
+  }
+}
