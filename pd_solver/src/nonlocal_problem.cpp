@@ -130,7 +130,10 @@ void NonlocalProblem::assemble() {
     const auto blocks = operator_->diagonalBlocks();
     preconditioner_.resize(nf);
     for (size_t k = 0; k < nf; ++k) preconditioner_[k] = blocks[free_points_[k]].inverse();
-    log("matrix-free operator: no matrix assembled, 3x3 block-Jacobi preconditioner");
+    std::ostringstream out;
+    out << "matrix-free operator: no matrix assembled, 3x3 block-Jacobi preconditioner, peak memory "
+        << peakMemoryBytes() / 1048576.0 << " MiB";
+    log(out.str());
   }
   assembled_ = true;
 }
