@@ -1,1 +1,119 @@
-int main() { return 0; }
+// fe_benchmark: cost of the FE side against mesh size, for P1 tetrahedra and
+// Q1 hexahedra on the unit cube (clamped at x = 0, traction at x = 1):
+// meshing, assembly, CHOLMOD factorization, one solve, and peak resident
+// memory (VmHWM, reset before each case through /proc/self/clear_refs).
+//   fe_benchmark [--max-seconds S] [--output docs/fe_benchmark.md]
+// Not part of the test suite; it prints a Markdown table of measured numbers.
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "obm/fe/problem.hpp"
+
+namespace {
+
+double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+long statusKb(const std::string& key) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind(key + ":", 0) == 0) return std::atol(line.c_str() + key.size() + 1);
+  return -1;
+}
+
+void resetPeak() { std::ofstream("/proc/self/clear_refs") << "5"; }
+
+std::string firstLine(const std::string& file, const std::string& key) {
+  std::ifstream in(file);
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind(key, 0) == 0) return line.substr(line.find(':') + 1);
+  return "unknown";
+}
+
+std::string scene(const std::string& element, double size) {
+  std::ostringstream s;
+  s << "[material]\nbulk_modulus = 140e3\npoisson_ratio = 0.3\n"
+    << "[fe.mesh]\nelement = \"" << element << "\"\nsize = " << size << "\n"
+    << "[[fe.mesh.box]]\nmin = [0.0, 0.0, 0.0]\nmax = [1.0, 1.0, 1.0]\n"
+    << "[[fe.dirichlet]]\nwhere = { x = 0.0 }\nvalue = [\"0\", \"0\", \"0\"]\n"
+    << "[[fe.traction]]\nwhere = { x = 1.0 }\nvalue = [\"0\", \"-1\", \"0\"]\n";
+  return s.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  double max_seconds = 60;  // stop a series once one case takes longer than this
+  std::string output;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--max-seconds") && i + 1 < argc) {
+      max_seconds = std::atof(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--output") && i + 1 < argc) {
+      output = argv[++i];
+    } else {
+      std::cerr << "usage: fe_benchmark [--max-seconds S] [--output FILE]\n";
+      return 2;
+    }
+  }
+  setenv("OBM_FE_QUIET", "1", 1);
+  std::ostringstream table;
+  table << "| element | nodes | elements | free dofs | mesh s | assembly s | factorization s | solve s | peak RSS MiB |\n"
+        << "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  struct Series {
+    const char* element;
+    std::vector<double> sizes;
+  };
+  std::vector<Series> series = {
+      {"tet", {0.2, 0.1, 0.07, 0.05, 0.04, 0.032, 0.026}},
+      {"hex", {1.0 / 8, 1.0 / 16, 1.0 / 24, 1.0 / 32, 1.0 / 40, 1.0 / 48, 1.0 / 56}},
+  };
+  for (const Series& s : series) {
+    for (double size : s.sizes) {
+      resetPeak();
+      double t0 = now();
+      obm::scene::Scene sc = obm::scene::Scene::parse(scene(s.element, size), "benchmark.toml");
+      obm::fe::ElasticProblem problem(sc, ".");
+      double t1 = now();
+      problem.assemble();
+      double t2 = now();
+      problem.factorize();
+      double t3 = now();
+      Eigen::VectorXd u = problem.solve(problem.sceneControls());
+      double t4 = now();
+      long peak = statusKb("VmHWM");
+      std::ostringstream row;
+      row.precision(3);
+      row << "| " << (s.element == std::string("tet") ? "P1 tet" : "Q1 hex") << " | "
+          << problem.mesh().nodeCount() << " | " << problem.mesh().elementCount() << " | "
+          << problem.freeDofCount() << " | " << std::fixed
+          << (t1 - t0) << " | " << (t2 - t1) << " | " << (t3 - t2) << " | " << (t4 - t3) << " | "
+          << peak / 1024 << " |\n";
+      std::cout << row.str() << std::flush;
+      table << row.str();
+      if (t4 - t0 > max_seconds) break;
+    }
+  }
+  if (!output.empty()) {
+    std::ofstream out(output);
+    out << "# FE solver benchmark\n\n"
+        << "Measured by `fe_benchmark --output docs/fe_benchmark.md` (Release build). Unit cube,\n"
+        << "clamped at x = 0, traction at x = 1; gmsh meshing (tetrahedra: unstructured with the\n"
+        << "target size; hexahedra: structured), Eigen triplet assembly of K_FF (lower triangle),\n"
+        << "CHOLMOD supernodal Cholesky, one forward/back solve. Peak RSS is VmHWM, reset before\n"
+        << "each case, so it is the peak of that case (including the gmsh model).\n\n"
+        << "Machine: " << firstLine("/proc/cpuinfo", "model name") << ", "
+        << std::thread::hardware_concurrency() << " cores visible, MemTotal"
+        << firstLine("/proc/meminfo", "MemTotal") << "; shared with other jobs while measured.\n\n"
+        << table.str();
+  }
+  return 0;
+}

@@ -41,6 +41,7 @@ class ElasticProblem {
   const Mesh& mesh() const { return mesh_; }
   const Material& material() const { return material_; }
   size_t controlCount() const { return 3 * control_nodes_.size(); }
+  size_t freeDofCount() const { return free_dofs_.size(); }
   const std::vector<int>& controlNodes() const { return control_nodes_; }
   // Controls given by the scene for a standalone run: [fe.control].value, else
   // [exact].u, else zero.
