@@ -7,6 +7,8 @@
 
 #include "obm/errors.hpp"
 #include "obm/expression.hpp"
+#include "obm/pd/mesh_points.hpp"
+#include <filesystem>
 
 namespace obm::pd {
 namespace {
@@ -151,7 +153,12 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   constants["delta"] = s.horizon;
 
   auto box_tables = pd.tables("boxes");
-  if (box_tables.empty()) pd.fail("boxes", "at least one [[pd.boxes]] with min and max is required");
+  const std::string mesh_file = pd.text("mesh", "");
+  if (box_tables.empty() == mesh_file.empty())
+    pd.fail(mesh_file.empty() ? "boxes" : "mesh",
+            "give either [[pd.boxes]] (a lattice) or mesh = \"file.msh\" (element centroids)");
+  if (!mesh_file.empty() && s.quadrature == QuadratureKind::kPartial)
+    pd.fail("quadrature", "partial volumes need a regular lattice ([[pd.boxes]]), not a mesh");
   for (auto& t : box_tables) {
     s.boxes.push_back(readBox(t));
     t.finish();
@@ -180,15 +187,27 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
     t.finish();
   }
 
-  // Memory: refuse before allocating (upper bound N from the box volumes).
-  Box bound = s.boxes.front();
-  double volume_sum = 0;
-  for (const Box& b : s.boxes) {
-    bound.min = bound.min.cwiseMin(b.min);
-    bound.max = bound.max.cwiseMax(b.max);
-    volume_sum += (b.max - b.min).prod();
+  // Memory: refuse before allocating (upper bound N from the box volumes, or
+  // the element count of the mesh).
+  MeshCells cells;
+  Box bound;
+  double n_estimate = 0;
+  if (!mesh_file.empty()) {
+    std::filesystem::path path = mesh_file;
+    if (path.is_relative()) path = std::filesystem::path(scene.fileName()).parent_path() / path;
+    cells = readMeshCells(path.string(), scene.fileName() + ":" + std::to_string(pd.lineOf("mesh")) +
+                                             ": pd.mesh");
+    n_estimate = double(cells.volume.size());
+  } else {
+    bound = s.boxes.front();
+    double volume_sum = 0;
+    for (const Box& b : s.boxes) {
+      bound.min = bound.min.cwiseMin(b.min);
+      bound.max = bound.max.cwiseMax(b.max);
+      volume_sum += (b.max - b.min).prod();
+    }
+    n_estimate = volume_sum / std::pow(s.spacing, 3);
   }
-  const double n_estimate = volume_sum / std::pow(s.spacing, 3);
   const double bytes = estimateMemoryBytes(n_estimate, s, size_t(n_estimate));
   if (bytes > s.memory_limit_gib * 1073741824.0 || n_estimate > 2e9) {
     std::ostringstream msg;
@@ -243,23 +262,36 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   // Points at cell centres of the lattice anchored at the bounding box corner.
   PointCloud& p = result.points;
   const double h = s.spacing;
-  std::array<long long, 3> n{};
-  for (int k = 0; k < 3; ++k)
-    n[k] = std::max(1LL, (long long)std::llround((bound.max[k] - bound.min[k]) / h));
-  for (long long iz = 0; iz < n[2]; ++iz)
-    for (long long iy = 0; iy < n[1]; ++iy)
-      for (long long ix = 0; ix < n[0]; ++ix) {
-        const Vec3 x = bound.min + h * Vec3(ix + 0.5, iy + 0.5, iz + 0.5);
-        bool inside = false;
-        for (const Box& b : s.boxes) inside = inside || b.contains(x);
-        for (const Box& b : s.box_holes) inside = inside && !b.contains(x);
-        for (const Cylinder& c : s.cylinder_holes) inside = inside && !c.contains(x);
-        if (!inside) continue;
-        p.x.push_back(x);
+  auto outsideHoles = [&](const Vec3& x) {
+    for (const Box& b : s.box_holes)
+      if (b.contains(x)) return false;
+    for (const Cylinder& c : s.cylinder_holes)
+      if (c.contains(x)) return false;
+    return true;
+  };
+  if (!mesh_file.empty()) {
+    for (size_t e = 0; e < cells.volume.size(); ++e)
+      if (outsideHoles(cells.centroid[e])) {
+        p.x.push_back(cells.centroid[e]);
+        p.volume.push_back(cells.volume[e]);
       }
+  } else {
+    std::array<long long, 3> n{};
+    for (int k = 0; k < 3; ++k)
+      n[k] = std::max(1LL, (long long)std::llround((bound.max[k] - bound.min[k]) / h));
+    for (long long iz = 0; iz < n[2]; ++iz)
+      for (long long iy = 0; iy < n[1]; ++iy)
+        for (long long ix = 0; ix < n[0]; ++ix) {
+          const Vec3 x = bound.min + h * Vec3(ix + 0.5, iy + 0.5, iz + 0.5);
+          bool inside = false;
+          for (const Box& b : s.boxes) inside = inside || b.contains(x);
+          if (inside && outsideHoles(x)) p.x.push_back(x);
+        }
+    p.volume.assign(p.x.size(), h * h * h);
+  }
   const size_t count = p.x.size();
-  if (count == 0) pd.fail("boxes", "the boxes minus the holes contain no lattice point");
-  p.volume.assign(count, h * h * h);
+  if (count == 0)
+    pd.fail(mesh_file.empty() ? "boxes" : "mesh", "the body minus the holes contains no point");
   p.region.assign(count, Region::kFree);
   p.in_overlap.assign(count, 0);
   p.prescribed.assign(count, Vec3::Zero());
