@@ -33,6 +33,7 @@ void writeControls(const ElasticProblem& problem, const Eigen::VectorXd& control
 FeParticipant::FeParticipant(scene::Scene& scene, const sdk::RunContext& context)
     : problem_(std::make_unique<ElasticProblem>(scene, sceneDir(context.scene_file), context.check_only)),
       run_dir_(context.run_dir) {
+  resolved_scene_ = scene.resolvedText();
   if (context.check_only) return;
   problem_->assemble();
   problem_->factorize();
@@ -115,6 +116,7 @@ void FeParticipant::finalize(const std::vector<double>& optimal_controls) {
   Eigen::VectorXd u = problem_->solve(nu);
   writeSolution(*problem_, u, run_dir_);
   writeControls(*problem_, nu, run_dir_ / "fe_controls.csv");
+  std::ofstream(run_dir_ / "fe_resolved_scene.toml") << resolved_scene_;
   for (auto& [name, value] : errorDiagnostics(u)) {
     std::ostringstream out;
     out << name << " = " << value;
@@ -131,7 +133,6 @@ void runStandalone(const std::filesystem::path& scene_file, const std::filesyste
   context.run_dir = run_dir;
   FeParticipant participant(scene, context);
   std::filesystem::create_directories(run_dir);
-  scene.writeResolved(run_dir / "fe_resolved_scene.toml");
   Eigen::VectorXd nu = participant.problem().sceneControls();
   participant.finalize(std::vector<double>(nu.data(), nu.data() + nu.size()));
 }

@@ -4,11 +4,13 @@
 #include <hdf5.h>
 
 #include <cmath>
+#include <fstream>
 #include <random>
 
 #include "fe_test_util.hpp"
 #include "obm/fe/locator.hpp"
 #include "obm/fe/output.hpp"
+#include "obm/errors.hpp"
 #include "obm/fe/participant.hpp"
 
 using namespace obm::fe;
@@ -191,4 +193,55 @@ value = ["0", "-1", "0"]
   for (size_t i = 0; i < disp.size(); ++i) ASSERT_EQ(disp[i], u(i));
   EXPECT_LT(u.minCoeff(), 0);  // the tip bends down
   EXPECT_TRUE(std::filesystem::exists(dir / "fe_solution.xdmf"));
+}
+
+TEST(FeMesh, MshFileWithPhysicalGroups) {
+  // Two hexahedra [0,2]×[0,1]×[0,1] in MSH 2.2 with a physical surface
+  // "left" (x = 0) and a physical volume "body".
+  auto dir = tempDir("msh");
+  std::ofstream msh(dir / "two_hex.msh");
+  msh << "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$PhysicalNames\n2\n2 1 \"left\"\n3 2 \"body\"\n$EndPhysicalNames\n"
+      << "$Nodes\n12\n";
+  int tag = 1;
+  for (int k = 0; k < 2; ++k)
+    for (int j = 0; j < 2; ++j)
+      for (int i = 0; i < 3; ++i) msh << tag++ << " " << i << " " << j << " " << k << "\n";
+  // node(i,j,k) = 1 + i + 3 j + 6 k
+  auto n = [](int i, int j, int k) { return 1 + i + 3 * j + 6 * k; };
+  msh << "$EndNodes\n$Elements\n3\n"
+      << "1 3 2 1 1 " << n(0, 0, 0) << " " << n(0, 1, 0) << " " << n(0, 1, 1) << " " << n(0, 0, 1) << "\n";
+  for (int e = 0; e < 2; ++e)
+    msh << 2 + e << " 5 2 2 1 " << n(e, 0, 0) << " " << n(e + 1, 0, 0) << " " << n(e + 1, 1, 0) << " "
+        << n(e, 1, 0) << " " << n(e, 0, 1) << " " << n(e + 1, 0, 1) << " " << n(e + 1, 1, 1) << " "
+        << n(e, 1, 1) << "\n";
+  msh << "$EndElements\n";
+  msh.close();
+  auto scene = sceneFrom(std::string(kMaterial) + R"(
+[fe.mesh]
+file = "two_hex.msh"
+[[fe.dirichlet]]
+where = { group = "left" }
+value = ["0", "0", "0"]
+[[fe.traction]]
+where = { x = 2.0 }
+value = ["100", "0", "0"]
+)");
+  ElasticProblem problem(scene, dir);
+  EXPECT_EQ(problem.mesh().type, ElementType::kHex8);
+  EXPECT_EQ(problem.mesh().nodeCount(), 12u);
+  EXPECT_EQ(problem.mesh().elementCount(), 2u);
+  EXPECT_EQ(problem.mesh().groups.at("left").size(), 4u);
+  EXPECT_NEAR(problem.mesh().totalVolume(), 2.0, 1e-14);
+  problem.assemble();
+  problem.factorize();
+  Eigen::VectorXd u = problem.solve(problem.sceneControls());
+  EXPECT_GT(u(3 * (n(2, 1, 1) - 1)), 0);  // pulled in +x
+  // A size for a file that already holds a mesh is a mistake worth naming.
+  auto sized = sceneFrom(std::string(kMaterial) + "[fe.mesh]\nfile = \"two_hex.msh\"\nsize = 0.5\n");
+  try {
+    ElasticProblem p(sized, dir, true);
+    FAIL() << "size accepted for a .msh";
+  } catch (const obm::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("fe.mesh.size"), std::string::npos) << e.what();
+  }
 }
