@@ -3,6 +3,7 @@
 #include <gmsh.h>
 
 #include <array>
+#include <filesystem>
 #include <map>
 
 #include "obm/errors.hpp"
@@ -42,6 +43,7 @@ const std::vector<std::array<int, 4>>& tetsOf(int type) {
 
 MeshCells readMeshCells(const std::string& file, const std::string& where) {
   MeshCells cells;
+  if (!std::filesystem::is_regular_file(file)) throw ConfigError(where + ": mesh file not found: " + file);
   try {
     gmsh::initialize(0, nullptr, false);
     gmsh::option::setNumber("General.Terminal", 0);

@@ -90,6 +90,40 @@ void NonlocalProblem::setup() {
     throw NumericalError(
         "K_FF would be singular: no dirichlet or control point removes the rigid-body modes "
         "(add [[pd.regions]] kind = \"dirichlet\" or \"control\" of width 2δ)");
+  // Free points not reached through bonds from any constrained point form a
+  // floating piece with rigid-body modes: K_FF would be singular.
+  {
+    std::vector<char> reached(p.size(), 0);
+    std::vector<size_t> stack;
+    for (size_t i = 0; i < p.size(); ++i)
+      if (p.region[i] != Region::kFree) {
+        reached[i] = 1;
+        stack.push_back(i);
+      }
+    while (!stack.empty()) {
+      const size_t i = stack.back();
+      stack.pop_back();
+      for (int64_t b = family_.begin(i); b < family_.end(i); ++b) {
+        const size_t j = size_t(family_.neighbours[b]);
+        if (!reached[j]) {
+          reached[j] = 1;
+          stack.push_back(j);
+        }
+      }
+    }
+    size_t floating = 0;
+    Vec3 first = Vec3::Zero();
+    for (size_t i = 0; i < p.size(); ++i)
+      if (!reached[i] && floating++ == 0) first = p.x[i];
+    if (floating > 0) {
+      std::ostringstream msg;
+      msg << "K_FF would be singular: " << floating
+          << " free point(s) are not connected through bonds to any dirichlet or control point "
+          << "(rigid-body modes of a floating piece), first at (" << first[0] << ", " << first[1]
+          << ", " << first[2] << "); constrain that piece or check pd.bond_filters and pd.holes";
+      throw NumericalError(msg.str());
+    }
+  }
   operator_ = std::make_unique<LpsOperator>(p, family_, s.material);
   f_free_.resize(Eigen::Index(3 * free_points_.size()));
   for (size_t k = 0; k < free_points_.size(); ++k) {

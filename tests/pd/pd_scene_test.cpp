@@ -100,3 +100,46 @@ TEST(PdScene, PointsThatCannotCarryLoadAreReported) {
     EXPECT_NE(m.find("48 point(s) have bonds that cannot carry load"), std::string::npos) << m;
   }
 }
+
+// Two blocks further apart than δ, only one constrained: the other floats, and
+// the rigid-body modes are reported before any factorization.
+TEST(PdScene, FloatingPieceIsReportedBeforeFactorization) {
+  for (const char* solver : {"direct", "matrix_free"}) {
+    const std::string text = kMaterial + "[pd]\nspacing = 1.0\nhorizon = 1.5\nsolver = \"" + solver +
+                             "\"\n[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [4, 4, 4]\n"
+                             "[[pd.boxes]]\nmin = [6, 0, 0]\nmax = [10, 4, 4]\n"
+                             "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < 2\"\nu = [\"0\", \"0\", \"0\"]\n";
+    try {
+      NonlocalProblem problem(pdtest::read(text, RunMode::kStandalone), nullptr);
+      problem.run();
+      FAIL() << "no error";
+    } catch (const obm::NumericalError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("64 free point(s) are not connected"), std::string::npos) << m;
+      EXPECT_NE(m.find("rigid-body modes"), std::string::npos) << m;
+    }
+  }
+}
+
+TEST(PdScene, NoConstraintAtAllIsReported) {
+  const std::string text = kMaterial + "[pd]\nspacing = 1.0\nhorizon = 1.5\n"
+                           "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [4, 4, 4]\n";
+  try {
+    NonlocalProblem problem(pdtest::read(text, RunMode::kStandalone), nullptr);
+    problem.run();
+    FAIL() << "no error";
+  } catch (const obm::NumericalError& e) {
+    EXPECT_NE(std::string(e.what()).find("rigid-body modes"), std::string::npos) << e.what();
+  }
+}
+
+// Cylindrical and box holes remove the points inside them.
+TEST(PdScene, HolesRemovePoints) {
+  const std::string text = kMaterial + "[pd]\nspacing = 1.0\nhorizon = 1.5\n"
+                           "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [10, 10, 2]\n"
+                           "[[pd.holes]]\nshape = \"cylinder\"\nbase = [5, 5, 0]\naxis = [0, 0, 2]\nradius = 2.0\n"
+                           "[[pd.holes]]\nshape = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 2]\n";
+  auto d = pdtest::read(text, RunMode::kStandalone);
+  // Cell centres (i+0.5, j+0.5) within radius 2 of (5,5): 12 per layer; box hole: 1 per layer.
+  EXPECT_EQ(d.points.size(), 2u * (100 - 12 - 1));
+}
