@@ -29,8 +29,8 @@ double objective(NonlocalProblem& problem, const std::vector<double>& nu, const 
   return j;
 }
 
-void checkAdjoint(const std::string& solver, double nu_poisson) {
-  NonlocalProblem problem(pdtest::read(pdtest::coupledScene(solver, nu_poisson), RunMode::kCoupled), nullptr);
+void checkAdjointOn(const std::string& text, const std::string& solver, double nu_poisson) {
+  NonlocalProblem problem(pdtest::read(text, RunMode::kCoupled), nullptr);
   problem.run();
   const size_t nc = problem.controlCount();
   const size_t no = 3 * problem.overlapPoints().size();
@@ -61,9 +61,27 @@ void checkAdjoint(const std::string& solver, double nu_poisson) {
 
 }  // namespace
 
+void checkAdjoint(const std::string& solver, double nu_poisson) {
+  checkAdjointOn(pdtest::coupledScene(solver, nu_poisson), solver, nu_poisson);
+}
+
 TEST(PdAdjoint, MatchesCentralDifferencesDirect) { checkAdjoint("direct", 0.3); }
 TEST(PdAdjoint, MatchesCentralDifferencesDirectNu02) { checkAdjoint("direct", 0.2); }
 TEST(PdAdjoint, MatchesCentralDifferencesMatrixFree) { checkAdjoint("matrix_free", 0.3); }
+
+// Overlap points in η_D (fixed data), ω and η_c at once.
+TEST(PdAdjoint, MatchesCentralDifferencesWithDataPointsInOverlap) {
+  for (const char* solver : {"direct", "matrix_free"}) {
+    const std::string text =
+        "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.3\n"
+        "[pd]\nspacing = 1.0\nhorizon = 1.5\nsolver = \"" + std::string(solver) + "\"\n"
+        "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [12, 6, 6]\n"
+        "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < 3\"\nu = [\"0.01*y\", \"0\", \"0\"]\n"
+        "[[pd.regions]]\nkind = \"control\"\nwhere = \"x > 9\"\n"
+        "[[pd.overlap]]\nwhere = \"x > 1\"\n";
+    checkAdjointOn(text, solver, 0.3);
+  }
+}
 
 TEST(PdSolver, DirectAndMatrixFreeAgree) {
   for (double nu_poisson : {0.3, 0.2}) {
@@ -171,5 +189,28 @@ TEST(PdConstraints, RoundTripDisplacementAndForceModes) {
     std::cout << (mode == ConstraintMode::kForce ? "force" : "displacement")
               << " mode: relative difference to the original run " << difference << "\n";
     EXPECT_LT(difference, 1e-10);
+  }
+}
+
+#include <Eigen/SparseCholesky>
+
+// CHOLMOD's supernodal factor against Eigen's simplicial LDLᵀ of the same K_FF.
+TEST(PdSolver, CholmodAgreesWithSimplicialFactorization) {
+  for (double nu_poisson : {0.3, 0.2}) {
+    NonlocalProblem problem(pdtest::read(pdtest::coupledScene("direct", nu_poisson), RunMode::kCoupled), nullptr);
+    problem.run();
+    const auto& k = problem.stiffnessFF();
+    const auto b_values = randomVector(size_t(k.rows()), 9);
+    const Eigen::VectorXd b = Eigen::Map<const Eigen::VectorXd>(b_values.data(), k.rows());
+    const Eigen::VectorXd x = problem.solveFreeSystem(b);
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(k);
+    ASSERT_EQ(ldlt.info(), Eigen::Success);
+    const Eigen::VectorXd y = ldlt.solve(b);
+    const double difference = (x - y).norm() / y.norm();
+    const double residual = (k * x - b).norm() / b.norm();
+    std::cout << "nu=" << nu_poisson << ": CHOLMOD vs simplicial " << difference << ", residual "
+              << residual << "\n";
+    EXPECT_LT(difference, 1e-10);
+    EXPECT_LT(residual, 1e-12);
   }
 }

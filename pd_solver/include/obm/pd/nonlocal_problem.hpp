@@ -48,6 +48,10 @@ class NonlocalProblem {
   // ν taken from [exact] u at the control points (standalone without a file).
   std::vector<double> exactControls() const;
 
+  // K_FF x = rhs with the factor (or CG); K_FF itself (direct path only).
+  Eigen::VectorXd solveFreeSystem(const Eigen::VectorXd& rhs) { return solveFree(rhs); }
+  const Eigen::SparseMatrix<double>& stiffnessFF() const { return k_ff_; }
+
   const Discretization& discretization() const { return discretization_; }
   const PointCloud& points() const { return discretization_.points; }
   const Family& family() const { return family_; }
