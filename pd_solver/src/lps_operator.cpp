@@ -1,6 +1,7 @@
 #include "obm/pd/lps_operator.hpp"
 
 #include <Eigen/SparseCore>
+#include <algorithm>
 
 namespace obm::pd {
 
@@ -18,6 +19,7 @@ LpsOperator::LpsOperator(const PointCloud& points, const Family& family, const M
   theta_coefficient_.resize(family.bondCount());
   theta_self_.assign(n, Vec3::Zero());
   theta_weight_.resize(n);
+  reverse_.resize(family.bondCount());
   for (size_t i = 0; i < n; ++i) {
     theta_weight_[i] = dilatation_modulus_ * points.volume[i] / 3.0;
     for (int64_t b = family.begin(i); b < family.end(i); ++b) {
@@ -30,6 +32,9 @@ LpsOperator::LpsOperator(const PointCloud& points, const Family& family, const M
           15 * G * points.volume[i] * family.weight[b] * (inverse_m_[i] + inverse_m_[j]);
       theta_coefficient_[b] = 3.0 * inverse_m_[i] * family.weight[b] * xi;
       theta_self_[i] -= theta_coefficient_[b];
+      auto first = family.neighbours.begin() + family.begin(j);
+      auto last = family.neighbours.begin() + family.end(j);
+      reverse_[b] = int64_t(std::lower_bound(first, last, int32_t(i)) - family.neighbours.begin());
     }
   }
 }
@@ -102,62 +107,56 @@ Eigen::VectorXd LpsOperator::forceDensityByBondLoop(const Eigen::VectorXd& u) co
   return L;
 }
 
-Eigen::SparseMatrix<double> LpsOperator::assemble(const std::vector<char>& row_mask) const {
+LpsOperator::RowMatrix LpsOperator::assemble(const std::vector<char>& row_mask) const {
   const size_t n = family_.size();
   const Eigen::Index dofs = Eigen::Index(3 * n);
-  using Triplet = Eigen::Triplet<double>;
-  std::vector<Triplet> triplets;
-  // Bond part: block k n⊗n at (i,i), −k n⊗n at (i,j).
-  for (size_t i = 0; i < n; ++i) {
-    if (!row_mask[i]) continue;
-    for (int64_t b = family_.begin(i); b < family_.end(i); ++b) {
-      const size_t j = size_t(family_.neighbours[b]);
-      const Eigen::Matrix3d block = bond_stiffness_[b] * bond_unit_[b] * bond_unit_[b].transpose();
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) {
-          triplets.emplace_back(3 * i + r, 3 * i + c, block(r, c));
-          triplets.emplace_back(3 * i + r, 3 * j + c, -block(r, c));
-        }
+  // Block row a of K = bond part + Σ_k w_k d_ka d_kbᵀ over the rows k of D
+  // that touch a (k = a or k ∈ F_a, by symmetry of the families), b ∈ {k} ∪ F_k.
+  // Accumulated in a scatter array and written row by row in order.
+  RowMatrix k(dofs, dofs);
+  std::vector<long long> slot(n, -1);
+  std::vector<int32_t> columns;
+  std::vector<Eigen::Matrix3d> blocks;
+  std::vector<size_t> order;
+  auto block = [&](size_t b) -> Eigen::Matrix3d& {
+    if (slot[b] < 0) {
+      slot[b] = (long long)columns.size();
+      columns.push_back(int32_t(b));
+      blocks.push_back(Eigen::Matrix3d::Zero());
     }
-  }
-  Eigen::SparseMatrix<double> bond(dofs, dofs);
-  bond.setFromTriplets(triplets.begin(), triplets.end());
-  triplets.clear();
-  triplets.shrink_to_fit();
-
-  // Dilatation part: only rows k of D whose support touches a masked point
-  // contribute to masked rows of Dᵀ W_θ D.
-  std::vector<Triplet> d_all, d_masked;
-  Eigen::Index rows = 0;
-  std::vector<double> weights;
-  for (size_t k = 0; k < n; ++k) {
-    bool touches = row_mask[k] != 0;
-    for (int64_t b = family_.begin(k); b < family_.end(k) && !touches; ++b)
-      touches = row_mask[family_.neighbours[b]] != 0;
-    if (!touches) continue;
-    auto add = [&](size_t point, const Vec3& coefficient) {
-      for (int c = 0; c < 3; ++c) {
-        d_all.emplace_back(rows, 3 * point + c, coefficient[c]);
-        if (row_mask[point]) d_masked.emplace_back(rows, 3 * point + c, coefficient[c]);
+    return blocks[size_t(slot[b])];
+  };
+  for (size_t a = 0; a < n; ++a) {
+    if (row_mask[a]) {
+      for (int64_t e = family_.begin(a); e < family_.end(a); ++e) {
+        const Eigen::Matrix3d kb = bond_stiffness_[e] * bond_unit_[e] * bond_unit_[e].transpose();
+        block(a) += kb;
+        block(size_t(family_.neighbours[e])) -= kb;
       }
-    };
-    add(k, theta_self_[k]);
-    for (int64_t b = family_.begin(k); b < family_.end(k); ++b)
-      add(size_t(family_.neighbours[b]), theta_coefficient_[b]);
-    weights.push_back(theta_weight_[k]);
-    ++rows;
+      auto addRow = [&](size_t row, const Vec3& d_ka) {
+        const Vec3 wd = theta_weight_[row] * d_ka;
+        block(row) += wd * theta_self_[row].transpose();
+        for (int64_t e = family_.begin(row); e < family_.end(row); ++e)
+          block(size_t(family_.neighbours[e])) += wd * theta_coefficient_[e].transpose();
+      };
+      addRow(a, theta_self_[a]);
+      for (int64_t e = family_.begin(a); e < family_.end(a); ++e)
+        addRow(size_t(family_.neighbours[e]), theta_coefficient_[reverse_[e]]);
+    }
+    order.resize(columns.size());
+    for (size_t q = 0; q < order.size(); ++q) order[q] = q;
+    std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return columns[x] < columns[y]; });
+    for (int r = 0; r < 3; ++r) {
+      k.startVec(Eigen::Index(3 * a + r));
+      for (size_t q : order)
+        for (int c = 0; c < 3; ++c)
+          k.insertBack(Eigen::Index(3 * a + r), Eigen::Index(3 * columns[q] + c)) = blocks[q](r, c);
+    }
+    for (int32_t b : columns) slot[size_t(b)] = -1;
+    columns.clear();
+    blocks.clear();
   }
-  Eigen::SparseMatrix<double> d(rows, dofs), dm(rows, dofs);
-  d.setFromTriplets(d_all.begin(), d_all.end());
-  dm.setFromTriplets(d_masked.begin(), d_masked.end());
-  d_all = {};
-  d_masked = {};
-  const Eigen::Map<const Eigen::VectorXd> w(weights.data(), Eigen::Index(weights.size()));
-  Eigen::SparseMatrix<double> dmt = dm.transpose();
-  Eigen::SparseMatrix<double> wd = w.asDiagonal() * d;
-  Eigen::SparseMatrix<double> k = dmt * wd;
-  k += bond;
-  k.makeCompressed();
+  k.finalize();
   return k;
 }
 

@@ -144,12 +144,12 @@ void NonlocalProblem::assemble() {
     using Triplet = Eigen::Triplet<double>;
     std::vector<Triplet> triplets;
     triplets.reserve(size_t(k_rows_.nonZeros()));
-    for (Eigen::Index col = 0; col < k_rows_.outerSize(); ++col) {
-      const long long cf = free_index_[size_t(col / 3)];
-      if (cf < 0) continue;
-      for (Eigen::SparseMatrix<double>::InnerIterator it(k_rows_, col); it; ++it) {
-        const long long rf = free_index_[size_t(it.row() / 3)];
-        triplets.emplace_back(3 * rf + it.row() % 3, 3 * cf + col % 3, it.value());
+    for (Eigen::Index row = 0; row < k_rows_.outerSize(); ++row) {
+      const long long rf = free_index_[size_t(row / 3)];
+      if (rf < 0) continue;
+      for (LpsOperator::RowMatrix::InnerIterator it(k_rows_, row); it; ++it) {
+        const long long cf = free_index_[size_t(it.col() / 3)];
+        if (cf >= 0) triplets.emplace_back(3 * rf + row % 3, 3 * cf + it.col() % 3, it.value());
       }
     }
     k_ff_.resize(Eigen::Index(3 * nf), Eigen::Index(3 * nf));

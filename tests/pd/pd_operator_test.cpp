@@ -62,7 +62,7 @@ TEST(LpsOperator, AssembledMatchesBondLoopAndIsSymmetric) {
     Family family = buildFamilies(d.points, d.settings);
     LpsOperator op(d.points, family, d.settings.material);
     std::vector<char> all(d.points.size(), 1);
-    const Eigen::SparseMatrix<double> k = op.assemble(all);
+    const Eigen::SparseMatrix<double> k = op.assemble(all);  // column-major copy
     std::mt19937 rng(7);
     std::uniform_real_distribution<double> uniform(-1, 1);
     Eigen::VectorXd u(3 * d.points.size());

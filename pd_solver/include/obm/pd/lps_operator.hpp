@@ -12,6 +12,8 @@ namespace obm::pd {
 
 class LpsOperator {
  public:
+  using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+
   LpsOperator(const PointCloud& points, const Family& family, const Material& material);
 
   // y = K u, both 3N interleaved; the product form, no matrix stored.
@@ -23,7 +25,7 @@ class LpsOperator {
   Eigen::VectorXd forceDensityByBondLoop(const Eigen::VectorXd& u) const;
   // Rows of K for the points with row_mask[i] != 0, all columns (3N × 3N,
   // other rows empty). The dilatation part couples points up to 2δ apart.
-  Eigen::SparseMatrix<double> assemble(const std::vector<char>& row_mask) const;
+  RowMatrix assemble(const std::vector<char>& row_mask) const;
   // 3×3 diagonal blocks K_ii, for block-Jacobi preconditioning.
   std::vector<Eigen::Matrix3d> diagonalBlocks() const;
 
@@ -38,6 +40,7 @@ class LpsOperator {
   std::vector<Vec3> theta_self_;         // ∂θ_i/∂u_i = −Σ_j of the above
   std::vector<double> theta_weight_;     // W_θ = (3K − 5G) V_i / 3
   std::vector<double> inverse_m_;
+  std::vector<int64_t> reverse_;  // bond j→i for each bond i→j
 };
 
 }  // namespace obm::pd

@@ -75,7 +75,7 @@ class NonlocalProblem {
   std::unique_ptr<LpsOperator> operator_;
   std::vector<size_t> free_points_, control_points_, dirichlet_points_, overlap_points_;
   std::vector<long long> free_index_;  // point → index in F, −1 if not free
-  Eigen::SparseMatrix<double> k_rows_;  // rows of F, all columns (direct)
+  LpsOperator::RowMatrix k_rows_;  // rows of F, all columns (direct)
   Eigen::SparseMatrix<double> k_ff_;
   std::unique_ptr<Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>> cholesky_;
   std::vector<Eigen::Matrix3d> preconditioner_;  // inverse diagonal blocks of K_FF
