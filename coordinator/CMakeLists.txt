@@ -1,1 +1,6 @@
-# coordinator: to be written
+add_library(coordinator_core STATIC src/settings.cpp src/coupling.cpp)
+target_include_directories(coordinator_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(coordinator_core PUBLIC obm_protocol NLopt::nlopt)
+
+add_executable(coordinator main.cpp)
+target_link_libraries(coordinator PRIVATE coordinator_core)

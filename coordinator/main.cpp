@@ -1,0 +1,165 @@
+// coordinator: the optimizer of the optimization-based PD–FE coupling
+// (paper §3–4, DESIGN §2). It owns no geometry and no matrix: it sends
+// controls to the two participants, gets their overlap displacements, forms
+// J = ½ (d_n − d_l)ᵀ W (d_n − d_l), sends adjoint seeds, gets gradients, and
+// lets NLopt L-BFGS drive the controls to the optimum.
+//
+//   coordinator check SCENE                 validate [scene] [coordinator] [bus] [launcher]
+//   coordinator plan SCENE                  what the launcher must start (shell lines)
+//   coordinator run SCENE --run-dir DIR --run-id ID [--lcm-url URL] [--resume CHECKPOINT]
+//
+// Normally started by scripts/obm, which gives it a private bus.
+#include <cstring>
+#include <iomanip>
+#include <iostream>
+
+#include "coupling.hpp"
+#include "obm/coordinator_link.hpp"
+#include "obm/errors.hpp"
+#include "settings.hpp"
+
+using namespace obm;
+using namespace obm::coordinator;
+
+namespace {
+
+struct Options {
+  std::string command;
+  std::filesystem::path scene;
+  std::filesystem::path run_dir = ".";
+  std::string run_id = "run";
+  std::string lcm_url;
+  std::filesystem::path resume;
+};
+
+Options parseCommandLine(int argc, char** argv) {
+  const std::string usage =
+      "usage: coordinator check|plan SCENE\n"
+      "       coordinator run SCENE --run-dir DIR --run-id ID [--lcm-url URL] [--resume FILE]";
+  if (argc < 3) throw ConfigError("missing command or scene file\n" + usage);
+  Options o;
+  o.command = argv[1];
+  o.scene = argv[2];
+  if (o.command != "check" && o.command != "plan" && o.command != "run")
+    throw ConfigError("unknown command '" + o.command + "'\n" + usage);
+  for (int i = 3; i < argc; i += 2) {
+    std::string flag = argv[i];
+    if (i + 1 >= argc) throw ConfigError(flag + " needs a value\n" + usage);
+    std::string value = argv[i + 1];
+    if (flag == "--run-dir") o.run_dir = value;
+    else if (flag == "--run-id") o.run_id = value;
+    else if (flag == "--lcm-url") o.lcm_url = value;
+    else if (flag == "--resume") o.resume = value;
+    else throw ConfigError("unknown option '" + flag + "'\n" + usage);
+  }
+  return o;
+}
+
+GradientSource chooseGradient(const Settings& s, const protocol::PeerInfo& n, const protocol::PeerInfo& l) {
+  if (s.gradient == "none") return GradientSource::kNone;
+  if (s.gradient == "finite_difference") return GradientSource::kFiniteDifference;
+  const bool both = n.has_adjoint && l.has_adjoint;
+  if (s.gradient == "adjoint" && !both)
+    throw ConfigError("coordinator.gradient = 'adjoint', but the " +
+                      std::string(n.has_adjoint ? "local" : "nonlocal") + " participant announced no adjoint");
+  if (both) return GradientSource::kAdjoint;
+  std::cout << "coordinator: a participant has no adjoint; using "
+            << (s.without_adjoint == "derivative_free" ? "a derivative-free algorithm"
+                                                       : "finite differences for its part of the gradient")
+            << " (coordinator.without_adjoint)" << std::endl;
+  return s.without_adjoint == "derivative_free" ? GradientSource::kNone : GradientSource::kFiniteDifference;
+}
+
+int run(const Options& o, Settings& settings, scene::Scene& scene) {
+  if (settings.mode != Mode::kCoupled)
+    throw ConfigError("scene mode is '" + std::string(modeName(settings.mode)) +
+                      "': a single model runs without the coordinator");
+  std::filesystem::create_directories(o.run_dir);
+  scene.writeResolved(o.run_dir / "resolved_coordinator.toml");
+  settings.transport.run_id = o.run_id;
+  settings.transport.lcm_url = o.lcm_url;
+  protocol::CoordinatorLink link(settings.transport);
+  try {
+    const std::vector<sdk::Role> roles = {sdk::Role::kNonlocal, sdk::Role::kLocal};
+    auto peers = link.awaitParticipants(roles);
+    const auto& nonlocal = peers.at(sdk::Role::kNonlocal);
+    const auto& local = peers.at(sdk::Role::kLocal);
+    link.setup(roles, nonlocal.cloud);
+    std::cout << "coordinator: overlap cloud of " << nonlocal.cloud.size()
+              << " points handed to the local participant" << std::endl;
+
+    CouplingProblem problem(link, nonlocal, local, chooseGradient(settings, nonlocal, local));
+    Optimizer optimizer(problem, settings, o.run_dir);
+    std::vector<double> initial(problem.controlCount(), 0.0);
+    if (!o.resume.empty()) {
+      initial = readCheckpoint(o.resume, problem.controlCount());
+      std::cout << "coordinator: resuming from " << o.resume << std::endl;
+    }
+    if (settings.check_gradient) optimizer.checkGradient(initial);
+    OptimizationResult result = optimizer.run(initial);
+    auto stats = link.stats();
+    std::cout << "coordinator: " << result.stop_reason << " after " << result.evaluations
+              << " evaluations, J/J0 = " << std::scientific << std::setprecision(3)
+              << (result.J0 > 0 ? result.J / result.J0 : 0.0) << ", J = " << result.J << ", "
+              << std::fixed << std::setprecision(2) << result.wall_time << " s; "
+              << stats.requests << " requests, " << stats.retries << " retries, "
+              << stats.rejected << " rejected messages, " << stats.dropped
+              << " dropped by fault injection" << std::endl;
+    {
+      std::ofstream out(o.run_dir / "controls.txt");
+      out << "# optimal controls: " << problem.nonlocalControlCount() << " nonlocal, then "
+          << problem.controlCount() - problem.nonlocalControlCount() << " local\n"
+          << result.controls.size() << "\n" << std::setprecision(17);
+      for (double c : result.controls) out << c << "\n";
+    }
+    link.finalize(problem.split(result.controls));
+    link.announceDone();
+    std::cout << "coordinator: finished; retries " << link.stats().retries << std::endl;
+    return 0;
+  } catch (const std::exception& e) {
+    link.abort(e.what());
+    throw;
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    Options o = parseCommandLine(argc, argv);
+    scene::Scene scene = scene::Scene::load(o.scene);
+    Settings settings = Settings::read(scene);
+    if (o.command == "check") {
+      std::cout << "coordinator: " << o.scene.string() << ": scene is valid ("
+                << modeName(settings.mode) << ")" << std::endl;
+      return 0;
+    }
+    if (o.command == "plan") {
+      // Shell assignments for scripts/obm; values are single-quoted.
+      auto quoted = [](const std::string& s) {
+        std::string q = "'";
+        for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+        return q + "'";
+      };
+      auto array = [&](const std::vector<std::string>& items) {
+        std::string a = "(";
+        for (const auto& item : items) a += quoted(item) + " ";
+        return a + ")";
+      };
+      std::cout << "scene_name=" << quoted(settings.scene_name) << "\n"
+                << "mode=" << modeName(settings.mode) << "\n"
+                << "nonlocal_program=" << quoted(settings.nonlocal_program) << "\n"
+                << "local_program=" << quoted(settings.local_program) << "\n"
+                << "nonlocal_args=" << array(settings.nonlocal_args) << "\n"
+                << "local_args=" << array(settings.local_args) << "\n"
+                << "heartbeat_timeout=" << settings.transport.heartbeat_timeout << "\n"
+                << "retry_interval=" << settings.transport.retry_interval << "\n"
+                << "drop_probability=" << settings.transport.drop_probability << "\n";
+      return 0;
+    }
+    return run(o, settings, scene);
+  } catch (const std::exception& e) {
+    std::cerr << "coordinator: error: " << e.what() << std::endl;
+    return exitCodeFor(e);
+  }
+}

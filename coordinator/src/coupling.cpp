@@ -1,0 +1,343 @@
+#include "coupling.hpp"
+
+#include <nlopt.hpp>
+
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <numeric>
+#include <random>
+#include <sstream>
+
+#include "obm/errors.hpp"
+
+namespace obm::coordinator {
+namespace {
+
+using sdk::Role;
+
+double norm(const std::vector<double>& v) {
+  return std::sqrt(std::inner_product(v.begin(), v.end(), v.begin(), 0.0));
+}
+
+double rms(const std::vector<double>& v) {
+  return v.empty() ? 0.0 : norm(v) / std::sqrt(static_cast<double>(v.size()));
+}
+
+// Thrown inside the NLopt callback to stop on our own (relative) criteria.
+struct Converged {};
+
+}  // namespace
+
+CouplingProblem::CouplingProblem(protocol::CoordinatorLink& link, const protocol::PeerInfo& nonlocal,
+                                 const protocol::PeerInfo& local, GradientSource gradient_source)
+    : link_(link),
+      weights_(nonlocal.cloud.weights),
+      n_nonlocal_(nonlocal.control_count),
+      n_local_(local.control_count),
+      nonlocal_adjoint_(nonlocal.has_adjoint),
+      local_adjoint_(local.has_adjoint),
+      gradient_source_(gradient_source) {}
+
+protocol::PerRole CouplingProblem::split(const std::vector<double>& controls) const {
+  return {{Role::kNonlocal, {controls.begin(), controls.begin() + static_cast<long>(n_nonlocal_)}},
+          {Role::kLocal, {controls.begin() + static_cast<long>(n_nonlocal_), controls.end()}}};
+}
+
+Evaluation CouplingProblem::evaluate(const std::vector<double>& controls, bool with_gradient) {
+  auto results = link_.forward(split(controls));
+  const auto& d_n = results[Role::kNonlocal].overlap_values;
+  const auto& d_l = results[Role::kLocal].overlap_values;
+  Evaluation e;
+  e.displacement_scale = std::max(rms(d_n), rms(d_l));
+  std::vector<double> r(d_n.size());  // r = W (d_n − d_l)
+  for (size_t k = 0; k < d_n.size(); ++k) {
+    double diff = d_n[k] - d_l[k];
+    r[k] = weights_[k / 3] * diff;
+    e.J += 0.5 * diff * r[k];
+  }
+  for (const auto& [role, result] : results)
+    for (const auto& [name, value] : result.diagnostics)
+      e.diagnostics.emplace_back(protocol::CoordinatorLink::roleName(role) + "." + name, value);
+  if (!with_gradient) return e;
+
+  auto parts = split(controls);
+  std::vector<double> g_n, g_l;
+  if (gradient_source_ == GradientSource::kAdjoint) {
+    auto g = link_.adjoint({{Role::kNonlocal, r}, {Role::kLocal, r}});
+    g_n = std::move(g[Role::kNonlocal]);
+    g_l = std::move(g[Role::kLocal]);
+  } else {
+    // Whichever side has an adjoint still uses it; the other is differenced.
+    protocol::PerRole seeds;
+    if (nonlocal_adjoint_) seeds[Role::kNonlocal] = r;
+    if (local_adjoint_) seeds[Role::kLocal] = r;
+    auto g = seeds.empty() ? protocol::PerRole{} : link_.adjoint(seeds);
+    g_n = nonlocal_adjoint_ ? g[Role::kNonlocal]
+                            : finiteDifferenceGradient(Role::kNonlocal, parts[Role::kNonlocal], r);
+    if (local_adjoint_) {
+      g_l = g[Role::kLocal];
+    } else {
+      // d J / d ν_l = −(∂d_l/∂ν_l)ᵀ r: difference d_l and flip the sign below.
+      g_l = finiteDifferenceGradient(Role::kLocal, parts[Role::kLocal], r);
+    }
+  }
+  e.gradient = g_n;
+  for (double v : g_l) e.gradient.push_back(-v);
+  return e;
+}
+
+// (∂d/∂ν)ᵀ r by central differences of one side's forward map, column by
+// column. The maps are affine, so central differences are exact up to round-off.
+std::vector<double> CouplingProblem::finiteDifferenceGradient(Role role,
+                                                              const std::vector<double>& controls,
+                                                              const std::vector<double>& r) {
+  double scale = 0;
+  for (double c : controls) scale = std::max(scale, std::abs(c));
+  const double step = 1e-3 * (scale > 0 ? scale : 1.0);
+  std::vector<double> result(controls.size());
+  for (size_t k = 0; k < controls.size(); ++k) {
+    std::vector<double> plus = controls, minus = controls;
+    plus[k] += step;
+    minus[k] -= step;
+    auto up = link_.forward({{role, plus}})[role].overlap_values;
+    auto down = link_.forward({{role, minus}})[role].overlap_values;
+    double dot = 0;
+    for (size_t i = 0; i < r.size(); ++i) dot += r[i] * (up[i] - down[i]) / (2 * step);
+    result[k] = dot;
+  }
+  return result;
+}
+
+Optimizer::Optimizer(CouplingProblem& problem, const Settings& settings, std::filesystem::path run_dir)
+    : problem_(problem), settings_(settings), run_dir_(std::move(run_dir)) {}
+
+void Optimizer::writeHistoryRow(const Evaluation& e, double grad_norm) {
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  if (!history_.is_open()) {
+    history_.open(run_dir_ / "history.csv");
+    if (!history_) throw ConfigError((run_dir_ / "history.csv").string() + ": cannot write");
+    history_ << "evaluation,wall_time_s,J,J_over_J0,grad_norm_over_initial";
+    for (const auto& [name, value] : e.diagnostics) {
+      diagnostic_names_.push_back(name);
+      history_ << "," << name;
+    }
+    history_ << "\n";
+  }
+  history_ << std::setprecision(12) << evaluations_ << "," << wall << "," << e.J << ","
+           << e.J / J0_ << "," << (g0_ > 0 ? grad_norm / g0_ : 0.0);
+  for (const auto& name : diagnostic_names_) {
+    double value = std::nan("");
+    for (const auto& [n, v] : e.diagnostics)
+      if (n == name) value = v;
+    history_ << "," << value;
+  }
+  history_ << "\n";
+  history_.flush();
+
+  std::ostringstream line;
+  line << "iter " << std::setw(4) << evaluations_ << "  t=" << std::fixed << std::setprecision(2)
+       << wall << "s" << std::scientific << std::setprecision(3) << "  J/J0=" << e.J / J0_;
+  if (g0_ > 0) line << "  |g|/|g0|=" << grad_norm / g0_;
+  for (const auto& [name, value] : e.diagnostics)
+    if (name.find("error") != std::string::npos && name.find("relative") == std::string::npos)
+      line << "  " << name << "=" << value;
+  std::cout << line.str() << std::endl;
+}
+
+void Optimizer::writeCheckpoint(const std::vector<double>& controls) const {
+  if (!settings_.write_checkpoint) return;
+  // Written aside and renamed, so a crash never leaves half a checkpoint.
+  auto tmp = run_dir_ / "checkpoint.txt.tmp";
+  {
+    std::ofstream out(tmp);
+    out << "# controls after evaluation " << evaluations_ << " (best so far), physical units\n"
+        << controls.size() << "\n"
+        << std::setprecision(17);
+    for (double c : controls) out << c << "\n";
+  }
+  std::filesystem::rename(tmp, run_dir_ / "checkpoint.txt");
+}
+
+std::vector<double> readCheckpoint(const std::filesystem::path& file, size_t expected) {
+  std::ifstream in(file);
+  if (!in) throw ConfigError(file.string() + ": cannot open checkpoint");
+  std::string line;
+  while (in.peek() == '#') std::getline(in, line);
+  size_t count = 0;
+  if (!(in >> count) || count != expected)
+    throw ConfigError(file.string() + ": checkpoint holds " + std::to_string(count) +
+                      " controls, this run has " + std::to_string(expected));
+  std::vector<double> controls(count);
+  for (double& c : controls)
+    if (!(in >> c) || !std::isfinite(c)) throw ConfigError(file.string() + ": truncated or non-finite checkpoint");
+  return controls;
+}
+
+double Optimizer::objective(const std::vector<double>& x, std::vector<double>& grad) {
+  // NLopt turns any exception from here into a generic "nlopt failure": keep
+  // the real cause and stop NLopt with forced_stop instead (see run()).
+  try {
+    return evaluateScaled(x, grad);
+  } catch (const Converged&) {
+    converged_ = true;
+  } catch (...) {
+    pending_error_ = std::current_exception();
+  }
+  throw nlopt::forced_stop();
+}
+
+double Optimizer::evaluateScaled(const std::vector<double>& x, std::vector<double>& grad) {
+  std::vector<double> controls(x.size());
+  for (size_t k = 0; k < x.size(); ++k) controls[k] = scale_U_ * x[k];
+  const bool want_gradient = !grad.empty();
+  Evaluation e = problem_.evaluate(controls, want_gradient);
+  ++evaluations_;
+  double grad_norm = 0;
+  if (want_gradient) {
+    for (size_t k = 0; k < x.size(); ++k) grad[k] = scale_U_ * e.gradient[k] / J0_;
+    grad_norm = norm(grad);  // of the scaled problem, before the NLopt factor
+  }
+  writeHistoryRow(e, grad_norm);
+  if (e.J < best_J_) {
+    best_J_ = e.J;
+    best_controls_ = controls;
+    writeCheckpoint(best_controls_);
+  }
+  if (e.J / J0_ <= settings_.objective_tolerance) {
+    stop_reason_ = "J/J0 below objective_tolerance";
+    throw Converged{};
+  }
+  if (want_gradient && g0_ > 0 && grad_norm / g0_ <= settings_.gradient_tolerance) {
+    stop_reason_ = "|g|/|g0| below gradient_tolerance";
+    throw Converged{};
+  }
+  for (double& g : grad) g *= nlopt_scale_;
+  return nlopt_scale_ * e.J / J0_;
+}
+
+OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
+  started_ = std::chrono::steady_clock::now();
+  const size_t n = problem_.controlCount();
+  if (initial_controls.size() != n) throw ConfigError("initial controls have the wrong size");
+
+  // Scales from the data: J0 and the displacement magnitude in the overlap.
+  Evaluation first = problem_.evaluate(initial_controls, problem_.gradientSource() != GradientSource::kNone);
+  evaluations_ = 0;
+  J0_ = first.J > 0 ? first.J : 1.0;
+  auto values = problem_.split(initial_controls);
+  scale_U_ = std::max({first.displacement_scale, rms(values[sdk::Role::kNonlocal]),
+                       rms(values[sdk::Role::kLocal])});
+  if (!(scale_U_ > 0)) scale_U_ = 1.0;
+  best_J_ = first.J;
+  best_controls_ = initial_controls;
+  OptimizationResult result;
+  result.J0 = first.J;
+  if (first.J == 0) {
+    writeHistoryRow(first, 0);
+    result.controls = initial_controls;
+    result.stop_reason = "J = 0 at the start: nothing to optimize";
+    return result;
+  }
+  if (!first.gradient.empty()) {
+    std::vector<double> scaled(n);
+    for (size_t k = 0; k < n; ++k) scaled[k] = scale_U_ * first.gradient[k] / J0_;
+    g0_ = norm(scaled);
+  }
+  writeHistoryRow(first, g0_);
+  // NLopt's L-BFGS (Luksan) stops on a fixed absolute test, max |g_k| <= 1e-6.
+  // Scaling f so that this test means max |g_k| / max |g0_k| <= gradient_tolerance
+  // puts the stop where the scene wants it.
+  if (!first.gradient.empty()) {
+    double g0_max = 0;
+    for (double g : first.gradient) g0_max = std::max(g0_max, std::abs(scale_U_ * g / J0_));
+    if (g0_max > 0) nlopt_scale_ = 1e-6 / (settings_.gradient_tolerance * g0_max);
+  }
+
+  const bool derivative_free = problem_.gradientSource() == GradientSource::kNone;
+  nlopt::opt opt(derivative_free ? nlopt::LN_BOBYQA : nlopt::LD_LBFGS, static_cast<unsigned>(n));
+  opt.set_min_objective(
+      [](const std::vector<double>& x, std::vector<double>& grad, void* self) {
+        return static_cast<Optimizer*>(self)->objective(x, grad);
+      },
+      this);
+  opt.set_xtol_rel(settings_.step_tolerance);
+  if (!derivative_free) opt.set_vector_storage(static_cast<unsigned>(settings_.lbfgs_memory));
+  else opt.set_initial_step(1.0);
+  std::cout << "coordinator: optimizing " << n << " controls with "
+            << (derivative_free ? "NLopt LN_BOBYQA (derivative-free)" : "NLopt LD_LBFGS")
+            << (problem_.gradientSource() == GradientSource::kFiniteDifference
+                    ? ", gradient by central finite differences"
+                    : problem_.gradientSource() == GradientSource::kAdjoint ? ", gradient by adjoints" : "")
+            << "; scales U=" << scale_U_ << ", J0=" << J0_ << std::endl;
+
+  // NLopt's L-BFGS ends on internal tests of its own that know nothing of
+  // our relative tolerances; restart it from its best point until ours hold,
+  // the budget is spent, or a restart makes no progress.
+  bool converged = false;
+  for (int restart = 0; restart < 20 && !converged && evaluations_ < settings_.max_evaluations; ++restart) {
+    std::vector<double> x(n);
+    for (size_t k = 0; k < n; ++k) x[k] = best_controls_[k] / scale_U_;
+    const double J_before = best_J_;
+    opt.set_maxeval(static_cast<int>(settings_.max_evaluations - evaluations_));
+    double f = 0;
+    try {
+      nlopt::result status = opt.optimize(x, f);
+      switch (status) {
+        case nlopt::XTOL_REACHED: stop_reason_ = "step below step_tolerance"; break;
+        case nlopt::FTOL_REACHED: stop_reason_ = "objective change below tolerance"; break;
+        case nlopt::MAXEVAL_REACHED: stop_reason_ = "max_evaluations reached"; break;
+        default: stop_reason_ = "NLopt ended with status " + std::to_string(static_cast<int>(status)); break;
+      }
+    } catch (const nlopt::forced_stop&) {
+      if (pending_error_) std::rethrow_exception(pending_error_);
+      converged = converged_;  // stop_reason_ was set by the callback
+    } catch (const nlopt::roundoff_limited&) {
+      stop_reason_ = "NLopt stopped at round-off";
+    } catch (const std::runtime_error&) {
+      // NLOPT_FAILURE: the line search found no decrease, i.e. J is flat to round-off.
+      stop_reason_ = "line search found no decrease (round-off)";
+    }
+    if (!converged && !(best_J_ < J_before)) break;  // no progress: round-off reached
+    if (!converged && restart + 1 < 20) std::cout << "coordinator: restarting L-BFGS (" << stop_reason_ << ")" << std::endl;
+    if (derivative_free) break;
+  }
+  result.controls = best_controls_;
+  result.J = best_J_;
+  result.evaluations = evaluations_;
+  result.stop_reason = stop_reason_;
+  result.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  return result;
+}
+
+double Optimizer::checkGradient(const std::vector<double>& controls) {
+  Evaluation base = problem_.evaluate(controls, true);
+  std::mt19937_64 random(12345);
+  std::normal_distribution<double> normal;
+  double scale = 0;
+  for (double c : controls) scale = std::max(scale, std::abs(c));
+  double worst = 0;
+  for (int trial = 0; trial < 3; ++trial) {
+    std::vector<double> v(controls.size());
+    for (double& c : v) c = normal(random);
+    double vn = norm(v);
+    for (double& c : v) c /= vn;
+    double directional = std::inner_product(base.gradient.begin(), base.gradient.end(), v.begin(), 0.0);
+    // J is quadratic: a central difference is exact up to round-off for any step.
+    double step = 1e-2 * (scale > 0 ? scale : 1.0);
+    std::vector<double> plus = controls, minus = controls;
+    for (size_t k = 0; k < v.size(); ++k) plus[k] += step * v[k], minus[k] -= step * v[k];
+    double fd = (problem_.evaluate(plus, false).J - problem_.evaluate(minus, false).J) / (2 * step);
+    double error = std::abs(fd - directional) / std::max(std::abs(fd), norm(base.gradient) * 1e-12);
+    worst = std::max(worst, error);
+    std::cout << "coordinator: gradient check " << trial << ": adjoint " << std::setprecision(12)
+              << directional << ", central difference " << fd << ", relative error "
+              << std::setprecision(3) << error << std::endl;
+  }
+  if (worst > 1e-6)
+    throw NumericalError("the assembled gradient disagrees with central finite differences (relative error " +
+                         std::to_string(worst) + ")");
+  return worst;
+}
+
+}  // namespace obm::coordinator

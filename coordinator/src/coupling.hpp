@@ -1,0 +1,95 @@
+#pragma once
+// The optimization problem of DESIGN §2 (paper eq. 9, 12) seen from the
+// coordinator: J(ν) = ½ (d_n − d_l)ᵀ W (d_n − d_l) with d_n, d_l answered by
+// the two black-box participants, and its gradient [adjoint_n(r); −adjoint_l(r)]
+// with r = W (d_n − d_l).
+//
+// NLopt works on scaled controls x = ν / U and a scaled objective J / J0,
+// where U is a displacement scale taken from the data and J0 = J at the
+// start, so that the same scene in mm–MPa and in m–Pa takes the same steps.
+#include <chrono>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "obm/coordinator_link.hpp"
+#include "settings.hpp"
+
+namespace obm::coordinator {
+
+struct Evaluation {
+  double J = 0;
+  std::vector<double> gradient;  // dJ/dν, physical units; empty when not asked
+  sdk::Diagnostics diagnostics;  // "nonlocal.error_l2", ...
+  double displacement_scale = 0;  // rms of the overlap values of both sides
+};
+
+class CouplingProblem {
+ public:
+  CouplingProblem(protocol::CoordinatorLink& link, const protocol::PeerInfo& nonlocal,
+                  const protocol::PeerInfo& local, GradientSource gradient_source);
+
+  size_t controlCount() const { return n_nonlocal_ + n_local_; }
+  size_t nonlocalControlCount() const { return n_nonlocal_; }
+  GradientSource gradientSource() const { return gradient_source_; }
+
+  // One evaluation: both forwards in flight at once, then (if asked) both adjoints.
+  Evaluation evaluate(const std::vector<double>& controls, bool with_gradient);
+  protocol::PerRole split(const std::vector<double>& controls) const;
+
+ private:
+  std::vector<double> finiteDifferenceGradient(sdk::Role role, const std::vector<double>& controls,
+                                               const std::vector<double>& residual_weighted);
+
+  protocol::CoordinatorLink& link_;
+  std::vector<double> weights_;  // Ṽ_i, one per overlap point
+  size_t n_nonlocal_, n_local_;
+  bool nonlocal_adjoint_, local_adjoint_;
+  GradientSource gradient_source_;
+};
+
+struct OptimizationResult {
+  std::vector<double> controls;  // physical units
+  double J0 = 0, J = 0;
+  long evaluations = 0;
+  std::string stop_reason;
+  double wall_time = 0;
+};
+
+// Runs NLopt over the scaled controls and writes history.csv (one row per
+// evaluation of J) and checkpoint.txt (the controls after every evaluation).
+class Optimizer {
+ public:
+  Optimizer(CouplingProblem& problem, const Settings& settings, std::filesystem::path run_dir);
+  OptimizationResult run(std::vector<double> initial_controls);
+  // Central finite differences of J against the assembled gradient along a few
+  // random directions; throws NumericalError when they disagree beyond 1e-6.
+  double checkGradient(const std::vector<double>& controls);
+
+ private:
+  double objective(const std::vector<double>& x, std::vector<double>& grad);
+  double evaluateScaled(const std::vector<double>& x, std::vector<double>& grad);
+  void writeHistoryRow(const Evaluation& e, double grad_norm);
+  void writeCheckpoint(const std::vector<double>& controls) const;
+
+  CouplingProblem& problem_;
+  const Settings& settings_;
+  std::filesystem::path run_dir_;
+  std::ofstream history_;
+  std::vector<std::string> diagnostic_names_;
+  std::chrono::steady_clock::time_point started_;
+  double scale_U_ = 1, J0_ = 1, g0_ = 0;
+  double nlopt_scale_ = 1;  // factor on f and g as NLopt sees them (see run())
+  long evaluations_ = 0;
+  double best_J_ = 0;
+  std::vector<double> best_controls_;
+  std::string stop_reason_;
+  bool converged_ = false;
+  std::exception_ptr pending_error_;
+};
+
+std::vector<double> readCheckpoint(const std::filesystem::path& file, size_t expected);
+
+}  // namespace obm::coordinator

@@ -1,0 +1,71 @@
+#include "settings.hpp"
+
+#include "obm/errors.hpp"
+
+namespace obm::coordinator {
+
+const char* modeName(Mode mode) {
+  switch (mode) {
+    case Mode::kCoupled: return "coupled";
+    case Mode::kNonlocalOnly: return "nonlocal";
+    case Mode::kLocalOnly: return "local";
+  }
+  return "?";
+}
+
+Settings Settings::read(scene::Scene& scene) {
+  scene.checkTopLevel();
+  Settings s;
+  scene::Table head = scene.requireSection("scene");
+  s.scene_name = head.text("name");
+  head.text("description", "");
+  std::string mode = head.choice("mode", {"coupled", "nonlocal", "local"}, "coupled");
+  s.mode = mode == "coupled" ? Mode::kCoupled : mode == "nonlocal" ? Mode::kNonlocalOnly : Mode::kLocalOnly;
+  head.text("units", "");
+  head.finish();
+
+  if (s.mode != Mode::kLocalOnly && !scene.hasSection("pd") && !scene.hasSection("participant"))
+    throw ConfigError(scene.fileName() + ": mode '" + mode + "' needs a [pd] section");
+  if (s.mode != Mode::kNonlocalOnly && !scene.hasSection("fe") && !scene.hasSection("participant"))
+    throw ConfigError(scene.fileName() + ": mode '" + mode + "' needs an [fe] section");
+
+  if (auto c = scene.section("coordinator")) {
+    s.gradient = c->choice("gradient", {"auto", "adjoint", "finite_difference", "none"}, s.gradient);
+    s.without_adjoint =
+        c->choice("without_adjoint", {"finite_difference", "derivative_free"}, s.without_adjoint);
+    s.gradient_tolerance = c->positiveNumber("gradient_tolerance", s.gradient_tolerance);
+    s.objective_tolerance = c->positiveNumber("objective_tolerance", s.objective_tolerance);
+    s.step_tolerance = c->positiveNumber("step_tolerance", s.step_tolerance);
+    s.max_evaluations = c->positiveInteger("max_evaluations", s.max_evaluations);
+    s.lbfgs_memory = c->positiveInteger("lbfgs_memory", s.lbfgs_memory);
+    s.check_gradient = c->flag("check_gradient", s.check_gradient);
+    s.write_checkpoint = c->flag("write_checkpoint", s.write_checkpoint);
+    c->finish();
+  } else if (s.mode == Mode::kCoupled) {
+    scene.requireSection("coordinator");
+  }
+
+  if (auto b = scene.section("bus")) {
+    auto& t = s.transport;
+    t.heartbeat_timeout = b->positiveNumber("heartbeat_timeout", t.heartbeat_timeout);
+    t.retry_interval = b->positiveNumber("retry_interval", t.retry_interval);
+    t.request_timeout = b->positiveNumber("request_timeout", t.request_timeout);
+    t.setup_timeout = b->positiveNumber("setup_timeout", t.setup_timeout);
+    t.drop_probability = b->nonNegativeNumber("drop_probability", t.drop_probability);
+    if (t.drop_probability >= 0.9) b->fail("drop_probability", "must be below 0.9");
+    if (t.retry_interval >= t.heartbeat_timeout)
+      b->fail("retry_interval", "must be shorter than heartbeat_timeout");
+    b->finish();
+  }
+
+  if (auto l = scene.section("launcher")) {
+    s.nonlocal_program = l->text("nonlocal", s.nonlocal_program);
+    s.local_program = l->text("local", s.local_program);
+    if (l->has("nonlocal_args")) s.nonlocal_args = l->texts("nonlocal_args");
+    if (l->has("local_args")) s.local_args = l->texts("local_args");
+    l->finish();
+  }
+  return s;
+}
+
+}  // namespace obm::coordinator

@@ -1,0 +1,55 @@
+#pragma once
+// The coordinator's side of the protocol: find the participants, hand the
+// overlap cloud to the local side, and exchange forward / adjoint / finalize
+// requests with both at once. Retries, timeouts, validation and caching are
+// done here; the coordinator sees plain vectors.
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "obm/participant.hpp"
+#include "obm/transport.hpp"
+
+namespace obm::protocol {
+
+struct PeerInfo {
+  sdk::Role role;
+  std::string name;
+  std::string version;
+  size_t control_count = 0;
+  bool has_adjoint = false;
+  sdk::OverlapCloud cloud;  // nonlocal only
+};
+
+using PerRole = std::map<sdk::Role, std::vector<double>>;
+
+class CoordinatorLink {
+ public:
+  explicit CoordinatorLink(TransportOptions options);
+  ~CoordinatorLink();
+
+  // Waits until every role in `roles` has said hello (within setup_timeout);
+  // validates each hello (version, run id, sizes, finite values).
+  std::map<sdk::Role, PeerInfo> awaitParticipants(const std::vector<sdk::Role>& roles);
+  // Accepts the participants; the local side gets `cloud`.
+  void setup(const std::vector<sdk::Role>& roles, const sdk::OverlapCloud& cloud);
+
+  // Requests go to all listed roles at once; the call returns when all answered.
+  std::map<sdk::Role, sdk::ForwardResult> forward(const PerRole& controls);
+  PerRole adjoint(const PerRole& seeds);
+  void finalize(const PerRole& controls);
+
+  // Tells the participants that the run is over (after finalize) or aborted.
+  void announceDone();
+  void abort(const std::string& reason);
+
+  TransportStats stats() const;
+  static std::string roleName(sdk::Role role);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace obm::protocol

@@ -1,0 +1,26 @@
+#pragma once
+// Settings of the transport shared by the coordinator and the participants.
+#include <string>
+
+namespace obm::protocol {
+
+struct TransportOptions {
+  std::string lcm_url;          // empty: the private-bus default (ttl=0)
+  std::string run_id = "run";   // channels are namespaced by it
+  double heartbeat_timeout = 5.0;   // s of silence after which a peer is dead
+  double retry_interval = 0.25;     // s before a request is sent again (same seq)
+  double request_timeout = 600.0;   // s a single request may take, retries included
+  double setup_timeout = 600.0;     // s the coordinator waits for every hello
+  double drop_probability = 0.0;    // fault injection: fraction of published messages lost
+};
+
+// Counters a run reports at its end.
+struct TransportStats {
+  long requests = 0;
+  long retries = 0;
+  long duplicate_replies = 0;
+  long rejected = 0;
+  long dropped = 0;
+};
+
+}  // namespace obm::protocol

@@ -1,0 +1,91 @@
+#include "protocol/bus.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+
+#include "obm/errors.hpp"
+
+namespace obm::protocol {
+
+std::string defaultLcmUrl() {
+  if (const char* url = std::getenv("OBM_LCM_URL"); url && *url) return url;
+  return "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=16777216";
+}
+
+Bus::Bus(const std::string& url, double drop_probability, uint64_t seed)
+    : lcm_(url), drop_probability_(drop_probability), random_(seed) {
+  if (url.rfind("udpm", 0) == 0 && url.find("ttl=0") == std::string::npos)
+    throw ProtocolError("LCM URL '" + url + "' lacks ttl=0: multicast must never leave this host");
+  if (!lcm_.good())
+    throw ProtocolError("cannot start LCM on '" + url +
+                        "' (is this process inside the private bus namespace, with a multicast "
+                        "route on lo? use scripts/obm)");
+}
+
+Bus::~Bus() {
+  stop_ = true;
+  if (receiver_.joinable()) receiver_.join();
+}
+
+void Bus::onMessage(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
+  const auto* data = static_cast<const uint8_t*>(buffer->data);
+  {
+    std::lock_guard lock(mutex_);
+    queue_.push_back({channel, std::vector<uint8_t>(data, data + buffer->data_size)});
+  }
+  arrived_.notify_one();
+}
+
+void Bus::receive() {
+  while (!stop_) {
+    if (lcm_.handleTimeout(50) < 0) {
+      receive_failed_ = true;
+      arrived_.notify_one();
+      return;
+    }
+  }
+}
+
+void Bus::subscribe(const std::string& channel, Handler handler) {
+  if (receiver_.joinable()) throw ProtocolError("Bus::subscribe after the receiver started");
+  handlers_[channel] = std::move(handler);
+  // LCM takes a regex; our channel names hold only letters, digits and '_'.
+  if (!lcm_.subscribe(channel, &Bus::onMessage, this))
+    throw ProtocolError("cannot subscribe to LCM channel " + channel);
+}
+
+void Bus::publish(const std::string& channel, const std::vector<uint8_t>& bytes) {
+  if (dropThisOne()) return;
+  if (lcm_.publish(channel, bytes.data(), static_cast<unsigned>(bytes.size())) != 0)
+    throw ProtocolError("LCM failed to publish on " + channel);
+}
+
+bool Bus::poll(double seconds) {
+  if (!receiver_.joinable() && !handlers_.empty()) receiver_ = std::thread([this] { receive(); });
+  Message message;
+  {
+    std::unique_lock lock(mutex_);
+    arrived_.wait_for(lock, std::chrono::duration<double>(std::max(0.0, seconds)),
+                      [this] { return !queue_.empty() || receive_failed_; });
+    if (receive_failed_) throw ProtocolError("LCM failed while receiving");
+    if (queue_.empty()) return false;
+    message = std::move(queue_.front());
+    queue_.pop_front();
+  }
+  auto it = handlers_.find(message.channel);
+  if (it != handlers_.end()) it->second(message.channel, message.bytes.data(), message.bytes.size());
+  return true;
+}
+
+bool Bus::dropThisOne() {
+  if (drop_probability_ <= 0) return false;
+  std::lock_guard lock(mutex_);
+  if (std::uniform_real_distribution<double>(0, 1)(random_) < drop_probability_) {
+    ++dropped_;
+    return true;
+  }
+  return false;
+}
+
+}  // namespace obm::protocol

@@ -1,0 +1,73 @@
+#pragma once
+// A thin wrapper over one LCM instance: raw publish/subscribe of byte
+// strings, polling with a timeout, and an optional fault-injection switch
+// that drops a fraction of all published messages (off by default).
+//
+// A receiver thread drains LCM continuously into a queue of our own, and the
+// owner's thread takes messages from that queue in poll(). LCM 1.3's UDP
+// receiver keeps every undelivered packet in a fixed ring of ~15 slots and
+// aborts when the ring overflows while messages wait (seen here: an
+// assertion in lcm_ringbuf_dealloc); a solver that computes for seconds must
+// not leave packets waiting inside LCM.
+#include <lcm/lcm-cpp.hpp>
+
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace obm::protocol {
+
+class Bus {
+ public:
+  using Handler = std::function<void(const std::string& channel, const uint8_t* data, size_t size)>;
+
+  // Throws ProtocolError when LCM cannot start on `url`.
+  Bus(const std::string& url, double drop_probability, uint64_t seed);
+  ~Bus();
+  Bus(const Bus&) = delete;
+  Bus& operator=(const Bus&) = delete;
+
+  // Subscribe before the first poll(). `channel` is an exact channel name.
+  void subscribe(const std::string& channel, Handler handler);
+  void publish(const std::string& channel, const std::vector<uint8_t>& bytes);
+  // Handles at most one message, waiting up to `seconds`. Returns whether one came.
+  bool poll(double seconds);
+
+  long dropped() const { return dropped_; }
+
+ private:
+  struct Message {
+    std::string channel;
+    std::vector<uint8_t> bytes;
+  };
+  void onMessage(const lcm::ReceiveBuffer* buffer, const std::string& channel);
+  void receive();
+  bool dropThisOne();
+
+  lcm::LCM lcm_;
+  std::map<std::string, Handler> handlers_;
+  double drop_probability_;
+  std::mt19937_64 random_;
+  long dropped_ = 0;
+
+  std::mutex mutex_;
+  std::condition_variable arrived_;
+  std::deque<Message> queue_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> receive_failed_{false};
+  std::thread receiver_;
+};
+
+// Default URL: multicast on the private bus only (ttl=0 keeps packets on the
+// host; the launcher runs every process in a network namespace of its own).
+std::string defaultLcmUrl();
+
+}  // namespace obm::protocol

@@ -1,0 +1,414 @@
+#include "obm/coordinator_link.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <optional>
+
+#include "obm/errors.hpp"
+#include "protocol/bus.hpp"
+#include "protocol/heartbeat.hpp"
+#include "protocol/wire.hpp"
+
+namespace obm::protocol {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using sdk::Role;
+
+double secondsSince(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+std::optional<Role> roleFromName(const std::string& name) {
+  if (name == "nonlocal") return Role::kNonlocal;
+  if (name == "local") return Role::kLocal;
+  return std::nullopt;
+}
+
+// A peer's error message becomes the same kind of exception here.
+[[noreturn]] void rethrowPeerError(const std::string& who, const obm_lcm::error_t& error) {
+  std::string text = who + " failed: " + error.message;
+  if (error.kind == "config") throw ConfigError(text);
+  if (error.kind == "protocol") throw ProtocolError(text);
+  if (error.kind == "timeout") throw TimeoutError(text);
+  if (error.kind == "numerical") throw NumericalError(text);
+  throw Error(text);
+}
+
+}  // namespace
+
+std::string CoordinatorLink::roleName(Role role) {
+  return role == Role::kNonlocal ? "nonlocal" : "local";
+}
+
+struct CoordinatorLink::Impl {
+  TransportOptions options;
+  Channels channels;
+  Bus bus;
+  HeartbeatThread heartbeat;
+  TransportStats stats;
+  int64_t seq = 0;
+
+  std::map<Role, PeerInfo> peers;
+  std::map<Role, Clock::time_point> last_heard;
+  std::map<Role, std::string> last_rejection;
+  std::map<Role, double> round_trip;
+  std::map<Role, std::string> peer_state;  // from heartbeats: setup, ready, done  // seconds, per role, of the last answered request
+
+  // The request in flight per role and its reply once it arrived.
+  struct Pending {
+    MessageKind reply_kind;
+    int64_t seq;
+    std::vector<uint8_t> bytes;
+    Clock::time_point sent;
+    Clock::time_point first_sent;
+    std::optional<std::vector<uint8_t>> reply;
+  };
+  std::map<Role, Pending> pending;
+
+  explicit Impl(TransportOptions o)
+      : options(std::move(o)),
+        channels{options.run_id},
+        bus(options.lcm_url, options.drop_probability,
+            std::hash<std::string>{}("coordinator" + options.run_id)),
+        heartbeat(options.lcm_url, channels.coordinator(), options.run_id, "coordinator",
+                  options.heartbeat_timeout / 10, options.drop_probability) {}
+
+  std::string who(Role role) const {
+    auto it = peers.find(role);
+    std::string name = it != peers.end() ? " '" + it->second.name + "'" : "";
+    return "the " + CoordinatorLink::roleName(role) + " participant" + name;
+  }
+
+  void reject(std::optional<Role> role, const std::string& reason) {
+    ++stats.rejected;
+    std::cout << "coordinator: rejected a message: " << reason << std::endl;
+    if (role) last_rejection[*role] = reason;
+  }
+
+  // Checks run id and version; false (and logged) when the message must be ignored.
+  bool acceptHeader(std::optional<Role> role, const obm_lcm::header_t& header, const char* what) {
+    if (header.run_id != options.run_id) {
+      reject(role, std::string(what) + " carries run id '" + header.run_id + "', this run is '" +
+                       options.run_id + "'");
+      return false;
+    }
+    if (header.protocol_version != kProtocolVersion)
+      throw ProtocolError((role ? who(*role) : "a participant") + " speaks protocol version " +
+                          std::to_string(header.protocol_version) + "; this coordinator speaks " +
+                          std::to_string(kProtocolVersion));
+    if (role) last_heard[*role] = Clock::now();
+    return true;
+  }
+
+  void onHello(const uint8_t* data, size_t size, const std::vector<Role>& wanted) {
+    auto kind = kindOf(data, size);
+    if (kind == MessageKind::kError) {
+      auto error = decode<obm_lcm::error_t>(*kind, data, size);
+      if (!acceptHeader(std::nullopt, error.header, "error")) return;
+      rethrowPeerError("participant '" + error.header.sender + "'", error);
+    }
+    if (kind != MessageKind::kHello) return reject(std::nullopt, "unknown message on the hello channel");
+    obm_lcm::hello_t hello;
+    try {
+      hello = decode<obm_lcm::hello_t>(*kind, data, size);
+    } catch (const ProtocolError& e) {
+      return reject(std::nullopt, e.what());
+    }
+    auto role = roleFromName(hello.role);
+    if (!role) return reject(std::nullopt, "hello with unknown role '" + hello.role + "'");
+    if (!acceptHeader(role, hello.header, "hello")) return;
+    bool is_wanted = false;
+    for (Role r : wanted) is_wanted = is_wanted || r == *role;
+    if (!is_wanted)
+      throw ProtocolError("a " + hello.role + " participant '" + hello.name +
+                          "' said hello, but this scene runs no " + hello.role + " model");
+    const std::string name = "the " + hello.role + " participant '" + hello.name + "'";
+    if (hello.control_count <= 0)
+      throw ProtocolError(name + " announces " + std::to_string(hello.control_count) + " controls");
+    if (*role == Role::kNonlocal) {
+      if (hello.overlap_count <= 0) throw ProtocolError(name + " announces an empty overlap cloud");
+      if (hello.coordinate_count != 3 * hello.overlap_count)
+        throw ProtocolError(name + " sends " + std::to_string(hello.coordinate_count) +
+                            " coordinates for " + std::to_string(hello.overlap_count) + " points");
+      for (const auto& bad : {checkFinite(hello.coordinates, "coordinates"),
+                              checkFinite(hello.weights, "weights")})
+        if (!bad.empty()) throw ProtocolError(name + ": overlap cloud: " + bad);
+      for (size_t i = 0; i < hello.weights.size(); ++i)
+        if (!(hello.weights[i] > 0))
+          throw ProtocolError(name + ": overlap weight " + std::to_string(i) + " is not positive");
+    } else if (hello.overlap_count != 0) {
+      throw ProtocolError(name + " announces an overlap cloud; only the nonlocal side does");
+    }
+    if (peers.count(*role)) return;  // repeated hello
+    PeerInfo info{*role, hello.name, hello.version, static_cast<size_t>(hello.control_count),
+                  hello.has_adjoint != 0, {hello.coordinates, hello.weights}};
+    peers[*role] = info;
+    std::cout << "coordinator: " << name << " (version " << hello.version << ") joined with "
+              << hello.control_count << " controls"
+              << (hello.has_adjoint ? "" : ", without adjoint")
+              << (*role == Role::kNonlocal ? ", " + std::to_string(hello.overlap_count) + " overlap points" : "")
+              << std::endl;
+  }
+
+  void onReply(Role role, const uint8_t* data, size_t size) {
+    auto kind = kindOf(data, size);
+    if (!kind) return reject(role, "a message of unknown type from " + who(role));
+    if (*kind == MessageKind::kHeartbeat) {
+      try {
+        auto beat = decode<obm_lcm::heartbeat_t>(*kind, data, size);
+        if (acceptHeader(role, beat.header, "heartbeat")) peer_state[role] = beat.state;
+      } catch (const ProtocolError& e) {
+        if (std::string(e.what()).rfind("malformed", 0) != 0) throw;
+        reject(role, e.what());
+      }
+      return;
+    }
+    if (*kind == MessageKind::kError) {
+      auto error = decode<obm_lcm::error_t>(*kind, data, size);
+      if (acceptHeader(role, error.header, "error")) rethrowPeerError(who(role), error);
+      return;
+    }
+    auto it = pending.find(role);
+    std::string layout = checkLayout(*kind, data, size);
+    if (!layout.empty()) return reject(role, std::string("malformed ") + kindName(*kind) + " from " + who(role) + ": " + layout);
+    // The header sits right after the fingerprint in every message type.
+    obm_lcm::header_t header;
+    if (header._decodeNoHash(data, 8, static_cast<int>(size) - 8) < 0)
+      return reject(role, "undecodable header from " + who(role));
+    if (!acceptHeader(role, header, kindName(*kind))) return;
+    int64_t request_seq = 0;
+    obm_lcm::header_t skip;
+    int header_size = skip._decodeNoHash(data, 8, static_cast<int>(size) - 8);
+    __int64_t_decode_array(data, 8 + header_size, static_cast<int>(size) - 8 - header_size,
+                           &request_seq, 1);
+    if (it == pending.end() || it->second.reply_kind != *kind || it->second.seq != request_seq ||
+        it->second.reply) {
+      ++stats.duplicate_replies;  // a late answer to a retried request
+      return;
+    }
+    it->second.reply = std::vector<uint8_t>(data, data + size);
+    round_trip[role] = secondsSince(it->second.first_sent);
+  }
+
+  void subscribeAll(const std::vector<Role>& wanted) {
+    bus.subscribe(channels.hello(), [this, wanted](const std::string&, const uint8_t* d, size_t n) {
+      onHello(d, n, wanted);
+    });
+    for (Role role : wanted)
+      bus.subscribe(channels.fromPeer(roleName(role)),
+                    [this, role](const std::string&, const uint8_t* d, size_t n) { onReply(role, d, n); });
+  }
+
+  double retryInterval(Role role) const {
+    // Resending while a solver is still computing only produces cached
+    // duplicates; wait at least twice its last round trip.
+    auto it = round_trip.find(role);
+    double rtt = it == round_trip.end() ? 0 : it->second;
+    return std::max(options.retry_interval, 2 * rtt);
+  }
+
+  void checkAlive(Role role) {
+    double silent = secondsSince(last_heard[role]);
+    if (silent > options.heartbeat_timeout) {
+      std::string text = who(role) + " has been silent for " + std::to_string(silent) +
+                         " s (heartbeat timeout " + std::to_string(options.heartbeat_timeout) +
+                         " s): it died, hangs without heartbeats, or cannot reach the bus";
+      if (last_rejection.count(role)) text += "; last rejected message: " + last_rejection[role];
+      throw TimeoutError(text);
+    }
+  }
+
+  // Sends one request per role and waits until every reply came.
+  std::map<Role, std::vector<uint8_t>> exchange(
+      const std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>>& requests,
+      const std::map<Role, int64_t>& seqs) {
+    pending.clear();
+    for (const auto& [role, request] : requests) {
+      Pending p{request.first, seqs.at(role), request.second, Clock::now(), Clock::now(), std::nullopt};
+      bus.publish(channels.toPeer(roleName(role)), p.bytes);
+      ++stats.requests;
+      pending.emplace(role, std::move(p));
+    }
+    while (true) {
+      bool all_answered = true;
+      for (auto& [role, p] : pending) {
+        if (p.reply) continue;
+        all_answered = false;
+        checkAlive(role);
+        if (secondsSince(p.first_sent) > options.request_timeout)
+          throw TimeoutError(who(role) + " did not answer a request within " +
+                             std::to_string(options.request_timeout) + " s (request timeout)");
+        if (secondsSince(p.sent) > retryInterval(role)) {
+          bus.publish(channels.toPeer(roleName(role)), p.bytes);
+          p.sent = Clock::now();
+          ++stats.retries;
+        }
+      }
+      if (all_answered) break;
+      bus.poll(0.02);
+    }
+    std::map<Role, std::vector<uint8_t>> replies;
+    for (auto& [role, p] : pending) replies[role] = std::move(*p.reply);
+    pending.clear();
+    return replies;
+  }
+};
+
+CoordinatorLink::CoordinatorLink(TransportOptions options) {
+  if (options.lcm_url.empty()) options.lcm_url = defaultLcmUrl();
+  impl_ = std::make_unique<Impl>(std::move(options));
+}
+
+CoordinatorLink::~CoordinatorLink() = default;
+
+std::map<Role, PeerInfo> CoordinatorLink::awaitParticipants(const std::vector<Role>& roles) {
+  Impl& s = *impl_;
+  s.subscribeAll(roles);
+  auto started = Clock::now();
+  while (s.peers.size() < roles.size()) {
+    s.bus.poll(0.05);
+    if (secondsSince(started) > s.options.setup_timeout) {
+      std::string missing;
+      for (Role r : roles)
+        if (!s.peers.count(r)) missing += (missing.empty() ? "" : ", ") + roleName(r);
+      std::string text = "no hello from the " + missing + " participant within " +
+                         std::to_string(s.options.setup_timeout) + " s (setup timeout)";
+      for (Role r : roles)
+        if (s.last_rejection.count(r)) text += "; last rejected message: " + s.last_rejection[r];
+      throw TimeoutError(text);
+    }
+  }
+  return s.peers;
+}
+
+void CoordinatorLink::setup(const std::vector<Role>& roles, const sdk::OverlapCloud& cloud) {
+  Impl& s = *impl_;
+  std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>> requests;
+  std::map<Role, int64_t> seqs;
+  for (Role role : roles) {
+    obm_lcm::setup_request_t request;
+    request.header = makeHeader(s.options.run_id, ++s.seq, "coordinator");
+    if (role == Role::kLocal) {
+      request.coordinates = cloud.coordinates;
+      request.weights = cloud.weights;
+    }
+    request.overlap_count = static_cast<int32_t>(request.weights.size());
+    request.coordinate_count = static_cast<int32_t>(request.coordinates.size());
+    requests[role] = {MessageKind::kSetupReply, encode(request)};
+    seqs[role] = request.header.seq;
+  }
+  s.exchange(requests, seqs);
+}
+
+std::map<Role, sdk::ForwardResult> CoordinatorLink::forward(const PerRole& controls) {
+  Impl& s = *impl_;
+  std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>> requests;
+  std::map<Role, int64_t> seqs;
+  for (const auto& [role, values] : controls) {
+    obm_lcm::forward_request_t request;
+    request.header = makeHeader(s.options.run_id, ++s.seq, "coordinator");
+    request.controls = values;
+    request.control_count = static_cast<int32_t>(values.size());
+    requests[role] = {MessageKind::kForwardReply, encode(request)};
+    seqs[role] = request.header.seq;
+  }
+  std::map<Role, sdk::ForwardResult> results;
+  for (auto& [role, bytes] : s.exchange(requests, seqs)) {
+    auto reply = decode<obm_lcm::forward_reply_t>(MessageKind::kForwardReply, bytes.data(), bytes.size());
+    size_t expected = 3 * s.peers.at(Role::kNonlocal).cloud.size();
+    if (reply.values.size() != expected)
+      throw ProtocolError(s.who(role) + " returned " + std::to_string(reply.values.size()) +
+                          " overlap values; the overlap cloud needs " + std::to_string(expected));
+    if (auto bad = checkFinite(reply.values, "overlap value"); !bad.empty())
+      throw ProtocolError(s.who(role) + " returned a non-finite forward result: " + bad);
+    sdk::ForwardResult result;
+    result.overlap_values = std::move(reply.values);
+    for (size_t i = 0; i < reply.diagnostic_names.size(); ++i)
+      result.diagnostics.emplace_back(reply.diagnostic_names[i], reply.diagnostic_values[i]);
+    results[role] = std::move(result);
+  }
+  return results;
+}
+
+PerRole CoordinatorLink::adjoint(const PerRole& seeds) {
+  Impl& s = *impl_;
+  std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>> requests;
+  std::map<Role, int64_t> seqs;
+  for (const auto& [role, values] : seeds) {
+    obm_lcm::adjoint_request_t request;
+    request.header = makeHeader(s.options.run_id, ++s.seq, "coordinator");
+    request.seed = values;
+    request.seed_count = static_cast<int32_t>(values.size());
+    requests[role] = {MessageKind::kAdjointReply, encode(request)};
+    seqs[role] = request.header.seq;
+  }
+  PerRole gradients;
+  for (auto& [role, bytes] : s.exchange(requests, seqs)) {
+    auto reply = decode<obm_lcm::adjoint_reply_t>(MessageKind::kAdjointReply, bytes.data(), bytes.size());
+    if (reply.gradient.size() != s.peers.at(role).control_count)
+      throw ProtocolError(s.who(role) + " returned a gradient of " +
+                          std::to_string(reply.gradient.size()) + " entries but announced " +
+                          std::to_string(s.peers.at(role).control_count) + " controls");
+    if (auto bad = checkFinite(reply.gradient, "gradient"); !bad.empty())
+      throw ProtocolError(s.who(role) + " returned a non-finite adjoint: " + bad);
+    gradients[role] = std::move(reply.gradient);
+  }
+  return gradients;
+}
+
+void CoordinatorLink::finalize(const PerRole& controls) {
+  Impl& s = *impl_;
+  std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>> requests;
+  std::map<Role, int64_t> seqs;
+  for (const auto& [role, values] : controls) {
+    obm_lcm::finalize_request_t request;
+    request.header = makeHeader(s.options.run_id, ++s.seq, "coordinator");
+    request.optimal_controls = values;
+    request.optimal_control_count = static_cast<int32_t>(values.size());
+    requests[role] = {MessageKind::kFinalizeReply, encode(request)};
+    seqs[role] = request.header.seq;
+  }
+  for (auto& [role, bytes] : s.exchange(requests, seqs)) {
+    auto reply = decode<obm_lcm::finalize_reply_t>(MessageKind::kFinalizeReply, bytes.data(), bytes.size());
+    std::cout << "coordinator: " << s.who(role) << " wrote its outputs to " << reply.outputs << std::endl;
+  }
+}
+
+void CoordinatorLink::announceDone() {
+  Impl& s = *impl_;
+  s.heartbeat.setState("done");
+  // Stay on the bus until every participant confirmed (or went quiet), so
+  // that a lost "done" heartbeat cannot leave one waiting for its timeout.
+  auto started = Clock::now();
+  auto all_done = [&] {
+    for (const auto& [role, info] : s.peers) {
+      bool quiet = secondsSince(s.last_heard[role]) > 3 * s.options.heartbeat_timeout / 10;
+      if (s.peer_state[role] != "done" && !quiet) return false;
+    }
+    return true;
+  };
+  while (!all_done() && secondsSince(started) < s.options.heartbeat_timeout) s.bus.poll(0.02);
+}
+
+void CoordinatorLink::abort(const std::string& reason) {
+  Impl& s = *impl_;
+  obm_lcm::error_t error;
+  error.header = makeHeader(s.options.run_id, ++s.seq, "coordinator");
+  error.kind = "other";
+  error.message = reason;
+  try {
+    for (int i = 0; i < 3; ++i) s.bus.publish(s.channels.coordinator(), encode(error));
+  } catch (...) {
+    // The participants will notice the silence through the heartbeat timeout.
+  }
+}
+
+TransportStats CoordinatorLink::stats() const {
+  TransportStats stats = impl_->stats;
+  stats.dropped = impl_->bus.dropped();
+  return stats;
+}
+
+}  // namespace obm::protocol

@@ -1,0 +1,58 @@
+#include "protocol/heartbeat.hpp"
+
+#include <chrono>
+#include <iostream>
+
+#include "protocol/bus.hpp"
+#include "protocol/wire.hpp"
+
+namespace obm::protocol {
+
+HeartbeatThread::HeartbeatThread(std::string url, std::string channel, std::string run_id,
+                                 std::string sender, double interval, double drop_probability)
+    : url_(std::move(url)),
+      channel_(std::move(channel)),
+      run_id_(std::move(run_id)),
+      sender_(std::move(sender)),
+      interval_(interval),
+      drop_probability_(drop_probability),
+      thread_([this] { run(); }) {}
+
+HeartbeatThread::~HeartbeatThread() {
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  thread_.join();
+}
+
+void HeartbeatThread::setState(const std::string& state) {
+  {
+    std::lock_guard lock(mutex_);
+    state_ = state;
+  }
+  wake_.notify_all();  // announce a change at once
+}
+
+void HeartbeatThread::run() {
+  try {
+    Bus bus(url_, drop_probability_, std::hash<std::string>{}(sender_ + run_id_) ^ 0x5eed);
+    int64_t seq = 0;
+    std::unique_lock lock(mutex_);
+    while (!stop_) {
+      obm_lcm::heartbeat_t beat;
+      beat.header = makeHeader(run_id_, ++seq, sender_);
+      beat.state = state_;
+      lock.unlock();
+      bus.publish(channel_, encode(beat));
+      lock.lock();
+      wake_.wait_for(lock, std::chrono::duration<double>(interval_));
+    }
+  } catch (const std::exception& e) {
+    // Without heartbeats the peers will time out and name this process.
+    std::cerr << sender_ << ": heartbeat stopped: " << e.what() << "\n";
+  }
+}
+
+}  // namespace obm::protocol

@@ -1,0 +1,416 @@
+// The participant side of the protocol: participantMain() and the serve loop.
+// A solver implements obm::sdk::Participant; everything here is messages.
+#include <sys/stat.h>
+
+#include <chrono>
+#include <cstring>
+#include <deque>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <random>
+
+#include "obm/errors.hpp"
+#include "obm/participant.hpp"
+#include "obm/transport.hpp"
+#include "protocol/bus.hpp"
+#include "protocol/heartbeat.hpp"
+#include "protocol/wire.hpp"
+
+namespace obm::sdk {
+
+std::vector<double> Participant::adjoint(const std::vector<double>&) {
+  throw ProtocolError("this participant announced no adjoint, yet one was requested");
+}
+
+namespace {
+
+using protocol::MessageKind;
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+const char* roleName(Role role) { return role == Role::kNonlocal ? "nonlocal" : "local"; }
+
+std::string errorKind(const std::exception& e) {
+  if (dynamic_cast<const ConfigError*>(&e)) return "config";
+  if (dynamic_cast<const ProtocolError*>(&e)) return "protocol";
+  if (dynamic_cast<const TimeoutError*>(&e)) return "timeout";
+  if (dynamic_cast<const NumericalError*>(&e)) return "numerical";
+  return "other";
+}
+
+struct CommandLine {
+  std::string command;
+  std::filesystem::path scene;
+  RunContext context;
+  protocol::TransportOptions transport;
+  // Fault injection for tests, off by default: send a wrong protocol version
+  // or a foreign run id in every header.
+  int fault_protocol_version = 0;
+  std::string fault_run_id;
+};
+
+[[noreturn]] void usage(const std::string& program, const std::string& problem) {
+  throw ConfigError(problem + "\nusage: " + program + " check SCENE\n       " + program +
+                    " serve SCENE [--run-dir DIR] [--run-id ID] [--lcm-url URL]"
+                    " [--heartbeat-timeout S] [--retry-interval S] [--drop-probability P]");
+}
+
+double parseNumber(const std::string& program, const std::string& flag, const char* text) {
+  char* end = nullptr;
+  double value = std::strtod(text, &end);
+  if (end == text || *end != 0 || !std::isfinite(value) || value < 0)
+    usage(program, flag + " expects a non-negative number, got '" + text + "'");
+  return value;
+}
+
+CommandLine parse(int argc, char** argv, const std::string& program) {
+  CommandLine line;
+  if (argc < 3) usage(program, "missing command or scene file");
+  line.command = argv[1];
+  if (line.command != "check" && line.command != "serve")
+    usage(program, "unknown command '" + line.command + "'");
+  line.scene = argv[2];
+  line.context.scene_file = line.scene;
+  line.context.run_dir = ".";
+  line.context.check_only = line.command == "check";
+  for (int i = 3; i < argc; ++i) {
+    std::string flag = argv[i];
+    if (i + 1 >= argc) usage(program, flag + " needs a value");
+    const char* value = argv[++i];
+    if (flag == "--run-dir") line.context.run_dir = value;
+    else if (flag == "--run-id") line.transport.run_id = value;
+    else if (flag == "--lcm-url") line.transport.lcm_url = value;
+    else if (flag == "--heartbeat-timeout")
+      line.transport.heartbeat_timeout = parseNumber(program, flag, value);
+    else if (flag == "--retry-interval")
+      line.transport.retry_interval = parseNumber(program, flag, value);
+    else if (flag == "--drop-probability")
+      line.transport.drop_probability = parseNumber(program, flag, value);
+    else if (flag == "--fault-protocol-version")
+      line.fault_protocol_version = static_cast<int>(parseNumber(program, flag, value));
+    else if (flag == "--fault-run-id") line.fault_run_id = value;
+    else usage(program, "unknown option '" + flag + "'");
+  }
+  if (line.transport.lcm_url.empty()) line.transport.lcm_url = protocol::defaultLcmUrl();
+  line.context.run_id = line.transport.run_id;
+  return line;
+}
+
+// Answers requests until finalize. Replies are cached by request sequence
+// number: a retried request is answered again without recomputing.
+class Server {
+ public:
+  Server(Participant& participant, const Description& description, const CommandLine& line,
+         protocol::Bus& bus)
+      : participant_(participant),
+        description_(description),
+        line_(line),
+        bus_(bus),
+        channels_{line.transport.run_id},
+        role_(roleName(description.role)),
+        heartbeat_(line.transport.lcm_url, channels_.fromPeer(role_), line.transport.run_id, role_,
+                   line.transport.heartbeat_timeout / 10, line.transport.drop_probability) {
+    bus_.subscribe(channels_.toPeer(role_),
+                   [this](const std::string&, const uint8_t* d, size_t n) { onRequest(d, n); });
+    bus_.subscribe(channels_.coordinator(),
+                   [this](const std::string&, const uint8_t* d, size_t n) { onCoordinator(d, n); });
+  }
+
+  int run() {
+    heartbeat_.setState("ready");
+    auto started = Clock::now();
+    auto last_hello = Clock::time_point{};
+    last_coordinator_ = Clock::now();
+    while (!done_) {
+      if (!accepted_ && secondsSince(last_hello) > line_.transport.retry_interval) {
+        sendHello();
+        last_hello = Clock::now();
+      }
+      bus_.poll(0.05);
+      const double silent = secondsSince(last_coordinator_);
+      if (silent > line_.transport.heartbeat_timeout)
+        throw TimeoutError("the coordinator has been silent for " + std::to_string(silent) +
+                           " s (heartbeat timeout " +
+                           std::to_string(line_.transport.heartbeat_timeout) + " s): exiting");
+      if (!accepted_ && secondsSince(started) > line_.transport.setup_timeout)
+        throw TimeoutError("no coordinator accepted this participant");
+    }
+    heartbeat_.setState("done");
+    return 0;
+  }
+
+ private:
+  // Every outgoing header; the fault switches exist for the failure tests.
+  obm_lcm::header_t header() {
+    auto h = protocol::makeHeader(line_.transport.run_id, ++seq_, role_);
+    if (line_.fault_protocol_version) h.protocol_version = line_.fault_protocol_version;
+    if (!line_.fault_run_id.empty()) h.run_id = line_.fault_run_id;
+    return h;
+  }
+
+  void log(const std::string& text) { std::cout << description_.name << ": " << text << std::endl; }
+
+  void sendHello() {
+    obm_lcm::hello_t hello;
+    hello.header = header();
+    hello.role = role_;
+    hello.name = description_.name;
+    hello.version = description_.version;
+    hello.control_count = static_cast<int32_t>(description_.control_count);
+    hello.has_adjoint = description_.has_adjoint;
+    hello.overlap_count = static_cast<int32_t>(description_.cloud.size());
+    hello.coordinates = description_.cloud.coordinates;
+    hello.coordinate_count = static_cast<int32_t>(hello.coordinates.size());
+    hello.weights = description_.cloud.weights;
+    bus_.publish(channels_.hello(), protocol::encode(hello));
+  }
+
+  // Header checks shared by every incoming message. Returns false to ignore it.
+  bool acceptHeader(const obm_lcm::header_t& header, const char* what) {
+    if (header.run_id != line_.transport.run_id) {
+      log(std::string("rejected a ") + what + " from run '" + header.run_id +
+          "' (this run is '" + line_.transport.run_id + "')");
+      return false;
+    }
+    if (header.protocol_version != protocol::kProtocolVersion)
+      throw ProtocolError(std::string("the coordinator speaks protocol version ") +
+                          std::to_string(header.protocol_version) + ", this participant " +
+                          std::to_string(protocol::kProtocolVersion));
+    last_coordinator_ = Clock::now();
+    return true;
+  }
+
+  void onCoordinator(const uint8_t* data, size_t size) {
+    auto kind = protocol::kindOf(data, size);
+    try {
+      if (kind == MessageKind::kHeartbeat) {
+        auto beat = protocol::decode<obm_lcm::heartbeat_t>(*kind, data, size);
+        if (acceptHeader(beat.header, "heartbeat") && beat.state == "done" && finalized_)
+          done_ = true;
+      } else if (kind == MessageKind::kError) {
+        auto error = protocol::decode<obm_lcm::error_t>(*kind, data, size);
+        if (acceptHeader(error.header, "error"))
+          throw Error("the coordinator stopped the run: " + error.message);
+      } else {
+        log("rejected a message of unknown type on the coordinator channel");
+      }
+    } catch (const ProtocolError& e) {
+      if (std::string(e.what()).rfind("malformed", 0) == 0) return log(std::string("rejected: ") + e.what());
+      throw;
+    }
+  }
+
+  void onRequest(const uint8_t* data, size_t size) {
+    auto kind = protocol::kindOf(data, size);
+    if (trace_) log(std::string("received ") + (kind ? protocol::kindName(*kind) : "unknown") + ", " + std::to_string(size) + " bytes");
+    if (!kind) return log("rejected a message of unknown type");
+    std::vector<uint8_t> reply;
+    try {
+      switch (*kind) {
+        case MessageKind::kSetupRequest: {
+          auto request = protocol::decode<obm_lcm::setup_request_t>(*kind, data, size);
+          if (!acceptHeader(request.header, "setup request")) return;
+          if (replayed(request.header.seq)) return;
+          if (request.coordinate_count != 3 * request.overlap_count)
+            throw ProtocolError("setup request: coordinate count is not 3 x overlap count");
+          for (const auto& check : {protocol::checkFinite(request.coordinates, "coordinates"),
+                                    protocol::checkFinite(request.weights, "weights")})
+            if (!check.empty()) throw ProtocolError("setup request: " + check);
+          if (description_.role == Role::kLocal) {
+            OverlapCloud cloud{request.coordinates, request.weights};
+            log("received the overlap cloud: " + std::to_string(cloud.size()) + " points");
+            participant_.receiveOverlapCloud(cloud);
+            overlap_values_ = 3 * cloud.size();
+          } else {
+            overlap_values_ = 3 * description_.cloud.size();
+          }
+          accepted_ = true;
+          obm_lcm::setup_reply_t answer;
+          answer.header = header();
+          answer.request_seq = request.header.seq;
+          reply = protocol::encode(answer);
+          break;
+        }
+        case MessageKind::kForwardRequest: {
+          auto request = protocol::decode<obm_lcm::forward_request_t>(*kind, data, size);
+          if (!acceptHeader(request.header, "forward request")) return;
+          if (replayed(request.header.seq)) return;
+          checkControls(request.controls, "forward request");
+          ForwardResult result = participant_.forward(request.controls);
+          if (result.overlap_values.size() != overlap_values_)
+            throw ProtocolError("forward() returned " + std::to_string(result.overlap_values.size()) +
+                                " values, the overlap needs " + std::to_string(overlap_values_));
+          obm_lcm::forward_reply_t answer;
+          answer.header = header();
+          answer.request_seq = request.header.seq;
+          answer.values = std::move(result.overlap_values);
+          answer.value_count = static_cast<int32_t>(answer.values.size());
+          for (auto& [name, value] : result.diagnostics) {
+            answer.diagnostic_names.push_back(name);
+            answer.diagnostic_values.push_back(value);
+          }
+          answer.diagnostic_count = static_cast<int32_t>(answer.diagnostic_names.size());
+          reply = protocol::encode(answer);
+          break;
+        }
+        case MessageKind::kAdjointRequest: {
+          auto request = protocol::decode<obm_lcm::adjoint_request_t>(*kind, data, size);
+          if (!acceptHeader(request.header, "adjoint request")) return;
+          if (replayed(request.header.seq)) return;
+          if (request.seed.size() != overlap_values_)
+            throw ProtocolError("adjoint request carries " + std::to_string(request.seed.size()) +
+                                " seed values, the overlap has " + std::to_string(overlap_values_));
+          if (auto bad = protocol::checkFinite(request.seed, "seed"); !bad.empty())
+            throw ProtocolError("adjoint request: " + bad);
+          obm_lcm::adjoint_reply_t answer;
+          answer.header = header();
+          answer.request_seq = request.header.seq;
+          answer.gradient = participant_.adjoint(request.seed);
+          answer.gradient_count = static_cast<int32_t>(answer.gradient.size());
+          reply = protocol::encode(answer);
+          break;
+        }
+        case MessageKind::kFinalizeRequest: {
+          auto request = protocol::decode<obm_lcm::finalize_request_t>(*kind, data, size);
+          if (!acceptHeader(request.header, "finalize request")) return;
+          if (replayed(request.header.seq)) return;
+          checkControls(request.optimal_controls, "finalize request");
+          participant_.finalize(request.optimal_controls);
+          finalized_ = true;
+          log("finalized; outputs in " + line_.context.run_dir.string());
+          obm_lcm::finalize_reply_t answer;
+          answer.header = header();
+          answer.request_seq = request.header.seq;
+          answer.outputs = line_.context.run_dir.string();
+          reply = protocol::encode(answer);
+          break;
+        }
+        default:
+          return log(std::string("rejected an unexpected ") + protocol::kindName(*kind));
+      }
+    } catch (const ProtocolError& e) {
+      // A malformed request is dropped with its reason; the coordinator will retry.
+      if (std::string(e.what()).rfind("malformed", 0) == 0) return log(std::string("rejected: ") + e.what());
+      throw;
+    }
+    remember(seq_of_last_request_, reply);
+    bus_.publish(channels_.fromPeer(role_), reply);
+  }
+
+  void checkControls(const std::vector<double>& controls, const std::string& what) {
+    if (controls.size() != description_.control_count)
+      throw ProtocolError(what + " carries " + std::to_string(controls.size()) +
+                          " controls, this participant has " +
+                          std::to_string(description_.control_count));
+    if (auto bad = protocol::checkFinite(controls, "controls"); !bad.empty())
+      throw ProtocolError(what + ": " + bad);
+  }
+
+  // True when the request was answered before: the cached reply is sent again.
+  bool replayed(int64_t request_seq) {
+    seq_of_last_request_ = request_seq;
+    for (const auto& [seq, bytes] : cache_) {
+      if (seq == request_seq) {
+        bus_.publish(channels_.fromPeer(role_), bytes);
+        return true;
+      }
+    }
+    return false;
+  }
+
+  void remember(int64_t request_seq, const std::vector<uint8_t>& reply) {
+    cache_.emplace_back(request_seq, reply);
+    while (cache_.size() > 4) cache_.pop_front();
+  }
+
+  Participant& participant_;
+  const Description& description_;
+  const CommandLine& line_;
+  protocol::Bus& bus_;
+  protocol::Channels channels_;
+  std::string role_;
+  protocol::HeartbeatThread heartbeat_;
+  std::deque<std::pair<int64_t, std::vector<uint8_t>>> cache_;
+  int64_t seq_ = 0;
+  int64_t seq_of_last_request_ = 0;
+  size_t overlap_values_ = 0;
+  bool accepted_ = false;
+  bool finalized_ = false;
+  bool done_ = false;
+  Clock::time_point last_coordinator_;
+  const bool trace_ = std::getenv("OBM_TRACE") != nullptr;  // log every request received
+};
+
+void checkDescription(const Description& d) {
+  if (d.name.empty()) throw ConfigError("describe(): the participant has no name");
+  if (d.control_count == 0) throw ConfigError("describe(): the participant announces no controls");
+  if (d.role == Role::kNonlocal) {
+    if (d.cloud.size() == 0) throw ConfigError("describe(): the overlap cloud is empty");
+    if (d.cloud.coordinates.size() != 3 * d.cloud.size())
+      throw ConfigError("describe(): the overlap cloud needs 3 coordinates per weight");
+    for (double w : d.cloud.weights)
+      if (!(w > 0) || !std::isfinite(w)) throw ConfigError("describe(): an overlap weight is not positive");
+  }
+}
+
+void sendFatalError(const CommandLine& line, const std::string& sender, const std::exception& e) {
+  try {
+    protocol::Bus bus(line.transport.lcm_url, 0.0, 1);
+    obm_lcm::error_t error;
+    error.header = protocol::makeHeader(line.transport.run_id, 0, sender);
+    error.kind = errorKind(e);
+    error.message = e.what();
+    // Sent a few times: the coordinator must hear it even on a lossy bus.
+    for (int i = 0; i < 3; ++i) bus.publish(protocol::Channels{line.transport.run_id}.hello(), protocol::encode(error));
+  } catch (...) {
+    // The bus itself failed: the coordinator will time out and name this participant.
+  }
+}
+
+}  // namespace
+
+int participantMain(int argc, char** argv, const std::string& program_name,
+                    const ParticipantFactory& factory) {
+  CommandLine line;
+  try {
+    line = parse(argc, argv, program_name);
+  } catch (const std::exception& e) {
+    std::cerr << program_name << ": " << e.what() << "\n";
+    return exitCodeFor(e);
+  }
+  try {
+    scene::Scene scene = scene::Scene::load(line.scene);
+    scene.checkTopLevel();
+    if (line.command == "check") {
+      factory(scene, line.context);
+      std::cout << program_name << ": " << line.scene.string() << ": scene is valid" << std::endl;
+      return 0;
+    }
+    std::filesystem::create_directories(line.context.run_dir);
+    protocol::Bus bus(line.transport.lcm_url, line.transport.drop_probability,
+                      std::hash<std::string>{}(program_name + line.transport.run_id));
+    std::unique_ptr<Participant> participant = factory(scene, line.context);
+    if (!participant) throw ConfigError("the participant factory returned nothing");
+    scene.writeResolved(line.context.run_dir / ("resolved_" + program_name + ".toml"));
+    Description description = participant->describe();
+    checkDescription(description);
+    std::cout << program_name << ": serving run " << line.transport.run_id << " as "
+              << roleName(description.role) << " with " << description.control_count
+              << " controls" << (description.has_adjoint ? "" : ", no adjoint") << std::endl;
+    Server server(*participant, description, line, bus);
+    int code = server.run();
+    std::cout << program_name << ": done (" << bus.dropped() << " messages dropped by fault injection)"
+              << std::endl;
+    return code;
+  } catch (const std::exception& e) {
+    std::cerr << program_name << ": error: " << e.what() << std::endl;
+    if (line.command == "serve") sendFatalError(line, program_name, e);
+    return exitCodeFor(e);
+  }
+}
+
+}  // namespace obm::sdk
