@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <random>
 
 #include "fe_test_util.hpp"
 #include "obm/expression.hpp"
+#include "obm/fe/element.hpp"
 #include "obm/fe/participant.hpp"
 
 using namespace obm::fe;
@@ -278,4 +280,48 @@ TEST(FeStandalone, BarUniformStretchIsExact) {
   std::cout << "standalone bar: " << problem.mesh().nodeCount() << " nodes, max error vs uniform stretch "
             << worst << " mm\n";
   EXPECT_LT(worst, 1e-10);
+}
+
+TEST(FePatch, AffineFieldOnDistortedHexes) {
+  // 4×4×4 hexahedra of the unit cube with interior nodes moved at random
+  // (non-affine elements): Q1 still contains affine fields, so the patch
+  // test must hold to round-off. Written as MSH 2.2 and read through gmsh.
+  const int n = 4;
+  auto dir = tempDir("distorted_hex");
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> shake(-0.3 / n, 0.3 / n);
+  std::ofstream msh(dir / "distorted.msh");
+  msh.precision(17);
+  msh << "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n" << (n + 1) * (n + 1) * (n + 1) << "\n";
+  auto id = [&](int i, int j, int k) { return 1 + i + (n + 1) * (j + (n + 1) * k); };
+  for (int k = 0; k <= n; ++k)
+    for (int j = 0; j <= n; ++j)
+      for (int i = 0; i <= n; ++i) {
+        bool interior = i > 0 && i < n && j > 0 && j < n && k > 0 && k < n;
+        double dx = interior ? shake(rng) : 0, dy = interior ? shake(rng) : 0, dz = interior ? shake(rng) : 0;
+        msh << id(i, j, k) << " " << double(i) / n + dx << " " << double(j) / n + dy << " " << double(k) / n + dz << "\n";
+      }
+  msh << "$EndNodes\n$Elements\n" << n * n * n << "\n";
+  int e = 1;
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i)
+        msh << e++ << " 5 2 1 1 " << id(i, j, k) << " " << id(i + 1, j, k) << " " << id(i + 1, j + 1, k) << " "
+            << id(i, j + 1, k) << " " << id(i, j, k + 1) << " " << id(i + 1, j, k + 1) << " "
+            << id(i + 1, j + 1, k + 1) << " " << id(i, j + 1, k + 1) << "\n";
+  msh << "$EndElements\n";
+  msh.close();
+  std::string text = std::string(kLame) + R"toml(
+[exact]
+u = ["1e-3 + 2e-3*x - 1e-3*y + 3e-3*z", "-2e-3 + 1e-3*x + 4e-3*y - 2e-3*z", "5e-4 - 3e-3*x + 1e-3*y + 2e-3*z"]
+[fe.mesh]
+file = "distorted.msh"
+)toml" + kWholeBoundaryExact;
+  Solved s = solveScene(text, dir);
+  std::cout << "Q1 distorted patch: " << s.problem->mesh().elementCount() << " elements, max nodal error "
+            << s.max_error << "\n";
+  EXPECT_EQ(s.problem->mesh().elementCount(), size_t(n * n * n));
+  EXPECT_LT(s.max_error, 1e-10);
+  // The mesh really is distorted: some element is not a cube of side 1/n.
+  EXPECT_GT(std::abs(elementVolume(s.problem->mesh(), 21) - 1.0 / (n * n * n)), 1e-4);
 }
