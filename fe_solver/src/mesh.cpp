@@ -21,6 +21,7 @@ class GmshSession {
     gmsh::initialize(0, nullptr, false);
     gmsh::option::setNumber("General.Terminal", 0);
     gmsh::option::setNumber("General.NumThreads", 1);  // reproducible meshes
+    gmsh::logger::start();
     gmsh::model::add("fe_solver");
   }
   ~GmshSession() { gmsh::finalize(); }
@@ -28,10 +29,16 @@ class GmshSession {
   GmshSession& operator=(const GmshSession&) = delete;
 };
 
+// gmsh reports errors through its logger; the exception text alone is often
+// empty, so collect the logged errors while the session is alive.
 std::string lastGmshError() {
   std::string message;
   try {
-    gmsh::logger::getLastError(message);
+    std::vector<std::string> lines;
+    gmsh::logger::get(lines);
+    for (const std::string& line : lines)
+      if (line.rfind("Error", 0) == 0) message += (message.empty() ? "" : "; ") + line;
+    if (message.empty()) gmsh::logger::getLastError(message);
   } catch (...) {
   }
   return message.empty() ? "unknown gmsh error" : message;
@@ -219,8 +226,8 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
 
   Mesh mesh;
   std::string source;
+  GmshSession session;
   try {
-    GmshSession session;
     if (!file.empty()) {
       std::filesystem::path path = file;
       if (path.is_relative()) path = scene_dir / path;

@@ -38,6 +38,7 @@ FeParticipant::FeParticipant(scene::Scene& scene, const sdk::RunContext& context
   problem_->assemble();
   problem_->factorize();
   volumes_ = problem_->mesh().lumpedVolumes();
+  if (problem_->hasExact()) exact_nodal_ = problem_->exactNodal();
   locator_ = std::make_unique<PointLocator>(problem_->mesh());
 }
 
@@ -75,7 +76,7 @@ void FeParticipant::requireCloud(const char* call) const {
 sdk::Diagnostics FeParticipant::errorDiagnostics(const Eigen::VectorXd& u) const {
   sdk::Diagnostics d;
   if (!problem_->hasExact()) return d;
-  Eigen::VectorXd exact = problem_->exactNodal();
+  const Eigen::VectorXd& exact = exact_nodal_;
   Eigen::VectorXd e = u - exact;
   double weighted = 0, weighted_exact = 0;
   for (size_t a = 0; a < volumes_.size(); ++a) {

@@ -67,6 +67,14 @@ TEST(FeInput, EmptyPhysicalGroupInGeoFile) {
   EXPECT_NE(m.find("physical group 'marker'"), std::string::npos) << m;
 }
 
+TEST(FeInput, BrokenGeoFileReportsGmshError) {
+  auto dir = tempDir("broken_geo");
+  std::ofstream(dir / "broken.geo") << "SetFactory(\"OpenCASCADE\");\nBox(1) = {0,0,0,1,1;\n";
+  std::string m = failureOf<obm::ConfigError>(std::string(kMaterial) + "[fe.mesh]\nfile = \"broken.geo\"\n", dir);
+  EXPECT_NE(m.find("broken.geo"), std::string::npos) << m;
+  EXPECT_NE(m.find("syntax error"), std::string::npos) << m;
+}
+
 TEST(FeInput, NonPositiveModulus) {
   std::string m = failureOf<obm::ConfigError>("[material]\nbulk_modulus = -1.0\npoisson_ratio = 0.3\n" +
                                               std::string(kBox) + kClamp);

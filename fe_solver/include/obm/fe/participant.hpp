@@ -35,6 +35,7 @@ class FeParticipant : public sdk::Participant {
   SparseMatrix s3_;  // S_l ⊗ I_3: 3 N_o × 3 N_l
   bool has_cloud_ = false;
   std::vector<double> volumes_;
+  Eigen::VectorXd exact_nodal_;  // [exact] u at the nodes, when given
   std::string resolved_scene_;  // written next to the results (reproducible runs)
 };
 
