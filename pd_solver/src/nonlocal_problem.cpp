@@ -149,14 +149,16 @@ void NonlocalProblem::assemble() {
       if (rf < 0) continue;
       for (LpsOperator::RowMatrix::InnerIterator it(k_rows_, row); it; ++it) {
         const long long cf = free_index_[size_t(it.col() / 3)];
-        if (cf >= 0) triplets.emplace_back(3 * rf + row % 3, 3 * cf + it.col() % 3, it.value());
+        // CHOLMOD (Lower) reads the lower triangle only: store just that half.
+        const long long r = 3 * rf + row % 3, c = 3 * cf + it.col() % 3;
+        if (cf >= 0 && r >= c) triplets.emplace_back(r, c, it.value());
       }
     }
     k_ff_.resize(Eigen::Index(3 * nf), Eigen::Index(3 * nf));
     k_ff_.setFromTriplets(triplets.begin(), triplets.end());
     std::ostringstream out;
     out << "assembled K rows of F: " << k_rows_.nonZeros() << " nonzeros, K_FF " << 3 * nf
-        << " x " << 3 * nf << " with " << k_ff_.nonZeros() << " nonzeros ("
+        << " x " << 3 * nf << " with " << k_ff_.nonZeros() << " nonzeros in its lower triangle ("
         << double(k_ff_.nonZeros()) * 12.0 / 1048576.0 << " MiB) in " << secondsSince(start)
         << " s";
     log(out.str());

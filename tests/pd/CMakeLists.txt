@@ -23,3 +23,9 @@ if(TARGET pd_solver)
   set_tests_properties(PdSolverProgram.BadSceneNamesKeyAndExitsWithConfigCode PROPERTIES
                        PASS_REGULAR_EXPRESSION "pd_bad_horizon.toml:8: pd.horizon: must be at least.*exit=2")
 endif()
+if(TARGET pd_solver)
+  add_test(NAME PdSolverProgram.CheckPrenotchedBarScene
+           COMMAND pd_solver check ${PROJECT_SOURCE_DIR}/configs/pd_prenotched_bar.toml)
+  set_tests_properties(PdSolverProgram.CheckPrenotchedBarScene PROPERTIES
+                       PASS_REGULAR_EXPRESSION "scene is valid")
+endif()

@@ -207,7 +207,8 @@ TEST(PdSolver, CholmodAgreesWithSimplicialFactorization) {
     ASSERT_EQ(ldlt.info(), Eigen::Success);
     const Eigen::VectorXd y = ldlt.solve(b);
     const double difference = (x - y).norm() / y.norm();
-    const double residual = (k * x - b).norm() / b.norm();
+    const Eigen::VectorXd kx = k.selfadjointView<Eigen::Lower>() * x;
+    const double residual = (kx - b).norm() / b.norm();
     std::cout << "nu=" << nu_poisson << ": CHOLMOD vs simplicial " << difference << ", residual "
               << residual << "\n";
     EXPECT_LT(difference, 1e-10);

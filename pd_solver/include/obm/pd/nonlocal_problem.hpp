@@ -48,7 +48,8 @@ class NonlocalProblem {
   // ν taken from [exact] u at the control points (standalone without a file).
   std::vector<double> exactControls() const;
 
-  // K_FF x = rhs with the factor (or CG); K_FF itself (direct path only).
+  // K_FF x = rhs with the factor (or CG); K_FF itself, lower triangle only
+  // (direct path only).
   Eigen::VectorXd solveFreeSystem(const Eigen::VectorXd& rhs) { return solveFree(rhs); }
   const Eigen::SparseMatrix<double>& stiffnessFF() const { return k_ff_; }
 
