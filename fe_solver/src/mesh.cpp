@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 #include <unordered_map>
 
@@ -222,6 +223,24 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
   } else {
     size = table.number("size", 0.0);  // optional: Mesh.MeshSizeMax for a .geo
   }
+  // "name = value" pairs for the DefineConstant[] of a .geo (ONELAB
+  // parameters "Parameters/name"), like gmsh -setnumber.
+  std::vector<std::pair<std::string, double>> parameters;
+  if (table.has("parameters")) {
+    if (file.empty()) table.fail("parameters", "only for a .geo file");
+    for (const std::string& item : table.texts("parameters")) {
+      size_t eq = item.find('=');
+      std::string name = item.substr(0, eq);
+      name.erase(0, name.find_first_not_of(" \t"));
+      name.erase(name.find_last_not_of(" \t") + 1);
+      char* end = nullptr;
+      double value = eq == std::string::npos ? 0 : std::strtod(item.c_str() + eq + 1, &end);
+      if (eq == std::string::npos || name.empty() || end == item.c_str() + eq + 1 ||
+          item.find_first_not_of(" \t", end - item.c_str()) != std::string::npos)
+        table.fail("parameters", "'" + item + "' is not of the form \"name = number\"");
+      parameters.emplace_back(name, value);
+    }
+  }
   table.finish();
 
   Mesh mesh;
@@ -237,7 +256,10 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
       std::string ext = path.extension().string();
       if (ext != ".geo" && ext != ".msh")
         table.fail("file", "expected a .geo or .msh file, found '" + path.string() + "'");
+      for (const auto& [name, value] : parameters) gmsh::onelab::setNumber("Parameters/" + name, {value});
       gmsh::open(path.string());
+      if (!parameters.empty() && ext != ".geo")
+        table.fail("parameters", "only for a .geo file, not '" + path.string() + "'");
       std::vector<int> types;
       gmsh::model::mesh::getElementTypes(types, 3);
       if (types.empty()) {

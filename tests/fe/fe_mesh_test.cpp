@@ -245,3 +245,44 @@ value = ["100", "0", "0"]
     EXPECT_NE(std::string(e.what()).find("fe.mesh.size"), std::string::npos) << e.what();
   }
 }
+
+TEST(FeMesh, CtSpecimenWithCutAroundCrackTip) {
+  // The local domain of the coupled C(T) run: the box [5,15]×[−4,4] around
+  // the crack tip is removed; its faces form the group "interface" (Γ_c).
+  auto scene = sceneFrom(std::string(kMaterial) + R"(
+[fe.mesh]
+file = "ct_specimen.geo"
+parameters = ["cut = 1", "h = 1.5"]
+[[fe.dirichlet]]
+where = { group = "top_hole" }
+value = ["0", "0.03", "0"]
+[[fe.dirichlet]]
+where = { group = "bottom_hole" }
+value = ["0", "-0.03", "0"]
+[fe.control]
+where = { group = "interface" }
+)");
+  ElasticProblem problem(scene, OBM_CONFIG_DIR, true);
+  const Mesh& mesh = problem.mesh();
+  ASSERT_TRUE(mesh.groups.count("interface"));
+  const double W = 20, a = 10, N = 0.8, r = W / 8;
+  // The notch already removed (a − 5) × N of the cut box.
+  const double volume = 1.25 * W * 1.2 * W - 2 * M_PI * r * r - (0.25 * W + a) * N - (10 * 8 - (a - 5) * N);
+  EXPECT_NEAR(mesh.totalVolume(), volume, 5e-3 * volume);
+  for (int n : mesh.groups.at("interface")) {
+    const auto& p = mesh.nodes[n];
+    bool on_box = std::abs(p[0] - 5) < 1e-9 || std::abs(p[0] - 15) < 1e-9 || std::abs(std::abs(p[1]) - 4) < 1e-9;
+    EXPECT_TRUE(on_box) << p[0] << " " << p[1] << " " << p[2];
+  }
+  EXPECT_EQ(problem.controlCount(), 3 * mesh.groups.at("interface").size());
+}
+
+TEST(FeMesh, GeoParameterWithoutValueIsRejected) {
+  auto scene = sceneFrom(std::string(kMaterial) + "[fe.mesh]\nfile = \"ct_specimen.geo\"\nparameters = [\"cut\"]\n");
+  try {
+    ElasticProblem problem(scene, OBM_CONFIG_DIR, true);
+    FAIL();
+  } catch (const obm::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("fe.mesh.parameters"), std::string::npos) << e.what();
+  }
+}
