@@ -2,7 +2,8 @@
 // Q1 hexahedra on the unit cube (clamped at x = 0, traction at x = 1):
 // meshing, assembly, CHOLMOD factorization, one solve, and peak resident
 // memory (VmHWM, reset before each case through /proc/self/clear_refs).
-//   fe_benchmark [--max-seconds S] [--output docs/fe_benchmark.md]
+//   fe_benchmark [--max-seconds S] [--factorization supernodal|simplicial]
+//                [--only tet|hex] [--output docs/fe_benchmark.md]
 // Not part of the test suite; it prints a Markdown table of measured numbers.
 #include <chrono>
 #include <cstdlib>
@@ -39,9 +40,12 @@ std::string firstLine(const std::string& file, const std::string& key) {
   return "unknown";
 }
 
+std::string factorization = "supernodal";
+
 std::string scene(const std::string& element, double size) {
   std::ostringstream s;
   s << "[material]\nbulk_modulus = 140e3\npoisson_ratio = 0.3\n"
+    << "[fe]\nfactorization = \"" << factorization << "\"\n"
     << "[fe.mesh]\nelement = \"" << element << "\"\nsize = " << size << "\n"
     << "[[fe.mesh.box]]\nmin = [0.0, 0.0, 0.0]\nmax = [1.0, 1.0, 1.0]\n"
     << "[[fe.dirichlet]]\nwhere = { x = 0.0 }\nvalue = [\"0\", \"0\", \"0\"]\n"
@@ -53,14 +57,19 @@ std::string scene(const std::string& element, double size) {
 
 int main(int argc, char** argv) {
   double max_seconds = 60;  // stop a series once one case takes longer than this
-  std::string output;
+  std::string output, only;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--max-seconds") && i + 1 < argc) {
       max_seconds = std::atof(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--factorization") && i + 1 < argc) {
+      factorization = argv[++i];
+    } else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) {
+      only = argv[++i];
     } else if (!std::strcmp(argv[i], "--output") && i + 1 < argc) {
       output = argv[++i];
     } else {
-      std::cerr << "usage: fe_benchmark [--max-seconds S] [--output FILE]\n";
+      std::cerr << "usage: fe_benchmark [--max-seconds S] [--factorization supernodal|simplicial]\n"
+                   "                    [--only tet|hex] [--output FILE]\n";
       return 2;
     }
   }
@@ -77,6 +86,7 @@ int main(int argc, char** argv) {
       {"hex", {1.0 / 8, 1.0 / 16, 1.0 / 24, 1.0 / 32, 1.0 / 40, 1.0 / 48, 1.0 / 56}},
   };
   for (const Series& s : series) {
+    if (!only.empty() && only != s.element) continue;
     for (double size : s.sizes) {
       resetPeak();
       double t0 = now();

@@ -94,6 +94,7 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
   if (fe.has("body_force"))  // [fe] overrides [exact]
     body_force_.emplace(fe.texts("body_force", 3), constants, "fe.body_force");
   locate_tolerance_ = fe.positiveNumber("locate_tolerance", 1e-6);
+  supernodal_ = fe.choice("factorization", {"supernodal", "simplicial"}, "supernodal") == "supernodal";
 
   const size_t dofs = 3 * mesh_.nodeCount();
   kind_.assign(dofs, 0);
@@ -316,13 +317,15 @@ void ElasticProblem::assemble() {
 
 void ElasticProblem::factorize() {
   auto start = std::chrono::steady_clock::now();
-  factor_ = std::make_unique<Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower>>();
+  factor_ = std::make_unique<Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower>>();
+  factor_->setMode(supernodal_ ? Eigen::CholmodSupernodalLLt : Eigen::CholmodSimplicialLLt);
   factor_->compute(k_ff_);
   if (factor_->info() != Eigen::Success)
     throw NumericalError("CHOLMOD could not factorize K_FF: the stiffness matrix is not positive "
                          "definite (rigid motion not removed, or inverted elements)");
   std::ostringstream out;
-  out << "CHOLMOD supernodal factorization in " << secondsSince(start) << " s";
+  out << "CHOLMOD " << (supernodal_ ? "supernodal" : "simplicial") << " Cholesky factorization in "
+      << secondsSince(start) << " s";
   log(out.str());
 }
 

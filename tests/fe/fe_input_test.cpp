@@ -142,3 +142,16 @@ TEST(FeInput, ForwardBeforeCloudSaysWhatToDo) {
     EXPECT_NE(std::string(e.what()).find("receiveOverlapCloud() has to be called first"), std::string::npos);
   }
 }
+
+TEST(FeInput, ControlNodesOnDirichletBoundaryKeepTheirData) {
+  // Γ_c = the face y = 0 shares the edge x = 0, y = 0 with the clamped face:
+  // those nodes stay Dirichlet nodes and are not controls (Γ_c = Γ_l \ Γ_D).
+  auto scene = sceneFrom(std::string(kMaterial) + kBox + kClamp + "[fe.control]\nwhere = { y = 0.0 }\n");
+  obm::sdk::RunContext context;
+  FeParticipant participant(scene, context);
+  // kBox: 2×1×1 with hexes of 0.5 → 5×3×3 nodes; face y = 0 has 5×3 nodes,
+  // 3 of them on x = 0.
+  EXPECT_EQ(participant.describe().control_count, 3u * (15 - 3));
+  for (int node : participant.problem().controlNodes())
+    EXPECT_GT(participant.problem().mesh().nodes[node][0], 0.0);
+}

@@ -325,3 +325,14 @@ file = "distorted.msh"
   // The mesh really is distorted: some element is not a cube of side 1/n.
   EXPECT_GT(std::abs(elementVolume(s.problem->mesh(), 21) - 1.0 / (n * n * n)), 1e-4);
 }
+
+TEST(FeSolver, SupernodalAndSimplicialCholeskyAgree) {
+  std::string text = barLocalScene("hex");
+  Solved supernodal = solveScene(text);
+  text.replace(text.find("[fe]\n"), 5, "[fe]\nfactorization = \"simplicial\"\n");
+  Solved simplicial = solveScene(text);
+  double diff = (supernodal.u - simplicial.u).norm() / supernodal.u.norm();
+  std::cout << "supernodal vs simplicial CHOLMOD: relative difference " << diff << "\n";
+  EXPECT_GT(supernodal.u.norm(), 0);
+  EXPECT_LT(diff, 1e-12);
+}

@@ -73,7 +73,8 @@ class ElasticProblem {
 
   SparseMatrix k_ff_, k_fd_, k_fc_;
   Eigen::VectorXd f_free_;  // f_F − K_FD g
-  std::unique_ptr<Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower>> factor_;
+  bool supernodal_ = true;  // [fe] factorization
+  std::unique_ptr<Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower>> factor_;
 };
 
 }  // namespace obm::fe
