@@ -74,15 +74,15 @@ value = ["0", "0", "0"]
   EXPECT_NEAR(problem.mesh().totalVolume(), 2 * 16 * 8 * 4, 1e-9);
 }
 
-TEST(FeMesh, TouchingBoxesAreConforming) {
+void checkTouchingBoxes(const std::string& element) {
   // Two tet boxes sharing the face x = 1: fragment() must make one conforming
   // mesh, so an affine field is still reproduced (no hanging interface).
   auto scene = sceneFrom(std::string(kMaterial) + R"(
 [exact]
 u = ["1e-3*x + 2e-3*y", "-1e-3*z", "3e-3*x"]
 [fe.mesh]
-element = "tet"
-size = 0.4
+element = ")" + element + R"("
+size = 0.25
 [[fe.mesh.box]]
 min = [0.0, 0.0, 0.0]
 max = [1.0, 1.0, 1.0]
@@ -99,7 +99,11 @@ exact = true
   Eigen::VectorXd u = problem.solve(problem.sceneControls());
   EXPECT_LT((u - problem.exactNodal()).cwiseAbs().maxCoeff(), 1e-10);
   EXPECT_NEAR(problem.mesh().totalVolume(), 2.0, 1e-12);
+  if (element == "hex") EXPECT_EQ(problem.mesh().elementCount(), 128u);
 }
+
+TEST(FeMesh, TouchingBoxesAreConformingTets) { checkTouchingBoxes("tet"); }
+TEST(FeMesh, TouchingBoxesAreConformingHexes) { checkTouchingBoxes("hex"); }
 
 namespace {
 
