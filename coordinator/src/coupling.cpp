@@ -2,6 +2,7 @@
 
 #include <nlopt.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <iostream>
@@ -251,7 +252,8 @@ OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
   if (!first.gradient.empty()) {
     double g0_max = 0;
     for (double g : first.gradient) g0_max = std::max(g0_max, std::abs(scale_U_ * g / J0_));
-    if (g0_max > 0) nlopt_scale_ = 1e-6 / (settings_.gradient_tolerance * g0_max);
+    // Bounded, so that an unreachable tolerance cannot overflow f.
+    if (g0_max > 0) nlopt_scale_ = std::clamp(1e-6 / (settings_.gradient_tolerance * g0_max), 1.0, 1e10);
   }
 
   const bool derivative_free = problem_.gradientSource() == GradientSource::kNone;
@@ -290,17 +292,19 @@ OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
         default: stop_reason_ = "NLopt ended with status " + std::to_string(static_cast<int>(status)); break;
       }
     } catch (const nlopt::forced_stop&) {
-      if (pending_error_) std::rethrow_exception(pending_error_);
-      converged = converged_;  // stop_reason_ was set by the callback
+      // handled below: NLopt reports a stop from the callback in more than one way
     } catch (const nlopt::roundoff_limited&) {
       stop_reason_ = "NLopt stopped at round-off";
     } catch (const std::runtime_error&) {
       // NLOPT_FAILURE: the line search found no decrease, i.e. J is flat to round-off.
       stop_reason_ = "line search found no decrease (round-off)";
     }
+    if (pending_error_) std::rethrow_exception(pending_error_);
+    converged = converged_;  // stop_reason_ was set by the callback
     if (!converged && !(best_J_ < J_before)) break;  // no progress: round-off reached
-    if (!converged && restart + 1 < 20) std::cout << "coordinator: restarting L-BFGS (" << stop_reason_ << ")" << std::endl;
-    if (derivative_free) break;
+    if (!converged && restart + 1 < 20) std::cout << "coordinator: restarting NLopt from the best point (" << stop_reason_ << ")" << std::endl;
+    // A derivative-free restart explores a smaller trust region around the best point.
+    if (derivative_free) opt.set_initial_step(1e-3 * std::pow(1e-2, restart));
   }
   result.controls = best_controls_;
   result.J = best_J_;

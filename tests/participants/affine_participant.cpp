@@ -6,7 +6,8 @@
 //   affine_participant serve SCENE --role nonlocal|local [SDK options]
 //
 // Scene section [participant]: seed, overlap_points, nonlocal_controls,
-// local_controls, adjoint (true), and for failure tests fault_nonlocal /
+// local_controls, adjoint_nonlocal / adjoint_local (true), forward_delay
+// (seconds, 0: a stand-in for a solve that takes time), and for failure tests fault_nonlocal /
 // fault_local = "none" | "nan" | "wrong_gradient_size" | "hang" |
 // "crash_mid_run" | "crash_at_setup".
 #include <chrono>
@@ -24,13 +25,15 @@ using obm::sdk::Role;
 
 class AffineParticipant : public obm::sdk::Participant {
  public:
-  AffineParticipant(Role role, const obm::testing::AffineModel& model, bool adjoint, std::string fault)
+  AffineParticipant(Role role, const obm::testing::AffineModel& model, bool adjoint, std::string fault,
+                    double delay)
       : role_(role),
         A_(role == Role::kNonlocal ? model.A_nonlocal : model.A_local),
         c_(role == Role::kNonlocal ? model.c_nonlocal : model.c_local),
         model_(model),
         adjoint_(adjoint),
-        fault_(std::move(fault)) {}
+        fault_(std::move(fault)),
+        delay_(delay) {}
 
   obm::sdk::Description describe() override {
     obm::sdk::Description d;
@@ -48,6 +51,7 @@ class AffineParticipant : public obm::sdk::Participant {
 
   obm::sdk::ForwardResult forward(const std::vector<double>& controls) override {
     if (++forwards_ == 3) injectFault();
+    std::this_thread::sleep_for(std::chrono::duration<double>(delay_));
     Eigen::VectorXd d = A_ * Eigen::Map<const Eigen::VectorXd>(controls.data(), long(controls.size())) + c_;
     obm::sdk::ForwardResult result;
     result.overlap_values.assign(d.data(), d.data() + d.size());
@@ -77,6 +81,7 @@ class AffineParticipant : public obm::sdk::Participant {
   const obm::testing::AffineModel& model_;
   bool adjoint_;
   std::string fault_;
+  double delay_;
   int forwards_ = 0;
 };
 
@@ -107,6 +112,7 @@ int main(int argc, char** argv) {
                                              "crash_mid_run", "crash_at_setup"};
     std::string fault_nonlocal = table.choice("fault_nonlocal", faults, "none");
     std::string fault_local = table.choice("fault_local", faults, "none");
+    double delay = table.nonNegativeNumber("forward_delay", 0.0);
     table.finish();
     if (3 * points < n_nonlocal + n_local)
       table.fail("overlap_points", "too few overlap values for a unique optimum");
@@ -114,7 +120,7 @@ int main(int argc, char** argv) {
     std::string fault = role == Role::kNonlocal ? fault_nonlocal : fault_local;
     if (fault == "crash_at_setup") std::abort();
     model = std::make_unique<obm::testing::AffineModel>(unsigned(seed), int(points), int(n_nonlocal), int(n_local));
-    return std::make_unique<AffineParticipant>(role, *model, adjoint, fault);
+    return std::make_unique<AffineParticipant>(role, *model, adjoint, fault, delay);
   };
   return obm::sdk::participantMain(int(sdk_args.size()), sdk_args.data(), "affine_participant", factory);
 }

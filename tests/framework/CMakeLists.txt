@@ -1,0 +1,16 @@
+# Integration tests: the real programs over a private bus (scripts/obm).
+set(OBM_FRAMEWORK_CASES exact_optimum lossy_bus participant_killed wrong_version foreign_run_id
+    wrong_control_count non_finite derivative_free no_adjoint_fallback gradient_check bad_scenes)
+foreach(case ${OBM_FRAMEWORK_CASES})
+  add_test(NAME framework.${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/framework_cases.sh ${case})
+  set_tests_properties(framework.${case} PROPERTIES
+    ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 150)
+endforeach()
+
+add_executable(wire_tests wire_test.cpp)
+target_link_libraries(wire_tests PRIVATE obm_protocol GTest::gtest_main)
+# These unit tests look inside protocol/: the wire format and its decoder.
+target_include_directories(wire_tests PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src
+                           ${PROJECT_BINARY_DIR}/protocol/lcmtypes)
+gtest_discover_tests(wire_tests)

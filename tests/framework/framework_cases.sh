@@ -1,0 +1,183 @@
+#!/usr/bin/env bash
+# Integration tests of the coupling framework: the real coordinator and two
+# affine test participants as separate processes on a private bus, started by
+# scripts/obm. Usage: framework_cases.sh CASE (see the case list at the end).
+# Each case prints what it measured and exits non-zero on failure.
+set -uo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+root=$(cd "$here/../.." && pwd)
+build=${OBM_BUILD_DIR:-$root/build}
+export OBM_BUILD_DIR=$build
+obm="$root/scripts/obm"
+optimum="$build/tests/participants/affine_optimum"
+work=$(mktemp -d /tmp/obm-framework-XXXXXX)
+trap '[[ -n ${KEEP:-} ]] || rm -rf "$work"' EXIT
+
+fail() { echo "FAIL: $*"; exit 1; }
+pass() { echo "PASS: $*"; exit 0; }
+
+# A scene: the base affine scene with extra TOML lines appended to sections.
+# make_scene NAME 'section|key = value' ...
+make_scene() {
+  local name=$1; shift
+  python3 - "$here/affine.toml" "$work/$name.toml" "$@" <<'PY'
+import sys, re
+src, dst, *edits = sys.argv[1:]
+text = open(src).read()
+for edit in edits:
+    section, line = edit.split("|", 1)
+    key = line.split("=")[0].strip()
+    pattern = re.compile(r"(^\[" + re.escape(section) + r"\]\n(?:(?!\[).*\n)*)", re.M)
+    m = pattern.search(text)
+    if m is None:
+        text += f"\n[{section}]\n{line}\n"
+        continue
+    block = m.group(1)
+    block = re.sub(r"^" + re.escape(key) + r"\s*=.*\n", "", block, flags=re.M)
+    text = text[:m.start()] + block.rstrip("\n") + "\n" + line + "\n\n" + text[m.end():]
+open(dst, "w").write(text)
+PY
+  echo "$work/$name.toml"
+}
+
+run() {  # run SCENE OUTDIR [obm options] -> exit status of obm
+  local scene=$1 out=$2; shift 2
+  timeout 120 "$obm" run "$scene" --out "$out" "$@" >"$out.console" 2>&1
+}
+
+no_orphans() {  # the run id must not appear in any process
+  local id=$1
+  sleep 0.5
+  if pgrep -f -- "--run-id $id" >/dev/null; then
+    pgrep -af -- "--run-id $id"
+    fail "processes of run $id are still running"
+  fi
+}
+
+check_optimum() {  # scene out tolerance
+  "$optimum" "$1" "$2/controls.txt" "$3" || fail "optimum not reached ($(cat "$2/controls.txt" | head -2 | tail -1) controls)"
+}
+
+case ${1:-} in
+  exact_optimum)
+    scene="$here/affine.toml"
+    run "$scene" "$work/out" --run-id exact1 || fail "run failed: $(tail -n 3 "$work/out.console")"
+    grep -q "^iter" "$work/out/coordinator.log" || fail "no iteration lines in the log"
+    echo "iterations: $(grep -c '^iter' "$work/out/coordinator.log")"
+    [[ -s $work/out/history.csv ]] || fail "no history.csv"
+    head -1 "$work/out/history.csv" | grep -q "evaluation,wall_time_s,J,J_over_J0,grad_norm_over_initial" || fail "history header"
+    check_optimum "$scene" "$work/out" 1e-8
+    no_orphans exact1
+    pass "closed-form optimum reached with exact adjoints" ;;
+
+  lossy_bus)
+    scene=$(make_scene lossy 'bus|drop_probability = 0.2')
+    run "$scene" "$work/out" --run-id lossy1 || fail "run failed: $(tail -n 3 "$work/out.console")"
+    retries=$(grep -o '[0-9]\+ retries' "$work/out/coordinator.log" | tail -1 | cut -d' ' -f1)
+    echo "retries: $retries; $(grep -o '[0-9]* dropped by fault injection' "$work/out/coordinator.log" | tail -1)"
+    (( retries > 0 )) || fail "no retries counted although 20% of messages were dropped"
+    check_optimum "$scene" "$work/out" 1e-8
+    no_orphans lossy1
+    pass "same optimum with 20% of all messages dropped" ;;
+
+  participant_killed)
+    scene=$(make_scene killed 'participant|forward_delay = 0.2' 'bus|heartbeat_timeout = 2.0' \
+            'coordinator|max_evaluations = 100000' 'coordinator|gradient_tolerance = 1e-15' \
+            'coordinator|objective_tolerance = 1e-30')
+    timeout 60 "$obm" run "$scene" --out "$work/out" --run-id killed1 >"$work/out.console" 2>&1 &
+    launcher=$!
+    for _ in $(seq 100); do
+      [[ -f $work/out/history.csv ]] && (( $(wc -l <"$work/out/history.csv") > 3 )) && break
+      sleep 0.1
+    done
+    victim=$(pgrep -f -- "--run-id killed1.*--role local") || fail "local participant not found"
+    kill -9 $victim
+    killed_at=$(date +%s.%N)
+    wait $launcher; status=$?
+    detected=$(python3 -c "import os;print(os.path.getmtime('$work/out/coordinator.log'))")
+    elapsed=$(python3 -c "print(round($detected - $killed_at, 2))")
+    echo "launcher exit status $status; coordinator reported after ${elapsed} s (timeout 2 s)"
+    (( status != 0 )) || fail "the run did not fail"
+    grep -q "local participant 'affine_participant' has been silent" "$work/out/coordinator.log" \
+      || fail "the coordinator did not name the dead participant: $(tail -n 2 "$work/out/coordinator.log")"
+    grep -q "coordinator (exit status 4)" "$work/out/launcher.log" || fail "coordinator exit status: $(cat "$work/out/launcher.log")"
+    python3 -c "import sys; sys.exit(0 if $elapsed <= 4.0 else 1)" || fail "detection took ${elapsed} s > 2 x timeout"
+    tail -n 1 "$work/out.console" | grep -q "FAILED: local (killed by signal 9)" || fail "last line: $(tail -n 1 "$work/out.console")"
+    no_orphans killed1
+    pass "killed participant named by the coordinator within 2 x timeout; nothing left running" ;;
+
+  wrong_version)
+    run "$here/affine.toml" "$work/out" --run-id version1 --local-arg --fault-protocol-version --local-arg 99 && fail "run succeeded"
+    tail -n 1 "$work/out.console" | grep -q "speaks protocol version 99" || fail "message: $(tail -n 1 "$work/out.console")"
+    no_orphans version1
+    pass "wrong protocol version rejected: $(tail -n 1 "$work/out.console")" ;;
+
+  foreign_run_id)
+    scene=$(make_scene foreign 'bus|setup_timeout = 3.0')
+    run "$scene" "$work/out" --run-id foreign1 --local-arg --fault-run-id --local-arg intruder && fail "run succeeded"
+    grep -q "carries run id 'intruder'" "$work/out/coordinator.log" || fail "no rejection logged: $(tail -n 2 "$work/out/coordinator.log")"
+    no_orphans foreign1
+    pass "foreign run id rejected: $(grep -m1 "intruder" "$work/out/coordinator.log")" ;;
+
+  wrong_control_count)
+    scene=$(make_scene count 'participant|fault_local = "wrong_gradient_size"')
+    run "$scene" "$work/out" --run-id count1 && fail "run succeeded"
+    tail -n 1 "$work/out.console" | grep -q "returned a gradient of 10 entries but announced 9 controls" \
+      || fail "message: $(tail -n 1 "$work/out.console")"
+    no_orphans count1
+    pass "wrong control count rejected" ;;
+
+  non_finite)
+    scene=$(make_scene nan 'participant|fault_nonlocal = "nan"')
+    run "$scene" "$work/out" --run-id nan1 && fail "run succeeded"
+    tail -n 1 "$work/out.console" | grep -q "non-finite forward result: overlap value\[1\] is not finite" \
+      || fail "message: $(tail -n 1 "$work/out.console")"
+    no_orphans nan1
+    pass "non-finite value rejected" ;;
+
+  derivative_free)
+    scene=$(make_scene dfree 'participant|overlap_points = 4' 'participant|nonlocal_controls = 3' \
+            'participant|local_controls = 2' 'coordinator|gradient = "none"' 'coordinator|step_tolerance = 1e-13')
+    run "$scene" "$work/out" --run-id dfree1 || fail "run failed: $(tail -n 3 "$work/out.console")"
+    grep -q "LN_BOBYQA (derivative-free)" "$work/out/coordinator.log" || fail "algorithm not logged"
+    # J* > 0 here, and J is flat to second order at its minimum: from values of J
+    # alone the minimizer is resolved to about sqrt(machine epsilon), not 1e-8.
+    check_optimum "$scene" "$work/out" 1e-7
+    pass "derivative-free run reaches the closed-form optimum" ;;
+
+  no_adjoint_fallback)
+    scene=$(make_scene noadj 'participant|adjoint_local = false')
+    run "$scene" "$work/out" --run-id noadj1 || fail "run failed: $(tail -n 3 "$work/out.console")"
+    grep -q "has no adjoint; using finite differences" "$work/out/coordinator.log" || fail "fallback not logged"
+    check_optimum "$scene" "$work/out" 1e-8
+    pass "a participant without adjoint: finite differences, same optimum" ;;
+
+  gradient_check)
+    scene=$(make_scene gcheck 'coordinator|check_gradient = true')
+    run "$scene" "$work/out" --run-id gcheck1 || fail "run failed: $(tail -n 3 "$work/out.console")"
+    grep "gradient check" "$work/out/coordinator.log" || fail "no gradient check in the log"
+    pass "assembled gradient agrees with central differences" ;;
+
+  bad_scenes)
+    status=0
+    expect() {  # name expected-message toml-text
+      printf '%s\n' "$3" >"$work/$1.toml"
+      out=$("$obm" check "$work/$1.toml" 2>&1) && { echo "  $1: check passed unexpectedly"; status=1; return; }
+      if grep -qF -- "$2" <<<"$out"; then echo "  $1: $(grep -F -- "$2" <<<"$out" | head -1)"
+      else echo "  $1: expected '$2', got: $out"; status=1; fi
+    }
+    base=$(cat "$here/affine.toml")
+    expect missing_key "scene.name: required key is missing" "${base/name = \"affine\"/}"
+    expect unknown_key "coordinator.gradient_tolerence: unknown key" "${base/gradient_tolerance/gradient_tolerence}"
+    expect wrong_type "bus.heartbeat_timeout: expected a number, found a string" "${base/heartbeat_timeout = 3.0/heartbeat_timeout = \"fast\"}"
+    expect negative_tolerance "coordinator.gradient_tolerance: must be positive" "${base/gradient_tolerance = 1e-11/gradient_tolerance = -1e-11}"
+    expect unknown_section "coordinatr: unknown section" "${base/\[coordinator\]/[coordinatr]}"
+    expect bad_choice "coordinator.gradient: 'exact' is not one of" "${base/gradient_tolerance = 1e-11/gradient = \"exact\"}"
+    expect participant_key "participant.sede: unknown key" "${base/seed = 7/sede = 7}"
+    (( status == 0 )) || fail "some malformed scenes were not refused with the right message"
+    pass "malformed scenes refused by check, each naming the key" ;;
+
+  *)
+    echo "usage: $0 exact_optimum|lossy_bus|participant_killed|wrong_version|foreign_run_id|wrong_control_count|non_finite|derivative_free|no_adjoint_fallback|gradient_check|bad_scenes"
+    exit 2 ;;
+esac

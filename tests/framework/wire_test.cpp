@@ -1,0 +1,176 @@
+// Unit tests of the wire format: distinct fingerprints, round trips, and a
+// bounded fuzz of the decoder with random, truncated and mutated byte strings.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <random>
+#include <set>
+
+#include "obm/errors.hpp"
+#include "protocol/wire.hpp"
+
+using namespace obm::protocol;
+
+namespace {
+
+constexpr MessageKind kKinds[] = {
+    MessageKind::kHello,          MessageKind::kSetupRequest,    MessageKind::kSetupReply,
+    MessageKind::kForwardRequest, MessageKind::kForwardReply,    MessageKind::kAdjointRequest,
+    MessageKind::kAdjointReply,   MessageKind::kFinalizeRequest, MessageKind::kFinalizeReply,
+    MessageKind::kError,          MessageKind::kHeartbeat};
+
+// One valid encoding of each kind, with non-empty arrays and strings.
+std::vector<uint8_t> sample(MessageKind kind) {
+  auto header = makeHeader("run42", 7, "local");
+  switch (kind) {
+    case MessageKind::kHello: {
+      obm_lcm::hello_t m;
+      m.header = header;
+      m.role = "nonlocal"; m.name = "pd"; m.version = "1";
+      m.control_count = 3; m.has_adjoint = 1;
+      m.overlap_count = 2; m.coordinate_count = 6;
+      m.coordinates = {1, 2, 3, 4, 5, 6}; m.weights = {0.5, 0.25};
+      return encode(m);
+    }
+    case MessageKind::kSetupRequest: {
+      obm_lcm::setup_request_t m;
+      m.header = header; m.overlap_count = 1; m.coordinate_count = 3;
+      m.coordinates = {1, 2, 3}; m.weights = {1};
+      return encode(m);
+    }
+    case MessageKind::kSetupReply: {
+      obm_lcm::setup_reply_t m; m.header = header; m.request_seq = 3; return encode(m);
+    }
+    case MessageKind::kForwardRequest: {
+      obm_lcm::forward_request_t m; m.header = header; m.control_count = 2; m.controls = {1, 2};
+      return encode(m);
+    }
+    case MessageKind::kForwardReply: {
+      obm_lcm::forward_reply_t m; m.header = header; m.request_seq = 3;
+      m.value_count = 3; m.values = {1, 2, 3};
+      m.diagnostic_count = 2; m.diagnostic_names = {"error_l2", "x"}; m.diagnostic_values = {1e-3, 2};
+      return encode(m);
+    }
+    case MessageKind::kAdjointRequest: {
+      obm_lcm::adjoint_request_t m; m.header = header; m.seed_count = 3; m.seed = {1, 2, 3};
+      return encode(m);
+    }
+    case MessageKind::kAdjointReply: {
+      obm_lcm::adjoint_reply_t m; m.header = header; m.request_seq = 1; m.gradient_count = 2;
+      m.gradient = {1, 2};
+      return encode(m);
+    }
+    case MessageKind::kFinalizeRequest: {
+      obm_lcm::finalize_request_t m; m.header = header; m.optimal_control_count = 1;
+      m.optimal_controls = {4};
+      return encode(m);
+    }
+    case MessageKind::kFinalizeReply: {
+      obm_lcm::finalize_reply_t m; m.header = header; m.request_seq = 1; m.outputs = "/tmp";
+      return encode(m);
+    }
+    case MessageKind::kError: {
+      obm_lcm::error_t m; m.header = header; m.kind = "config"; m.message = "bad"; return encode(m);
+    }
+    case MessageKind::kHeartbeat: {
+      obm_lcm::heartbeat_t m; m.header = header; m.state = "ready"; return encode(m);
+    }
+  }
+  return {};
+}
+
+// Decodes as the receiving side does; returns whether it was accepted.
+bool accepts(MessageKind kind, const std::vector<uint8_t>& bytes) {
+  return checkLayout(kind, bytes.data(), bytes.size()).empty();
+}
+
+}  // namespace
+
+TEST(Wire, FingerprintsAreDistinct) {
+  std::set<int64_t> seen;
+  for (MessageKind kind : kKinds) {
+    auto bytes = sample(kind);
+    auto found = kindOf(bytes.data(), bytes.size());
+    ASSERT_TRUE(found.has_value()) << kindName(kind);
+    EXPECT_EQ(*found, kind) << kindName(kind) << " is mistaken for " << kindName(*found);
+  }
+}
+
+TEST(Wire, ValidMessagesPassTheLayoutCheckAndRoundTrip) {
+  for (MessageKind kind : kKinds) EXPECT_TRUE(accepts(kind, sample(kind))) << kindName(kind);
+  auto bytes = sample(MessageKind::kForwardReply);
+  auto m = decode<obm_lcm::forward_reply_t>(MessageKind::kForwardReply, bytes.data(), bytes.size());
+  EXPECT_EQ(m.header.run_id, "run42");
+  EXPECT_EQ(m.values, (std::vector<double>{1, 2, 3}));
+  EXPECT_EQ(m.diagnostic_names[0], "error_l2");
+}
+
+TEST(Wire, EveryTruncationIsRejected) {
+  for (MessageKind kind : kKinds) {
+    auto bytes = sample(kind);
+    for (size_t n = 0; n < bytes.size(); ++n) {
+      std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + long(n));
+      EXPECT_FALSE(accepts(kind, cut)) << kindName(kind) << " truncated to " << n;
+      EXPECT_THROW(decode<obm_lcm::heartbeat_t>(MessageKind::kHeartbeat, cut.data(), cut.size()),
+                   obm::ProtocolError);
+    }
+  }
+}
+
+TEST(Wire, HugeArrayCountIsRejectedBeforeAllocating) {
+  obm_lcm::forward_request_t m;
+  m.header = makeHeader("r", 1, "c");
+  m.control_count = 1;
+  m.controls = {1.0};
+  auto bytes = encode(m);
+  // control_count sits right before the array: 8 bytes of double at the end.
+  size_t count_at = bytes.size() - 8 - 4;
+  bytes[count_at] = 0x7f;  // 2^31 - 1 elements claimed in a message of ~40 bytes
+  EXPECT_NE(checkLayout(MessageKind::kForwardRequest, bytes.data(), bytes.size()).find("exceeds"),
+            std::string::npos);
+  bytes[count_at] = 0xff;  // negative count
+  EXPECT_FALSE(accepts(MessageKind::kForwardRequest, bytes));
+}
+
+TEST(Wire, FuzzRandomAndMutatedBytesNeverCrashTheDecoder) {
+  std::mt19937_64 random(2026);
+  std::uniform_int_distribution<int> byte(0, 255);
+  long tried = 0, accepted = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  while (std::chrono::steady_clock::now() < deadline) {
+    for (MessageKind kind : kKinds) {
+      std::vector<uint8_t> bytes = sample(kind);
+      // Mutate a few bytes past the fingerprint, or append/remove some.
+      int edits = 1 + byte(random) % 4;
+      for (int e = 0; e < edits; ++e) {
+        size_t at = 8 + size_t(byte(random)) % (bytes.size() - 8);
+        switch (byte(random) % 3) {
+          case 0: bytes[at] = uint8_t(byte(random)); break;
+          case 1: bytes.insert(bytes.begin() + long(at), uint8_t(byte(random))); break;
+          default: if (bytes.size() > 9) bytes.erase(bytes.begin() + long(at)); break;
+        }
+      }
+      ++tried;
+      try {
+        if (kind == MessageKind::kForwardReply)
+          decode<obm_lcm::forward_reply_t>(kind, bytes.data(), bytes.size());
+        else if (kind == MessageKind::kHello)
+          decode<obm_lcm::hello_t>(kind, bytes.data(), bytes.size());
+        else if (kind == MessageKind::kSetupRequest)
+          decode<obm_lcm::setup_request_t>(kind, bytes.data(), bytes.size());
+        else
+          (void)checkLayout(kind, bytes.data(), bytes.size());
+        ++accepted;
+      } catch (const obm::ProtocolError&) {
+      }
+      // Pure noise of random length.
+      std::vector<uint8_t> noise(size_t(byte(random)));
+      for (auto& b : noise) b = uint8_t(byte(random));
+      EXPECT_FALSE(kindOf(noise.data(), noise.size()).has_value() &&
+                   accepts(*kindOf(noise.data(), noise.size()), noise) && noise.size() < 8);
+    }
+  }
+  std::cout << "fuzz: " << tried << " mutated messages, " << accepted
+            << " still well-formed, none crashed" << std::endl;
+  EXPECT_GT(tried, 1000);
+}
