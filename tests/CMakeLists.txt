@@ -3,7 +3,7 @@ add_executable(common_tests unit/scene_test.cpp)
 target_link_libraries(common_tests PRIVATE obm_common GTest::gtest_main)
 gtest_discover_tests(common_tests)
 
-foreach(part participants pd fe framework scenes)
+foreach(part participants pd fe framework scenes robustness)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
