@@ -61,9 +61,14 @@ int standalone(int argc, char** argv) {
   if (!constraints_file.empty()) {
     const auto constraints = obm::pd::readConstraints(constraints_file);
     nu = obm::pd::applyConstraints(discretization, constraints, mode, constraints_file);
-    nu_from_file = mode == obm::pd::ConstraintMode::kDisplacement;
+    // Force mode keeps displacements where pd.force_where does not hold.
+    nu_from_file = true;
+    const bool force = mode == obm::pd::ConstraintMode::kForce;
     std::cout << "pd_solver: loaded " << constraints.x.size() << " volume constraints from "
-              << constraints_file << " as " << (nu_from_file ? "displacements" : "force densities")
+              << constraints_file << ": " << nu.size() / 3 << " points as displacements"
+              << (force ? ", the others of η_c as force densities (pd.force_where = " +
+                              discretization.settings.force_where + ")"
+                        : std::string())
               << "\n";
   }
   // Fail before the expensive part when η_c has no values at all.

@@ -147,6 +147,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
           ? ConstraintMode::kDisplacement
           : ConstraintMode::kForce;
   s.constraints_file = pd.text("constraints_file", "");
+  s.force_where = pd.text("force_where", "1");
 
   std::map<std::string, double> constants = s.material.constants();
   constants["h"] = s.spacing;

@@ -9,6 +9,7 @@
 #include <tuple>
 
 #include "obm/errors.hpp"
+#include "obm/expression.hpp"
 
 namespace obm::pd {
 namespace {
@@ -166,6 +167,10 @@ std::vector<double> applyConstraints(Discretization& discretization, const Volum
   std::map<std::tuple<long long, long long, long long>, size_t> rows;
   for (size_t r = 0; r < constraints.x.size(); ++r) rows[key(constraints.x[r])] = r;
   PointCloud& p = discretization.points;
+  std::map<std::string, double> constants = discretization.settings.material.constants();
+  constants["h"] = h;
+  constants["delta"] = discretization.settings.horizon;
+  const Expression force_where(discretization.settings.force_where, constants, "pd.force_where");
   std::vector<double> nu;
   size_t missing = 0;
   Vec3 first_missing = Vec3::Zero();
@@ -176,7 +181,7 @@ std::vector<double> applyConstraints(Discretization& discretization, const Volum
       if (missing++ == 0) first_missing = p.x[i];
       continue;
     }
-    if (mode == ConstraintMode::kDisplacement) {
+    if (mode == ConstraintMode::kDisplacement || force_where(p.x[i][0], p.x[i][1], p.x[i][2]) == 0.0) {
       for (int c = 0; c < 3; ++c) nu.push_back(constraints.displacement[it->second][c]);
     } else {
       // Force mode: η_c becomes part of the unknowns, loaded by −L_i.

@@ -58,6 +58,10 @@ struct Settings {
   double memory_limit_gib = 16;
   ConstraintMode constraint_mode = ConstraintMode::kDisplacement;
   std::string constraints_file;  // empty: none
+  // Force mode only: the control points where this muParser condition holds
+  // take the force densities; the others keep the file's displacements (so a
+  // traction end can be loaded by forces while the other end stays fixed).
+  std::string force_where = "1";
   std::vector<Box> boxes;
   std::vector<Box> box_holes;
   std::vector<Cylinder> cylinder_holes;

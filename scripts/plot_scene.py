@@ -1,0 +1,205 @@
+#!/usr/bin/python3
+"""Post-processing of scene runs (numbers and PNGs), used by tests/scenes and
+the scene_*.sh / study_*.sh scripts. Reads the outputs of scripts/obm runs:
+history.csv, pd_solution.h5, fe_solution.h5, pd_constraints.csv.
+
+  plot_scene.py summary RUN                 final J/J0, errors (key = value lines)
+  plot_scene.py symmetry RUN AXIS ODD       mirror x_AXIS -> -x_AXIS; ODD = components that flip
+  plot_scene.py deformed RUN PNG SCALE      deformed shape (PD points and FE nodes), magnified
+  plot_scene.py history RUN PNG             errors against wall time (every evaluation)
+  plot_scene.py constraints RUN PNG WHERE   u and b in eta_c where WHERE (python expr in x) holds
+  plot_scene.py compare RUN_A RUN_B         max |u_A - u_B| / max |u_B| over the PD points
+
+Errors are plotted in the volume-weighted norm sqrt(sum V_i |e_i|^2) unless
+the column says error_l2 (paper eq. 13).
+"""
+import csv
+import sys
+
+import numpy as np
+
+
+def read_history(run):
+    with open(f"{run}/history.csv") as f:
+        rows = list(csv.DictReader(f))
+    return rows
+
+
+def load_pd(run):
+    import h5py
+    with h5py.File(f"{run}/pd_solution.h5", "r") as h:
+        return {k: h[k][()] for k in h.keys()}
+
+
+def load_fe(run):
+    import h5py
+    with h5py.File(f"{run}/fe_solution.h5", "r") as h:
+        return {"x": h["mesh/coordinates"][()], "u": h["fields/displacement"][()]}
+
+
+def summary(run):
+    rows = read_history(run)
+    last = rows[-1]
+    best = min(rows, key=lambda r: float(r["J_over_J0"]))
+    print(f"evaluations = {len(rows)}")
+    print(f"wall_time_s = {float(last['wall_time_s']):.6g}")
+    print(f"J0 = {float(rows[0]['J']):.6e}")
+    print(f"J_over_J0_best = {float(best['J_over_J0']):.6e}")
+    for k, v in last.items():
+        if "error" in k:
+            print(f"{k} = {float(v):.6e}")
+
+
+def mirror_error(x, u, axis, odd):
+    """max |u(x) - M u(Mx)| / max |u| over points whose mirror image exists."""
+    key = lambda p: tuple(np.round(p, 6))
+    index = {key(p): i for i, p in enumerate(x)}
+    sign = np.ones(3)
+    for c in odd:
+        sign[c] = -1.0
+    worst = np.zeros(3)
+    pairs = 0
+    for i, p in enumerate(x):
+        q = p.copy()
+        q[axis] = -q[axis]
+        j = index.get(key(q))
+        if j is None:
+            continue
+        pairs += 1
+        worst = np.maximum(worst, np.abs(u[i] - sign * u[j]))
+    scale = np.abs(u).max()
+    return worst / scale, pairs
+
+
+def symmetry(run, axis, odd):
+    names = "xyz"
+    a = names.index(axis)
+    odd_c = [names.index(c) for c in odd]
+    pd = load_pd(run)
+    err, n = mirror_error(pd["points"], pd["displacement"], a, odd_c)
+    for c in range(3):
+        kind = "odd" if c in odd_c else "even"
+        print(f"pd.u_{names[c]}_{kind}_asymmetry = {err[c]:.3e}")
+    print(f"pd.mirror_pairs = {n}")
+    try:
+        fe = load_fe(run)
+        err, n = mirror_error(fe["x"], fe["u"], a, odd_c)
+        for c in range(3):
+            kind = "odd" if c in odd_c else "even"
+            print(f"fe.u_{names[c]}_{kind}_asymmetry = {err[c]:.3e}")
+        print(f"fe.mirror_pairs = {n}")
+    except OSError:
+        pass
+
+
+def deformed(run, png, scale):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(11, 4))
+    try:
+        fe = load_fe(run)
+        y = fe["x"] + scale * fe["u"]
+        mag = np.linalg.norm(fe["u"], axis=1)
+        ax.scatter(y[:, 0], y[:, 1], c=mag, s=2, marker="s", cmap="viridis", label="FE nodes")
+    except OSError:
+        pass
+    pd = load_pd(run)
+    y = pd["points"] + scale * pd["displacement"]
+    mag = np.linalg.norm(pd["displacement"], axis=1)
+    sc = ax.scatter(y[:, 0], y[:, 1], c=mag, s=4, cmap="viridis", edgecolors="k", linewidths=0.1,
+                    label="PD points")
+    fig.colorbar(sc, ax=ax, label="|u|")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_title(f"{run.rstrip('/').split('/')[-1]}: deformed shape, displacements x {scale:g} (XY projection)")
+    ax.legend(loc="upper right", markerscale=3)
+    fig.tight_layout()
+    fig.savefig(png, dpi=130)
+    print(f"wrote {png}")
+
+
+def history(run, png):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rows = read_history(run)
+    t = np.array([float(r["wall_time_s"]) for r in rows])
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.loglog(t, [float(r["J_over_J0"]) for r in rows], "k-", lw=0.8, label="J/J0")
+    for k in rows[0].keys():
+        if k.endswith("error_weighted_relative") or k.endswith("relative_error_weighted") or \
+                k.endswith("error_reference_relative"):
+            ax.loglog(t, [float(r[k]) for r in rows], label=k)
+    ax.set_xlabel("wall time [s]")
+    ax.set_ylabel("relative error (volume-weighted) / J/J0")
+    ax.grid(True, which="both", lw=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(png, dpi=130)
+    print(f"wrote {png}")
+
+
+def read_constraints(run):
+    data = np.loadtxt(f"{run}/pd_constraints.csv", delimiter=",", comments=("#", "x"))
+    return data
+
+
+def constraints(run, png, where):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    d = read_constraints(run)
+    x = d[:, 0]
+    keep = eval(where, {"np": np}, {"x": x, "y": d[:, 1], "z": d[:, 2]})
+    d = d[keep]
+    # Figures 10-11: the mid-plane z ~ 0 slice, fields against x and y.
+    zmid = d[np.argmin(np.abs(d[:, 2])), 2]
+    s = d[np.isclose(d[:, 2], zmid)]
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5))
+    names = ["u_x", "u_y", "u_z", "b_x", "b_y", "b_z"]
+    for k, ax in enumerate(axes.flat):
+        sc = ax.scatter(s[:, 0], s[:, 1], c=s[:, 4 + k], s=30, marker="s", cmap="coolwarm")
+        fig.colorbar(sc, ax=ax)
+        ax.set_title(f"{names[k]} (z = {zmid:.3g})")
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
+    fig.suptitle(f"nonlocal volume constraints in eta_c ({where}): displacement and force density")
+    fig.tight_layout()
+    fig.savefig(png, dpi=120)
+    print(f"wrote {png}")
+
+
+def compare(run_a, run_b):
+    a, b = load_pd(run_a), load_pd(run_b)
+    key = lambda p: tuple(np.round(p, 6))
+    index = {key(p): i for i, p in enumerate(b["points"])}
+    diff = 0.0
+    n = 0
+    for i, p in enumerate(a["points"]):
+        j = index.get(key(p))
+        if j is None:
+            continue
+        n += 1
+        diff = max(diff, np.abs(a["displacement"][i] - b["displacement"][j]).max())
+    print(f"matched_points = {n}")
+    print(f"relative_difference = {diff / np.abs(b['displacement']).max():.3e}")
+
+
+if __name__ == "__main__":
+    cmd, args = sys.argv[1], sys.argv[2:]
+    if cmd == "summary":
+        summary(args[0])
+    elif cmd == "symmetry":
+        symmetry(args[0], args[1], args[2] if len(args) > 2 else "")
+    elif cmd == "deformed":
+        deformed(args[0], args[1], float(args[2]))
+    elif cmd == "history":
+        history(args[0], args[1])
+    elif cmd == "constraints":
+        constraints(args[0], args[1], args[2])
+    elif cmd == "compare":
+        compare(args[0], args[1])
+    else:
+        sys.exit(__doc__)

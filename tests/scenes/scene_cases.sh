@@ -1,0 +1,90 @@
+#!/usr/bin/env bash
+# Integration tests of the paper's scenes (DESIGN §5) at test size: the real
+# programs over a private bus, started by scripts/obm. Usage:
+# scene_cases.sh CASE. Each case prints what it measured and exits non-zero
+# when a number misses its acceptance threshold (issue 5). Test-size edits of
+# a scene (coarser settings, fewer evaluations) are made on a copy, printed.
+set -uo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+root=$(cd "$here/../.." && pwd)
+build=${OBM_BUILD_DIR:-$root/build}
+export OBM_BUILD_DIR=$build
+obm="$root/scripts/obm"
+post="/usr/bin/python3 $root/scripts/plot_scene.py"
+work=$(mktemp -d /tmp/obm-scenes-XXXXXX)
+trap '[[ -n ${KEEP:-} ]] || rm -rf "$work"' EXIT
+
+fail() { echo "FAIL: $*"; exit 1; }
+pass() { echo "PASS: $*"; exit 0; }
+
+# test_copy SRC NAME 'sed expression'...: a copy of a scene with edits, in $work.
+# Relative file names (a .geo) are made absolute: obm runs the copy it puts in
+# the run folder, so they would not resolve there.
+test_copy() {
+  local src=$1 name=$2; shift 2
+  local dst="$work/$name.toml"
+  sed "s#file = \"\([^/\"][^\"]*\)\"#file = \"$root/configs/\1\"#" "$src" >"$dst"
+  for e in "$@"; do sed -i "$e" "$dst"; echo "test edit of $name: $e" >&2; done
+  echo "$dst"
+}
+
+run() {  # run SCENE OUTDIR [obm options]
+  local scene=$1 out=$2; shift 2
+  timeout 280 "$obm" run "$scene" --out "$out" "$@" >"$out.console" 2>&1 \
+    || fail "run of $(basename "$scene") failed: $(tail -n 3 "$out.console")"
+}
+
+value() {  # value FILE KEY -> the number after "KEY = "
+  awk -v k="$2" '$1 == k && $2 == "=" {print $3}' "$1" | tail -1
+}
+below() { /usr/bin/python3 -c "import sys; sys.exit(0 if float('$1') <= float('$2') else 1)"; }
+above() { /usr/bin/python3 -c "import sys; sys.exit(0 if float('$1') >= float('$2') else 1)"; }
+
+# The log must say what was started and built, and that nothing unneeded was.
+check_log() {  # out expected-pattern...
+  local out=$1; shift
+  for p in "$@"; do
+    grep -rqE -- "$p" "$out"/*.log "$out.console" || fail "log does not say: $p"
+  done
+}
+
+case ${1:-} in
+  linear_patch)
+    out="$work/lp"
+    run "$root/configs/linear_patch.toml" "$out"
+    $post summary "$out" | tee "$out.summary"
+    check_log "$out" "no bond filter built" "started coordinator" "started nonlocal" "started local"
+    check_log "$out" "no traction assembled"
+    for k in nonlocal.error_l2_relative local.relative_error_l2 nonlocal.error_weighted_relative local.relative_error_weighted; do
+      v=$(value "$out.summary" $k); [[ -n $v ]] || fail "no $k in history"
+      below "$v" 1e-10 || fail "$k = $v above 1e-10"
+    done
+    j=$(value "$out.summary" J_over_J0_best)
+    below "$j" 1e-20 || fail "J/J0 = $j not at round-off (threshold 1e-20)"
+    pass "affine field reproduced: errors relative <= 1e-10, J/J0 = $j" ;;
+
+  traction_conversion)
+    # Test size: 200 evaluations (the reload must reproduce whatever ν the
+    # coupled run ends with; the paper size runs to convergence in scripts).
+    scene=$(test_copy "$root/configs/traction_conversion.toml" traction 's/^max_evaluations = .*/max_evaluations = 200/')
+    out="$work/tr"
+    run "$scene" "$out"
+    $post summary "$out" | tee "$out.summary"
+    [[ -s $out/pd_constraints.csv ]] || fail "no pd_constraints.csv"
+    rows=$(grep -c '^[-0-9]' "$out/pd_constraints.csv")
+    echo "volume constraints written: $rows points of η_c (both ends)"
+    $post constraints "$out" "$out/left.png" "x < 0" >/dev/null || fail "constraint plot"
+    for m in displacement force; do
+      run "$root/configs/traction_reload_$m.toml" "$work/re_$m" \
+        --nonlocal-arg --constraints --nonlocal-arg "$out/pd_constraints.csv"
+      grep -q "starting only the nonlocal model" "$work/re_$m.console" || fail "reload started more than pd_solver"
+      [[ -e $work/re_$m/coordinator.log || -e $work/re_$m/local.log ]] && fail "reload started a coordinator or fe_solver"
+      $post compare "$work/re_$m" "$out" | tee "$work/re_$m.cmp"
+      d=$(value "$work/re_$m.cmp" relative_difference)
+      echo "reload with $m constraints: max |u - u_coupled| / max |u| = $d"
+      below "$d" 1e-8 || fail "$m reload differs by $d (threshold 1e-8)"
+    done
+    pass "volume constraints written and reproduced by both pure-PD reloads" ;;
+
+  *) echo "usage: $0 CASE"; exit 2 ;;
+esac
