@@ -86,5 +86,44 @@ case ${1:-} in
     done
     pass "volume constraints written and reproduced by both pure-PD reloads" ;;
 
+  prenotched_bar|compact_tension)
+    # Test size: h = 0.5 (bar) / h = 1/7, FE size 0.5 (C(T)), 600 / 300
+    # evaluations. Checks outputs, PNG, symmetry; the J/J0 <= 1e-8 acceptance
+    # is the separate case *_reduction (not reached at test size).
+    if [[ $1 == prenotched_bar ]]; then
+      scene=$(test_copy "$root/configs/prenotched_bar.toml" bar 's/^gradient_tolerance = .*/&\nmax_evaluations = 600/')
+      axis=x odd=x scale=15 limit=1e-3 built="bond filter .*: [0-9]+ directed bonds cut"
+    else
+      scene=$(test_copy "$root/configs/compact_tension.toml" ct 's/^max_evaluations = .*/max_evaluations = 300/')
+      axis=y odd=y scale=100 limit=5e-2 built="no bond filter built"
+    fi
+    out="$work/$1"
+    run "$scene" "$out"
+    $post summary "$out" | tee "$out.summary"
+    check_log "$out" "$built" "no traction assembled" "started coordinator"
+    for f in pd_solution.h5 pd_solution.xmf fe_solution.h5 fe_solution.xdmf history.csv; do
+      [[ -s $out/$f ]] || fail "no $f (ParaView output)"
+    done
+    $post deformed "$out" "$out/deformed.png" $scale || fail "deformed-shape plot"
+    [[ -s $out/deformed.png ]] || fail "no PNG"
+    $post symmetry "$out" $axis $odd | tee "$out.sym"
+    worst=$(awk '/asymmetry/ {print $3}' "$out.sym" | sort -g | tail -1)
+    below "$worst" $limit || fail "symmetry under $axis -> -$axis broken: $worst > $limit"
+    pass "$1: J/J0 = $(value "$out.summary" J_over_J0_best), worst relative asymmetry $worst (<= $limit)" ;;
+
+  prenotched_bar_reduction|compact_tension_reduction)
+    # Acceptance: J/J0 reduced by at least 1e-8, at the test size and within
+    # the test budget (1500 evaluations).
+    name=${1%_reduction}
+    src=$root/configs/$name.toml
+    scene=$(test_copy "$src" "$name-red" 's/^max_evaluations = .*/max_evaluations = 1500/')
+    grep -q max_evaluations "$scene" || sed -i 's/^gradient_tolerance = .*/&\nmax_evaluations = 1500/' "$scene"
+    out="$work/$1"
+    run "$scene" "$out"
+    $post summary "$out" | tee "$out.summary"
+    j=$(value "$out.summary" J_over_J0_best)
+    below "$j" 1e-8 || fail "$name: J/J0 = $j after $(value "$out.summary" evaluations) evaluations, above 1e-8"
+    pass "$name: J/J0 = $j" ;;
+
   *) echo "usage: $0 CASE"; exit 2 ;;
 esac
