@@ -125,5 +125,17 @@ case ${1:-} in
     below "$j" 1e-8 || fail "$name: J/J0 = $j after $(value "$out.summary" evaluations) evaluations, above 1e-8"
     pass "$name: J/J0 = $j" ;;
 
+  quadratic_convergence)
+    # Test size: two levels at δ = 0.1, h = δ/2 and δ/3 (the script's
+    # default is four levels); acceptance on the volume-weighted norm.
+    "$root/scripts/study_convergence.sh" "$work/conv" 0.05 0.0333333333333333 | tee "$work/conv.out" \
+      || fail "study failed"
+    [[ -s $work/conv/convergence.png ]] || fail "no convergence.png"
+    rn=$(awk '/^rate nonlocal_weighted/ {print $NF}' "$work/conv.out")
+    rl=$(awk '/^rate local_weighted/ {print $NF}' "$work/conv.out")
+    above "$rn" 0.9 || fail "nonlocal rate (volume-weighted) $rn below 0.9"
+    above "$rl" 1.8 || fail "local rate (volume-weighted) $rl below 1.8"
+    pass "observed rates (volume-weighted, 2 levels): nonlocal $rn, local $rl" ;;
+
   *) echo "usage: $0 CASE"; exit 2 ;;
 esac

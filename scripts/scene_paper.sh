@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Run a scene of the paper (DESIGN §5) at the paper's size, then post-process:
+#   scripts/scene_paper.sh linear_patch|quadratic_convergence|prenotched_bar|compact_tension|traction_conversion [OUT]
+# The scene files in configs/ are at test size; this script makes a copy with
+# the paper-size settings (smaller h, more evaluations), runs it with
+# scripts/obm, and writes the PNGs (deformed shape magnified as in Figures 5
+# and 7, errors/J against wall time, Figures 10-11 for the volume
+# constraints) and the symmetry numbers into OUT. Opt-in: minutes to hours.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+name=${1:?scene name}
+out=${2:-$root/runs/paper-$name-$(date +%Y%m%d-%H%M%S)}
+post="/usr/bin/python3 $root/scripts/plot_scene.py"
+mkdir -p "$out"
+scene="$out/$name.toml"
+sed "s#file = \"\([^/\"][^\"]*\)\"#file = \"$root/configs/\1\"#" "$root/configs/$name.toml" >"$scene"
+case $name in
+  linear_patch|quadratic_convergence)
+    sed -i 's/^spacing = .*/spacing = 0.0333333333333333/; s/^size = .*/size = 0.0666666666666667/' "$scene" ;;
+  prenotched_bar)
+    sed -i 's/^spacing = .*/spacing = 0.3333333333333333/; s/^size = .*/size = 0.3333333333333333/; s/^gradient_tolerance = .*/&\nmax_evaluations = 5000\nlbfgs_memory = 50/' "$scene" ;;
+  compact_tension)
+    sed -i 's/^spacing = .*/spacing = 0.1/; s/^size = .*/size = 0.3/; s/^max_evaluations = .*/max_evaluations = 5000/' "$scene" ;;
+  traction_conversion)
+    sed -i 's/^spacing = .*/spacing = 0.3333333333333333/; s/^size = .*/size = 0.3333333333333333/; s/^max_evaluations = .*/max_evaluations = 5000/' "$scene" ;;
+  *) echo "unknown scene $name"; exit 2 ;;
+esac
+"$root/scripts/obm" run "$scene" --out "$out/run"
+$post summary "$out/run" | tee "$out/summary.txt"
+$post history "$out/run" "$out/history.png"
+case $name in
+  prenotched_bar) $post deformed "$out/run" "$out/deformed.png" 15; $post symmetry "$out/run" x x | tee "$out/symmetry.txt" ;;
+  compact_tension) $post deformed "$out/run" "$out/deformed.png" 100; $post symmetry "$out/run" y y | tee "$out/symmetry.txt" ;;
+  traction_conversion)
+    $post deformed "$out/run" "$out/deformed.png" 15
+    $post constraints "$out/run" "$out/constraints_traction_end.png" "x < 0"     # Figure 11
+    $post constraints "$out/run" "$out/constraints_dirichlet_end.png" "x > 0"   # Figure 10
+    for m in displacement force; do
+      sed "s/^spacing = .*/spacing = $(awk '/^spacing/ {print $3}' "$scene")/" \
+        "$root/configs/traction_reload_$m.toml" >"$out/reload_$m.toml"
+      "$root/scripts/obm" run "$out/reload_$m.toml" --out "$out/reload_$m" \
+        --nonlocal-arg --constraints --nonlocal-arg "$out/run/pd_constraints.csv"
+      $post compare "$out/reload_$m" "$out/run"
+    done ;;
+esac
