@@ -178,6 +178,10 @@ std::vector<double> readCheckpoint(const std::filesystem::path& file, size_t exp
 double Optimizer::objective(const std::vector<double>& x, std::vector<double>& grad) {
   // NLopt turns any exception from here into a generic "nlopt failure": keep
   // the real cause and stop NLopt with forced_stop instead (see run()).
+  // NLopt's Luksan L-BFGS calls the objective again (about ten times, seen in
+  // robust.hang) before it looks at the forced stop: once stopped, stay
+  // stopped, or a hanging solver costs ten request timeouts instead of one.
+  if (pending_error_ || converged_) throw nlopt::forced_stop();
   try {
     return evaluateScaled(x, grad);
   } catch (const Converged&) {

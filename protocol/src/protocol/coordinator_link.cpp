@@ -66,6 +66,7 @@ struct CoordinatorLink::Impl {
     std::optional<std::vector<uint8_t>> reply;
   };
   std::map<Role, Pending> pending;
+  bool handshake_done = false;  // every wanted participant said hello
 
   explicit Impl(TransportOptions o)
       : options(std::move(o)),
@@ -94,10 +95,16 @@ struct CoordinatorLink::Impl {
                        options.run_id + "'");
       return false;
     }
-    if (header.protocol_version != kProtocolVersion)
-      throw ProtocolError((role ? who(*role) : "a participant") + " speaks protocol version " +
-                          std::to_string(header.protocol_version) + "; this coordinator speaks " +
-                          std::to_string(kProtocolVersion));
+    if (header.protocol_version != kProtocolVersion) {
+      std::string text = (role ? who(*role) : "a participant") + " speaks protocol version " +
+                         std::to_string(header.protocol_version) + "; this coordinator speaks " +
+                         std::to_string(kProtocolVersion);
+      // Versions are settled by the handshake; afterwards another version can
+      // only be a corrupt or foreign message (robust.bus_noise): rejected.
+      if (!handshake_done) throw ProtocolError(text);
+      reject(role, std::string(what) + ": " + text);
+      return false;
+    }
     if (role) last_heard[*role] = Clock::now();
     return true;
   }
@@ -105,7 +112,12 @@ struct CoordinatorLink::Impl {
   void onHello(const uint8_t* data, size_t size, const std::vector<Role>& wanted) {
     auto kind = kindOf(data, size);
     if (kind == MessageKind::kError) {
-      auto error = decode<obm_lcm::error_t>(*kind, data, size);
+      obm_lcm::error_t error;
+      try {
+        error = decode<obm_lcm::error_t>(*kind, data, size);
+      } catch (const ProtocolError& e) {
+        return reject(std::nullopt, e.what());
+      }
       if (!acceptHeader(std::nullopt, error.header, "error")) return;
       rethrowPeerError("participant '" + error.header.sender + "'", error);
     }
@@ -119,6 +131,8 @@ struct CoordinatorLink::Impl {
     auto role = roleFromName(hello.role);
     if (!role) return reject(std::nullopt, "hello with unknown role '" + hello.role + "'");
     if (!acceptHeader(role, hello.header, "hello")) return;
+    // A hello after the handshake (a late repeat, or a corrupt copy) changes nothing.
+    if (handshake_done || peers.count(*role)) return;
     bool is_wanted = false;
     for (Role r : wanted) is_wanted = is_wanted || r == *role;
     if (!is_wanted)
@@ -166,7 +180,12 @@ struct CoordinatorLink::Impl {
       return;
     }
     if (*kind == MessageKind::kError) {
-      auto error = decode<obm_lcm::error_t>(*kind, data, size);
+      obm_lcm::error_t error;
+      try {
+        error = decode<obm_lcm::error_t>(*kind, data, size);
+      } catch (const ProtocolError& e) {
+        return reject(role, e.what());
+      }
       if (acceptHeader(role, error.header, "error")) rethrowPeerError(who(role), error);
       return;
     }
@@ -189,7 +208,14 @@ struct CoordinatorLink::Impl {
       return;
     }
     it->second.reply = std::vector<uint8_t>(data, data + size);
-    round_trip[role] = secondsSince(it->second.first_sent);
+    // A round trip measured across retries includes lost messages: letting it
+    // raise the estimate makes the retry interval grow with every loss (seen
+    // at 30% loss: 10 s per exchange after 40 evaluations). Only a clean
+    // exchange may raise it; any exchange may lower it.
+    const double measured = secondsSince(it->second.first_sent);
+    auto rtt = round_trip.find(role);
+    if (rtt == round_trip.end() || it->second.sent == it->second.first_sent) round_trip[role] = measured;
+    else rtt->second = std::min(rtt->second, measured);
   }
 
   void subscribeAll(const std::vector<Role>& wanted) {
@@ -280,6 +306,7 @@ std::map<Role, PeerInfo> CoordinatorLink::awaitParticipants(const std::vector<Ro
       throw TimeoutError(text);
     }
   }
+  s.handshake_done = true;
   return s.peers;
 }
 

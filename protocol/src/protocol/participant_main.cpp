@@ -25,6 +25,12 @@ std::vector<double> Participant::adjoint(const std::vector<double>&) {
 
 namespace {
 
+// A request that fails validation (sizes, finite values): fatal during the
+// handshake, rejected with a logged reason after it.
+struct InvalidRequest : ProtocolError {
+  using ProtocolError::ProtocolError;
+};
+
 using protocol::MessageKind;
 using Clock = std::chrono::steady_clock;
 
@@ -176,10 +182,16 @@ class Server {
           "' (this run is '" + line_.transport.run_id + "')");
       return false;
     }
-    if (header.protocol_version != protocol::kProtocolVersion)
-      throw ProtocolError(std::string("the coordinator speaks protocol version ") +
-                          std::to_string(header.protocol_version) + ", this participant " +
-                          std::to_string(protocol::kProtocolVersion));
+    if (header.protocol_version != protocol::kProtocolVersion) {
+      std::string text = std::string("the coordinator speaks protocol version ") +
+                         std::to_string(header.protocol_version) + ", this participant " +
+                         std::to_string(protocol::kProtocolVersion);
+      // The version is settled by the handshake; afterwards another version
+      // can only be a corrupt or foreign message: rejected, not fatal.
+      if (!accepted_) throw ProtocolError(text);
+      log(std::string("rejected a ") + what + ": " + text);
+      return false;
+    }
     last_coordinator_ = Clock::now();
     return true;
   }
@@ -262,10 +274,10 @@ class Server {
           if (!acceptHeader(request.header, "adjoint request")) return;
           if (replayed(request.header.seq)) return;
           if (request.seed.size() != overlap_values_)
-            throw ProtocolError("adjoint request carries " + std::to_string(request.seed.size()) +
+            throw InvalidRequest("adjoint request carries " + std::to_string(request.seed.size()) +
                                 " seed values, the overlap has " + std::to_string(overlap_values_));
           if (auto bad = protocol::checkFinite(request.seed, "seed"); !bad.empty())
-            throw ProtocolError("adjoint request: " + bad);
+            throw InvalidRequest("adjoint request: " + bad);
           obm_lcm::adjoint_reply_t answer;
           answer.header = header();
           answer.request_seq = request.header.seq;
@@ -278,6 +290,8 @@ class Server {
           auto request = protocol::decode<obm_lcm::finalize_request_t>(*kind, data, size);
           if (!acceptHeader(request.header, "finalize request")) return;
           if (replayed(request.header.seq)) return;
+          // Outputs are written once: a second finalize is not the run's.
+          if (finalized_) throw InvalidRequest("a second finalize request (seq " + std::to_string(request.header.seq) + ")");
           checkControls(request.optimal_controls, "finalize request");
           participant_.finalize(request.optimal_controls);
           finalized_ = true;
@@ -292,9 +306,16 @@ class Server {
         default:
           return log(std::string("rejected an unexpected ") + protocol::kindName(*kind));
       }
+    } catch (const InvalidRequest& e) {
+      // After the handshake the coordinator checks every size itself: a request
+      // that fails our checks is corrupt or foreign (robust.bus_noise), not the run's.
+      if (accepted_) return log(std::string("rejected: ") + e.what());
+      throw;
     } catch (const ProtocolError& e) {
       // A malformed request is dropped with its reason; the coordinator will retry.
       if (std::string(e.what()).rfind("malformed", 0) == 0) return log(std::string("rejected: ") + e.what());
+      // After the handshake the coordinator checks every size itself: a request
+      // that fails ours is corrupt or foreign (robust.bus_noise), not the run's.
       throw;
     }
     remember(seq_of_last_request_, reply);
@@ -303,11 +324,11 @@ class Server {
 
   void checkControls(const std::vector<double>& controls, const std::string& what) {
     if (controls.size() != description_.control_count)
-      throw ProtocolError(what + " carries " + std::to_string(controls.size()) +
+      throw InvalidRequest(what + " carries " + std::to_string(controls.size()) +
                           " controls, this participant has " +
                           std::to_string(description_.control_count));
     if (auto bad = protocol::checkFinite(controls, "controls"); !bad.empty())
-      throw ProtocolError(what + ": " + bad);
+      throw InvalidRequest(what + ": " + bad);
   }
 
   // True when the request was answered before: the cached reply is sent again.

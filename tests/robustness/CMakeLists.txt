@@ -1,0 +1,15 @@
+# Robustness tests (issue 6): faults of the participants and of the bus,
+# unit invariance of the coupled prenotched bar, a corpus of malformed scenes
+# and meshes, and a hostile process on the bus of a live run.
+add_executable(bus_noise bus_noise.cpp)
+# Publishes raw bytes: it needs LCM only, through the protocol library.
+target_link_libraries(bus_noise PRIVATE obm_protocol ${LCM_LIBRARY})
+
+set(OBM_ROBUSTNESS_CASES lossy_bus_30 hang crash_at_setup crash_mid_run coordinator_killed restart
+    bus_noise bad_inputs unit_invariance)
+foreach(case ${OBM_ROBUSTNESS_CASES})
+  add_test(NAME robust.${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/robustness_cases.sh ${case})
+  set_tests_properties(robust.${case} PROPERTIES
+    ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 200)
+endforeach()

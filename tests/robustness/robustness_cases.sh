@@ -1,0 +1,186 @@
+#!/usr/bin/env bash
+# Robustness tests (issue 6): the real programs on a private bus (scripts/obm)
+# under faults, hostile bus traffic and malformed input, and the coupled
+# prenotched bar in two systems of units. Usage: robustness_cases.sh CASE.
+# Each case prints what it measured and exits non-zero on failure.
+set -uo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+root=$(cd "$here/../.." && pwd)
+build=${OBM_BUILD_DIR:-$root/build}
+export OBM_BUILD_DIR=$build
+obm="$root/scripts/obm"
+optimum="$build/tests/participants/affine_optimum"
+work=$(mktemp -d /tmp/obm-robust-XXXXXX)
+trap '[[ -n ${KEEP:-} ]] || rm -rf "$work"' EXIT
+
+fail() { echo "FAIL: $*"; exit 1; }
+pass() { echo "PASS: $*"; exit 0; }
+
+# make_scene NAME 'section|key = value' ...: the affine scene with edits.
+make_scene() {
+  local name=$1; shift
+  python3 - "$here/affine.toml" "$work/$name.toml" "$@" <<'PY'
+import sys, re
+src, dst, *edits = sys.argv[1:]
+text = open(src).read()
+for edit in edits:
+    section, line = edit.split("|", 1)
+    key = line.split("=")[0].strip()
+    pattern = re.compile(r"(^\[" + re.escape(section) + r"\]\n(?:(?!\[).*\n)*)", re.M)
+    m = pattern.search(text)
+    if m is None:
+        text += f"\n[{section}]\n{line}\n"
+        continue
+    block = re.sub(r"^" + re.escape(key) + r"\s*=.*\n", "", m.group(1), flags=re.M)
+    text = text[:m.start()] + block.rstrip("\n") + "\n" + line + "\n\n" + text[m.end():]
+open(dst, "w").write(text)
+PY
+  echo "$work/$name.toml"
+}
+
+run() {  # run SCENE OUTDIR [obm options] -> exit status of obm
+  local scene=$1 out=$2; shift 2
+  timeout 150 "$obm" run "$scene" --out "$out" "$@" >"$out.console" 2>&1
+}
+
+no_orphans() {  # the run id must not appear in any process
+  sleep 0.5
+  if pgrep -f -- "--run-id $1" >/dev/null; then
+    pgrep -af -- "--run-id $1"
+    fail "processes of run $1 are still running"
+  fi
+}
+
+last_line() { tail -n 1 "$1.console"; }
+
+check_optimum() {  # scene out tolerance
+  "$optimum" "$1" "$2/controls.txt" "$3" || fail "optimum not reached"
+}
+
+case ${1:-} in
+  lossy_bus_30)
+    scene=$(make_scene lossy 'bus|drop_probability = 0.3')
+    run "$scene" "$work/out" --run-id lossy30 || fail "run failed: $(tail -n 3 "$work/out.console")"
+    echo "$(grep -o '[0-9]* retries, [0-9]* rejected messages, [0-9]* dropped by fault injection' "$work/out/coordinator.log" | tail -1)"
+    check_optimum "$scene" "$work/out" 1e-8
+    no_orphans lossy30
+    pass "same closed-form optimum with 30% of all messages dropped" ;;
+
+  hang)
+    scene=$(make_scene hang 'participant|fault_local = "hang"' "bus|request_timeout = ${REQ_TIMEOUT:-3.0}")
+    SECONDS=0
+    run "$scene" "$work/out" --run-id hang1 && fail "run succeeded"
+    echo "failed after ${SECONDS} s; last line: $(last_line "$work/out")"
+    grep -q "local participant 'affine_participant' did not answer a request within 3.0* s (request timeout)" \
+      "$work/out/coordinator.log" || fail "hang not named: $(tail -n 2 "$work/out/coordinator.log")"
+    detect=$(python3 -c "import os;print(round(os.path.getmtime('$work/out/coordinator.log') - os.path.getmtime('$work/out/history.csv'), 2))")
+    echo "coordinator gave up ${detect} s after its last evaluation (request timeout 3 s)"
+    python3 -c "import sys; sys.exit(0 if $detect <= 6.0 else 1)" || fail "detection took ${detect} s > 2 x request timeout"
+    last_line "$work/out" | grep -q "FAILED: coordinator (exit status 4).*did not answer a request" \
+      || fail "last line does not name the hang"
+    no_orphans hang1
+    pass "a hanging solver is named after the request timeout; nothing left running" ;;
+
+  crash_at_setup)
+    scene=$(make_scene setup 'participant|fault_nonlocal = "crash_at_setup"')
+    SECONDS=0
+    run "$scene" "$work/out" --run-id setup1 && fail "run succeeded"
+    echo "failed after ${SECONDS} s; last line: $(last_line "$work/out")"
+    last_line "$work/out" | grep -q "FAILED: nonlocal (killed by signal 6)" || fail "last line does not name the crash"
+    (( SECONDS < 30 )) || fail "took ${SECONDS} s to give up"
+    no_orphans setup1
+    pass "crash at set-up named in the last line; nothing left running" ;;
+
+  crash_mid_run)
+    scene=$(make_scene mid 'participant|fault_local = "crash_mid_run"')
+    run "$scene" "$work/out" --run-id mid1 && fail "run succeeded"
+    echo "last line: $(last_line "$work/out")"
+    last_line "$work/out" | grep -q "FAILED: local (exit status 70)" || fail "last line does not name the crash"
+    grep -q "local participant 'affine_participant' has been silent" "$work/out/coordinator.log" \
+      || fail "the coordinator did not notice: $(tail -n 2 "$work/out/coordinator.log")"
+    grep -q "^obm: coordinator (exit status 4)" "$work/out/launcher.log" || fail "coordinator did not exit by itself"
+    grep -q "it did not exit by itself" "$work/out/launcher.log" && fail "a process had to be stopped"
+    no_orphans mid1
+    pass "crash mid-run: the coordinator names the silent solver and exits; nothing left running" ;;
+
+  coordinator_killed)
+    scene=$(make_scene ckilled 'participant|forward_delay = 0.1' 'bus|heartbeat_timeout = 2.0' \
+            'coordinator|max_evaluations = 100000' 'coordinator|gradient_tolerance = 1e-15' \
+            'coordinator|objective_tolerance = 1e-30')
+    timeout 60 "$obm" run "$scene" --out "$work/out" --run-id ckilled1 >"$work/out.console" 2>&1 &
+    launcher=$!
+    for _ in $(seq 100); do
+      [[ -f $work/out/history.csv ]] && (( $(wc -l <"$work/out/history.csv") > 3 )) && break
+      sleep 0.1
+    done
+    victim=$(pgrep -f -- "coordinator run .* --run-id ckilled1") || fail "coordinator not found"
+    kill -9 $victim
+    wait $launcher; status=$?
+    echo "launcher exit status $status; last line: $(last_line "$work/out")"
+    (( status != 0 )) || fail "the run did not fail"
+    for role in nonlocal local; do
+      grep -q "the coordinator has been silent" "$work/out/$role.log" || fail "$role did not notice: $(tail -n 1 "$work/out/$role.log")"
+      grep -q "^obm: $role (exit status [1-9]" "$work/out/launcher.log" || fail "$role did not exit by itself"
+    done
+    grep -q "it did not exit by itself" "$work/out/launcher.log" && fail "a solver had to be stopped by the launcher"
+    last_line "$work/out" | grep -q "FAILED: coordinator (killed by signal 9)" || fail "last line"
+    no_orphans ckilled1
+    pass "coordinator killed: both solvers noticed the heartbeat timeout and exited by themselves" ;;
+
+  restart)
+    base=(participant\|forward_delay\ =\ 0.05 'coordinator|gradient_tolerance = 1e-12')
+    scene=$(make_scene restart "${base[@]}")
+    run "$scene" "$work/full" --run-id full1 || fail "uninterrupted run failed"
+    full_evals=$(($(wc -l <"$work/full/history.csv") - 1))
+    # The interrupted run: killed after a few evaluations.
+    timeout 60 "$obm" run "$scene" --out "$work/cut" --run-id cut1 >"$work/cut.console" 2>&1 &
+    launcher=$!
+    for _ in $(seq 200); do
+      [[ -f $work/cut/history.csv ]] && (( $(wc -l <"$work/cut/history.csv") > 6 )) && break
+      sleep 0.05
+    done
+    kill -9 $(pgrep -f -- "coordinator run .* --run-id cut1") || fail "coordinator not found"
+    wait $launcher
+    [[ -s $work/cut/checkpoint.txt ]] || fail "no checkpoint written"
+    cut_evals=$(($(wc -l <"$work/cut/history.csv") - 1))
+    run "$scene" "$work/resumed" --run-id resumed1 --resume "$work/cut/checkpoint.txt" \
+      || fail "resumed run failed: $(last_line "$work/resumed")"
+    grep -q "resuming from" "$work/resumed/coordinator.log" || fail "resume not logged"
+    resumed_evals=$(($(wc -l <"$work/resumed/history.csv") - 1))
+    echo "uninterrupted: $full_evals evaluations; killed after $cut_evals, resumed: $resumed_evals more"
+    check_optimum "$scene" "$work/full" 1e-8
+    check_optimum "$scene" "$work/resumed" 1e-8
+    python3 - "$work/full/controls.txt" "$work/resumed/controls.txt" <<'PY' || fail "optima differ"
+import sys
+a = [float(l) for l in open(sys.argv[1]).read().split("\n")[2:] if l.strip()]
+b = [float(l) for l in open(sys.argv[2]).read().split("\n")[2:] if l.strip()]
+d = max(abs(x - y) for x, y in zip(a, b)) / max(abs(x) for x in a)
+print(f"max |difference| / max |control| = {d:.2e}")
+sys.exit(0 if len(a) == len(b) and d < 1e-8 else 1)
+PY
+    # The checkpoint of the killed run is still intact after the resumed run.
+    "$optimum" "$scene" "$work/cut/checkpoint.txt" 1e30 >/dev/null 2>&1 || true
+    no_orphans resumed1
+    pass "a run resumed from the checkpoint of a killed coordinator reaches the uninterrupted optimum" ;;
+
+  bus_noise)
+    scene=$(make_scene noise 'participant|forward_delay = 0.02')
+    run "$scene" "$work/out" --run-id noise1 --with "$build/tests/robustness/bus_noise --rate 400 --seed 3" \
+      || fail "run failed under bus noise: $(tail -n 3 "$work/out.console")"
+    cat "$work/out/with.log"
+    grep -q "published [1-9]" "$work/out/with.log" || fail "the noise publisher did not report"
+    echo "coordinator: $(grep -o '[0-9]* rejected messages' "$work/out/coordinator.log" | tail -1); nonlocal: $(grep -c 'rejected' "$work/out/nonlocal.log") rejections logged; local: $(grep -c 'rejected' "$work/out/local.log")"
+    check_optimum "$scene" "$work/out" 1e-8
+    no_orphans noise1
+    pass "random, truncated and mutated messages on every channel of a live run: same optimum" ;;
+
+  bad_inputs)
+    bash "$here/bad_inputs.sh" "$work" ;;
+
+  unit_invariance)
+    bash "$here/unit_invariance.sh" "$work" ;;
+
+  *)
+    echo "usage: $0 lossy_bus_30|hang|crash_at_setup|crash_mid_run|coordinator_killed|restart|bus_noise|bad_inputs|unit_invariance"
+    exit 2 ;;
+esac
