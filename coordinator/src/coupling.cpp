@@ -298,10 +298,12 @@ OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
     } catch (const nlopt::forced_stop&) {
       // handled below: NLopt reports a stop from the callback in more than one way
     } catch (const nlopt::roundoff_limited&) {
-      stop_reason_ = "NLopt stopped at round-off";
+      if (!converged_) stop_reason_ = "NLopt stopped at round-off";
     } catch (const std::runtime_error&) {
       // NLOPT_FAILURE: the line search found no decrease, i.e. J is flat to round-off.
-      stop_reason_ = "line search found no decrease (round-off)";
+      // NLopt also ends this way after our forced stop: then the callback's reason holds
+      // (robust.unit_invariance: "J/J0 below objective_tolerance" was reported as this).
+      if (!converged_) stop_reason_ = "line search found no decrease (round-off)";
     }
     if (pending_error_) std::rethrow_exception(pending_error_);
     converged = converged_;  // stop_reason_ was set by the callback

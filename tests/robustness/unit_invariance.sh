@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Unit invariance (issue 6, item 2): the coupled prenotched bar in mm–MPa
+# (bar_mm.toml) and in m–Pa (bar_m.toml) must build the same discretization,
+# stop by the same relative criterion after the same number of evaluations,
+# and give the same controls up to the unit factor (1e-3), to 1e-8 relative.
+#
+# Measured here (docs/stability.md): the two J/J0 histories agree to the last
+# printed digit for ~20 evaluations, then L-BFGS amplifies the 1e-16 round-off
+# difference of the two unit systems (1e-6 by evaluation 28, 1e-2 by 35). So
+# the scenes stop at J/J0 <= 0.03 (about evaluation 20), not at convergence.
+# Usage: unit_invariance.sh WORKDIR
+set -uo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+root=$(cd "$here/../.." && pwd)
+work=$1
+fail() { echo "FAIL: $*"; exit 1; }
+for u in mm m; do
+  timeout 150 "$root/scripts/obm" run "$here/bar_$u.toml" --out "$work/$u" --run-id units$u >"$work/$u.console" 2>&1 \
+    || fail "bar_$u run failed: $(tail -n 2 "$work/$u.console")"
+  grep "after" "$work/$u/coordinator.log" | sed "s/^/  $u: /"
+done
+python3 - "$work" <<'PY'
+import csv, re, sys
+work = sys.argv[1]
+def counts(u):  # discretization lines of the solver logs, numbers only
+    out = []
+    for f, pat in (("nonlocal.log", r"^pd_solver: (points|families)"), ("local.log", r"^fe_solver: (mesh|dofs)")):
+        for line in open(f"{work}/{u}/{f}"):
+            if re.match(pat, line):
+                out.append(re.findall(r"\b\d+\b(?![.e])", line.split(" in ")[0].split(", h =")[0].split(", volume")[0]))
+    return out
+if len(counts("mm")) != 4 or counts("mm") != counts("m"):
+    print("FAIL: the discretizations differ:", counts("mm"), counts("m")); sys.exit(1)
+stop = {u: re.search(r"coordinator: (.*) after (\d+) evaluations", open(f"{work}/{u}/coordinator.log").read()) for u in ("mm", "m")}
+print(f"  stop: mm '{stop['mm'].group(1)}' after {stop['mm'].group(2)}, m '{stop['m'].group(1)}' after {stop['m'].group(2)}")
+if stop["mm"].groups() != stop["m"].groups() or "objective_tolerance" not in stop["mm"].group(1):
+    print("FAIL: not the same relative stop after the same number of evaluations"); sys.exit(1)
+h = {u: list(csv.DictReader(open(f"{work}/{u}/history.csv"))) for u in ("mm", "m")}
+worst_J = max(abs(float(a["J_over_J0"]) - float(b["J_over_J0"])) / float(a["J_over_J0"]) for a, b in zip(h["mm"], h["m"]))
+def controls(u):
+    return [float(x) for x in open(f"{work}/{u}/controls.txt").read().split("\n")[2:] if x.strip()]
+a, b = controls("mm"), controls("m")
+scale = max(abs(x) for x in a)
+worst_c = max(abs(1e-3 * x - y) for x, y in zip(a, b)) / (1e-3 * scale)
+print(f"  {len(a)} controls; max |1e-3 nu_mm - nu_m| / max |1e-3 nu_mm| = {worst_c:.2e}; J/J0 histories agree to {worst_J:.2e}")
+if len(a) != len(b) or worst_c > 1e-8 or worst_J > 1e-8:
+    print("FAIL: not unit invariant to 1e-8"); sys.exit(1)
+PY
+[[ $? == 0 ]] || exit 1
+echo "PASS: same discretization, same stop after the same evaluations, controls equal up to the unit factor to 1e-8"
