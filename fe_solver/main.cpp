@@ -10,6 +10,12 @@
 //   fe_solver check SCENE                        validate the scene only
 //   fe_solver serve SCENE [--run-dir DIR] ...    take part in a coupled run
 //
+// Any command takes --role local|nonlocal (default local). With --role
+// nonlocal, fe_solver reads [participant] instead of [fe] and plays the
+// nonlocal side (it announces the overlap cloud: the nodes selected by
+// [participant.overlap] where): an FE model swapped in for pd_solver. A swap
+// scene sets [launcher] nonlocal = "fe_solver", nonlocal_args = ["--role", "nonlocal"].
+//
 // Scene keys: [material], [exact] (u, body_force) and [fe] (see configs/fe_*.toml).
 #include <cstring>
 #include <iostream>
@@ -21,7 +27,25 @@
 
 namespace {
 
-int standalone(int argc, char** argv) {
+// Removes "--role R" from argv (participantMain refuses options it does not know).
+obm::fe::FeRole takeRole(int& argc, char** argv) {
+  obm::fe::FeRole role = obm::fe::FeRole::kLocal;
+  int out = 0;
+  for (int i = 0; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--role") == 0 && i + 1 < argc) {
+      std::string value = argv[++i];
+      if (value == "nonlocal") role = obm::fe::FeRole::kNonlocal;
+      else if (value == "local") role = obm::fe::FeRole::kLocal;
+      else throw obm::ConfigError("--role expects local or nonlocal, got '" + value + "'");
+      continue;
+    }
+    argv[out++] = argv[i];
+  }
+  argc = out;
+  return role;
+}
+
+int standalone(int argc, char** argv, obm::fe::FeRole role) {
   if (argc < 3) {
     std::cerr << "usage: fe_solver standalone SCENE [--run-dir DIR]\n";
     return static_cast<int>(obm::ExitCode::kConfig);
@@ -37,7 +61,7 @@ int standalone(int argc, char** argv) {
     }
   }
   try {
-    obm::fe::runStandalone(scene_file, run_dir);
+    obm::fe::runStandalone(scene_file, run_dir, role);
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "fe_solver: error: " << e.what() << "\n";
@@ -48,12 +72,22 @@ int standalone(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc >= 2 && std::string(argv[1]) == "standalone") return standalone(argc, argv);
+  obm::fe::FeRole role = obm::fe::FeRole::kLocal;
+  try {
+    role = takeRole(argc, argv);
+  } catch (const std::exception& e) {
+    std::cerr << "fe_solver: " << e.what() << "\n";
+    return static_cast<int>(obm::ExitCode::kConfig);
+  }
+  if (argc >= 2 && std::string(argv[1]) == "standalone") return standalone(argc, argv, role);
+  // The two sides of a swap scene share a run folder: distinct program names
+  // keep the SDK's resolved_<program>.toml apart.
+  const bool nonlocal = role == obm::fe::FeRole::kNonlocal;
   return obm::sdk::participantMain(
-      argc, argv, "fe_solver",
-      [](obm::scene::Scene& scene, const obm::sdk::RunContext& context)
+      argc, argv, nonlocal ? "fe_solver_nonlocal" : "fe_solver",
+      [role](obm::scene::Scene& scene, const obm::sdk::RunContext& context)
           -> std::unique_ptr<obm::sdk::Participant> {
-        auto participant = std::make_unique<obm::fe::FeParticipant>(scene, context);
+        auto participant = std::make_unique<obm::fe::FeParticipant>(scene, context, role);
         if (context.check_only) return nullptr;
         return participant;
       });

@@ -9,6 +9,10 @@ history.csv, pd_solution.h5, fe_solution.h5, pd_constraints.csv.
   plot_scene.py history RUN PNG             errors against wall time (every evaluation)
   plot_scene.py constraints RUN PNG WHERE   u and b in eta_c where WHERE (python expr in x) holds
   plot_scene.py compare RUN_A RUN_B         max |u_A - u_B| / max |u_B| over the PD points
+  plot_scene.py swap RUN REF                FE-FE swap scene: both sides' nodal displacements
+                                            (fe_nonlocal_solution.h5, fe_solution.h5) against
+                                            one FE solve of the whole domain (REF/fe_solution.h5),
+                                            nodes matched by coordinates (a missing node is an error)
 
 Errors are plotted in the volume-weighted norm sqrt(sum V_i |e_i|^2) unless
 the column says error_l2 (paper eq. 13).
@@ -31,9 +35,9 @@ def load_pd(run):
         return {k: h[k][()] for k in h.keys()}
 
 
-def load_fe(run):
+def load_fe(run, prefix="fe"):
     import h5py
-    with h5py.File(f"{run}/fe_solution.h5", "r") as h:
+    with h5py.File(f"{run}/{prefix}_solution.h5", "r") as h:
         return {"x": h["mesh/coordinates"][()], "u": h["fields/displacement"][()]}
 
 
@@ -187,6 +191,32 @@ def compare(run_a, run_b):
     print(f"relative_difference = {diff / np.abs(b['displacement']).max():.3e}")
 
 
+def swap(run, ref):
+    r = load_fe(ref)
+    scale = 1e-9 * np.abs(r["x"]).max()
+    key = lambda p: tuple(np.round(p / scale).astype(np.int64))
+    index = {key(p): i for i, p in enumerate(r["x"])}
+    umax = np.abs(r["u"]).max()
+    worst = 0.0
+    for prefix, side in (("fe_nonlocal", "nonlocal"), ("fe", "local")):
+        s = load_fe(run, prefix)
+        idx = []
+        for p in s["x"]:
+            j = index.get(key(p))
+            if j is None:
+                sys.exit(f"swap: node {p} of the {side} mesh is not a node of the reference mesh")
+            idx.append(j)
+        e = s["u"] - r["u"][idx]
+        rel_max = np.abs(e).max() / umax
+        rel_l2 = np.linalg.norm(e) / np.linalg.norm(r["u"][idx])
+        worst = max(worst, rel_max, rel_l2)
+        print(f"{side}_nodes = {len(idx)}")
+        print(f"{side}_max_relative = {rel_max:.3e}")
+        print(f"{side}_l2_relative = {rel_l2:.3e}")
+    print(f"reference_max_abs_u = {umax:.6e}")
+    print(f"worst_relative = {worst:.3e}")
+
+
 if __name__ == "__main__":
     cmd, args = sys.argv[1], sys.argv[2:]
     if cmd == "summary":
@@ -201,5 +231,7 @@ if __name__ == "__main__":
         constraints(args[0], args[1], args[2])
     elif cmd == "compare":
         compare(args[0], args[1])
+    elif cmd == "swap":
+        swap(args[0], args[1])
     else:
         sys.exit(__doc__)

@@ -30,33 +30,36 @@ void writeControls(const ElasticProblem& problem, const Eigen::VectorXd& control
 
 }  // namespace
 
-FeParticipant::FeParticipant(scene::Scene& scene, const sdk::RunContext& context)
-    : problem_(std::make_unique<ElasticProblem>(scene, sceneDir(context.scene_file), context.check_only)),
-      run_dir_(context.run_dir) {
+FeParticipant::FeParticipant(scene::Scene& scene, const sdk::RunContext& context, FeRole role)
+    : problem_(std::make_unique<ElasticProblem>(scene, sceneDir(context.scene_file), context.check_only, role)),
+      run_dir_(context.run_dir),
+      role_(role) {
   resolved_scene_ = scene.resolvedText();
   if (context.check_only) return;
   problem_->assemble();
   problem_->factorize();
   volumes_ = problem_->mesh().lumpedVolumes();
   if (problem_->hasExact()) exact_nodal_ = problem_->exactNodal();
-  locator_ = std::make_unique<PointLocator>(problem_->mesh());
+  if (role_ == FeRole::kNonlocal) {
+    // S_n selects the overlap nodes; the cloud is their coordinates with the
+    // lumped nodal volumes as the weights Ṽ_i of J (DESIGN §2).
+    const std::vector<int>& nodes = problem_->overlapNodes();
+    std::vector<Eigen::Triplet<double>> t;
+    for (size_t i = 0; i < nodes.size(); ++i) {
+      t.emplace_back(static_cast<int>(i), nodes[i], 1.0);
+      const auto& p = problem_->mesh().nodes[nodes[i]];
+      own_cloud_.coordinates.insert(own_cloud_.coordinates.end(), {p[0], p[1], p[2]});
+      own_cloud_.weights.push_back(volumes_[nodes[i]]);
+    }
+    SparseMatrix S(static_cast<int>(nodes.size()), static_cast<int>(problem_->mesh().nodeCount()));
+    S.setFromTriplets(t.begin(), t.end());
+    buildSelection(S);
+  } else {
+    locator_ = std::make_unique<PointLocator>(problem_->mesh());
+  }
 }
 
-sdk::Description FeParticipant::describe() {
-  sdk::Description d;
-  d.role = sdk::Role::kLocal;
-  d.name = "fe_solver";
-  d.version = "0.1.0";
-  d.control_count = problem_->controlCount();
-  d.has_adjoint = true;
-  return d;
-}
-
-void FeParticipant::receiveOverlapCloud(const sdk::OverlapCloud& cloud) {
-  if (cloud.coordinates.size() != 3 * cloud.size())
-    throw ProtocolError("overlap cloud: " + std::to_string(cloud.coordinates.size()) +
-                        " coordinates for " + std::to_string(cloud.size()) + " points");
-  SparseMatrix S = locator_->evaluationOperator(cloud.coordinates, problem_->locateTolerance());
+void FeParticipant::buildSelection(const SparseMatrix& S) {
   std::vector<Eigen::Triplet<double>> t;
   t.reserve(3 * S.nonZeros());
   for (int i = 0; i < S.outerSize(); ++i)
@@ -65,6 +68,28 @@ void FeParticipant::receiveOverlapCloud(const sdk::OverlapCloud& cloud) {
   s3_.resize(3 * S.rows(), 3 * S.cols());
   s3_.setFromTriplets(t.begin(), t.end());
   has_cloud_ = true;
+}
+
+std::string FeParticipant::outputPrefix() const { return role_ == FeRole::kNonlocal ? "fe_nonlocal" : "fe"; }
+
+sdk::Description FeParticipant::describe() {
+  sdk::Description d;
+  d.role = role_ == FeRole::kNonlocal ? sdk::Role::kNonlocal : sdk::Role::kLocal;
+  d.name = role_ == FeRole::kNonlocal ? "fe_solver (nonlocal role)" : "fe_solver";
+  if (role_ == FeRole::kNonlocal) d.cloud = own_cloud_;
+  d.version = "0.1.0";
+  d.control_count = problem_->controlCount();
+  d.has_adjoint = true;
+  return d;
+}
+
+void FeParticipant::receiveOverlapCloud(const sdk::OverlapCloud& cloud) {
+  if (role_ == FeRole::kNonlocal)
+    throw ProtocolError("fe_solver in the nonlocal role announces the overlap cloud; it cannot receive one");
+  if (cloud.coordinates.size() != 3 * cloud.size())
+    throw ProtocolError("overlap cloud: " + std::to_string(cloud.coordinates.size()) +
+                        " coordinates for " + std::to_string(cloud.size()) + " points");
+  buildSelection(locator_->evaluationOperator(cloud.coordinates, problem_->locateTolerance()));
   log("overlap cloud: " + std::to_string(cloud.size()) + " points located in the mesh");
 }
 
@@ -115,24 +140,27 @@ std::vector<double> FeParticipant::adjoint(const std::vector<double>& seed) {
 void FeParticipant::finalize(const std::vector<double>& optimal_controls) {
   Eigen::VectorXd nu = Eigen::Map<const Eigen::VectorXd>(optimal_controls.data(), optimal_controls.size());
   Eigen::VectorXd u = problem_->solve(nu);
-  writeSolution(*problem_, u, run_dir_);
-  writeControls(*problem_, nu, run_dir_ / "fe_controls.csv");
-  std::ofstream(run_dir_ / "fe_resolved_scene.toml") << resolved_scene_;
+  // Both sides of a swap scene (fe_solver twice) write into one run folder.
+  const std::string prefix = outputPrefix();
+  writeSolution(*problem_, u, run_dir_, prefix + "_solution");
+  writeControls(*problem_, nu, run_dir_ / (prefix + "_controls.csv"));
+  std::ofstream(run_dir_ / (prefix + "_resolved_scene.toml")) << resolved_scene_;
   for (auto& [name, value] : errorDiagnostics(u)) {
     std::ostringstream out;
     out << name << " = " << value;
     log(out.str());
   }
-  log("wrote " + (run_dir_ / "fe_solution.xdmf").string());
+  log("wrote " + (run_dir_ / (prefix + "_solution.xdmf")).string());
 }
 
-void runStandalone(const std::filesystem::path& scene_file, const std::filesystem::path& run_dir) {
+void runStandalone(const std::filesystem::path& scene_file, const std::filesystem::path& run_dir,
+                   FeRole role) {
   scene::Scene scene = scene::Scene::load(scene_file);
   scene.checkTopLevel();
   sdk::RunContext context;
   context.scene_file = scene_file;
   context.run_dir = run_dir;
-  FeParticipant participant(scene, context);
+  FeParticipant participant(scene, context, role);
   std::filesystem::create_directories(run_dir);
   Eigen::VectorXd nu = participant.problem().sceneControls();
   participant.finalize(std::vector<double>(nu.data(), nu.data() + nu.size()));

@@ -71,7 +71,8 @@ void log(const std::string& message) {
 }
 
 ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path& scene_dir,
-                               bool check_only) {
+                               bool check_only, FeRole role)
+    : role_(role) {
   scene::Table material_table = scene.requireSection("material");
   material_ = Material::read(material_table);
   const auto constants = material_.constants();
@@ -81,7 +82,10 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
     if (exact->has("body_force"))
       body_force_.emplace(exact->texts("body_force", 3), constants, "exact.body_force");
   }
-  scene::Table fe = scene.requireSection("fe");
+  // The local side reads [fe]; the nonlocal side reads [participant], the
+  // section of a program swapped in for pd_solver (the coordinator accepts it
+  // in place of [pd]), with the same keys as [fe] plus overlap.
+  scene::Table fe = scene.requireSection(role == FeRole::kNonlocal ? "participant" : "fe");
   scene::Table mesh_table = fe.requireSubtable("mesh");
   mesh_ = readMesh(mesh_table, scene_dir);
   {
@@ -164,6 +168,18 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
         " nodes of Gamma_c also in Gamma_D keep their Dirichlet data and are not controls");
   } else {
     log("no control boundary Gamma_c");
+  }
+  if (role == FeRole::kNonlocal) {
+    scene::Table overlap = fe.requireSubtable("overlap");
+    scene::Table where = overlap.requireSubtable("where");
+    Region region = readRegion(where, mesh_);
+    overlap.finish();
+    overlap_nodes_ = region.nodes;
+    log(fe.path() + ".overlap: " + std::to_string(overlap_nodes_.size()) +
+        " nodes (the overlap cloud, weights = lumped nodal volumes)");
+  } else if (fe.has("overlap")) {
+    fe.fail("overlap", "only the nonlocal role announces an overlap cloud: put it under [participant] "
+                       "and run fe_solver with --role nonlocal");
   }
   fe.finish();
 

@@ -137,5 +137,29 @@ case ${1:-} in
     above "$rl" 1.8 || fail "local rate (volume-weighted) $rl below 1.8"
     pass "observed rates (volume-weighted, 2 levels): nonlocal $rn, local $rl" ;;
 
+  swap_fe_fe)
+    # Swap the binary: fe_solver (--role nonlocal) in the place of pd_solver;
+    # both sides the same Q1 discretization on matching meshes, so the
+    # coupled solution must be one FE solve of the whole bar.
+    # Tolerance (relative, nodal displacements, max and l2, both sides vs the
+    # whole-bar solve): the scene stops at J/J0 <= objective_tolerance = 1e-24
+    # (or |g|/|g0| <= 1e-12), i.e. an overlap mismatch ||d_n - d_l||_W <=
+    # sqrt(1e-24) = 1e-12 of the initial one (which is O(max |u|)); allowing a
+    # factor 1e4 for the amplification from overlap mismatch to the field (the
+    # conditioning of the coupled problem) gives 1e-8.
+    tol=1e-8
+    out="$work/swap"
+    run "$root/configs/swap_fe_fe.toml" "$out"
+    run "$root/configs/swap_fe_whole.toml" "$work/whole"
+    check_log "$out" "started nonlocal: .*fe_solver serve .* --role nonlocal" "started local: .*fe_solver serve"
+    grep -q "pd_solver" "$out/launcher.log" && fail "pd_solver was started"
+    grep -q "serving run .* as nonlocal" "$out/nonlocal.log" || fail "fe_solver did not serve as nonlocal"
+    $post summary "$out" | tee "$out.summary"
+    $post swap "$out" "$work/whole" | tee "$out.cmp" || fail "comparison failed"
+    worst=$(value "$out.cmp" worst_relative)
+    [[ -n $worst ]] || fail "no comparison result"
+    below "$worst" $tol || fail "coupled FE-FE differs from the whole-bar FE solve by $worst (relative) > $tol"
+    pass "FE-FE swap: coupled = whole-bar FE to $worst relative (tolerance $tol), J/J0 = $(value "$out.summary" J_over_J0_best)" ;;
+
   *) echo "usage: $0 CASE"; exit 2 ;;
 esac

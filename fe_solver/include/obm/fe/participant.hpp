@@ -1,7 +1,13 @@
 #pragma once
-// The FE solver as a coupling participant (role kLocal): controls ν_l are the
-// three displacement components at the nodes of Γ_c; d_l = S_l u_l(ν_l) at the
-// overlap cloud (paper eq. 12).
+// The FE solver as a coupling participant. Role kLocal (default, reads [fe]):
+// controls ν_l are the three displacement components at the nodes of Γ_c;
+// d_l = S_l u_l(ν_l) at the overlap cloud it receives (paper eq. 12).
+// Role kNonlocal (reads [participant], `fe_solver serve SCENE --role nonlocal`):
+// an FE model in the place of the PD solver ("swap the binary", DESIGN §1). It
+// announces the overlap cloud = the nodes of its mesh selected by
+// [participant.overlap] where, weights = lumped nodal volumes; forward returns
+// its nodal displacements there (S_n is a node selection), the controls are its
+// Γ_c nodes, and the adjoint is the same formula as the local side's.
 #include <filesystem>
 #include <memory>
 
@@ -14,7 +20,7 @@ namespace obm::fe {
 class FeParticipant : public sdk::Participant {
  public:
   // Set-up: reads the scene, meshes, assembles and factorizes (once).
-  FeParticipant(scene::Scene& scene, const sdk::RunContext& context);
+  FeParticipant(scene::Scene& scene, const sdk::RunContext& context, FeRole role = FeRole::kLocal);
 
   sdk::Description describe() override;
   void receiveOverlapCloud(const sdk::OverlapCloud& cloud) override;
@@ -28,6 +34,8 @@ class FeParticipant : public sdk::Participant {
 
  private:
   void requireCloud(const char* call) const;
+  void buildSelection(const SparseMatrix& S);  // s3_ = S ⊗ I_3
+  std::string outputPrefix() const;             // "fe" or "fe_nonlocal"
 
   std::unique_ptr<ElasticProblem> problem_;
   std::filesystem::path run_dir_;
@@ -37,9 +45,12 @@ class FeParticipant : public sdk::Participant {
   std::vector<double> volumes_;
   Eigen::VectorXd exact_nodal_;  // [exact] u at the nodes, when given
   std::string resolved_scene_;  // written next to the results (reproducible runs)
+  FeRole role_ = FeRole::kLocal;
+  sdk::OverlapCloud own_cloud_;  // nonlocal role: the cloud it announces
 };
 
 // `fe_solver standalone`: solves with the controls the scene gives, writes outputs.
-void runStandalone(const std::filesystem::path& scene_file, const std::filesystem::path& run_dir);
+void runStandalone(const std::filesystem::path& scene_file, const std::filesystem::path& run_dir,
+                   FeRole role = FeRole::kLocal);
 
 }  // namespace obm::fe

@@ -24,11 +24,20 @@ void log(const std::string& message);
 
 using SparseMatrix = Eigen::SparseMatrix<double>;
 
+// Which side of the coupling this FE model plays. The local side reads [fe];
+// the nonlocal side (an FE model standing in for the PD solver, "swap the
+// binary", DESIGN §1) reads [participant] (the section of a swapped-in
+// program, accepted by the coordinator in place of [pd]): the same keys as
+// [fe] plus [participant.overlap] where = {...}, the nodes of its mesh in Ω_o,
+// announced as the overlap cloud.
+enum class FeRole { kLocal, kNonlocal };
+
 class ElasticProblem {
  public:
   // Reads [material], [fe] and [exact] (u, body_force) of the scene. With
   // check_only the scene and mesh are validated but nothing is assembled.
-  ElasticProblem(scene::Scene& scene, const std::filesystem::path& scene_dir, bool check_only = false);
+  ElasticProblem(scene::Scene& scene, const std::filesystem::path& scene_dir, bool check_only = false,
+                 FeRole role = FeRole::kLocal);
   ~ElasticProblem();
 
   void assemble();
@@ -43,6 +52,9 @@ class ElasticProblem {
   size_t controlCount() const { return 3 * control_nodes_.size(); }
   size_t freeDofCount() const { return free_dofs_.size(); }
   const std::vector<int>& controlNodes() const { return control_nodes_; }
+  // Nonlocal role only: the nodes selected by [participant.overlap] where (sorted).
+  const std::vector<int>& overlapNodes() const { return overlap_nodes_; }
+  FeRole role() const { return role_; }
   // Controls given by the scene for a standalone run: [fe.control].value, else
   // [exact].u, else zero.
   Eigen::VectorXd sceneControls() const;
@@ -68,6 +80,8 @@ class ElasticProblem {
   std::vector<int> block_index_;
   std::vector<int> free_dofs_, data_dofs_, control_dofs_;
   std::vector<int> control_nodes_;
+  std::vector<int> overlap_nodes_;
+  FeRole role_ = FeRole::kLocal;
   Eigen::VectorXd data_values_;
   double locate_tolerance_ = 1e-6;
 
