@@ -1,0 +1,90 @@
+#!/usr/bin/env python3
+"""Writes the corpus of malformed scenes and meshes in bad_inputs/ (issue 6,
+item 4), each a mutation of bar_mm.toml (or a mesh file). The first line of
+every scene says what it tests; `# expect:` the text its error must contain;
+`# via: run` when the error can only show at set-up (checked by `obm run`).
+Re-run after editing; bad_inputs.sh runs the corpus. Expected texts are the
+messages measured on this build, each read and judged to name the cause."""
+import os, re, sys
+here = os.path.dirname(os.path.abspath(__file__))
+base = open(os.path.join(here, "bar_mm.toml")).read()
+out = os.path.join(here, "bad_inputs")
+
+def sub(old, new, text=None, count=1):
+    text = base if text is None else text
+    assert old in text, old
+    return text.replace(old, new, count)
+
+def drop_section(name, text=None):
+    text = base if text is None else text
+    pat = re.compile(r"^\[" + re.escape(name) + r"\]\n(?:(?!\[).*\n)*", re.M)
+    assert pat.search(text), name
+    return pat.sub("", text, count=1)
+
+C = []  # (name, what, expect, text, via)
+def case(name, what, expect, text, via="check", known_bug=""):
+    C.append((name, what, expect, text, via, known_bug))
+
+case("missing_scene_section", "no [scene] section", "required section [scene] is missing", drop_section("scene"))
+case("missing_pd_section", "coupled scene without [pd]", "needs a [pd] section",
+     base[:base.index("[pd]")] + base[base.index("[fe.mesh]"):])
+case("missing_material", "no [material]", "required section [material] is missing", drop_section("material"))
+case("spacing_string", "wrong type: spacing is a string", "pd.spacing: expected a number", sub("spacing = 0.5", 'spacing = "0.5"'))
+case("horizon_array", "wrong type: horizon is an array", "pd.horizon: expected a number", sub("horizon = 1.0075", "horizon = [1.0075]"))
+case("poisson_bool", "wrong type: Poisson ratio is a boolean", "material.poisson_ratio: expected a number", sub("poisson_ratio = 0.3", "poisson_ratio = true"))
+case("evaluations_float", "wrong type: max_evaluations is a float", "coordinator.max_evaluations", sub("max_evaluations = 200", "max_evaluations = 2.5e2"))
+case("spacing_nan", "NaN spacing", "pd.spacing", sub("spacing = 0.5", "spacing = nan"))
+case("bulk_nan", "NaN bulk modulus", "material.bulk_modulus", sub("bulk_modulus = 140e3", "bulk_modulus = nan"))
+case("horizon_inf", "infinite horizon", "pd.horizon", sub("horizon = 1.0075", "horizon = inf"))
+case("box_nan", "NaN in a PD box corner", "pd.boxes", sub("min = [-5.0, -4.0, -2.0]", "min = [-5.0, nan, -2.0]"))
+case("spacing_negative", "negative spacing", "pd.spacing: must be positive", sub("spacing = 0.5", "spacing = -0.5"))
+case("horizon_negative", "negative horizon", "pd.horizon: must be positive", sub("horizon = 1.0075", "horizon = -1.0"))
+case("bulk_negative", "negative bulk modulus", "material.bulk_modulus", sub("bulk_modulus = 140e3", "bulk_modulus = -140e3"))
+case("poisson_half", "Poisson ratio 0.5 (incompressible: no bulk/shear pair)", "material.poisson_ratio", sub("poisson_ratio = 0.3", "poisson_ratio = 0.5"))
+case("pd_box_inverted", "PD box with min > max", "must exceed min", sub("max = [5.0, 4.0, 2.0]", "max = [-6.0, 4.0, 2.0]"))
+case("fe_box_inverted", "FE box with min > max", "fe.mesh", sub("max = [-2.0, 4.0, 2.0]", "max = [-20.0, 4.0, 2.0]"))
+case("fe_divisions_negative", "negative FE divisions", "divisions", sub("divisions = [32, 16, 8]", "divisions = [32, -16, 8]"))
+case("overlap_empty", "overlap selects no point", "pd.overlap: the overlap selects no point", sub('where = "abs(x) > 2"', 'where = "abs(x) > 100"'))
+case("overlap_missing", "coupled scene without overlap", "coupled mode needs an overlap",
+     re.sub(r"\[\[pd\.overlap\]\]\nwhere = .*\n", "", base))
+case("control_empty", "empty PD control region", "pd.regions", sub('where = "abs(x) >= 3.5"', 'where = "abs(x) >= 100"'))
+case("fe_control_empty", "FE control Gamma_c selects no node", "fe.control", sub("where = { x = [-2.0, 2.0] }", "where = { x = [-2.3, 2.3] }"))
+case("no_bonds", "horizon below the spacing: points without bonds", "pd.horizon: must be at least the spacing", sub("horizon = 1.0075", "horizon = 0.4"))
+case("pd_memory", "spacing 1e-4 mm: ~1e13 points, must be refused before allocating", "pd.spacing", sub("spacing = 0.5", "spacing = 1e-4"))
+case("fe_memory", "1e15 FE cells, must be refused before meshing", "fe.mesh", sub("divisions = [32, 16, 8]", "divisions = [100000, 100000, 100000]", count=2), via="check",
+     known_bug="fe_solver check does not refuse a mesh of 1e15 cells: it starts meshing and runs until killed (measured: > 30 s)")
+case("pd_unknown_key", "misspelt PD key", "pd.spacing: required key is missing", sub("spacing = 0.5", "spacng = 0.5"))
+case("pd_extra_key", "unknown PD key", "pd.smoothing: unknown key", sub("spacing = 0.5", "spacing = 0.5\nsmoothing = 1"))
+case("unknown_section", "misspelt section", "unknown section", sub("[material]", "[materail]"))
+case("syntax_error", "TOML syntax error (unterminated string)", "syntax error", sub('name = "bar_mm"', 'name = "bar_mm'))
+case("empty_file", "empty scene file", "required section [scene] is missing", "")
+case("dirichlet_expression", "Dirichlet value does not parse", "fe.dirichlet", sub('value = ["0.05 * x / 18"]', 'value = ["0.05 * x /"]'))
+case("dirichlet_no_node", "Dirichlet region matches no node", "fe.dirichlet", sub("where = { x = [-18.0, 18.0] }", "where = { x = [-19.0, 19.0] }"))
+case("drop_probability", "bus drop probability 0.95", "bus.drop_probability: must be below 0.9", sub("retry_interval = 0.5", "retry_interval = 0.5\ndrop_probability = 0.95"))
+case("fe_mesh_missing", "FE mesh file that does not exist", "missing_mesh.msh",
+     re.sub(r"\[fe\.mesh\]\nelement = \"hex\"\n", '[fe.mesh]\nfile = "missing_mesh.msh"\n', re.sub(r"\[\[fe\.mesh\.box\]\]\n(?:(?!\[).*\n)*", "", base)))
+case("fe_mesh_garbage", "FE .msh file of garbage", "garbage.msh",
+     re.sub(r"\[fe\.mesh\]\nelement = \"hex\"\n", '[fe.mesh]\nfile = "garbage.msh"\n', re.sub(r"\[\[fe\.mesh\.box\]\]\n(?:(?!\[).*\n)*", "", base)))
+case("fe_geo_broken", "FE .geo with a syntax error", "broken.geo",
+     re.sub(r"\[fe\.mesh\]\nelement = \"hex\"\n", '[fe.mesh]\nfile = "broken.geo"\n', re.sub(r"\[\[fe\.mesh\.box\]\]\n(?:(?!\[).*\n)*", "", base)))
+case("fe_mesh_truncated", "FE .msh file cut in the middle", "truncated.msh",
+     re.sub(r"\[fe\.mesh\]\nelement = \"hex\"\n", '[fe.mesh]\nfile = "truncated.msh"\n', re.sub(r"\[\[fe\.mesh\.box\]\]\n(?:(?!\[).*\n)*", "", base)))
+case("overlap_outside_mesh", "PD overlap points outside the FE mesh (FE starts at |x| = 3)", "overlap points lie outside the FE mesh",
+     sub("min = [2.0, -4.0, -2.0]", "min = [3.0, -4.0, -2.0]", sub("max = [-2.0, 4.0, 2.0]", "max = [-3.0, 4.0, 2.0]")).replace("where = { x = [-2.0, 2.0] }", "where = { x = [-3.0, 3.0] }"), via="run")
+
+for f in os.listdir(out):
+    if f.endswith(".toml"):
+        os.remove(os.path.join(out, f))
+for i, (name, what, expect, text, via, known_bug) in enumerate(C, 1):
+    with open(os.path.join(out, f"{i:02d}_{name}.toml"), "w") as f:
+        f.write(f"# bad input: {what}\n# expect: {expect}\n")
+        if via != "check":
+            f.write(f"# via: {via}\n")
+        if known_bug:
+            f.write(f"# known-bug: {known_bug}\n")
+        f.write(text)
+# Meshes: garbage, and a valid-looking header cut short.
+open(os.path.join(out, "garbage.msh"), "w").write("this is not a mesh\n\x01\x02 $Nodes 12 banana\n")
+open(os.path.join(out, "truncated.msh"), "w").write("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 8 1 8\n3 1 0 8\n1\n2\n3\n")
+open(os.path.join(out, "broken.geo"), "w").write('SetFactory("OpenCASCADE");\nBox(1) = {0, 0, 0, 1, 1;\n')
+print(f"{len(C)} scenes and 3 mesh files written to {out}")
