@@ -134,7 +134,7 @@ def history(run, png):
     ax.loglog(t, [float(r["J_over_J0"]) for r in rows], "k-", lw=0.8, label="J/J0")
     for k in rows[0].keys():
         if k.endswith("error_weighted_relative") or k.endswith("relative_error_weighted") or \
-                k.endswith("error_reference_relative"):
+                k.endswith("error_reference_weighted_relative"):
             ax.loglog(t, [float(r[k]) for r in rows], label=k)
     ax.set_xlabel("wall time [s]")
     ax.set_ylabel("relative error (volume-weighted) / J/J0")

@@ -1,5 +1,7 @@
 #include "obm/pd/discretization.hpp"
 
+#include "obm/pd/output.hpp"
+
 #include <cmath>
 #include <memory>
 #include <optional>
@@ -148,6 +150,9 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
           : ConstraintMode::kForce;
   s.constraints_file = pd.text("constraints_file", "");
   s.force_where = pd.text("force_where", "1");
+  s.reference_file = pd.text("reference", "");
+  s.reference_tolerance = pd.positiveNumber("reference_tolerance", s.spacing / 1000);
+  const int reference_line = pd.lineOf("reference");
 
   std::map<std::string, double> constants = s.material.constants();
   constants["h"] = s.spacing;
@@ -326,6 +331,19 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
     pd.fail("overlap", "the overlap selects no point");
   if (p.count(Region::kFree) == 0)
     pd.fail("regions", "no free point is left: every point is dirichlet or control");
+  if (!s.reference_file.empty()) {
+    std::filesystem::path path = s.reference_file;
+    if (path.is_relative()) path = std::filesystem::path(scene.fileName()).parent_path() / path;
+    const std::string source = scene.fileName() + ":" + std::to_string(reference_line) + ": pd.reference " + path.string();
+    StoredSolution stored;
+    try {
+      stored = readSolution(path);
+    } catch (const std::exception& e) {
+      throw ConfigError(source + ": " + e.what());
+    }
+    p.reference = matchSolution(p.x, stored, s.reference_tolerance, source);
+    p.has_reference = true;
+  }
   return result;
 }
 

@@ -318,6 +318,27 @@ Eigen::VectorXd NonlocalProblem::dilatation(const Eigen::VectorXd& u) const {
 
 NamedValues NonlocalProblem::errors(const Eigen::VectorXd& u) const {
   const PointCloud& p = points();
+  NamedValues out = exactErrors(u);
+  if (p.has_reference) {
+    // Against a pure-PD run of the whole domain ([pd] reference): relative,
+    // plain ℓ2 (paper eq. 13) and volume-weighted (DESIGN §2).
+    double e2 = 0, ew2 = 0, r2 = 0, rw2 = 0;
+    for (size_t i = 0; i < p.size(); ++i) {
+      const double e = (u.segment<3>(3 * i) - p.reference[i]).squaredNorm();
+      const double r = p.reference[i].squaredNorm();
+      e2 += e;
+      ew2 += p.volume[i] * e;
+      r2 += r;
+      rw2 += p.volume[i] * r;
+    }
+    out.emplace_back("error_reference_l2_relative", r2 > 0 ? std::sqrt(e2 / r2) : std::sqrt(e2));
+    out.emplace_back("error_reference_weighted_relative", rw2 > 0 ? std::sqrt(ew2 / rw2) : std::sqrt(ew2));
+  }
+  return out;
+}
+
+NamedValues NonlocalProblem::exactErrors(const Eigen::VectorXd& u) const {
+  const PointCloud& p = points();
   if (!p.has_exact) return {};
   double e2 = 0, ew2 = 0, u2 = 0, uw2 = 0;
   for (size_t i = 0; i < p.size(); ++i) {

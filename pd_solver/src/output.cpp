@@ -43,7 +43,83 @@ std::string xdmfAttribute(const std::string& h5, const std::string& name, size_t
   return out.str();
 }
 
+std::vector<double> readDataset(hid_t file, const std::string& name, size_t columns, const std::string& path) {
+  if (H5Lexists(file, name.c_str(), H5P_DEFAULT) <= 0)
+    throw ConfigError(path + ": no dataset '" + name + "' (not a pd_solution.h5?)");
+  const hid_t set = checked(H5Dopen2(file, name.c_str(), H5P_DEFAULT), "open " + name);
+  const hid_t space = H5Dget_space(set);
+  hsize_t dims[2] = {0, 0};
+  const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
+  H5Sclose(space);
+  if (rank != 2 || dims[1] != columns) {
+    H5Dclose(set);
+    throw ConfigError(path + ": dataset '" + name + "' is not N x " + std::to_string(columns));
+  }
+  std::vector<double> data(dims[0] * dims[1]);
+  const herr_t status = H5Dread(set, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
+  H5Dclose(set);
+  if (status < 0) throw Error("HDF5: read " + name + " of " + path + " failed");
+  return data;
+}
+
 }  // namespace
+
+StoredSolution readSolution(const std::filesystem::path& h5) {
+  if (!std::filesystem::exists(h5)) throw ConfigError(h5.string() + ": no such file");
+  const hid_t file = H5Fopen(h5.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (file < 0) throw ConfigError(h5.string() + ": not an HDF5 file");
+  StoredSolution s;
+  try {
+    const auto x = readDataset(file, "points", 3, h5.string());
+    const auto u = readDataset(file, "displacement", 3, h5.string());
+    if (x.size() != u.size()) throw ConfigError(h5.string() + ": points and displacement differ in size");
+    for (size_t i = 0; i < x.size() / 3; ++i) {
+      s.x.emplace_back(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+      s.displacement.emplace_back(u[3 * i], u[3 * i + 1], u[3 * i + 2]);
+    }
+  } catch (...) {
+    H5Fclose(file);
+    throw;
+  }
+  H5Fclose(file);
+  return s;
+}
+
+std::vector<Vec3> matchSolution(const std::vector<Vec3>& points, const StoredSolution& stored,
+                                double tolerance, const std::string& source) {
+  // Grid of cells of size 2·tolerance: a match lies in one of the 27 cells around.
+  const double cell = 2 * tolerance;
+  using Key = std::tuple<long long, long long, long long>;
+  auto key = [&](const Vec3& x, int dx, int dy, int dz) {
+    return Key{(long long)std::floor(x[0] / cell) + dx, (long long)std::floor(x[1] / cell) + dy,
+               (long long)std::floor(x[2] / cell) + dz};
+  };
+  std::multimap<Key, size_t> grid;
+  for (size_t j = 0; j < stored.x.size(); ++j) grid.emplace(key(stored.x[j], 0, 0, 0), j);
+  std::vector<Vec3> result(points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    double best = tolerance;
+    long long found = -1;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          auto range = grid.equal_range(key(points[i], dx, dy, dz));
+          for (auto it = range.first; it != range.second; ++it) {
+            const double d = (stored.x[it->second] - points[i]).norm();
+            if (d <= best) best = d, found = (long long)it->second;
+          }
+        }
+    if (found < 0) {
+      std::ostringstream msg;
+      msg << source << ": point " << i << " at (" << points[i][0] << ", " << points[i][1] << ", "
+          << points[i][2] << ") has no point of the reference within " << tolerance
+          << " (the reference must be a run of the whole domain on the same lattice)";
+      throw ConfigError(msg.str());
+    }
+    result[i] = stored.displacement[found];
+  }
+  return result;
+}
 
 void writeSolution(const std::filesystem::path& dir, const std::string& stem,
                    const NonlocalProblem& problem, const Eigen::VectorXd& u) {

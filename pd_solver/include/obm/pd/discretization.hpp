@@ -62,6 +62,11 @@ struct Settings {
   // take the force densities; the others keep the file's displacements (so a
   // traction end can be loaded by forces while the other end stays fixed).
   std::string force_where = "1";
+  // [pd] reference: pd_solution.h5 of a standalone pure-PD run of the whole
+  // domain on the same lattice; each point is matched by coordinates within
+  // reference_tolerance (default h/1000) and forward() reports error_reference_*.
+  std::string reference_file;  // empty: none
+  double reference_tolerance = 0;
   std::vector<Box> boxes;
   std::vector<Box> box_holes;
   std::vector<Cylinder> cylinder_holes;
@@ -78,6 +83,8 @@ struct PointCloud {
   std::vector<Vec3> body_force;  // b
   std::vector<Vec3> exact;       // exact solution when the scene has [exact] u
   bool has_exact = false;
+  std::vector<Vec3> reference;   // [pd] reference displacement at each point, when given
+  bool has_reference = false;
   size_t size() const { return x.size(); }
   size_t count(Region r) const;
   size_t overlapCount() const;

@@ -44,6 +44,8 @@ class NonlocalProblem {
   Eigen::VectorXd forceDensity(const Eigen::VectorXd& u) const;
   Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const;
   // error_l2 (paper eq. 13), error_weighted = sqrt Σ V_i |e_i|², and relative ones.
+  // With [pd] reference also error_reference_l2_relative and
+  // error_reference_weighted_relative (against that pure-PD run).
   NamedValues errors(const Eigen::VectorXd& u) const;
   // ν taken from [exact] u at the control points (standalone without a file).
   std::vector<double> exactControls() const;
@@ -68,6 +70,7 @@ class NonlocalProblem {
   // K v restricted to the rows of F (direct: assembled rows; else matrix-free).
   Eigen::VectorXd applyRowsF(const Eigen::VectorXd& v) const;
   Eigen::VectorXd extendFree(const Eigen::VectorXd& u_free) const;
+  NamedValues exactErrors(const Eigen::VectorXd& u) const;
   void log(const std::string& line) const;
 
   Discretization discretization_;

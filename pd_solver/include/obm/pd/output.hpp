@@ -15,6 +15,18 @@ namespace obm::pd {
 void writeSolution(const std::filesystem::path& dir, const std::string& stem,
                    const NonlocalProblem& problem, const Eigen::VectorXd& u);
 
+// points and displacement of a pd_solution.h5 (what writeSolution wrote).
+struct StoredSolution {
+  std::vector<Vec3> x;
+  std::vector<Vec3> displacement;
+};
+StoredSolution readSolution(const std::filesystem::path& h5);
+
+// For every point of `points`, the displacement of the stored point within
+// `tolerance` of it; a point without a match is a ConfigError naming it and `source`.
+std::vector<Vec3> matchSolution(const std::vector<Vec3>& points, const StoredSolution& stored,
+                                double tolerance, const std::string& source);
+
 struct VolumeConstraints {
   std::vector<Vec3> x;
   std::vector<double> volume;
