@@ -128,7 +128,9 @@ case ${1:-} in
     pass "coordinator killed: both solvers noticed the heartbeat timeout and exited by themselves" ;;
 
   restart)
-    base=(participant\|forward_delay\ =\ 0.05 'coordinator|gradient_tolerance = 1e-12')
+    # 21 overlap values for 21 controls: J* = 0, so the optimum is resolved to
+    # round-off (with J* > 0 it is only resolved to ~sqrt(eps), about the 1e-8 asked).
+    base=('participant|forward_delay = 0.05' 'participant|overlap_points = 7' 'coordinator|gradient_tolerance = 1e-12')
     scene=$(make_scene restart "${base[@]}")
     run "$scene" "$work/full" --run-id full1 || fail "uninterrupted run failed"
     full_evals=$(($(wc -l <"$work/full/history.csv") - 1))

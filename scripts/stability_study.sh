@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# Stability study (issue 6, item 1): the coupled prenotched bar (h = 0.5 mm,
+# tests/robustness/bar_mm.toml) under stiff and extreme parameters, one run
+# per row through scripts/obm (private bus), then a markdown table
+# (scripts/stability_table.py) for docs/stability.md. Opt-in, not in the suite:
+# about 20 runs of ~10–60 s each on 2 cores.
+#
+#   scripts/stability_study.sh [OUTDIR] [--rows ROW,ROW,...]   (default OUTDIR runs/stability)
+#
+# Rows: nu0 nu0.2 nu0.25 base(nu 0.3) nu0.45 nu0.49 nu0.499, tet0.3 tet0.49 (P1
+# tetrahedra), m1.5 m3.015 m4.015 m6.015 (delta/h; base is 2.015), K1 K1e6 K1e12
+# (bulk modulus in MPa; base 140e3), load1e-9 load1e3 (x the bar's 0.05 mm),
+# thin (overlap one lattice layer), wide (overlap 4.5 horizons).
+# Every run has the same budget: STABILITY_MAX_EVALUATIONS (default 300).
+set -uo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+root=$(dirname "$here")
+out=${1:-$root/runs/stability}
+[[ ${1:-} == --rows ]] && out=$root/runs/stability
+rows="base nu0 nu0.2 nu0.25 nu0.45 nu0.49 nu0.499 tet0.3 tet0.49 m1.5 m3.015 m4.015 m6.015 K1 K1e6 K1e12 load1e-9 load1e3 thin wide"
+while (( $# > 0 )); do
+  case $1 in --rows) rows=${2//,/ }; shift 2 ;; *) shift ;; esac
+done
+budget=${STABILITY_MAX_EVALUATIONS:-300}
+mkdir -p "$out/scenes"
+for row in $rows; do
+  scene="$out/scenes/$row.toml"
+  python3 - "$root/tests/robustness/bar_mm.toml" "$scene" "$row" "$budget" <<'PY' || { echo "cannot make row $row"; exit 2; }
+import re, sys
+src, dst, row, budget = sys.argv[1:]
+s = open(src).read()
+def rep(old, new):
+    global s
+    assert old in s, (row, old)
+    s = s.replace(old, new)
+rep("objective_tolerance = 0.03  # reached near evaluation 20, before L-BFGS amplifies round-off (see unit_invariance.sh)",
+    "objective_tolerance = 1e-20")
+rep("max_evaluations = 200", f"max_evaluations = {budget}")
+rep('name = "bar_mm"', f'name = "stability_{row.replace(".", "_").replace("-", "m")}"')
+if row.startswith("nu"):
+    rep("poisson_ratio = 0.3", f"poisson_ratio = {row[2:]}")
+elif row.startswith("tet"):
+    rep("poisson_ratio = 0.3", f"poisson_ratio = {row[3:]}")
+    rep('element = "hex"', 'element = "tet"\nsize = 0.5')
+    s = s.replace("divisions = [32, 16, 8]  # explicit: ceil(L/size) is a round-off cliff in m (see bar_m.toml)\n", "")
+elif row.startswith("m"):
+    rep("horizon = 1.0075", f"horizon = {0.5 * float(row[1:])}")
+elif row.startswith("K"):
+    rep("bulk_modulus = 140e3", f"bulk_modulus = {row[1:]}")
+elif row.startswith("load"):
+    rep('value = ["0.05 * x / 18"]', f'value = ["{row[4:]} * 0.05 * x / 18"]')
+elif row == "thin":   # one lattice layer: the points at |x| = 4.75 only
+    rep('where = "abs(x) > 2"', 'where = "abs(x) > 4.5"')
+elif row == "wide":   # FE from |x| = 0.5: overlap 0.5 < |x| < 5, 4.5 horizons
+    rep("max = [-2.0, 4.0, 2.0]", "max = [-0.5, 4.0, 2.0]")
+    rep("min = [2.0, -4.0, -2.0]", "min = [0.5, -4.0, -2.0]")
+    s = s.replace("divisions = [32, 16, 8]", "divisions = [35, 16, 8]")
+    rep("where = { x = [-2.0, 2.0] }", "where = { x = [-0.5, 0.5] }")
+    rep('where = "abs(x) > 2"', 'where = "abs(x) > 0.5"')
+elif row != "base":
+    sys.exit(f"unknown row {row}")
+open(dst, "w").write(s)
+PY
+  rm -rf "$out/$row"
+  SECONDS=0
+  timeout 900 "$here/obm" run "$scene" --out "$out/$row" --run-id "stab${row//[^A-Za-z0-9]/}" >"$out/$row.console" 2>&1
+  echo "$row: exit $? after ${SECONDS} s: $(tail -n 1 "$out/$row.console" | cut -c1-160)"
+done
+python3 "$here/stability_table.py" "$out" $rows | tee "$out/table.md"

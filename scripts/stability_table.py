@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""Markdown table of a stability study (scripts/stability_study.sh).
+
+    stability_table.py OUTDIR ROW...
+
+Per row, from the run folder: exit status and the launcher's last line, the
+coordinator's stop reason, evaluations and J/J0, PD size (points, bonds per
+point, K_FF nonzeros, CHOLMOD peak memory), FE factorization time, and for
+rows that only rescale the problem (K*, load*) the deviation of the optimal
+controls from the base row's, rescaled (linearity: it should be round-off)."""
+import os, re, sys
+
+def read(path):
+    try:
+        return open(path, errors="replace").read()
+    except OSError:
+        return ""
+
+def controls(folder):
+    text = read(os.path.join(folder, "controls.txt")).split("\n")[2:]
+    return [float(x) for x in text if x.strip()]
+
+def main():
+    out, rows = sys.argv[1], sys.argv[2:]
+    base = controls(os.path.join(out, "base"))
+    print("| row | exit | stop reason | evaluations | J/J0 | PD points, bonds/pt, K_FF nnz, CHOLMOD peak | FE factor s | rescaled controls vs base | last line |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for row in rows:
+        folder = os.path.join(out, row)
+        console = read(os.path.join(out, row + ".console")).strip().split("\n")
+        last = console[-1] if console else ""
+        ok = last.startswith("obm: finished")
+        coord = read(os.path.join(folder, "coordinator.log"))
+        m = re.search(r"coordinator: (.*?) after (\d+) evaluations, J/J0 = ([0-9.e+-]+)", coord)
+        stop, evals, jj = (m.group(1), m.group(2), m.group(3)) if m else ("—", "—", "—")
+        pd = read(os.path.join(folder, "nonlocal.log"))
+        pts = re.search(r"points (\d+)", pd)
+        bonds = re.search(r"\(([0-9.]+) per point\)", pd)
+        nnz = re.search(r"with (\d+) nonzeros in its lower triangle", pd)
+        peak = re.search(r"peak memory ([0-9.]+) MiB", pd)
+        pd_cell = ", ".join(x.group(1) if x else "—" for x in (pts, bonds, nnz)) + (f", {float(peak.group(1)):.0f} MiB" if peak else ", —")
+        fe = read(os.path.join(folder, "local.log"))
+        fet = re.search(r"CHOLMOD .*factorization in ([0-9.]+) s", fe)
+        dev = "—"
+        factor = None
+        if row.startswith("K"):
+            factor = 1.0                          # Dirichlet data fixes the displacements: u does not depend on K
+        elif row.startswith("load"):
+            factor = 1.0 / float(row[4:])
+        if factor is not None and base:
+            c = controls(folder)
+            if c and len(c) == len(base):
+                scale = max(abs(x) for x in base)
+                dev = f"{max(abs(factor * x - y) for x, y in zip(c, base)) / scale:.1e}"
+        print(f"| {row} | {'0' if ok else 'FAILED'} | {stop} | {evals} | {jj} | {pd_cell} | {fet.group(1)[:5] if fet else '—'} | {dev} | {last[:110].replace('|', '/')} |")
+
+main()
