@@ -20,11 +20,22 @@ def controls(folder):
     text = read(os.path.join(folder, "controls.txt")).split("\n")[2:]
     return [float(x) for x in text if x.strip()]
 
+def rms_split(folder):
+    """rms of the nonlocal and of the local optimal controls (displacements)."""
+    text = read(os.path.join(folder, "controls.txt"))
+    m = re.match(r"# optimal controls: (\d+) nonlocal", text)
+    c = controls(folder)
+    if not m or not c:
+        return "—"
+    n = int(m.group(1))
+    r = lambda v: (sum(x * x for x in v) / len(v)) ** 0.5 if v else 0.0
+    return f"{r(c[:n]):.3e}, {r(c[n:]):.3e}"
+
 def main():
     out, rows = sys.argv[1], sys.argv[2:]
     base = controls(os.path.join(out, "base"))
-    print("| row | exit | stop reason | evaluations | J/J0 | PD points, bonds/pt, K_FF nnz, CHOLMOD peak | FE factor s | rescaled controls vs base | last line |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| row | exit | stop reason | evaluations | J/J0 | PD points, bonds/pt, K_FF nnz, CHOLMOD peak | FE factor s | rescaled controls vs base | rms ν_n, rms ν_l | last line |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for row in rows:
         folder = os.path.join(out, row)
         console = read(os.path.join(out, row + ".console")).strip().split("\n")
@@ -52,6 +63,6 @@ def main():
             if c and len(c) == len(base):
                 scale = max(abs(x) for x in base)
                 dev = f"{max(abs(factor * x - y) for x, y in zip(c, base)) / scale:.1e}"
-        print(f"| {row} | {'0' if ok else 'FAILED'} | {stop} | {evals} | {jj} | {pd_cell} | {fet.group(1)[:5] if fet else '—'} | {dev} | {last[:110].replace('|', '/')} |")
+        print(f"| {row} | {'0' if ok else 'FAILED'} | {stop} | {evals} | {jj} | {pd_cell} | {fet.group(1)[:5] if fet else '—'} | {dev} | {rms_split(folder)} | {last[:110].replace('|', '/')} |")
 
 main()
