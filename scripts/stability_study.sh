@@ -10,14 +10,15 @@
 # Rows: nu0 nu0.2 nu0.25 base(nu 0.3) nu0.45 nu0.49 nu0.499, tet0.3 tet0.49 (P1
 # tetrahedra), m1.5 m3.015 m4.015 m6.015 (delta/h; base is 2.015), K1 K1e6 K1e12
 # (bulk modulus in MPa; base 140e3), load1e-9 load1e3 (x the bar's 0.05 mm),
-# thin (overlap one lattice layer), wide (overlap 4.5 horizons).
+# thin (overlap one lattice layer of free points, |x| = 2.25), thin_ctrl (one
+# layer inside the control region, |x| = 4.75), wide (overlap 4.5 horizons).
 # Every run has the same budget: STABILITY_MAX_EVALUATIONS (default 300).
 set -uo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 root=$(dirname "$here")
 out=${1:-$root/runs/stability}
 [[ ${1:-} == --rows ]] && out=$root/runs/stability
-rows="base nu0 nu0.2 nu0.25 nu0.45 nu0.49 nu0.499 tet0.3 tet0.49 m1.5 m3.015 m4.015 m6.015 K1 K1e6 K1e12 load1e-9 load1e3 thin wide"
+rows="base nu0 nu0.2 nu0.25 nu0.45 nu0.49 nu0.499 tet0.3 tet0.49 m1.5 m3.015 m4.015 m6.015 K1 K1e6 K1e12 load1e-9 load1e3 thin thin_ctrl wide"
 while (( $# > 0 )); do
   case $1 in --rows) rows=${2//,/ }; shift 2 ;; *) shift ;; esac
 done
@@ -49,7 +50,9 @@ elif row.startswith("K"):
     rep("bulk_modulus = 140e3", f"bulk_modulus = {row[1:]}")
 elif row.startswith("load"):
     rep('value = ["0.05 * x / 18"]', f'value = ["{row[4:]} * 0.05 * x / 18"]')
-elif row == "thin":   # one lattice layer: the points at |x| = 4.75 only
+elif row == "thin":   # one lattice layer of free points: |x| = 2.25 only
+    rep('where = "abs(x) > 2"', 'where = "abs(x) > 2 && abs(x) < 2.5"')
+elif row == "thin_ctrl":   # one lattice layer inside eta_c: |x| = 4.75 only
     rep('where = "abs(x) > 2"', 'where = "abs(x) > 4.5"')
 elif row == "wide":   # FE from |x| = 0.5: overlap 0.5 < |x| < 5, 4.5 horizons
     rep("max = [-2.0, 4.0, 2.0]", "max = [-0.5, 4.0, 2.0]")
