@@ -167,7 +167,7 @@ PY
 
   bus_noise)
     scene=$(make_scene noise 'participant|forward_delay = 0.02')
-    run "$scene" "$work/out" --run-id noise1 --with "$build/tests/robustness/bus_noise --rate 400 --seed 3" \
+    run "$scene" "$work/out" --run-id noise1 --with "$build/tests/robustness/bus_noise --rate 400 --seed ${OBM_NOISE_SEED:-3}" \
       || fail "run failed under bus noise: $(tail -n 3 "$work/out.console")"
     cat "$work/out/with.log"
     grep -q "published [1-9]" "$work/out/with.log" || fail "the noise publisher did not report"
