@@ -24,11 +24,21 @@ while (( $# > 0 )); do
 done
 budget=${STABILITY_MAX_EVALUATIONS:-300}
 mkdir -p "$out/scenes"
+# Reference for the rows with the base's physics and lattice (base, K*, thin*,
+# wide): a pure-PD run of the whole notched bar (configs/pd_whole_bar.toml)
+# at the base's delta; pd_solver then reports error_reference_* per evaluation.
+reference="$out/reference/pd_solution.h5"
+if [[ ! -f $reference ]]; then
+  sed 's/^horizon = 1.0$/horizon = 1.0075/' "$root/configs/pd_whole_bar.toml" >"$out/scenes/reference.toml"
+  rm -rf "$out/reference"
+  "$here/obm" run "$out/scenes/reference.toml" --out "$out/reference" >"$out/reference.console" 2>&1 \
+    || { echo "reference run failed: $(tail -n 1 "$out/reference.console")"; exit 1; }
+fi
 for row in $rows; do
   scene="$out/scenes/$row.toml"
-  python3 - "$root/tests/robustness/bar_mm.toml" "$scene" "$row" "$budget" <<'PY' || { echo "cannot make row $row"; exit 2; }
+  python3 - "$root/tests/robustness/bar_mm.toml" "$scene" "$row" "$budget" "$reference" <<'PY' || { echo "cannot make row $row"; exit 2; }
 import re, sys
-src, dst, row, budget = sys.argv[1:]
+src, dst, row, budget, reference = sys.argv[1:]
 s = open(src).read()
 def rep(old, new):
     global s
@@ -62,6 +72,8 @@ elif row == "wide":   # FE from |x| = 0.5: overlap 0.5 < |x| < 5, 4.5 horizons
     rep('where = "abs(x) > 2"', 'where = "abs(x) > 0.5"')
 elif row != "base":
     sys.exit(f"unknown row {row}")
+if row == "base" or row.startswith("K") or row.startswith("thin") or row == "wide":
+    rep("horizon = 1.0075", f'horizon = 1.0075\nreference = "{reference}"')
 open(dst, "w").write(s)
 PY
   rm -rf "$out/$row"

@@ -31,11 +31,24 @@ def rms_split(folder):
     r = lambda v: (sum(x * x for x in v) / len(v)) ** 0.5 if v else 0.0
     return f"{r(c[:n]):.3e}, {r(c[n:]):.3e}"
 
+def reference_error(folder):
+    """Last error_reference_weighted_relative in history.csv (pure-PD reference), if any."""
+    lines = read(os.path.join(folder, "history.csv")).strip().split("\n")
+    if len(lines) < 2:
+        return "—"
+    head = lines[0].split(",")
+    keys = [k for k in head if k.endswith("error_reference_weighted_relative")]
+    if not keys:
+        return "—"
+    i = head.index(keys[0])
+    first, last = lines[1].split(","), lines[-1].split(",")
+    return f"{float(first[i]):.2e} → {float(last[i]):.2e}"
+
 def main():
     out, rows = sys.argv[1], sys.argv[2:]
     base = controls(os.path.join(out, "base"))
-    print("| row | exit | stop reason | evaluations | J/J0 | PD points, bonds/pt, K_FF nnz, CHOLMOD peak | FE factor s | rescaled controls vs base | rms ν_n, rms ν_l | last line |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("| row | exit | stop reason | evaluations | J/J0 | PD points, bonds/pt, K_FF nnz, CHOLMOD peak | FE factor s | rescaled controls vs base | rms ν_n, rms ν_l | PD error vs pure-PD reference (start → end) | last line |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for row in rows:
         folder = os.path.join(out, row)
         console = read(os.path.join(out, row + ".console")).strip().split("\n")
@@ -63,6 +76,7 @@ def main():
             if c and len(c) == len(base):
                 scale = max(abs(x) for x in base)
                 dev = f"{max(abs(factor * x - y) for x, y in zip(c, base)) / scale:.1e}"
-        print(f"| {row} | {'0' if ok else 'FAILED'} | {stop} | {evals} | {jj} | {pd_cell} | {fet.group(1)[:5] if fet else '—'} | {dev} | {rms_split(folder)} | {last[:110].replace('|', '/')} |")
+        stop = stop.replace("|", "\\|")
+        print(f"| {row} | {'0' if ok else 'FAILED'} | {stop} | {evals} | {jj} | {pd_cell} | {fet.group(1)[:5] if fet else '—'} | {dev} | {rms_split(folder)} | {reference_error(folder)} | {last[:110].replace('|', '/')} |")
 
 main()
