@@ -8,16 +8,9 @@ target_include_directories(fe_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
 target_link_libraries(fe_core PUBLIC obm_common Eigen3::Eigen obm_suitesparse
   PRIVATE ${GMSH_LIBRARY} obm_hdf5)
 
-# The transport (participantMain) and the SDK's out-of-line members live in
-# obm_protocol, written separately; until it exists, fe_core carries a
-# stand-in for Participant::adjoint and the program is not built.
-if(TARGET obm_protocol)
-  target_link_libraries(fe_core PUBLIC obm_protocol)
-  add_executable(fe_solver main.cpp)
-  target_link_libraries(fe_solver PRIVATE fe_core)
-else()
-  target_sources(fe_core PRIVATE src/participant_fallback.cpp)
-endif()
+target_link_libraries(fe_core PUBLIC obm_protocol)
+add_executable(fe_solver main.cpp)
+target_link_libraries(fe_solver PRIVATE fe_core)
 
 add_executable(fe_benchmark benchmark.cpp)
 target_link_libraries(fe_benchmark PRIVATE fe_core)

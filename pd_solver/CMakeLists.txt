@@ -1,7 +1,7 @@
 # pd_solver/: the peridynamic participant.
 #   pd_core       discretization, families, LPS operator, solver, output (what tests link)
-#   pd_participant the obm::sdk::Participant implementation (needs obm_protocol)
-#   pd_solver     thin main (needs obm_protocol, the LCM transport of participantMain)
+#   pd_participant the obm::sdk::Participant implementation
+#   pd_solver     thin main
 #   pd_benchmark  timing/memory study, not part of the test suite
 file(GLOB PD_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(pd_core STATIC ${PD_CORE_SOURCES})
@@ -13,12 +13,8 @@ target_link_libraries(pd_core PUBLIC obm_common Eigen3::Eigen obm_suitesparse ob
 add_executable(pd_benchmark benchmark/pd_benchmark.cpp)
 target_link_libraries(pd_benchmark PRIVATE pd_core)
 
-if(TARGET obm_protocol)
-  add_library(pd_participant STATIC participant/pd_participant.cpp)
-  target_include_directories(pd_participant PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/participant)
-  target_link_libraries(pd_participant PUBLIC pd_core obm_protocol)
-  add_executable(pd_solver main.cpp)
-  target_link_libraries(pd_solver PRIVATE pd_participant)
-else()
-  message(STATUS "pd_solver: obm_protocol not available yet, building pd_core and tests only")
-endif()
+add_library(pd_participant STATIC participant/pd_participant.cpp)
+target_include_directories(pd_participant PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/participant)
+target_link_libraries(pd_participant PUBLIC pd_core obm_protocol)
+add_executable(pd_solver main.cpp)
+target_link_libraries(pd_solver PRIVATE pd_participant)
