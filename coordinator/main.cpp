@@ -92,7 +92,9 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
     Optimizer optimizer(problem, settings, o.run_dir);
     std::vector<double> initial(problem.controlCount(), 0.0);
     if (!o.resume.empty()) {
-      initial = readCheckpoint(o.resume, problem.controlCount());
+      std::optional<Optimizer::Scales> scales;
+      initial = readCheckpoint(o.resume, problem.controlCount(), &scales);
+      if (scales) optimizer.resumeWith(*scales);
       std::cout << "coordinator: resuming from " << o.resume << std::endl;
     }
     if (settings.check_gradient) optimizer.checkGradient(initial);

@@ -156,11 +156,14 @@ void Optimizer::writeCheckpoint(const std::vector<double>& controls) const {
         << controls.size() << "\n"
         << std::setprecision(17);
     for (double c : controls) out << c << "\n";
+    out << "# scales of this run (J0, displacement scale U, |g0| of the scaled problem), kept by --resume\n"
+        << "scales " << J0_ << " " << scale_U_ << " " << g0_ << "\n";
   }
   std::filesystem::rename(tmp, run_dir_ / "checkpoint.txt");
 }
 
-std::vector<double> readCheckpoint(const std::filesystem::path& file, size_t expected) {
+std::vector<double> readCheckpoint(const std::filesystem::path& file, size_t expected,
+                                   std::optional<Optimizer::Scales>* scales) {
   std::ifstream in(file);
   if (!in) throw ConfigError(file.string() + ": cannot open checkpoint");
   std::string line;
@@ -172,6 +175,17 @@ std::vector<double> readCheckpoint(const std::filesystem::path& file, size_t exp
   std::vector<double> controls(count);
   for (double& c : controls)
     if (!(in >> c) || !std::isfinite(c)) throw ConfigError(file.string() + ": truncated or non-finite checkpoint");
+  // Optional trailer (older checkpoints have none): "scales J0 U g0".
+  std::string word;
+  while (in >> word) {
+    if (word[0] == '#') { std::getline(in, line); continue; }
+    Optimizer::Scales s;
+    if (word != "scales" || !(in >> s.J0 >> s.U >> s.g0) || !(s.J0 > 0) || !(s.U > 0) ||
+        !std::isfinite(s.J0) || !std::isfinite(s.U) || !std::isfinite(s.g0) || s.g0 < 0)
+      throw ConfigError(file.string() + ": malformed scales line in checkpoint");
+    if (scales) *scales = s;
+    break;
+  }
   return controls;
 }
 
@@ -234,22 +248,30 @@ OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
   scale_U_ = std::max({first.displacement_scale, rms(values[sdk::Role::kNonlocal]),
                        rms(values[sdk::Role::kLocal])});
   if (!(scale_U_ > 0)) scale_U_ = 1.0;
+  if (resume_scales_) {
+    J0_ = resume_scales_->J0;
+    scale_U_ = resume_scales_->U;
+    std::cout << "coordinator: keeping the scales of the resumed run (J0 = " << J0_ << ", U = " << scale_U_
+              << ")" << std::endl;
+  }
   best_J_ = first.J;
   best_controls_ = initial_controls;
   OptimizationResult result;
-  result.J0 = first.J;
+  result.J0 = resume_scales_ ? J0_ : first.J;
   if (first.J == 0) {
     writeHistoryRow(first, 0);
     result.controls = initial_controls;
     result.stop_reason = "J = 0 at the start: nothing to optimize";
     return result;
   }
+  double g_first = 0;
   if (!first.gradient.empty()) {
     std::vector<double> scaled(n);
     for (size_t k = 0; k < n; ++k) scaled[k] = scale_U_ * first.gradient[k] / J0_;
-    g0_ = norm(scaled);
+    g_first = norm(scaled);
+    g0_ = resume_scales_ && resume_scales_->g0 > 0 ? resume_scales_->g0 : g_first;
   }
-  writeHistoryRow(first, g0_);
+  writeHistoryRow(first, g_first);
   // NLopt's L-BFGS (Luksan) stops on a fixed absolute test, max |g_k| <= 1e-6.
   // Scaling f so that this test means max |g_k| / max |g0_k| <= gradient_tolerance
   // puts the stop where the scene wants it.

@@ -1,4 +1,5 @@
 #pragma once
+#include <optional>
 // The optimization problem of DESIGN §2 (paper eq. 9, 12) seen from the
 // coordinator: J(ν) = ½ (d_n − d_l)ᵀ W (d_n − d_l) with d_n, d_l answered by
 // the two black-box participants, and its gradient [adjoint_n(r); −adjoint_l(r)]
@@ -64,6 +65,12 @@ class Optimizer {
  public:
   Optimizer(CouplingProblem& problem, const Settings& settings, std::filesystem::path run_dir);
   OptimizationResult run(std::vector<double> initial_controls);
+  // A resumed run keeps the scales of the run it resumes (J0, the displacement
+  // scale, |g0|), so that its relative tolerances mean the same thing.
+  struct Scales {
+    double J0 = 0, U = 0, g0 = 0;
+  };
+  void resumeWith(const Scales& scales) { resume_scales_ = scales; }
   // Central finite differences of J against the assembled gradient along a few
   // random directions; throws NumericalError when they disagree beyond 1e-6.
   double checkGradient(const std::vector<double>& controls);
@@ -88,8 +95,11 @@ class Optimizer {
   std::string stop_reason_;
   bool converged_ = false;
   std::exception_ptr pending_error_;
+  std::optional<Scales> resume_scales_;
 };
 
-std::vector<double> readCheckpoint(const std::filesystem::path& file, size_t expected);
+// Reads checkpoint.txt; `scales` gets the written run's scales when the file has them.
+std::vector<double> readCheckpoint(const std::filesystem::path& file, size_t expected,
+                                   std::optional<Optimizer::Scales>* scales = nullptr);
 
 }  // namespace obm::coordinator

@@ -160,8 +160,15 @@ d = max(abs(x - y) for x, y in zip(a, b)) / max(abs(x) for x in a)
 print(f"max |difference| / max |control| = {d:.2e}")
 sys.exit(0 if len(a) == len(b) and d < 1e-8 else 1)
 PY
-    # The checkpoint of the killed run is still intact after the resumed run.
-    "$optimum" "$scene" "$work/cut/checkpoint.txt" 1e30 >/dev/null 2>&1 || true
+    grep -q "keeping the scales of the resumed run" "$work/resumed/coordinator.log" || fail "the resumed run did not keep the scales"
+    # Its J/J0 continues from where the killed run was (same J0), not from 1.
+    python3 - "$work/cut/history.csv" "$work/resumed/history.csv" <<'PY' || fail "the resumed run's J/J0 does not continue the killed run's"
+import csv, sys
+cut = min(float(r["J_over_J0"]) for r in csv.DictReader(open(sys.argv[1])))
+first = float(next(csv.DictReader(open(sys.argv[2])))["J_over_J0"])
+print(f"best J/J0 of the killed run {cut:.6e}; first J/J0 of the resumed run {first:.6e}")
+sys.exit(0 if abs(first - cut) <= 1e-6 * cut else 1)
+PY
     no_orphans resumed1
     pass "a run resumed from the checkpoint of a killed coordinator reaches the uninterrupted optimum" ;;
 
