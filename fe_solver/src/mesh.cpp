@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <cstdlib>
 #include <sstream>
 #include <unordered_map>
@@ -61,6 +62,28 @@ std::array<int, 3> readDivisions(scene::Table& table, std::string_view key) {
   return out;
 }
 
+// Refuses, before gmsh allocates anything, a box mesh whose element count
+// would exhaust memory (about 2 KiB per element through meshing, assembly and
+// the factor, measured in docs/fe_benchmark.md at 100k elements).
+void refuseHugeBoxMesh(const scene::Table& table, const std::vector<BoxSpec>& boxes,
+                       const std::string& element, double size) {
+  constexpr double kMaxElements = 5e6;
+  double elements = 0;
+  for (const BoxSpec& box : boxes) {
+    double cells = 1;
+    for (int k = 0; k < 3; ++k)
+      cells *= box.divisions[k] > 0 ? box.divisions[k] : std::ceil((box.hi[k] - box.lo[k]) / size);
+    elements += element == "tet" ? 6 * cells : cells;  // about 6 tetrahedra per cube of side size
+  }
+  if (elements > kMaxElements) {
+    std::ostringstream out;
+    out << "about " << std::scientific << std::setprecision(2) << elements << " " << element
+        << " elements would be generated (limit " << kMaxElements
+        << "): increase the size or reduce the divisions";
+    table.fail(size > 0 ? "size" : "box", out.str());
+  }
+}
+
 // Structured hexahedra: every curve transfinite, every surface recombined.
 // Requires box-shaped volumes (boxes disjoint or meeting face to face).
 void setStructuredHex(const std::vector<BoxSpec>& boxes, double size) {
@@ -74,7 +97,17 @@ void setStructuredHex(const std::vector<BoxSpec>& boxes, double size) {
     int axis = 0;
     for (int k = 1; k < 3; ++k)
       if (b[3 + k] - b[k] > b[3 + axis] - b[axis]) axis = k;
+    // The length from the curve's end points: OCC pads bounding boxes by an
+    // absolute ~1e-7, which would make the division count depend on the units.
     double length = b[3 + axis] - b[axis];
+    gmsh::vectorpair ends;
+    gmsh::model::getBoundary({{dim, tag}}, ends, false, false, false);
+    if (ends.size() == 2) {
+      std::vector<double> p0, p1;
+      gmsh::model::getValue(0, std::abs(ends[0].second), {}, p0);
+      gmsh::model::getValue(0, std::abs(ends[1].second), {}, p1);
+      length = std::abs(p1[axis] - p0[axis]);
+    }
     int n = 0;
     for (const BoxSpec& box : boxes) {
       bool inside = true;
@@ -85,8 +118,8 @@ void setStructuredHex(const std::vector<BoxSpec>& boxes, double size) {
       }
       if (inside && box.divisions[axis] > 0) n = std::max(n, box.divisions[axis]);
     }
-    // OCC pads bounding boxes by ~1e-7: round with a relative margin.
-    if (n == 0) n = std::max(1, static_cast<int>(std::ceil(length / size * (1 - 1e-5))));
+    // A relative margin, so that L / size = 32 (up to round-off) gives 32.
+    if (n == 0) n = std::max(1, static_cast<int>(std::ceil(length / size * (1 - 1e-9))));
     gmsh::model::mesh::setTransfiniteCurve(tag, n + 1);
   }
   for (auto [dim, tag] : surfaces) {
@@ -220,6 +253,7 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
       boxes.push_back(box);
     }
     size = needs_size ? table.positiveNumber("size") : table.number("size", 0.0);
+    refuseHugeBoxMesh(table, boxes, element, size);
   } else {
     size = table.number("size", 0.0);  // optional: Mesh.MeshSizeMax for a .geo
   }

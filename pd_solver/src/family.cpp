@@ -45,7 +45,9 @@ double Quadrature::reach() const {
 }
 
 double Quadrature::fraction(double r) const {
-  if (kind == QuadratureKind::kFull) return r <= horizon ? 1.0 : 0.0;
+  // The same relative hair as the search radius: a lattice distance equal to
+  // δ must be in or out whatever the units (round-off decides otherwise).
+  if (kind == QuadratureKind::kFull) return r <= horizon * (1 + 1e-12) ? 1.0 : 0.0;
   if (r <= horizon - 0.5 * spacing) return 1.0;
   if (r >= horizon + 0.5 * spacing) return 0.0;
   return (horizon + 0.5 * spacing - r) / spacing;

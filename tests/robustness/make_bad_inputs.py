@@ -51,8 +51,7 @@ case("control_empty", "empty PD control region", "pd.regions", sub('where = "abs
 case("fe_control_empty", "FE control Gamma_c selects no node", "fe.control", sub("where = { x = [-2.0, 2.0] }", "where = { x = [-2.3, 2.3] }"))
 case("no_bonds", "horizon below the spacing: points without bonds", "pd.horizon: must be at least the spacing", sub("horizon = 1.0075", "horizon = 0.4"))
 case("pd_memory", "spacing 1e-4 mm: ~1e13 points, must be refused before allocating", "pd.spacing", sub("spacing = 0.5", "spacing = 1e-4"))
-case("fe_memory", "1e15 FE cells, must be refused before meshing", "fe.mesh", sub("divisions = [32, 16, 8]", "divisions = [100000, 100000, 100000]", count=2), via="check",
-     known_bug="fe_solver check does not refuse a mesh of 1e15 cells: it starts meshing and runs until killed (measured: > 30 s)")
+case("fe_memory", "1e15 FE cells, must be refused before meshing", "fe.mesh", sub("divisions = [32, 16, 8]", "divisions = [100000, 100000, 100000]", count=2), via="check")
 case("pd_unknown_key", "misspelt PD key", "pd.spacing: required key is missing", sub("spacing = 0.5", "spacng = 0.5"))
 case("pd_extra_key", "unknown PD key", "pd.smoothing: unknown key", sub("spacing = 0.5", "spacing = 0.5\nsmoothing = 1"))
 case("unknown_section", "misspelt section", "unknown section", sub("[material]", "[materail]"))
