@@ -124,6 +124,8 @@ sdk::ForwardResult FeParticipant::forward(const std::vector<double>& controls) {
   sdk::ForwardResult result;
   result.overlap_values.assign(d.data(), d.data() + d.size());
   result.diagnostics = errorDiagnostics(u);
+  result.diagnostics.emplace_back("rcond_estimate", problem_->rcondEstimate());
+  result.diagnostics.emplace_back("condition_estimate", problem_->conditionEstimate());
   return result;
 }
 

@@ -8,6 +8,7 @@
 #include <numeric>
 #include <sstream>
 
+#include "obm/cholmod_condition.hpp"
 #include "obm/errors.hpp"
 #include "obm/fe/element.hpp"
 #include "obm/fe/region.hpp"
@@ -339,9 +340,12 @@ void ElasticProblem::factorize() {
   if (factor_->info() != Eigen::Success)
     throw NumericalError("CHOLMOD could not factorize K_FF: the stiffness matrix is not positive "
                          "definite (rigid motion not removed, or inverted elements)");
+  rcond_estimate_ = cholmodRcondEstimate(*factor_);
+  condition_estimate_ = obm::conditionEstimate(k_ff_, *factor_);
   std::ostringstream out;
   out << "CHOLMOD " << (supernodal_ ? "supernodal" : "simplicial") << " Cholesky factorization in "
-      << secondsSince(start) << " s";
+      << secondsSince(start) << " s; condition estimates: CHOLMOD rcond " << rcond_estimate_
+      << ", kappa(K_FF) >= " << condition_estimate_;
   log(out.str());
 }
 

@@ -30,6 +30,10 @@ sdk::ForwardResult PdParticipant::forward(const std::vector<double>& controls) {
   for (auto& [name, value] : problem_->errors(u)) result.diagnostics.emplace_back(name, value);
   if (problem_->lastIterations() > 0)
     result.diagnostics.emplace_back("cg_iterations", double(problem_->lastIterations()));
+  if (problem_->rcondEstimate() > 0)
+    result.diagnostics.emplace_back("rcond_estimate", problem_->rcondEstimate());
+  if (problem_->conditionEstimate() > 0)
+    result.diagnostics.emplace_back("condition_estimate", problem_->conditionEstimate());
   return result;
 }
 

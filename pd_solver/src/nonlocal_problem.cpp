@@ -7,6 +7,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "obm/cholmod_condition.hpp"
 #include "obm/errors.hpp"
 
 namespace obm::pd {
@@ -187,9 +188,12 @@ void NonlocalProblem::factorize() {
         "rigid-body modes not removed (a free part of the body not reached by dirichlet or "
         "control points through bonds), points cut loose by bond filters, or constraint "
         "regions thinner than the horizon");
+  rcond_estimate_ = cholmodRcondEstimate(*cholesky_);
+  condition_estimate_ = obm::conditionEstimate(k_ff_, *cholesky_);
   std::ostringstream out;
   out << "CHOLMOD supernodal LLT of K_FF in " << factorization_seconds_
-      << " s, peak memory " << peakMemoryBytes() / 1048576.0 << " MiB";
+      << " s, peak memory " << peakMemoryBytes() / 1048576.0 << " MiB; condition estimates: "
+      << "CHOLMOD rcond " << rcond_estimate_ << ", kappa(K_FF) >= " << condition_estimate_;
   log(out.str());
 }
 

@@ -42,6 +42,8 @@ class ElasticProblem {
 
   void assemble();
   void factorize();
+  double rcondEstimate() const { return rcond_estimate_; }
+  double conditionEstimate() const { return condition_estimate_; }
   // Full nodal displacement (3 per node, node-major) for the controls ν_l.
   Eigen::VectorXd solve(const Eigen::VectorXd& controls) const;
   // For d = S u(ν): (∂d/∂ν)ᵀ s = S_Cᵀ s − K_CF K_FF⁻¹ S_Fᵀ s, given w = Sᵀ s (3 per node).
@@ -89,6 +91,8 @@ class ElasticProblem {
   Eigen::VectorXd f_free_;  // f_F − K_FD g
   bool supernodal_ = true;  // [fe] factorization
   std::unique_ptr<Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower>> factor_;
+  double rcond_estimate_ = 0;      // CHOLMOD's, after factorize()
+  double condition_estimate_ = 0;  // power-iteration estimate of κ(K_FF)
 };
 
 }  // namespace obm::fe

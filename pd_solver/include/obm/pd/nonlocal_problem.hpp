@@ -63,6 +63,8 @@ class NonlocalProblem {
   const std::vector<size_t>& overlapPoints() const { return overlap_points_; }
   size_t controlCount() const { return 3 * control_points_.size(); }
   size_t lastIterations() const { return last_iterations_; }
+  double rcondEstimate() const { return rcond_estimate_; }
+  double conditionEstimate() const { return condition_estimate_; }
   double factorizationSeconds() const { return factorization_seconds_; }
 
  private:
@@ -82,6 +84,8 @@ class NonlocalProblem {
   LpsOperator::RowMatrix k_rows_;  // rows of F, all columns (direct)
   Eigen::SparseMatrix<double> k_ff_;
   std::unique_ptr<Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>> cholesky_;
+  double rcond_estimate_ = 0;      // CHOLMOD's, after factorize(); 0 on the matrix-free path
+  double condition_estimate_ = 0;  // power-iteration estimate of κ(K_FF), likewise
   std::vector<Eigen::Matrix3d> preconditioner_;  // inverse diagonal blocks of K_FF
   Eigen::VectorXd f_free_;
   size_t last_iterations_ = 0;
