@@ -5,7 +5,8 @@
 
 Per row, from the run folder: exit status and the launcher's last line, the
 coordinator's stop reason, evaluations and J/J0, PD size (points, bonds per
-point, K_FF nonzeros, CHOLMOD peak memory), FE factorization time, and for
+point, K_FF nonzeros, CHOLMOD peak memory), FE factorization time, the condition estimates both solvers log
+after factorizing (a power-iteration lower estimate of κ(K_FF)), and for
 rows that only rescale the problem (K*, load*) the deviation of the optimal
 controls from the base row's, rescaled (linearity: it should be round-off)."""
 import os, re, sys
@@ -47,8 +48,8 @@ def reference_error(folder):
 def main():
     out, rows = sys.argv[1], sys.argv[2:]
     base = controls(os.path.join(out, "base"))
-    print("| row | exit | stop reason | evaluations | J/J0 | PD points, bonds/pt, K_FF nnz, CHOLMOD peak | FE factor s | rescaled controls vs base | rms ν_n, rms ν_l | PD error vs pure-PD reference (start → end) | last line |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| row | exit | stop reason | evaluations | J/J0 | PD points, bonds/pt, K_FF nnz, CHOLMOD peak | FE factor s | κ(K_FF) ≥ PD, FE | rescaled controls vs base | rms ν_n, rms ν_l | PD error vs pure-PD reference (start → end) | last line |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for row in rows:
         folder = os.path.join(out, row)
         console = read(os.path.join(out, row + ".console")).strip().split("\n")
@@ -65,6 +66,8 @@ def main():
         pd_cell = ", ".join(x.group(1) if x else "—" for x in (pts, bonds, nnz)) + (f", {float(peak.group(1)):.0f} MiB" if peak else ", —")
         fe = read(os.path.join(folder, "local.log"))
         fet = re.search(r"CHOLMOD .*factorization in ([0-9.]+) s", fe)
+        kappas = [re.search(r"kappa\(K_FF\) >= ([0-9.e+-]+)", log) for log in (pd, fe)]
+        kappa_cell = ", ".join(f"{float(k.group(1)):.1e}" if k else "—" for k in kappas)
         dev = "—"
         factor = None
         if row.startswith("K"):
@@ -77,6 +80,6 @@ def main():
                 scale = max(abs(x) for x in base)
                 dev = f"{max(abs(factor * x - y) for x, y in zip(c, base)) / scale:.1e}"
         stop = stop.replace("|", "\\|")
-        print(f"| {row} | {'0' if ok else 'FAILED'} | {stop} | {evals} | {jj} | {pd_cell} | {fet.group(1)[:5] if fet else '—'} | {dev} | {rms_split(folder)} | {reference_error(folder)} | {last[:110].replace('|', '/')} |")
+        print(f"| {row} | {'0' if ok else 'FAILED'} | {stop} | {evals} | {jj} | {pd_cell} | {fet.group(1)[:5] if fet else '—'} | {kappa_cell} | {dev} | {rms_split(folder)} | {reference_error(folder)} | {last[:110].replace('|', '/')} |")
 
 main()

@@ -36,6 +36,13 @@ class NumericalError : public Error {
   using Error::Error;
 };
 
+// This process stopped because a peer failed and told it so: not a cause of
+// its own. The launcher names the peer, not this process.
+class StoppedByPeer : public Error {
+ public:
+  using Error::Error;
+};
+
 // Exit codes shared by all programs.
 enum class ExitCode : int {
   kSuccess = 0,
@@ -43,6 +50,7 @@ enum class ExitCode : int {
   kProtocol = 3,
   kTimeout = 4,
   kNumerical = 5,
+  kStoppedByPeer = 6,
   kOther = 1,
 };
 

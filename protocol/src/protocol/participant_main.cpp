@@ -206,7 +206,7 @@ class Server {
       } else if (kind == MessageKind::kError) {
         auto error = protocol::decode<obm_lcm::error_t>(*kind, data, size);
         if (acceptHeader(error.header, "error"))
-          throw Error("the coordinator stopped the run: " + error.message);
+          throw StoppedByPeer("the coordinator stopped the run: " + error.message);
       } else {
         log("rejected a message of unknown type on the coordinator channel");
       }
