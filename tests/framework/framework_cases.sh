@@ -5,58 +5,7 @@
 # Each case prints what it measured and exits non-zero on failure.
 set -uo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
-root=$(cd "$here/../.." && pwd)
-build=${OBM_BUILD_DIR:-$root/build}
-export OBM_BUILD_DIR=$build
-obm="$root/scripts/obm"
-optimum="$build/tests/participants/affine_optimum"
-work=$(mktemp -d /tmp/obm-framework-XXXXXX)
-trap '[[ -n ${KEEP:-} ]] || rm -rf "$work"' EXIT
-
-fail() { echo "FAIL: $*"; exit 1; }
-pass() { echo "PASS: $*"; exit 0; }
-
-# A scene: the base affine scene with extra TOML lines appended to sections.
-# make_scene NAME 'section|key = value' ...
-make_scene() {
-  local name=$1; shift
-  python3 - "$here/affine.toml" "$work/$name.toml" "$@" <<'PY'
-import sys, re
-src, dst, *edits = sys.argv[1:]
-text = open(src).read()
-for edit in edits:
-    section, line = edit.split("|", 1)
-    key = line.split("=")[0].strip()
-    pattern = re.compile(r"(^\[" + re.escape(section) + r"\]\n(?:(?!\[).*\n)*)", re.M)
-    m = pattern.search(text)
-    if m is None:
-        text += f"\n[{section}]\n{line}\n"
-        continue
-    block = m.group(1)
-    block = re.sub(r"^" + re.escape(key) + r"\s*=.*\n", "", block, flags=re.M)
-    text = text[:m.start()] + block.rstrip("\n") + "\n" + line + "\n\n" + text[m.end():]
-open(dst, "w").write(text)
-PY
-  echo "$work/$name.toml"
-}
-
-run() {  # run SCENE OUTDIR [obm options] -> exit status of obm
-  local scene=$1 out=$2; shift 2
-  timeout 120 "$obm" run "$scene" --out "$out" "$@" >"$out.console" 2>&1
-}
-
-no_orphans() {  # the run id must not appear in any process
-  local id=$1
-  sleep 0.5
-  if pgrep -f -- "--run-id $id" >/dev/null; then
-    pgrep -af -- "--run-id $id"
-    fail "processes of run $id are still running"
-  fi
-}
-
-check_optimum() {  # scene out tolerance
-  "$optimum" "$1" "$2/controls.txt" "$3" || fail "optimum not reached ($(cat "$2/controls.txt" | head -2 | tail -1) controls)"
-}
+source "$here/../case_lib.sh" framework
 
 case ${1:-} in
   exact_optimum)

@@ -5,57 +5,7 @@
 # Each case prints what it measured and exits non-zero on failure.
 set -uo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
-root=$(cd "$here/../.." && pwd)
-build=${OBM_BUILD_DIR:-$root/build}
-export OBM_BUILD_DIR=$build
-obm="$root/scripts/obm"
-optimum="$build/tests/participants/affine_optimum"
-work=$(mktemp -d /tmp/obm-robust-XXXXXX)
-trap '[[ -n ${KEEP:-} ]] || rm -rf "$work"' EXIT
-
-fail() { echo "FAIL: $*"; exit 1; }
-pass() { echo "PASS: $*"; exit 0; }
-
-# make_scene NAME 'section|key = value' ...: the affine scene with edits.
-make_scene() {
-  local name=$1; shift
-  python3 - "$here/affine.toml" "$work/$name.toml" "$@" <<'PY'
-import sys, re
-src, dst, *edits = sys.argv[1:]
-text = open(src).read()
-for edit in edits:
-    section, line = edit.split("|", 1)
-    key = line.split("=")[0].strip()
-    pattern = re.compile(r"(^\[" + re.escape(section) + r"\]\n(?:(?!\[).*\n)*)", re.M)
-    m = pattern.search(text)
-    if m is None:
-        text += f"\n[{section}]\n{line}\n"
-        continue
-    block = re.sub(r"^" + re.escape(key) + r"\s*=.*\n", "", m.group(1), flags=re.M)
-    text = text[:m.start()] + block.rstrip("\n") + "\n" + line + "\n\n" + text[m.end():]
-open(dst, "w").write(text)
-PY
-  echo "$work/$name.toml"
-}
-
-run() {  # run SCENE OUTDIR [obm options] -> exit status of obm
-  local scene=$1 out=$2; shift 2
-  timeout 150 "$obm" run "$scene" --out "$out" "$@" >"$out.console" 2>&1
-}
-
-no_orphans() {  # the run id must not appear in any process
-  sleep 0.5
-  if pgrep -f -- "--run-id $1" >/dev/null; then
-    pgrep -af -- "--run-id $1"
-    fail "processes of run $1 are still running"
-  fi
-}
-
-last_line() { tail -n 1 "$1.console"; }
-
-check_optimum() {  # scene out tolerance
-  "$optimum" "$1" "$2/controls.txt" "$3" || fail "optimum not reached"
-}
+source "$here/../case_lib.sh" robust
 
 case ${1:-} in
   lossy_bus_30)

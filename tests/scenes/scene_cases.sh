@@ -6,20 +6,12 @@
 # a scene (coarser settings, fewer evaluations) are made on a copy, printed.
 set -uo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
-root=$(cd "$here/../.." && pwd)
-build=${OBM_BUILD_DIR:-$root/build}
-export OBM_BUILD_DIR=$build
-obm="$root/scripts/obm"
+source "$here/../case_lib.sh" scenes
 post="/usr/bin/python3 $root/scripts/plot_scene.py"
-work=$(mktemp -d /tmp/obm-scenes-XXXXXX)
-trap '[[ -n ${KEEP:-} ]] || rm -rf "$work"' EXIT
-
-fail() { echo "FAIL: $*"; exit 1; }
-pass() { echo "PASS: $*"; exit 0; }
 
 # test_copy SRC NAME 'sed expression'...: a copy of a scene with edits, in $work.
-# Relative file names (a .geo) are made absolute: obm runs the copy it puts in
-# the run folder, so they would not resolve there.
+# Relative file names (a .geo) are made absolute: the copy lives in $work,
+# away from configs/, so they would not resolve from there.
 test_copy() {
   local src=$1 name=$2; shift 2
   local dst="$work/$name.toml"
