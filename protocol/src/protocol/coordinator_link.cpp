@@ -280,6 +280,22 @@ struct CoordinatorLink::Impl {
     pending.clear();
     return replies;
   }
+  // One request per role, filled by `fill(request, values)`, all sent at once;
+  // returns the replies by role.
+  template <class Request, class Fill>
+  std::map<Role, std::vector<uint8_t>> requestAll(const PerRole& values, MessageKind reply_kind,
+                                                  Fill fill) {
+    std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>> requests;
+    std::map<Role, int64_t> seqs;
+    for (const auto& [role, v] : values) {
+      Request request;
+      request.header = makeHeader(options.run_id, ++seq, "coordinator");
+      fill(request, v);
+      requests[role] = {reply_kind, encode(request)};
+      seqs[role] = request.header.seq;
+    }
+    return exchange(requests, seqs);
+  }
 };
 
 CoordinatorLink::CoordinatorLink(TransportOptions options) {
@@ -331,18 +347,13 @@ void CoordinatorLink::setup(const std::vector<Role>& roles, const sdk::OverlapCl
 
 std::map<Role, sdk::ForwardResult> CoordinatorLink::forward(const PerRole& controls) {
   Impl& s = *impl_;
-  std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>> requests;
-  std::map<Role, int64_t> seqs;
-  for (const auto& [role, values] : controls) {
-    obm_lcm::forward_request_t request;
-    request.header = makeHeader(s.options.run_id, ++s.seq, "coordinator");
-    request.controls = values;
-    request.control_count = static_cast<int32_t>(values.size());
-    requests[role] = {MessageKind::kForwardReply, encode(request)};
-    seqs[role] = request.header.seq;
-  }
+  auto replies = s.requestAll<obm_lcm::forward_request_t>(
+      controls, MessageKind::kForwardReply, [](auto& request, const std::vector<double>& values) {
+        request.controls = values;
+        request.control_count = static_cast<int32_t>(values.size());
+      });
   std::map<Role, sdk::ForwardResult> results;
-  for (auto& [role, bytes] : s.exchange(requests, seqs)) {
+  for (auto& [role, bytes] : replies) {
     auto reply = decode<obm_lcm::forward_reply_t>(MessageKind::kForwardReply, bytes.data(), bytes.size());
     size_t expected = 3 * s.peers.at(Role::kNonlocal).cloud.size();
     if (reply.values.size() != expected)
@@ -361,18 +372,13 @@ std::map<Role, sdk::ForwardResult> CoordinatorLink::forward(const PerRole& contr
 
 PerRole CoordinatorLink::adjoint(const PerRole& seeds) {
   Impl& s = *impl_;
-  std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>> requests;
-  std::map<Role, int64_t> seqs;
-  for (const auto& [role, values] : seeds) {
-    obm_lcm::adjoint_request_t request;
-    request.header = makeHeader(s.options.run_id, ++s.seq, "coordinator");
-    request.seed = values;
-    request.seed_count = static_cast<int32_t>(values.size());
-    requests[role] = {MessageKind::kAdjointReply, encode(request)};
-    seqs[role] = request.header.seq;
-  }
+  auto replies = s.requestAll<obm_lcm::adjoint_request_t>(
+      seeds, MessageKind::kAdjointReply, [](auto& request, const std::vector<double>& values) {
+        request.seed = values;
+        request.seed_count = static_cast<int32_t>(values.size());
+      });
   PerRole gradients;
-  for (auto& [role, bytes] : s.exchange(requests, seqs)) {
+  for (auto& [role, bytes] : replies) {
     auto reply = decode<obm_lcm::adjoint_reply_t>(MessageKind::kAdjointReply, bytes.data(), bytes.size());
     if (reply.gradient.size() != s.peers.at(role).control_count)
       throw ProtocolError(s.who(role) + " returned a gradient of " +
@@ -387,17 +393,12 @@ PerRole CoordinatorLink::adjoint(const PerRole& seeds) {
 
 void CoordinatorLink::finalize(const PerRole& controls) {
   Impl& s = *impl_;
-  std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>> requests;
-  std::map<Role, int64_t> seqs;
-  for (const auto& [role, values] : controls) {
-    obm_lcm::finalize_request_t request;
-    request.header = makeHeader(s.options.run_id, ++s.seq, "coordinator");
-    request.optimal_controls = values;
-    request.optimal_control_count = static_cast<int32_t>(values.size());
-    requests[role] = {MessageKind::kFinalizeReply, encode(request)};
-    seqs[role] = request.header.seq;
-  }
-  for (auto& [role, bytes] : s.exchange(requests, seqs)) {
+  auto replies = s.requestAll<obm_lcm::finalize_request_t>(
+      controls, MessageKind::kFinalizeReply, [](auto& request, const std::vector<double>& values) {
+        request.optimal_controls = values;
+        request.optimal_control_count = static_cast<int32_t>(values.size());
+      });
+  for (auto& [role, bytes] : replies) {
     auto reply = decode<obm_lcm::finalize_reply_t>(MessageKind::kFinalizeReply, bytes.data(), bytes.size());
     std::cout << "coordinator: " << s.who(role) << " wrote its outputs to " << reply.outputs << std::endl;
   }
