@@ -24,10 +24,9 @@ add_custom_command(
   COMMENT "lcm-gen: generating protocol message types")
 add_custom_target(obm_lcm_types DEPENDS ${OBM_LCM_HEADERS})
 
-file(GLOB OBM_PROTOCOL_SOURCES CONFIGURE_DEPENDS src/protocol/*.cpp)
-if(OBM_PROTOCOL_SOURCES)
-  add_library(obm_protocol STATIC ${OBM_PROTOCOL_SOURCES})
-  add_dependencies(obm_protocol obm_lcm_types)
-  target_include_directories(obm_protocol PRIVATE ${OBM_LCM_OUT} ${CMAKE_CURRENT_SOURCE_DIR}/src)
-  target_link_libraries(obm_protocol PUBLIC obm_common Threads::Threads PRIVATE ${LCM_LIBRARY})
-endif()
+add_library(obm_protocol STATIC
+  src/protocol/bus.cpp src/protocol/wire.cpp src/protocol/heartbeat.cpp
+  src/protocol/participant_main.cpp src/protocol/coordinator_link.cpp)
+add_dependencies(obm_protocol obm_lcm_types)
+target_include_directories(obm_protocol PRIVATE ${OBM_LCM_OUT} ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(obm_protocol PUBLIC obm_common Threads::Threads PRIVATE ${LCM_LIBRARY})
