@@ -88,6 +88,17 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
     std::cout << "coordinator: overlap cloud of " << nonlocal.cloud.size()
               << " points handed to the local participant" << std::endl;
 
+    // Fewer overlap values than controls: the minimizer of J is not unique,
+    // J can reach zero with controls far from the physical ones, and the
+    // coupled answer depends on where the optimizer happens to stop.
+    const size_t values = 3 * nonlocal.cloud.size(), controls = nonlocal.control_count + local.control_count;
+    if (values < controls)
+      throw ConfigError("the overlap gives " + std::to_string(values) + " values to match (3 x " +
+                        std::to_string(nonlocal.cloud.size()) + " points) but there are " +
+                        std::to_string(controls) + " controls (" + std::to_string(nonlocal.control_count) +
+                        " nonlocal, " + std::to_string(local.control_count) +
+                        " local): the optimum is not unique and a small J would not mean the models agree; "
+                        "widen the overlap (at least a horizon of free points beyond η_c)");
     CouplingProblem problem(link, nonlocal, local, chooseGradient(settings, nonlocal, local));
     Optimizer optimizer(problem, settings, o.run_dir);
     std::vector<double> initial(problem.controlCount(), 0.0);
@@ -98,7 +109,8 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
       std::cout << "coordinator: resuming from " << o.resume << std::endl;
     }
     if (settings.check_gradient) optimizer.checkGradient(initial);
-    OptimizationResult result = optimizer.run(initial);
+    OptimizationResult result =
+        settings.method == "least_squares" ? optimizer.runLeastSquares(initial) : optimizer.run(initial);
     auto stats = link.stats();
     std::cout << "coordinator: " << result.stop_reason << " after " << result.evaluations
               << " evaluations, J/J0 = " << std::scientific << std::setprecision(3)

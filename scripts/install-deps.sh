@@ -10,7 +10,7 @@ packages=(
   libeigen3-dev libsuitesparse-dev libnlopt-cxx-dev libhdf5-dev
   libgmsh-dev gmsh
   libtomlplusplus-dev libnanoflann-dev libmuparser-dev
-  libopenblas0-pthread
+  libopenblas0-pthread liblapack-dev
   libgtest-dev libgmock-dev
   iproute2 util-linux procps
   python3 python3-numpy python3-matplotlib python3-h5py

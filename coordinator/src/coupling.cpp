@@ -17,14 +17,6 @@ namespace {
 
 using sdk::Role;
 
-double norm(const std::vector<double>& v) {
-  return std::sqrt(std::inner_product(v.begin(), v.end(), v.begin(), 0.0));
-}
-
-double rms(const std::vector<double>& v) {
-  return v.empty() ? 0.0 : norm(v) / std::sqrt(static_cast<double>(v.size()));
-}
-
 // Thrown inside the NLopt callback to stop on our own (relative) criteria.
 struct Converged {};
 
@@ -45,6 +37,13 @@ protocol::PerRole CouplingProblem::split(const std::vector<double>& controls) co
           {Role::kLocal, {controls.begin() + static_cast<long>(n_nonlocal_), controls.end()}}};
 }
 
+protocol::PerRole CouplingProblem::overlapValues(const protocol::PerRole& controls) {
+  auto results = link_.forward(controls);
+  protocol::PerRole values;
+  for (auto& [role, result] : results) values[role] = std::move(result.overlap_values);
+  return values;
+}
+
 Evaluation CouplingProblem::evaluate(const std::vector<double>& controls, bool with_gradient) {
   auto results = link_.forward(split(controls));
   const auto& d_n = results[Role::kNonlocal].overlap_values;
@@ -60,6 +59,8 @@ Evaluation CouplingProblem::evaluate(const std::vector<double>& controls, bool w
   for (const auto& [role, result] : results)
     for (const auto& [name, value] : result.diagnostics)
       e.diagnostics.emplace_back(protocol::CoordinatorLink::roleName(role) + "." + name, value);
+  e.d_nonlocal = d_n;
+  e.d_local = d_l;
   if (!with_gradient) return e;
 
   auto parts = split(controls);

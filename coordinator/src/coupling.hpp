@@ -9,6 +9,7 @@
 // where U is a displacement scale taken from the data and J0 = J at the
 // start, so that the same scene in mm–MPa and in m–Pa takes the same steps.
 #include <chrono>
+#include <cmath>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -20,11 +21,22 @@
 
 namespace obm::coordinator {
 
+inline double norm(const std::vector<double>& v) {
+  double sum = 0;
+  for (double x : v) sum += x * x;
+  return std::sqrt(sum);
+}
+
+inline double rms(const std::vector<double>& v) {
+  return v.empty() ? 0.0 : norm(v) / std::sqrt(static_cast<double>(v.size()));
+}
+
 struct Evaluation {
   double J = 0;
   std::vector<double> gradient;  // dJ/dν, physical units; empty when not asked
   sdk::Diagnostics diagnostics;  // "nonlocal.error_l2", ...
   double displacement_scale = 0;  // rms of the overlap values of both sides
+  std::vector<double> d_nonlocal, d_local;  // the overlap values themselves
 };
 
 class CouplingProblem {
@@ -39,6 +51,9 @@ class CouplingProblem {
   // One evaluation: both forwards in flight at once, then (if asked) both adjoints.
   Evaluation evaluate(const std::vector<double>& controls, bool with_gradient);
   protocol::PerRole split(const std::vector<double>& controls) const;
+  // Forward only: the overlap values of the roles listed in `controls`, all in flight at once.
+  protocol::PerRole overlapValues(const protocol::PerRole& controls);
+  const std::vector<double>& weights() const { return weights_; }  // Ṽ_i, one per overlap point
 
  private:
   std::vector<double> finiteDifferenceGradient(sdk::Role role, const std::vector<double>& controls,
@@ -65,6 +80,12 @@ class Optimizer {
  public:
   Optimizer(CouplingProblem& problem, const Settings& settings, std::filesystem::path run_dir);
   OptimizationResult run(std::vector<double> initial_controls);
+  // method = "least_squares": J is a quadratic of the controls when both
+  // participants are linear, so its minimizer is one dense linear
+  // least-squares solve. Builds ∂d/∂ν column by column from forward solves
+  // only (no adjoint needed), checks that the maps are affine, solves with
+  // LAPACK's rank-revealing QR (dgelsy) and evaluates J at the result.
+  OptimizationResult runLeastSquares(std::vector<double> initial_controls);
   // A resumed run keeps the scales of the run it resumes (J0, the displacement
   // scale, |g0|), so that its relative tolerances mean the same thing.
   struct Scales {

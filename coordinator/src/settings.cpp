@@ -30,6 +30,8 @@ Settings Settings::read(scene::Scene& scene) {
     throw ConfigError(scene.fileName() + ": mode '" + mode + "' needs an [fe] section");
 
   if (auto c = scene.section("coordinator")) {
+    s.method = c->choice("method", {"lbfgs", "least_squares"}, s.method);
+    s.least_squares_memory_gib = c->positiveNumber("least_squares_memory_gib", s.least_squares_memory_gib);
     s.gradient = c->choice("gradient", {"auto", "adjoint", "finite_difference", "none"}, s.gradient);
     s.without_adjoint =
         c->choice("without_adjoint", {"finite_difference", "derivative_free"}, s.without_adjoint);

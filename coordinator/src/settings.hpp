@@ -18,6 +18,8 @@ struct Settings {
   std::string scene_name;
   Mode mode = Mode::kCoupled;
   // [coordinator]
+  std::string method = "lbfgs";  // lbfgs | least_squares
+  double least_squares_memory_gib = 8;  // refuse a dense ∂d/∂ν larger than this
   std::string gradient = "auto";  // auto | adjoint | finite_difference | none
   std::string without_adjoint = "finite_difference";  // what "auto" falls back to
   double gradient_tolerance = 1e-10;  // |g| / |g0|

@@ -1,0 +1,171 @@
+// method = "least_squares" (see Optimizer::runLeastSquares in coupling.hpp).
+//
+// With linear participants d_n = d_n0 + B_n δν_n and d_l = d_l0 + B_l δν_l, so
+//   J(ν0 + δν) = ½ ‖A δν − b‖²,  A = W^½ [B_n  −B_l],  b = −W^½ (d_n0 − d_l0).
+// L-BFGS needs thousands of evaluations on this problem because AᵀA has a
+// cluster of tiny eigenvalues (smooth modes both models reproduce alike);
+// a QR factorization of A does not care. The price is one forward solve per
+// control on each side (the two sides in parallel) and a dense m × n matrix.
+#include <Eigen/Dense>
+
+#include <chrono>
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <random>
+
+#include "coupling.hpp"
+#include "obm/errors.hpp"
+
+extern "C" void dgelsy_(const int* m, const int* n, const int* nrhs, double* a, const int* lda, double* b,
+                        const int* ldb, int* jpvt, const double* rcond, int* rank, double* work,
+                        const int* lwork, int* info);
+
+namespace obm::coordinator {
+namespace {
+
+using sdk::Role;
+
+double seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+// Minimum-norm solution of min ‖A x − b‖ by LAPACK dgelsy (QR with column
+// pivoting; singular values below rcond · σ_max are treated as zero).
+// A is overwritten. Returns x and the numerical rank.
+std::pair<Eigen::VectorXd, int> solveLeastSquares(Eigen::MatrixXd& A, const Eigen::VectorXd& b, double rcond) {
+  const int m = static_cast<int>(A.rows()), n = static_cast<int>(A.cols()), nrhs = 1;
+  const int ldb = std::max(m, n);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(ldb);
+  rhs.head(m) = b;
+  std::vector<int> pivots(static_cast<size_t>(n), 0);
+  int rank = 0, info = 0, lwork = -1;
+  double query = 0;
+  dgelsy_(&m, &n, &nrhs, A.data(), &m, rhs.data(), &ldb, pivots.data(), &rcond, &rank, &query, &lwork, &info);
+  lwork = static_cast<int>(query);
+  std::vector<double> work(static_cast<size_t>(std::max(lwork, 1)));
+  dgelsy_(&m, &n, &nrhs, A.data(), &m, rhs.data(), &ldb, pivots.data(), &rcond, &rank, work.data(), &lwork, &info);
+  if (info != 0) throw NumericalError("LAPACK dgelsy failed (info = " + std::to_string(info) + ")");
+  return {rhs.head(n), rank};
+}
+
+}  // namespace
+
+OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
+  started_ = std::chrono::steady_clock::now();
+  const size_t n = problem_.controlCount(), n_n = problem_.nonlocalControlCount(), n_l = n - n_n;
+  if (initial.size() != n) throw ConfigError("initial controls have the wrong size");
+  const size_t m = 3 * problem_.weights().size();
+  // Refused before anything is allocated or requested.
+  const double gib = 8.0 * static_cast<double>(m) * static_cast<double>(n) / (1024.0 * 1024.0 * 1024.0);
+  if (gib > settings_.least_squares_memory_gib)
+    throw ConfigError("coordinator.method = 'least_squares' needs a dense " + std::to_string(m) + " x " +
+                      std::to_string(n) + " matrix (" + std::to_string(gib) +
+                      " GiB), above coordinator.least_squares_memory_gib = " +
+                      std::to_string(settings_.least_squares_memory_gib) + "; use method = 'lbfgs'");
+  if (m > static_cast<size_t>(std::numeric_limits<int>::max()) || n > static_cast<size_t>(std::numeric_limits<int>::max()))
+    throw ConfigError("coordinator.method = 'least_squares': problem too large for LAPACK's 32-bit sizes");
+
+  const bool with_gradient = problem_.gradientSource() == GradientSource::kAdjoint;
+  Evaluation first = problem_.evaluate(initial, with_gradient);
+  evaluations_ = 0;
+  J0_ = first.J > 0 ? first.J : 1.0;
+  auto parts = problem_.split(initial);
+  scale_U_ = std::max({first.displacement_scale, rms(parts[Role::kNonlocal]), rms(parts[Role::kLocal])});
+  if (!(scale_U_ > 0)) scale_U_ = 1.0;
+  if (resume_scales_) J0_ = resume_scales_->J0, scale_U_ = resume_scales_->U;
+  auto scaledNorm = [&](const std::vector<double>& g) {
+    double sum = 0;
+    for (double v : g) sum += (scale_U_ * v / J0_) * (scale_U_ * v / J0_);
+    return std::sqrt(sum);
+  };
+  const double g_first = first.gradient.empty() ? 0.0 : scaledNorm(first.gradient);
+  g0_ = resume_scales_ && resume_scales_->g0 > 0 ? resume_scales_->g0 : g_first;
+  writeHistoryRow(first, g_first);
+  OptimizationResult result;
+  result.J0 = resume_scales_ ? J0_ : first.J;
+  if (first.J == 0) {
+    result.controls = initial;
+    result.stop_reason = "J = 0 at the start: nothing to optimize";
+    return result;
+  }
+
+  Eigen::VectorXd sqrt_w(static_cast<Eigen::Index>(m));
+  for (size_t k = 0; k < m; ++k) sqrt_w[static_cast<Eigen::Index>(k)] = std::sqrt(problem_.weights()[k / 3]);
+  auto view = [](const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size())); };
+  const Eigen::VectorXd d_n0 = view(first.d_nonlocal), d_l0 = view(first.d_local);
+  const Eigen::VectorXd b = -sqrt_w.cwiseProduct(d_n0 - d_l0);
+
+  // Columns of A by forward solves at ν0 + s e_k; the step s is the
+  // displacement scale, so that the differences are far above round-off.
+  const size_t rounds = std::max(n_n, n_l);
+  std::cout << "coordinator: least squares over " << n << " controls: " << rounds
+            << " forward rounds (both sides at once), then a QR of a " << m << " x " << n << " matrix ("
+            << std::fixed << std::setprecision(2) << gib << " GiB)" << std::defaultfloat << std::endl;
+  const double s = scale_U_;
+  Eigen::MatrixXd A(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(n));
+  const auto columns_started = std::chrono::steady_clock::now();
+  const size_t report_every = std::max<size_t>(1, rounds / 10);
+  for (size_t k = 0; k < rounds; ++k) {
+    protocol::PerRole request;
+    if (k < n_n) (request[Role::kNonlocal] = parts[Role::kNonlocal])[k] += s;
+    if (k < n_l) (request[Role::kLocal] = parts[Role::kLocal])[k] += s;
+    auto values = problem_.overlapValues(request);
+    auto k_index = static_cast<Eigen::Index>(k);
+    if (k < n_n) A.col(k_index) = sqrt_w.cwiseProduct(view(values[Role::kNonlocal]) - d_n0) / s;
+    if (k < n_l) A.col(static_cast<Eigen::Index>(n_n) + k_index) = -sqrt_w.cwiseProduct(view(values[Role::kLocal]) - d_l0) / s;
+    ++evaluations_;
+    if ((k + 1) % report_every == 0 || k + 1 == rounds) {
+      const double t = seconds(columns_started);
+      std::cout << "coordinator: least squares: " << k + 1 << " / " << rounds << " forward rounds, "
+                << std::fixed << std::setprecision(1) << t << " s, about "
+                << t / static_cast<double>(k + 1) * static_cast<double>(rounds - k - 1) << " s to go"
+                << std::defaultfloat << std::endl;
+    }
+  }
+
+  // The method is only right for affine forward maps: check one random
+  // combination of all controls against what the columns predict.
+  std::mt19937_64 random(2026);
+  std::normal_distribution<double> normal;
+  Eigen::VectorXd v(static_cast<Eigen::Index>(n));
+  for (auto& c : v) c = normal(random) * s;
+  std::vector<double> probe = initial;
+  for (size_t k = 0; k < n; ++k) probe[k] += v[static_cast<Eigen::Index>(k)];
+  Evaluation measured = problem_.evaluate(probe, false);
+  ++evaluations_;
+  const Eigen::VectorXd predicted = A * v - b;
+  const Eigen::VectorXd actual = sqrt_w.cwiseProduct(view(measured.d_nonlocal) - view(measured.d_local));
+  const double affine_error = (predicted - actual).norm() / std::max({actual.norm(), b.norm(), 1e-300});
+  std::cout << "coordinator: least squares: affine check, relative misfit " << std::scientific
+            << std::setprecision(2) << affine_error << std::defaultfloat << std::endl;
+  if (!(affine_error <= 1e-6))
+    throw NumericalError("coordinator.method = 'least_squares': the participants' overlap values are not affine "
+                         "in the controls (a random combination of controls misses the prediction by " +
+                         std::to_string(affine_error) + " relative); use method = 'lbfgs'");
+
+  const auto solve_started = std::chrono::steady_clock::now();
+  auto [step, rank] = solveLeastSquares(A, b, 1e-13);
+  const double solve_time = seconds(solve_started);
+  A.resize(0, 0);
+  std::vector<double> optimum = initial;
+  for (size_t k = 0; k < n; ++k) optimum[k] += step[static_cast<Eigen::Index>(k)];
+  Evaluation last = problem_.evaluate(optimum, with_gradient);
+  ++evaluations_;
+  writeHistoryRow(last, last.gradient.empty() ? 0.0 : scaledNorm(last.gradient));
+  std::cout << "coordinator: least squares: QR (LAPACK dgelsy) in " << std::fixed << std::setprecision(2)
+            << solve_time << " s, numerical rank " << rank << " of " << n << std::defaultfloat << std::endl;
+
+  best_J_ = std::min(first.J, last.J);
+  best_controls_ = last.J <= first.J ? optimum : initial;
+  writeCheckpoint(best_controls_);
+  result.controls = best_controls_;
+  result.J = best_J_;
+  result.evaluations = evaluations_;
+  result.stop_reason = "least-squares minimizer (" + std::to_string(rounds) + " forward rounds, rank " +
+                       std::to_string(rank) + " of " + std::to_string(n) + ")";
+  result.wall_time = seconds(started_);
+  return result;
+}
+
+}  // namespace obm::coordinator
