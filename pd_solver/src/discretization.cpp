@@ -329,6 +329,16 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
                        "\"control\"), but no point was selected");
   if (mode == RunMode::kCoupled && p.overlapCount() == 0)
     pd.fail("overlap", "the overlap selects no point");
+  if (mode == RunMode::kCoupled) {
+    size_t free_in_overlap = 0;
+    for (size_t i = 0; i < count; ++i) free_in_overlap += p.in_overlap[i] && p.region[i] == Region::kFree;
+    // Where the overlap holds only prescribed points, d_n = ν_n there: any
+    // local solution is matched exactly, and J = 0 says nothing.
+    if (free_in_overlap == 0)
+      pd.fail("overlap", "every overlap point lies in η_c or a Dirichlet region, so the nonlocal values there "
+                         "are the controls themselves and J vanishes for any local solution; extend the "
+                         "overlap into the free points (at least a horizon beyond η_c)");
+  }
   if (p.count(Region::kFree) == 0)
     pd.fail("regions", "no free point is left: every point is dirichlet or control");
   if (!s.reference_file.empty()) {

@@ -70,6 +70,10 @@ case("fe_mesh_truncated", "FE .msh file cut in the middle", "truncated.msh",
      re.sub(r"\[fe\.mesh\]\nelement = \"hex\"\n", '[fe.mesh]\nfile = "truncated.msh"\n', re.sub(r"\[\[fe\.mesh\.box\]\]\n(?:(?!\[).*\n)*", "", base)))
 case("overlap_outside_mesh", "PD overlap points outside the FE mesh (FE starts at |x| = 3)", "overlap points lie outside the FE mesh",
      sub("min = [2.0, -4.0, -2.0]", "min = [3.0, -4.0, -2.0]", sub("max = [-2.0, 4.0, 2.0]", "max = [-3.0, 4.0, 2.0]")).replace("where = { x = [-2.0, 2.0] }", "where = { x = [-3.0, 3.0] }"), via="run")
+case("overlap_in_control_only", "overlap only inside eta_c (one layer, |x| = 4.75): J = 0 for any FE solution", "every overlap point lies in η_c",
+     sub('where = "abs(x) > 2"', 'where = "abs(x) > 4.5"'))
+case("overlap_thin", "overlap one lattice layer of free points (|x| = 2.25): fewer values than controls", "the optimum is not unique",
+     sub('where = "abs(x) > 2"', 'where = "abs(x) > 2 && abs(x) < 2.5"'), via="run")
 
 for f in os.listdir(out):
     if f.endswith(".toml"):
