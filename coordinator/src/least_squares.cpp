@@ -17,9 +17,21 @@
 #include "coupling.hpp"
 #include "obm/errors.hpp"
 
-extern "C" void dgelsy_(const int* m, const int* n, const int* nrhs, double* a, const int* lda, double* b,
-                        const int* ldb, int* jpvt, const double* rcond, int* rank, double* work,
-                        const int* lwork, int* info);
+// LAPACK (OpenBLAS's when installed). Character arguments carry gfortran's
+// hidden length arguments at the end.
+extern "C" {
+void dgeqrf_(const int* m, const int* n, double* a, const int* lda, double* tau, double* work, const int* lwork,
+             int* info);
+void dormqr_(const char* side, const char* trans, const int* m, const int* n, const int* k, const double* a,
+             const int* lda, const double* tau, double* c, const int* ldc, double* work, const int* lwork,
+             int* info, size_t, size_t);
+void dtrcon_(const char* norm, const char* uplo, const char* diag, const int* n, const double* a, const int* lda,
+             double* rcond, double* work, int* iwork, int* info, size_t, size_t, size_t);
+void dtrtrs_(const char* uplo, const char* trans, const char* diag, const int* n, const int* nrhs, const double* a,
+             const int* lda, double* b, const int* ldb, int* info, size_t, size_t, size_t);
+void dgelsy_(const int* m, const int* n, const int* nrhs, double* a, const int* lda, double* b, const int* ldb,
+             int* jpvt, const double* rcond, int* rank, double* work, const int* lwork, int* info);
+}
 
 namespace obm::coordinator {
 namespace {
@@ -30,23 +42,62 @@ double seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
 }
 
-// Minimum-norm solution of min ‖A x − b‖ by LAPACK dgelsy (QR with column
-// pivoting; singular values below rcond · σ_max are treated as zero).
-// A is overwritten. Returns x and the numerical rank.
-std::pair<Eigen::VectorXd, int> solveLeastSquares(Eigen::MatrixXd& A, const Eigen::VectorXd& b, double rcond) {
-  const int m = static_cast<int>(A.rows()), n = static_cast<int>(A.cols()), nrhs = 1;
-  const int ldb = std::max(m, n);
-  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(ldb);
-  rhs.head(m) = b;
-  std::vector<int> pivots(static_cast<size_t>(n), 0);
-  int rank = 0, info = 0, lwork = -1;
+struct LeastSquaresSolution {
+  Eigen::VectorXd x;
+  int rank = 0;
+  double rcond = 0;  // 1-norm reciprocal condition estimate of A (that of R)
+};
+
+// min ‖A x − b‖ by a blocked Householder QR (dgeqrf, BLAS 3): x = R⁻¹ (Qᵀb)₁..ₙ.
+// When R is numerically singular (rcond below `singular`), the minimum-norm
+// solution of the same problem on R, min ‖R x − (Qᵀb)₁..ₙ‖ (Q is orthogonal),
+// by dgelsy (column pivoting) on the n × n triangle. A is overwritten.
+LeastSquaresSolution solveLeastSquares(Eigen::MatrixXd& A, const Eigen::VectorXd& b, double singular) {
+  const int m = static_cast<int>(A.rows()), n = static_cast<int>(A.cols()), one = 1;
+  auto check = [](int info, const char* what) {
+    if (info != 0) throw NumericalError(std::string("LAPACK ") + what + " failed (info = " + std::to_string(info) + ")");
+  };
+  auto workspace = [](double query) { return std::vector<double>(static_cast<size_t>(std::max(1.0, query))); };
+  Eigen::VectorXd tau(n), c = b;
+  int info = 0, lwork = -1;
   double query = 0;
-  dgelsy_(&m, &n, &nrhs, A.data(), &m, rhs.data(), &ldb, pivots.data(), &rcond, &rank, &query, &lwork, &info);
-  lwork = static_cast<int>(query);
-  std::vector<double> work(static_cast<size_t>(std::max(lwork, 1)));
-  dgelsy_(&m, &n, &nrhs, A.data(), &m, rhs.data(), &ldb, pivots.data(), &rcond, &rank, work.data(), &lwork, &info);
-  if (info != 0) throw NumericalError("LAPACK dgelsy failed (info = " + std::to_string(info) + ")");
-  return {rhs.head(n), rank};
+  dgeqrf_(&m, &n, A.data(), &m, tau.data(), &query, &lwork, &info);
+  auto work = workspace(query);
+  lwork = static_cast<int>(work.size());
+  dgeqrf_(&m, &n, A.data(), &m, tau.data(), work.data(), &lwork, &info);
+  check(info, "dgeqrf");
+  lwork = -1;
+  dormqr_("L", "T", &m, &one, &n, A.data(), &m, tau.data(), c.data(), &m, &query, &lwork, &info, 1, 1);
+  work = workspace(query);
+  lwork = static_cast<int>(work.size());
+  dormqr_("L", "T", &m, &one, &n, A.data(), &m, tau.data(), c.data(), &m, work.data(), &lwork, &info, 1, 1);
+  check(info, "dormqr");
+
+  LeastSquaresSolution result;
+  std::vector<double> trcon_work(3 * static_cast<size_t>(n));
+  std::vector<int> iwork(static_cast<size_t>(n));
+  dtrcon_("1", "U", "N", &n, A.data(), &m, &result.rcond, trcon_work.data(), iwork.data(), &info, 1, 1, 1);
+  check(info, "dtrcon");
+  Eigen::VectorXd rhs = c.head(n);
+  if (result.rcond >= singular) {
+    dtrtrs_("U", "N", "N", &n, &one, A.data(), &m, rhs.data(), &n, &info, 1, 1, 1);
+    check(info, "dtrtrs");
+    result.x = rhs;
+    result.rank = n;
+    return result;
+  }
+  Eigen::MatrixXd R = A.topRows(n).triangularView<Eigen::Upper>();
+  A.resize(0, 0);
+  std::vector<int> pivots(static_cast<size_t>(n), 0);
+  lwork = -1;
+  dgelsy_(&n, &n, &one, R.data(), &n, rhs.data(), &n, pivots.data(), &singular, &result.rank, &query, &lwork, &info);
+  work = workspace(query);
+  lwork = static_cast<int>(work.size());
+  dgelsy_(&n, &n, &one, R.data(), &n, rhs.data(), &n, pivots.data(), &singular, &result.rank, work.data(), &lwork,
+          &info);
+  check(info, "dgelsy");
+  result.x = rhs;
+  return result;
 }
 
 }  // namespace
@@ -145,16 +196,22 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
                          std::to_string(affine_error) + " relative); use method = 'lbfgs'");
 
   const auto solve_started = std::chrono::steady_clock::now();
-  auto [step, rank] = solveLeastSquares(A, b, 1e-13);
+  LeastSquaresSolution solution = solveLeastSquares(A, b, 1e-13);
   const double solve_time = seconds(solve_started);
   A.resize(0, 0);
   std::vector<double> optimum = initial;
-  for (size_t k = 0; k < n; ++k) optimum[k] += step[static_cast<Eigen::Index>(k)];
+  for (size_t k = 0; k < n; ++k) optimum[k] += solution.x[static_cast<Eigen::Index>(k)];
+  std::cout << "coordinator: least squares: QR (LAPACK dgeqrf) in " << std::fixed << std::setprecision(2)
+            << solve_time << " s, numerical rank " << solution.rank << " of " << n << ", condition estimate "
+            << std::scientific << std::setprecision(2) << "kappa_1(A) ~ " << 1.0 / solution.rcond
+            << std::defaultfloat << std::endl;
+  if (solution.rank < static_cast<int>(n))
+    std::cout << "coordinator: WARNING: the least-squares problem is rank-deficient (" << solution.rank << " of "
+              << n << "): the optimum is not unique, the minimum-norm controls were taken, and the coupled "
+                 "answer is not determined by the coupling; widen the overlap" << std::endl;
   Evaluation last = problem_.evaluate(optimum, with_gradient);
   ++evaluations_;
   writeHistoryRow(last, last.gradient.empty() ? 0.0 : scaledNorm(last.gradient));
-  std::cout << "coordinator: least squares: QR (LAPACK dgelsy) in " << std::fixed << std::setprecision(2)
-            << solve_time << " s, numerical rank " << rank << " of " << n << std::defaultfloat << std::endl;
 
   best_J_ = std::min(first.J, last.J);
   best_controls_ = last.J <= first.J ? optimum : initial;
@@ -163,7 +220,7 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   result.J = best_J_;
   result.evaluations = evaluations_;
   result.stop_reason = "least-squares minimizer (" + std::to_string(rounds) + " forward rounds, rank " +
-                       std::to_string(rank) + " of " + std::to_string(n) + ")";
+                       std::to_string(solution.rank) + " of " + std::to_string(n) + ")";
   result.wall_time = seconds(started_);
   return result;
 }

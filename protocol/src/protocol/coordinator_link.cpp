@@ -251,6 +251,11 @@ struct CoordinatorLink::Impl {
       const std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>>& requests,
       const std::map<Role, int64_t>& seqs) {
     pending.clear();
+    // Heartbeats that arrived while the coordinator itself was computing (a
+    // QR of minutes in method = least_squares) are still queued: hear them
+    // before judging anyone silent.
+    while (bus.poll(0)) {
+    }
     for (const auto& [role, request] : requests) {
       Pending p{request.first, seqs.at(role), request.second, Clock::now(), Clock::now(), std::nullopt};
       bus.publish(channels.toPeer(roleName(role)), p.bytes);
