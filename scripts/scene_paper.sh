@@ -18,7 +18,9 @@ case $name in
   linear_patch|quadratic_convergence)
     sed -i 's/^spacing = .*/spacing = 0.0333333333333333/; s/^size = .*/size = 0.0666666666666667/' "$scene" ;;
   prenotched_bar)
-    sed -i 's/^spacing = .*/spacing = 0.3333333333333333/; s/^size = .*/size = 0.3333333333333333/; s/^gradient_tolerance = .*/&\nmax_evaluations = 5000\nlbfgs_memory = 50/' "$scene" ;;
+    # The exact minimizer (about 7800 forward rounds and a QR of a dense
+    # ~15600 x 9800 matrix, 1.1 GiB) instead of thousands of L-BFGS steps.
+    sed -i 's/^spacing = .*/spacing = 0.3333333333333333/; s/^size = .*/size = 0.3333333333333333/; s/^\[coordinator\]$/&\nmethod = "least_squares"/' "$scene" ;;
   compact_tension)
     sed -i 's/^spacing = .*/spacing = 0.1/; s/^size = .*/size = 0.3/; s/^max_evaluations = .*/max_evaluations = 5000/' "$scene" ;;
   traction_conversion)

@@ -5,19 +5,41 @@
 # (plain ℓ2 as paper eq. 13 and volume-weighted), L-BFGS evaluations and wall
 # time, then the observed rates; writes convergence.png (like Figure 3,
 # volume-weighted and ℓ2) and convergence.csv into OUT.
-#   scripts/study_convergence.sh [OUT] [h1 h2 ...]   (default h = δ/2, δ/3, δ/4, δ/5)
-# The levels beyond δ/3 are large for the direct PD path (2δ-coupled K,
-# 45k and 87k points): paper size, opt-in, minutes to hours.
+#   scripts/study_convergence.sh [OUT] [h1 h2 ...]   (default h = δ/2, δ/2.5, δ/3, δ/3.5)
+# OBM_CONVERGENCE_SECTION=W (default 0.6) shrinks the cross-section from the
+# paper's [0,1]² to [0,W]²: the exact field (x², 0, 0) depends on x only and
+# the lateral faces keep their exact volume constraints 2δ deep, so the study
+# measures the same rates with W² as many points. On [0,1]² (W = 1) the
+# direct PD path's memory ends the study at δ/3 (δ/3.5 is estimated at
+# 21.9 GiB); at W = 0.6 δ/3.5 fits.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 out=${1:-$root/runs/convergence-$(date +%Y%m%d-%H%M%S)}; shift || true
-levels=("$@"); (( ${#levels[@]} )) || levels=(0.05 0.0333333333333333 0.025 0.02)
+levels=("$@"); (( ${#levels[@]} )) || levels=(0.05 0.04 0.0333333333333333 0.0285714285714286)
 mkdir -p "$out"
 echo "h,evaluations,wall_time_s,J_over_J0,nonlocal_l2,nonlocal_weighted,local_l2,local_weighted" >"$out/convergence.csv"
 for h in "${levels[@]}"; do
   scene="$out/level-$h.toml"
   fe=$(/usr/bin/python3 -c "print(2*$h)")
-  sed "s/^spacing = .*/spacing = $h/; s/^size = .*/size = $fe/" "$root/configs/quadratic_convergence.toml" >"$scene"
+  /usr/bin/python3 - "$root/configs/quadratic_convergence.toml" "$scene" "$h" "$fe" "${OBM_CONVERGENCE_SECTION:-0.6}" <<'PY'
+import re, sys
+src, dst, h, fe, w = sys.argv[1:]
+s = open(src).read()
+def rep(old, new, count=1):
+    global s
+    assert s.count(old) == count, (old, s.count(old))
+    s = s.replace(old, new)
+s = re.sub(r"(?m)^spacing = .*$", f"spacing = {h}", s)
+s = re.sub(r"(?m)^size = .*$", f"size = {fe}", s)
+if float(w) != 1.0:
+    rep("max = [0.7, 1.0, 1.0]", f"max = [0.7, {w}, {w}]")
+    rep("max = [1.0, 1.0, 1.0]", f"max = [1.0, {w}, {w}]")
+    rep("y < 1 - 2*delta", f"y < {w} - 2*delta")
+    rep("z < 1 - 2*delta", f"z < {w} - 2*delta")
+    rep("y > 0.999999", f"y > {w} - 1e-6")
+    rep("z > 0.999999", f"z > {w} - 1e-6")
+open(dst, "w").write(s)
+PY
   "$root/scripts/obm" run "$scene" --out "$out/run-$h" >"$out/run-$h.console" 2>&1 \
     || { echo "level h = $h failed: $(tail -n 2 "$out/run-$h.console")"; exit 1; }
   /usr/bin/python3 "$root/scripts/plot_scene.py" summary "$out/run-$h" >"$out/run-$h.summary"

@@ -137,9 +137,12 @@ PY
     bash "$here/bad_inputs.sh" "$work" ;;
 
   unit_invariance)
-    bash "$here/unit_invariance.sh" "$work" ;;
+    bash "$here/unit_invariance.sh" "$work" lbfgs ;;
+
+  unit_invariance_optimum)
+    bash "$here/unit_invariance.sh" "$work" least_squares ;;
 
   *)
-    echo "usage: $0 lossy_bus_30|hang|crash_at_setup|crash_mid_run|coordinator_killed|restart|bus_noise|bad_inputs|unit_invariance"
+    echo "usage: $0 lossy_bus_30|hang|crash_at_setup|crash_mid_run|coordinator_killed|restart|bus_noise|bad_inputs|unit_invariance|unit_invariance_optimum"
     exit 2 ;;
 esac

@@ -8,20 +8,26 @@
 # printed digit for ~20 evaluations, then L-BFGS amplifies the 1e-16 round-off
 # difference of the two unit systems (1e-6 by evaluation 28, 1e-2 by 35). So
 # the scenes stop at J/J0 <= 0.03 (about evaluation 20), not at convergence.
-# Usage: unit_invariance.sh WORKDIR
+# With METHOD = least_squares the same comparison is made at the optimum
+# itself (coordinator.method = "least_squares": the exact minimizer, no
+# iteration path to amplify round-off).
+# Usage: unit_invariance.sh WORKDIR [lbfgs|least_squares]
 set -uo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 root=$(cd "$here/../.." && pwd)
-work=$1
+work=$1 method=${2:-lbfgs}
 fail() { echo "FAIL: $*"; exit 1; }
 for u in mm m; do
-  timeout 150 "$root/scripts/obm" run "$here/bar_$u.toml" --out "$work/$u" --run-id units$u >"$work/$u.console" 2>&1 \
+  scene="$work/bar_$u.toml"
+  sed "s/^\[coordinator\]$/&\nmethod = \"$method\"/" "$here/bar_$u.toml" >"$scene"
+  grep -q "^method = \"$method\"" "$scene" || fail "could not set coordinator.method in $scene"
+  timeout 150 "$root/scripts/obm" run "$scene" --out "$work/$u" --run-id units$u >"$work/$u.console" 2>&1 \
     || fail "bar_$u run failed: $(tail -n 2 "$work/$u.console")"
   grep "after" "$work/$u/coordinator.log" | sed "s/^/  $u: /"
 done
-python3 - "$work" <<'PY'
+python3 - "$work" "$method" <<'PY'
 import csv, re, sys
-work = sys.argv[1]
+work, method = sys.argv[1:]
 def counts(u):  # discretization lines of the solver logs, numbers only
     out = []
     for f, pat in (("nonlocal.log", r"^pd_solver: (points|families)"), ("local.log", r"^fe_solver: (mesh|dofs)")):
@@ -33,7 +39,8 @@ if len(counts("mm")) != 4 or counts("mm") != counts("m"):
     print("FAIL: the discretizations differ:", counts("mm"), counts("m")); sys.exit(1)
 stop = {u: re.search(r"coordinator: (.*) after (\d+) evaluations", open(f"{work}/{u}/coordinator.log").read()) for u in ("mm", "m")}
 print(f"  stop: mm '{stop['mm'].group(1)}' after {stop['mm'].group(2)}, m '{stop['m'].group(1)}' after {stop['m'].group(2)}")
-if stop["mm"].groups() != stop["m"].groups() or "objective_tolerance" not in stop["mm"].group(1):
+expected_stop = "objective_tolerance" if method == "lbfgs" else "least-squares minimizer"
+if stop["mm"].groups() != stop["m"].groups() or expected_stop not in stop["mm"].group(1):
     print("FAIL: not the same relative stop after the same number of evaluations"); sys.exit(1)
 h = {u: list(csv.DictReader(open(f"{work}/{u}/history.csv"))) for u in ("mm", "m")}
 worst_J = max(abs(float(a["J_over_J0"]) - float(b["J_over_J0"])) / float(a["J_over_J0"]) for a, b in zip(h["mm"], h["m"]))

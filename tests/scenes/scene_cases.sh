@@ -103,19 +103,27 @@ case ${1:-} in
     below "$worst" $limit || fail "symmetry under $axis -> -$axis broken: $worst > $limit"
     pass "$1: J/J0 = $(value "$out.summary" J_over_J0_best), worst relative asymmetry $worst (<= $limit)" ;;
 
-  prenotched_bar_reduction|compact_tension_reduction)
-    # Acceptance: J/J0 reduced by at least 1e-8, at the test size and within
-    # the test budget (1500 evaluations).
-    name=${1%_reduction}
-    src=$root/configs/$name.toml
-    scene=$(test_copy "$src" "$name-red" 's/^max_evaluations = .*/max_evaluations = 1500/')
-    grep -q max_evaluations "$scene" || sed -i 's/^gradient_tolerance = .*/&\nmax_evaluations = 1500/' "$scene"
+  prenotched_bar_optimum|compact_tension_optimum)
+    # The minimizer itself (coordinator.method = "least_squares"): the
+    # overlap maps are checked to be affine, A is of full rank, and the
+    # adjoint gradient at the result is at round-off. J*/J0 is what the
+    # coupling can reach at all: PD and FE differ in the overlap, so J* > 0
+    # (bar at h = 0.5: 4.85e-6, see docs/scenes.md); no optimizer gets below it.
+    name=${1%_optimum}
+    scene=$(test_copy "$root/configs/$name.toml" "$name-opt" 's/^\[coordinator\]$/&\nmethod = "least_squares"/')
+    grep -q '^method = "least_squares"' "$scene" || fail "could not set coordinator.method"
     out="$work/$1"
     run "$scene" "$out"
     $post summary "$out" | tee "$out.summary"
-    j=$(value "$out.summary" J_over_J0_best)
-    below "$j" 1e-8 || fail "$name: J/J0 = $j after $(value "$out.summary" evaluations) evaluations, above 1e-8"
-    pass "$name: J/J0 = $j" ;;
+    log="$out/coordinator.log"
+    misfit=$(sed -n 's/.*affine check, relative misfit \([^ ]*\).*/\1/p' "$log")
+    rank=$(sed -n 's/.*numerical rank \([0-9]*\) of \([0-9]*\).*/\1 \2/p' "$log")
+    g=$(tail -n 1 "$out/history.csv" | cut -d, -f5)
+    echo "affine misfit $misfit, rank $rank, |g|/|g0| at the result $g"
+    below "$misfit" 1e-10 || fail "overlap maps not affine to 1e-10: $misfit"
+    [[ -n $rank && ${rank% *} == "${rank#* }" ]] || fail "rank-deficient least-squares problem: $rank"
+    below "$g" 1e-9 || fail "|g|/|g0| = $g at the least-squares result, above 1e-9: not the minimizer"
+    pass "$name: minimizer reached, |g|/|g0| = $g, J*/J0 = $(value "$out.summary" J_over_J0_best)" ;;
 
   quadratic_convergence)
     # Test size: two levels at δ = 0.1, h = δ/2 and δ/3 (the script's
