@@ -110,7 +110,7 @@ def main(out):
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, c in zip(axes, ("bar", "quad")):
-        for m, mark in (("coupled", "o-"), ("pure_pd", "s--"), ("pure_fe", "^:")):
+        for m, mark in (("coupled", "o-"), ("coupled_lsq", "D-"), ("pure_pd", "s--"), ("pure_fe", "^:")):
             pts = [(t[4], t[3], t[1]) for t in table if t[0] == c and t[2] == m and t[3] > 0]
             if pts:
                 ax.loglog([p[0] for p in pts], [p[1] for p in pts], mark, label=m)
@@ -123,7 +123,7 @@ def main(out):
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(f"{out}/work_precision.png", dpi=110)
-    bars = [r for r in rows if r["case"] == "bar" and r["method"] == "coupled"]
+    bars = [r for r in rows if r["case"] == "bar" and r["method"] == "coupled"]  # the L-BFGS history
     if bars:
         finest = min(bars, key=lambda r: float(r["h"]))
         plot_scene.history(finest["run"], f"{out}/bar_error_vs_time.png")

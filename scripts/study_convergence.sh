@@ -5,23 +5,21 @@
 # (plain ℓ2 as paper eq. 13 and volume-weighted), L-BFGS evaluations and wall
 # time, then the observed rates; writes convergence.png (like Figure 3,
 # volume-weighted and ℓ2) and convergence.csv into OUT.
-#   scripts/study_convergence.sh [OUT] [h1 h2 ...]   (default h = δ/2, δ/2.5, δ/3, δ/3.5)
-# OBM_CONVERGENCE_SECTION=W (default 0.6) shrinks the cross-section from the
-# paper's [0,1]² to [0,W]²: the exact field (x², 0, 0) depends on x only and
-# the lateral faces keep their exact volume constraints 2δ deep, so the study
-# measures the same rates with W² as many points. On [0,1]² (W = 1) the
-# direct PD path's memory ends the study at δ/3 (δ/3.5 is estimated at
-# 21.9 GiB); at W = 0.6 δ/3.5 fits.
+#   scripts/study_convergence.sh [OUT] [h1 h2 ...]
+# Default h = δ/2 … δ/4 (five levels). OBM_CONVERGENCE_SECTION=W shrinks the
+# cross-section from the paper's [0,1]² to [0,W]² (the exact field (x², 0, 0)
+# depends on x only, the lateral faces keep their exact volume constraints 2δ
+# deep): a quicker study of the same rates with fewer free points.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 out=${1:-$root/runs/convergence-$(date +%Y%m%d-%H%M%S)}; shift || true
-levels=("$@"); (( ${#levels[@]} )) || levels=(0.05 0.04 0.0333333333333333 0.0285714285714286)
+levels=("$@"); (( ${#levels[@]} )) || levels=(0.05 0.04 0.0333333333333333 0.0285714285714286 0.025)
 mkdir -p "$out"
 echo "h,evaluations,wall_time_s,J_over_J0,nonlocal_l2,nonlocal_weighted,local_l2,local_weighted" >"$out/convergence.csv"
 for h in "${levels[@]}"; do
   scene="$out/level-$h.toml"
   fe=$(/usr/bin/python3 -c "print(2*$h)")
-  /usr/bin/python3 - "$root/configs/quadratic_convergence.toml" "$scene" "$h" "$fe" "${OBM_CONVERGENCE_SECTION:-0.6}" <<'PY'
+  /usr/bin/python3 - "$root/configs/quadratic_convergence.toml" "$scene" "$h" "$fe" "${OBM_CONVERGENCE_SECTION:-1}" <<'PY'
 import re, sys
 src, dst, h, fe, w = sys.argv[1:]
 s = open(src).read()

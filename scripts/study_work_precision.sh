@@ -8,19 +8,21 @@
 #          error after every evaluation; pure FE (configs/fe_whole_bar.toml, no
 #          notch) is judged by its field at the PD points of the reference.
 #          Coupled: 600 L-BFGS evaluations (the test-size budget, not converged:
-#          docs/scenes.md).
+#          docs/scenes.md), and coupled_lsq: the exact minimizer (method =
+#          "least_squares").
 #   quad — the quadratic convergence scene (configs/quadratic_convergence.toml),
-#          δ = 0.1, h = 0.05 and 0.0333 (FE size 2h); reference = the exact
+#          δ = 0.1, h = 0.05 and 0.04 (FE size 2h; the whole-cube pure PD at
+#          δ/3 would need ~27k points with the 2δ-coupled direct solve); reference = the exact
 #          solution; pure PD = the whole cube [0,1]³ with the 2δ layer of data,
 #          pure FE = the whole cube with u = g on its faces.
 # Wall time = the whole `obm run` (set-up, factorization, optimization, output).
-#   scripts/study_work_precision.sh [OUT] [--bar-h "0.5 0.4"] [--quad-h "0.05 0.0333333333333333"]
+#   scripts/study_work_precision.sh [OUT] [--bar-h "0.5 0.4"] [--quad-h "0.05 0.04"]
 # Writes OUT/work_precision.csv, OUT/work_precision.md (table), OUT/work_precision.png
 # and OUT/bar_error_vs_time.png (error against wall time of the finest coupled bar run).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 out=${1:-$root/runs/work-precision-$(date +%Y%m%d-%H%M%S)}; shift || true
-bar_h="0.5 0.4" quad_h="0.05 0.0333333333333333"
+bar_h="0.5 0.4" quad_h="0.05 0.04"
 while (( $# )); do
   case $1 in
     --bar-h) bar_h=$2; shift 2 ;;
@@ -52,6 +54,9 @@ for h in $bar_h; do
     "$root/configs/prenotched_bar.toml" >"$cp"
   timed_run bar "$h" pure_fe "$fe"
   timed_run bar "$h" coupled "$cp"
+  # The same coupling solved exactly (coordinator.method = "least_squares").
+  sed 's/^\[coordinator\]$/&\nmethod = "least_squares"/' "$cp" >"$out/bar-$h-coupled_lsq.toml"
+  timed_run bar "$h" coupled_lsq "$out/bar-$h-coupled_lsq.toml"
 done
 
 for h in $quad_h; do

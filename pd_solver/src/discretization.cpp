@@ -214,7 +214,10 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
     }
     n_estimate = volume_sum / std::pow(s.spacing, 3);
   }
-  const double bytes = estimateMemoryBytes(n_estimate, s, size_t(n_estimate));
+  // The regions are not known yet: this bound counts the points and their
+  // families only. The direct path's matrix is checked once the free points
+  // are counted (below), before anything is assembled.
+  const double bytes = estimateMemoryBytes(n_estimate, s, 0);
   if (bytes > s.memory_limit_gib * 1073741824.0 || n_estimate > 2e9) {
     std::ostringstream msg;
     msg << "about " << n_estimate << " points with δ/h = " << s.horizon / s.spacing
@@ -341,6 +344,14 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   }
   if (p.count(Region::kFree) == 0)
     pd.fail("regions", "no free point is left: every point is dirichlet or control");
+  if (const double bytes = estimateMemoryBytes(double(count), s, p.count(Region::kFree));
+      bytes > s.memory_limit_gib * 1073741824.0) {
+    std::ostringstream msg;
+    msg << count << " points (" << p.count(Region::kFree) << " free) with δ/h = " << s.horizon / s.spacing
+        << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
+        << s.memory_limit_gib << "); use a larger spacing, a smaller body or solver = \"matrix_free\"";
+    pd.fail("spacing", msg.str());
+  }
   if (!s.reference_file.empty()) {
     std::filesystem::path path = s.reference_file;
     if (path.is_relative()) path = std::filesystem::path(scene.fileName()).parent_path() / path;

@@ -84,6 +84,28 @@ TEST(PdScene, MemoryEstimateRefusesHugeLattice) {
   EXPECT_NE(m.find("GiB"), std::string::npos) << m;
 }
 
+// The direct path's matrix holds the free points' rows only: a lattice whose
+// free points would need too much is refused with the counts, the same
+// lattice with most points prescribed is built and factorized.
+TEST(PdScene, DirectMemoryEstimateCountsFreePoints) {
+  auto scene = [](const std::string& dirichlet) {
+    return kMaterial + "[pd]\nspacing = 0.25\nhorizon = 0.3015\nmemory_limit_gib = 0.5\n"
+                       "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [8, 6, 6]\n"
+                       "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"" + dirichlet + "\"\nu = [\"0\", \"0\", \"0\"]\n";
+  };
+  std::string refused;
+  try {
+    NonlocalProblem problem(pdtest::read(scene("x < 0.5"), RunMode::kStandalone), nullptr);
+    problem.setup();
+  } catch (const obm::ConfigError& e) {
+    refused = e.what();
+  }
+  EXPECT_NE(refused.find("pd.spacing"), std::string::npos) << refused;
+  EXPECT_NE(refused.find("(17280 free)"), std::string::npos) << refused;
+  NonlocalProblem problem(pdtest::read(scene("x < 3 || x > 3.5"), RunMode::kStandalone), nullptr);
+  EXPECT_NO_THROW(problem.setup());
+}
+
 // A one-layer slab: bonds all lie in a plane, so no point can carry load
 // across it; the check reports it before any factorization.
 TEST(PdScene, PointsThatCannotCarryLoadAreReported) {
