@@ -101,6 +101,23 @@ case ${1:-} in
     check_optimum "$scene" "$work/out" 1e-8
     pass "a participant without adjoint: finite differences, same optimum" ;;
 
+  least_squares)
+    # The exact minimizer without iterations, and without any adjoint.
+    scene=$(make_scene lsq 'coordinator|method = "least_squares"' 'participant|adjoint_local = false')
+    run "$scene" "$work/out" --run-id lsq1 || fail "run failed: $(tail -n 3 "$work/out.console")"
+    grep -E "affine check|QR|minimizer" "$work/out/coordinator.log"
+    check_optimum "$scene" "$work/out" 1e-10
+    no_orphans lsq1
+    pass "least squares: the closed-form optimum from forward solves only" ;;
+
+  least_squares_nonlinear)
+    scene=$(make_scene lsqnl 'coordinator|method = "least_squares"' 'participant|fault_local = "nonlinear"')
+    run "$scene" "$work/out" --run-id lsqnl1 && fail "a non-affine participant was accepted"
+    grep -q "not affine in the controls" "$work/out/coordinator.log" || fail "message: $(tail -n 2 "$work/out/coordinator.log")"
+    tail -n 1 "$work/out.console" | grep -q "FAILED: coordinator" || fail "last line: $(tail -n 1 "$work/out.console")"
+    no_orphans lsqnl1
+    pass "least squares refused a participant that is not affine: $(grep -o 'misses the prediction by [^ ]* relative' "$work/out/coordinator.log")" ;;
+
   gradient_check)
     scene=$(make_scene gcheck 'coordinator|check_gradient = true')
     run "$scene" "$work/out" --run-id gcheck1 || fail "run failed: $(tail -n 3 "$work/out.console")"
@@ -127,6 +144,6 @@ case ${1:-} in
     pass "malformed scenes refused by check, each naming the key" ;;
 
   *)
-    echo "usage: $0 exact_optimum|lossy_bus|participant_killed|wrong_version|foreign_run_id|wrong_control_count|non_finite|derivative_free|no_adjoint_fallback|gradient_check|bad_scenes"
+    echo "usage: $0 exact_optimum|lossy_bus|participant_killed|wrong_version|foreign_run_id|wrong_control_count|non_finite|derivative_free|no_adjoint_fallback|gradient_check|bad_scenes|least_squares|least_squares_nonlinear"
     exit 2 ;;
 esac

@@ -8,7 +8,7 @@
 // Scene section [participant]: seed, overlap_points, nonlocal_controls,
 // local_controls, adjoint_nonlocal / adjoint_local (true), forward_delay
 // (seconds, 0: a stand-in for a solve that takes time), and for failure tests fault_nonlocal /
-// fault_local = "none" | "nan" | "wrong_gradient_size" | "hang" |
+// fault_local = "none" | "nan" | "nonlinear" | "wrong_gradient_size" | "hang" |
 // "crash_mid_run" | "crash_at_setup".
 #include <chrono>
 #include <cstring>
@@ -56,6 +56,11 @@ class AffineParticipant : public obm::sdk::Participant {
     obm::sdk::ForwardResult result;
     result.overlap_values.assign(d.data(), d.data() + d.size());
     if (fault_ == "nan" && forwards_ >= 3) result.overlap_values[1] = std::nan("");
+    // Not affine: a quadratic term, small next to d (a nonlinear solver).
+    if (fault_ == "nonlinear") {
+      const double squared = Eigen::Map<const Eigen::VectorXd>(controls.data(), long(controls.size())).squaredNorm();
+      for (double& v : result.overlap_values) v += 1e-3 * squared;
+    }
     result.diagnostics.emplace_back("forward_count", double(forwards_));
     return result;
   }
@@ -108,7 +113,7 @@ int main(int argc, char** argv) {
     auto n_local = table.positiveInteger("local_controls", 9);
     bool adjoint = table.flag(role == Role::kNonlocal ? "adjoint_nonlocal" : "adjoint_local", true);
     table.flag(role == Role::kNonlocal ? "adjoint_local" : "adjoint_nonlocal", true);
-    const std::vector<std::string> faults = {"none", "nan", "wrong_gradient_size", "hang",
+    const std::vector<std::string> faults = {"none", "nan", "nonlinear", "wrong_gradient_size", "hang",
                                              "crash_mid_run", "crash_at_setup"};
     std::string fault_nonlocal = table.choice("fault_nonlocal", faults, "none");
     std::string fault_local = table.choice("fault_local", faults, "none");
