@@ -84,10 +84,7 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
     auto peers = link.awaitParticipants(roles);
     const auto& nonlocal = peers.at(sdk::Role::kNonlocal);
     const auto& local = peers.at(sdk::Role::kLocal);
-    link.setup(roles, nonlocal.cloud);
-    std::cout << "coordinator: overlap cloud of " << nonlocal.cloud.size()
-              << " points handed to the local participant" << std::endl;
-
+    // Known from the hellos, so refused before the local side sets up.
     // Fewer overlap values than controls: the minimizer of J is not unique,
     // J can reach zero with controls far from the physical ones, and the
     // coupled answer depends on where the optimizer happens to stop.
@@ -99,6 +96,10 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
                         " nonlocal, " + std::to_string(local.control_count) +
                         " local): the optimum is not unique and a small J would not mean the models agree; "
                         "widen the overlap (at least a horizon of free points beyond η_c)");
+    link.setup(roles, nonlocal.cloud);
+    std::cout << "coordinator: overlap cloud of " << nonlocal.cloud.size()
+              << " points handed to the local participant" << std::endl;
+
     CouplingProblem problem(link, nonlocal, local, chooseGradient(settings, nonlocal, local));
     Optimizer optimizer(problem, settings, o.run_dir);
     std::vector<double> initial(problem.controlCount(), 0.0);

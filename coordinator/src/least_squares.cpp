@@ -8,11 +8,14 @@
 // control on each side (the two sides in parallel) and a dense m × n matrix.
 #include <Eigen/Dense>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <random>
+#include <tuple>
 
 #include "coupling.hpp"
 #include "obm/errors.hpp"
@@ -45,19 +48,27 @@ double seconds(std::chrono::steady_clock::time_point since) {
 struct LeastSquaresSolution {
   Eigen::VectorXd x;
   int rank = 0;
-  double rcond = 0;  // 1-norm reciprocal condition estimate of A (that of R)
+  double rcond = 0;         // 1-norm reciprocal condition estimate of R (of the column-scaled A)
+  double residual_sq = -1;  // ‖A x − b‖² as the QR predicts it; < 0 when not available
 };
 
 // min ‖A x − b‖ by a blocked Householder QR (dgeqrf, BLAS 3): x = R⁻¹ (Qᵀb)₁..ₙ.
-// When R is numerically singular (rcond below `singular`), the minimum-norm
-// solution of the same problem on R, min ‖R x − (Qᵀb)₁..ₙ‖ (Q is orthogonal),
-// by dgelsy (column pivoting) on the n × n triangle. A is overwritten.
+// The columns are scaled to unit norm first, so that the condition estimate
+// and the rank decision do not depend on how strongly each control reaches
+// the overlap. When R is numerically singular (rcond below `singular`), the
+// minimum-norm solution of the same problem on R, min ‖R x − (Qᵀb)₁..ₙ‖ (Q is
+// orthogonal), by dgelsy (column pivoting) in place. A is overwritten; m ≥ n.
 LeastSquaresSolution solveLeastSquares(Eigen::MatrixXd& A, const Eigen::VectorXd& b, double singular) {
   const int m = static_cast<int>(A.rows()), n = static_cast<int>(A.cols()), one = 1;
+  if (m < n) throw NumericalError("least squares: fewer rows than unknowns");
   auto check = [](int info, const char* what) {
     if (info != 0) throw NumericalError(std::string("LAPACK ") + what + " failed (info = " + std::to_string(info) + ")");
   };
   auto workspace = [](double query) { return std::vector<double>(static_cast<size_t>(std::max(1.0, query))); };
+  Eigen::VectorXd column_scale = A.colwise().norm().transpose();
+  for (auto& c : column_scale) c = c > 0 ? c : 1.0;  // a zero column stays zero: rank-deficient
+  A = A * column_scale.cwiseInverse().asDiagonal();
+
   Eigen::VectorXd tau(n), c = b;
   int info = 0, lwork = -1;
   double query = 0;
@@ -82,21 +93,23 @@ LeastSquaresSolution solveLeastSquares(Eigen::MatrixXd& A, const Eigen::VectorXd
   if (result.rcond >= singular) {
     dtrtrs_("U", "N", "N", &n, &one, A.data(), &m, rhs.data(), &n, &info, 1, 1, 1);
     check(info, "dtrtrs");
-    result.x = rhs;
     result.rank = n;
-    return result;
+    result.residual_sq = c.tail(m - n).squaredNorm();
+  } else {
+    // R sits in the top n rows of A (leading dimension m); clear the
+    // Householder vectors below it and solve there, without a copy.
+    A.topRows(n).triangularView<Eigen::StrictlyLower>().setZero();
+    std::vector<int> pivots(static_cast<size_t>(n), 0);
+    lwork = -1;
+    dgelsy_(&n, &n, &one, A.data(), &m, rhs.data(), &n, pivots.data(), &singular, &result.rank, &query, &lwork,
+            &info);
+    work = workspace(query);
+    lwork = static_cast<int>(work.size());
+    dgelsy_(&n, &n, &one, A.data(), &m, rhs.data(), &n, pivots.data(), &singular, &result.rank, work.data(),
+            &lwork, &info);
+    check(info, "dgelsy");
   }
-  Eigen::MatrixXd R = A.topRows(n).triangularView<Eigen::Upper>();
-  A.resize(0, 0);
-  std::vector<int> pivots(static_cast<size_t>(n), 0);
-  lwork = -1;
-  dgelsy_(&n, &n, &one, R.data(), &n, rhs.data(), &n, pivots.data(), &singular, &result.rank, &query, &lwork, &info);
-  work = workspace(query);
-  lwork = static_cast<int>(work.size());
-  dgelsy_(&n, &n, &one, R.data(), &n, rhs.data(), &n, pivots.data(), &singular, &result.rank, work.data(), &lwork,
-          &info);
-  check(info, "dgelsy");
-  result.x = rhs;
+  result.x = rhs.cwiseQuotient(column_scale);
   return result;
 }
 
@@ -108,13 +121,16 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   if (initial.size() != n) throw ConfigError("initial controls have the wrong size");
   const size_t m = 3 * problem_.weights().size();
   // Refused before anything is allocated or requested.
+  if (m < n)
+    throw ConfigError("coordinator.method = 'least_squares': " + std::to_string(m) + " overlap values for " +
+                      std::to_string(n) + " controls, the minimizer is not unique");
   const double gib = 8.0 * static_cast<double>(m) * static_cast<double>(n) / (1024.0 * 1024.0 * 1024.0);
   if (gib > settings_.least_squares_memory_gib)
     throw ConfigError("coordinator.method = 'least_squares' needs a dense " + std::to_string(m) + " x " +
                       std::to_string(n) + " matrix (" + std::to_string(gib) +
                       " GiB), above coordinator.least_squares_memory_gib = " +
                       std::to_string(settings_.least_squares_memory_gib) + "; use method = 'lbfgs'");
-  if (m > static_cast<size_t>(std::numeric_limits<int>::max()) || n > static_cast<size_t>(std::numeric_limits<int>::max()))
+  if (m > static_cast<size_t>(std::numeric_limits<int>::max()))
     throw ConfigError("coordinator.method = 'least_squares': problem too large for LAPACK's 32-bit sizes");
 
   const bool with_gradient = problem_.gradientSource() == GradientSource::kAdjoint;
@@ -143,17 +159,51 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
 
   Eigen::VectorXd sqrt_w(static_cast<Eigen::Index>(m));
   for (size_t k = 0; k < m; ++k) sqrt_w[static_cast<Eigen::Index>(k)] = std::sqrt(problem_.weights()[k / 3]);
-  auto view = [](const std::vector<double>& v) { return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size())); };
+  auto view = [](const std::vector<double>& v) {
+    return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+  };
   const Eigen::VectorXd d_n0 = view(first.d_nonlocal), d_l0 = view(first.d_local);
   const Eigen::VectorXd b = -sqrt_w.cwiseProduct(d_n0 - d_l0);
+  // The map is affine, so the step only decides how far the differences
+  // stand above round-off: one control moves a few of the m values, hence
+  // the overlap's whole norm rather than its rms.
+  const double s = std::sqrt(static_cast<double>(m)) * scale_U_;
+  std::mt19937_64 random(2026);
+  std::normal_distribution<double> normal;
+  auto randomControls = [&] {
+    std::vector<double> v(n);
+    for (double& c : v) c = normal(random) * s;
+    return v;
+  };
+  auto shifted = [&](const std::vector<double>& v, double sign) {
+    std::vector<double> x = initial;
+    for (size_t k = 0; k < n; ++k) x[k] += sign * v[k];
+    return x;
+  };
 
-  // Columns of A by forward solves at ν0 + s e_k; the step s is the
-  // displacement scale, so that the differences are far above round-off.
+  // Before n rounds are spent: an affine map takes the midpoint of ν0 ± v to
+  // the midpoint of the answers. Checked per side, so the message names it.
+  {
+    const std::vector<double> v = randomControls();
+    Evaluation plus = problem_.evaluate(shifted(v, +1), false), minus = problem_.evaluate(shifted(v, -1), false);
+    evaluations_ += 2;
+    for (auto [name, up, down, base] : {std::tuple{"nonlocal", &plus.d_nonlocal, &minus.d_nonlocal, &d_n0},
+                                        std::tuple{"local", &plus.d_local, &minus.d_local, &d_l0}}) {
+      const double curvature = (view(*up) + view(*down) - 2 * *base).norm();
+      const double slope = (view(*up) - view(*down)).norm();
+      if (!(curvature <= 1e-8 * std::max(slope, 1e-300)))
+        throw NumericalError(std::string("coordinator.method = 'least_squares': the ") + name +
+                             " participant's overlap values are not affine in its controls (midpoint test: " +
+                             std::to_string(curvature / slope) + " relative); use method = 'lbfgs'");
+    }
+  }
+
+  // Columns of A by forward solves at ν0 + s e_k, both sides at once.
   const size_t rounds = std::max(n_n, n_l);
   std::cout << "coordinator: least squares over " << n << " controls: " << rounds
             << " forward rounds (both sides at once), then a QR of a " << m << " x " << n << " matrix ("
-            << std::fixed << std::setprecision(2) << gib << " GiB)" << std::defaultfloat << std::endl;
-  const double s = scale_U_;
+            << std::fixed << std::setprecision(2) << gib << " GiB)" << std::defaultfloat
+            << "; max_evaluations and the tolerances do not apply" << std::endl;
   Eigen::MatrixXd A(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(n));
   const auto columns_started = std::chrono::steady_clock::now();
   const size_t report_every = std::max<size_t>(1, rounds / 10);
@@ -162,9 +212,10 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
     if (k < n_n) (request[Role::kNonlocal] = parts[Role::kNonlocal])[k] += s;
     if (k < n_l) (request[Role::kLocal] = parts[Role::kLocal])[k] += s;
     auto values = problem_.overlapValues(request);
-    auto k_index = static_cast<Eigen::Index>(k);
-    if (k < n_n) A.col(k_index) = sqrt_w.cwiseProduct(view(values[Role::kNonlocal]) - d_n0) / s;
-    if (k < n_l) A.col(static_cast<Eigen::Index>(n_n) + k_index) = -sqrt_w.cwiseProduct(view(values[Role::kLocal]) - d_l0) / s;
+    const auto column = static_cast<Eigen::Index>(k);
+    if (k < n_n) A.col(column) = sqrt_w.cwiseProduct(view(values[Role::kNonlocal]) - d_n0) / s;
+    if (k < n_l)
+      A.col(static_cast<Eigen::Index>(n_n) + column) = -sqrt_w.cwiseProduct(view(values[Role::kLocal]) - d_l0) / s;
     ++evaluations_;
     if ((k + 1) % report_every == 0 || k + 1 == rounds) {
       const double t = seconds(columns_started);
@@ -175,19 +226,14 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
     }
   }
 
-  // The method is only right for affine forward maps: check one random
-  // combination of all controls against what the columns predict.
-  std::mt19937_64 random(2026);
-  std::normal_distribution<double> normal;
-  Eigen::VectorXd v(static_cast<Eigen::Index>(n));
-  for (auto& c : v) c = normal(random) * s;
-  std::vector<double> probe = initial;
-  for (size_t k = 0; k < n; ++k) probe[k] += v[static_cast<Eigen::Index>(k)];
-  Evaluation measured = problem_.evaluate(probe, false);
+  // The columns themselves: a random combination of all controls against
+  // what they predict. The misfit also measures the noise in A.
+  const std::vector<double> v = randomControls();
+  Evaluation measured = problem_.evaluate(shifted(v, +1), false);
   ++evaluations_;
-  const Eigen::VectorXd predicted = A * v - b;
-  const Eigen::VectorXd actual = sqrt_w.cwiseProduct(view(measured.d_nonlocal) - view(measured.d_local));
-  const double affine_error = (predicted - actual).norm() / std::max({actual.norm(), b.norm(), 1e-300});
+  const Eigen::VectorXd change = A * view(v);
+  const Eigen::VectorXd actual = sqrt_w.cwiseProduct(view(measured.d_nonlocal) - view(measured.d_local)) + b;
+  const double affine_error = (change - actual).norm() / std::max(change.norm(), 1e-300);
   std::cout << "coordinator: least squares: affine check, relative misfit " << std::scientific
             << std::setprecision(2) << affine_error << std::defaultfloat << std::endl;
   if (!(affine_error <= 1e-6))
@@ -196,25 +242,36 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
                          std::to_string(affine_error) + " relative); use method = 'lbfgs'");
 
   const auto solve_started = std::chrono::steady_clock::now();
-  LeastSquaresSolution solution = solveLeastSquares(A, b, 1e-13);
+  // Directions weaker than the noise in A are not determined by it.
+  LeastSquaresSolution solution = solveLeastSquares(A, b, std::max(1e-13, 10 * affine_error));
   const double solve_time = seconds(solve_started);
   A.resize(0, 0);
   std::vector<double> optimum = initial;
   for (size_t k = 0; k < n; ++k) optimum[k] += solution.x[static_cast<Eigen::Index>(k)];
   std::cout << "coordinator: least squares: QR (LAPACK dgeqrf) in " << std::fixed << std::setprecision(2)
             << solve_time << " s, numerical rank " << solution.rank << " of " << n << ", condition estimate "
-            << std::scientific << std::setprecision(2) << "kappa_1(A) ~ " << 1.0 / solution.rcond
-            << std::defaultfloat << std::endl;
+            << std::scientific << std::setprecision(2) << "kappa_1(R) ~ " << 1.0 / std::max(solution.rcond, 1e-300)
+            << " (R of the column-scaled A)" << std::defaultfloat << std::endl;
   if (solution.rank < static_cast<int>(n))
     std::cout << "coordinator: WARNING: the least-squares problem is rank-deficient (" << solution.rank << " of "
-              << n << "): the optimum is not unique, the minimum-norm controls were taken, and the coupled "
-                 "answer is not determined by the coupling; widen the overlap" << std::endl;
+              << n << "): the optimum is not unique, the minimum-norm step from the start was taken, and the "
+                 "coupled answer is not determined by the coupling; widen the overlap" << std::endl;
+  else if (affine_error * 1.0 / solution.rcond > 1e-3)
+    std::cout << "coordinator: WARNING: the noise in A (" << affine_error << ") times its condition ("
+              << 1.0 / solution.rcond << ") leaves fewer than three digits in the controls" << std::endl;
   Evaluation last = problem_.evaluate(optimum, with_gradient);
   ++evaluations_;
   writeHistoryRow(last, last.gradient.empty() ? 0.0 : scaledNorm(last.gradient));
+  if (solution.residual_sq >= 0)
+    std::cout << "coordinator: least squares: J at the result " << std::scientific << std::setprecision(6)
+              << last.J << ", predicted by the QR " << 0.5 * solution.residual_sq << std::defaultfloat << std::endl;
+  if (!(last.J <= first.J))
+    throw NumericalError("coordinator.method = 'least_squares': J at the computed minimizer (" +
+                         std::to_string(last.J) + ") exceeds J at the start (" + std::to_string(first.J) +
+                         "); the columns do not describe the participants");
 
-  best_J_ = std::min(first.J, last.J);
-  best_controls_ = last.J <= first.J ? optimum : initial;
+  best_J_ = last.J;
+  best_controls_ = optimum;
   writeCheckpoint(best_controls_);
   result.controls = best_controls_;
   result.J = best_J_;

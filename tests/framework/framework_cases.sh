@@ -113,10 +113,10 @@ case ${1:-} in
   least_squares_nonlinear)
     scene=$(make_scene lsqnl 'coordinator|method = "least_squares"' 'participant|fault_local = "nonlinear"')
     run "$scene" "$work/out" --run-id lsqnl1 && fail "a non-affine participant was accepted"
-    grep -q "not affine in the controls" "$work/out/coordinator.log" || fail "message: $(tail -n 2 "$work/out/coordinator.log")"
+    grep -q "local participant.s overlap values are not affine" "$work/out/coordinator.log" || fail "message: $(tail -n 2 "$work/out/coordinator.log")"
     tail -n 1 "$work/out.console" | grep -q "FAILED: coordinator" || fail "last line: $(tail -n 1 "$work/out.console")"
     no_orphans lsqnl1
-    pass "least squares refused a participant that is not affine: $(grep -o 'misses the prediction by [^ ]* relative' "$work/out/coordinator.log")" ;;
+    pass "least squares refused a participant that is not affine: $(grep -o 'midpoint test: [^ )]* relative' "$work/out/coordinator.log")" ;;
 
   gradient_check)
     scene=$(make_scene gcheck 'coordinator|check_gradient = true')

@@ -32,7 +32,7 @@ void Bus::onMessage(const lcm::ReceiveBuffer* buffer, const std::string& channel
   const auto* data = static_cast<const uint8_t*>(buffer->data);
   {
     std::lock_guard lock(mutex_);
-    queue_.push_back({channel, std::vector<uint8_t>(data, data + buffer->data_size)});
+    queue_.push_back({channel, std::vector<uint8_t>(data, data + buffer->data_size), std::chrono::steady_clock::now()});
   }
   arrived_.notify_one();
 }
@@ -73,6 +73,7 @@ bool Bus::poll(double seconds) {
     message = std::move(queue_.front());
     queue_.pop_front();
   }
+  current_arrival_ = message.arrived;
   auto it = handlers_.find(message.channel);
   if (it != handlers_.end()) it->second(message.channel, message.bytes.data(), message.bytes.size());
   return true;

@@ -12,6 +12,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <functional>
@@ -42,11 +43,16 @@ class Bus {
   bool poll(double seconds);
 
   long dropped() const { return dropped_; }
+  // When the message being handled reached this process (its receiver
+  // thread), not when poll() got to it: a peer heard long ago must not look
+  // fresh because its message waited in the queue.
+  std::chrono::steady_clock::time_point arrivalOfCurrentMessage() const { return current_arrival_; }
 
  private:
   struct Message {
     std::string channel;
     std::vector<uint8_t> bytes;
+    std::chrono::steady_clock::time_point arrived;
   };
   void onMessage(const lcm::ReceiveBuffer* buffer, const std::string& channel);
   void receive();
@@ -57,6 +63,7 @@ class Bus {
   double drop_probability_;
   std::mt19937_64 random_;
   long dropped_ = 0;
+  std::chrono::steady_clock::time_point current_arrival_;
 
   std::mutex mutex_;
   std::condition_variable arrived_;

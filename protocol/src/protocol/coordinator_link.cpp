@@ -105,7 +105,7 @@ struct CoordinatorLink::Impl {
       reject(role, std::string(what) + ": " + text);
       return false;
     }
-    if (role) last_heard[*role] = Clock::now();
+    if (role) last_heard[*role] = bus.arrivalOfCurrentMessage();
     return true;
   }
 
