@@ -8,7 +8,8 @@ coordinator's stop reason, evaluations and J/J0, PD size (points, bonds per
 point, K_FF nonzeros, CHOLMOD peak memory), FE factorization time, the condition estimates both solvers log
 after factorizing (a power-iteration lower estimate of κ(K_FF)), the
 coordinator's condition estimate of the coupling's least-squares matrix A
-(method = "least_squares"; κ(AᵀA) = κ(A)² is what L-BFGS faces), and for
+(method = "least_squares": the 1-norm estimate of R of the column-scaled A;
+κ(AᵀA) = κ(A)² is what L-BFGS faces), and for
 rows that only rescale the problem (K*, load*) the deviation of the optimal
 controls from the base row's, rescaled (linearity: it should be round-off)."""
 import os, re, sys
@@ -50,7 +51,7 @@ def reference_error(folder):
 def main():
     out, rows = sys.argv[1], sys.argv[2:]
     base = controls(os.path.join(out, "base"))
-    print("| row | exit | stop reason | evaluations | J/J0 | PD points, bonds/pt, K_FF nnz, CHOLMOD peak | FE factor s | κ(K_FF) ≥ PD, FE | κ₁(A) of the coupling | rescaled controls vs base | rms ν_n, rms ν_l | PD error vs pure-PD reference (start → end) | last line |")
+    print("| row | exit | stop reason | evaluations | J/J0 | PD points, bonds/pt, K_FF nnz, CHOLMOD peak | FE factor s | κ(K_FF) ≥ PD, FE | κ(A) of the coupling (κ₁ of R) | rescaled controls vs base | rms ν_n, rms ν_l | PD error vs pure-PD reference (start → end) | last line |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for row in rows:
         folder = os.path.join(out, row)
@@ -70,7 +71,7 @@ def main():
         fet = re.search(r"CHOLMOD .*factorization in ([0-9.]+) s", fe)
         kappas = [re.search(r"kappa\(K_FF\) >= ([0-9.e+-]+)", log) for log in (pd, fe)]
         kappa_cell = ", ".join(f"{float(k.group(1)):.1e}" if k else "—" for k in kappas)
-        kappa_a = re.search(r"kappa_1\(A\) ~ ([0-9.e+-]+)", coord)
+        kappa_a = re.search(r"kappa_1\(R\) ~ ([0-9.e+-]+)", coord)
         kappa_a = f"{float(kappa_a.group(1)):.1e}" if kappa_a else "—"
         dev = "—"
         factor = None
