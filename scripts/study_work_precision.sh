@@ -50,8 +50,12 @@ for h in $bar_h; do
   sed "s/^spacing = .*/spacing = $h/" "$root/configs/pd_whole_bar.toml" >"$pd"
   sed "s/^size = .*/size = $h/" "$root/configs/fe_whole_bar.toml" >"$fe"
   timed_run bar "$h" pure_pd "$pd"
-  sed "s/^spacing = .*/spacing = $h/; s/^size = .*/size = $h/; s/^gradient_tolerance = .*/&\nmax_evaluations = 600/; s#^horizon = .*#&\nreference = \"$out/bar-$h-pure_pd/pd_solution.h5\"#" \
+  # The reference is the same lattice only if the PD box's half-width w
+  # differs from the bar's 18 by whole spacings: w = 18 − h·floor(13/h) (5 at h = 0.5, 5.2 at 0.4).
+  w=$(/usr/bin/python3 -c "import math; print(round(18 - $h * math.floor(13 / $h + 1e-9), 9))")
+  sed "s/^spacing = .*/spacing = $h/; s/^size = .*/size = $h/; s/^gradient_tolerance = .*/&\nmax_evaluations = 600/; s#^horizon = .*#&\nreference = \"$out/bar-$h-pure_pd/pd_solution.h5\"#; s/^min = \[-5.0, -4.0, -2.0\]/min = [-$w, -4.0, -2.0]/; s/^max = \[5.0, 4.0, 2.0\]/max = [$w, 4.0, 2.0]/" \
     "$root/configs/prenotched_bar.toml" >"$cp"
+  grep -q "^max = \[$w, 4.0, 2.0\]" "$cp" || { echo "could not set the PD box of $cp" >&2; exit 1; }
   timed_run bar "$h" pure_fe "$fe"
   timed_run bar "$h" coupled "$cp"
   # The same coupling solved exactly (coordinator.method = "least_squares").

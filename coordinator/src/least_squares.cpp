@@ -243,7 +243,8 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
 
   const auto solve_started = std::chrono::steady_clock::now();
   // Directions weaker than the noise in A are not determined by it.
-  LeastSquaresSolution solution = solveLeastSquares(A, b, std::max(1e-13, 10 * affine_error));
+  const double threshold = std::max(settings_.least_squares_rcond, 10 * affine_error);
+  LeastSquaresSolution solution = solveLeastSquares(A, b, threshold);
   const double solve_time = seconds(solve_started);
   A.resize(0, 0);
   std::vector<double> optimum = initial;
@@ -253,9 +254,11 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
             << std::scientific << std::setprecision(2) << "kappa_1(R) ~ " << 1.0 / std::max(solution.rcond, 1e-300)
             << " (R of the column-scaled A)" << std::defaultfloat << std::endl;
   if (solution.rank < static_cast<int>(n))
-    std::cout << "coordinator: WARNING: the least-squares problem is rank-deficient (" << solution.rank << " of "
-              << n << "): the optimum is not unique, the minimum-norm step from the start was taken, and the "
-                 "coupled answer is not determined by the coupling; widen the overlap" << std::endl;
+    std::cout << "coordinator: " << n - static_cast<size_t>(solution.rank) << " of " << n
+              << " directions of the controls are weaker than " << threshold
+              << " x the strongest (coordinator.least_squares_rcond, or the noise in A) and were left out "
+                 "(minimum-norm step from the start); if that is many, the overlap does not determine the "
+                 "controls: widen it" << std::endl;
   else if (affine_error * 1.0 / solution.rcond > 1e-3)
     std::cout << "coordinator: WARNING: the noise in A (" << affine_error << ") times its condition ("
               << 1.0 / solution.rcond << ") leaves fewer than three digits in the controls" << std::endl;
@@ -265,6 +268,23 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   if (solution.residual_sq >= 0)
     std::cout << "coordinator: least squares: J at the result " << std::scientific << std::setprecision(6)
               << last.J << ", predicted by the QR " << 0.5 * solution.residual_sq << std::defaultfloat << std::endl;
+  // A minimizer can buy the last bit of J with controls the overlap barely
+  // sees: measured on the bar, a checkerboard of ±3 mm on Γ_c (the FE values
+  // are sampled at element centres, where Q1 cannot see it) against 1e-2 mm
+  // displacements. J is right, the nodal fields near Γ_c are not.
+  {
+    const double field_scale = std::max(rms(last.d_nonlocal), rms(last.d_local));
+    auto sides = problem_.split(optimum);
+    for (auto [role, name] : {std::pair{Role::kNonlocal, "nonlocal"}, std::pair{Role::kLocal, "local"}}) {
+      const double size = rms(sides[role]);
+      if (size > 10 * field_scale)
+        std::cout << "coordinator: WARNING: the " << name << " controls (rms " << size
+                  << ") are " << size / field_scale << " times the overlap displacements (rms " << field_scale
+                  << "): the minimizer uses directions the overlap barely sees, and the " << name
+                  << " fields next to its controls are not physical; raise coordinator.least_squares_rcond "
+                     "(1e-3 on the prenotched bar) to leave those directions out" << std::endl;
+    }
+  }
   if (!(last.J <= first.J))
     throw NumericalError("coordinator.method = 'least_squares': J at the computed minimizer (" +
                          std::to_string(last.J) + ") exceeds J at the start (" + std::to_string(first.J) +
