@@ -81,7 +81,7 @@ def main(out):
                     sys.exit("work-precision: reference points covered by neither model")
                 err = rel(u - ur, ur, vr)
                 hist = plot_scene.read_history(run)
-                note = (f"{len(hist)} evaluations, J/J0 {min(float(x['J_over_J0']) for x in hist):.1e}; "
+                note = (f"{int(hist[-1]['evaluation'])} evaluations, J/J0 {min(float(x['J_over_J0']) for x in hist):.1e}; "
                         f"PD part alone {float(hist[-1]['nonlocal.error_reference_weighted_relative']):.2e}")
             table.append((c, h, m, err, wall, note))
         else:
