@@ -140,6 +140,8 @@ case ${1:-} in
     expect unknown_section "coordinatr: unknown section" "${base/\[coordinator\]/[coordinatr]}"
     expect bad_choice "coordinator.gradient: 'exact' is not one of" "${base/gradient_tolerance = 1e-11/gradient = \"exact\"}"
     expect participant_key "participant.sede: unknown key" "${base/seed = 7/sede = 7}"
+    expect bad_method "coordinator.method: 'newton' is not one of" "${base/gradient_tolerance = 1e-11/method = \"newton\"}"
+    expect bad_rcond "coordinator.least_squares_rcond: must be below 1" "${base/gradient_tolerance = 1e-11/least_squares_rcond = 2.0}"
     (( status == 0 )) || fail "some malformed scenes were not refused with the right message"
     pass "malformed scenes refused by check, each naming the key" ;;
 
