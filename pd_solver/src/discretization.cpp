@@ -77,7 +77,11 @@ bool Rectangle::cuts(const Vec3& x_i, const Vec3& x_j) const {
   const Vec3 p = x_i + t * (x_j - x_i) - origin;
   const double a = p.dot(edge_a) / edge_a.squaredNorm();
   const double b = p.dot(edge_b) / edge_b.squaredNorm();
-  return a >= 0 && a <= 1 && b >= 0 && b <= 1;
+  // The edges belong to the rectangle, with a margin far above round-off and
+  // far below a lattice spacing: a crossing exactly on an edge must not be
+  // cut for a bond and kept for its mirror image (bar at h = 1/3).
+  constexpr double kEdge = 1e-9;
+  return a >= -kEdge && a <= 1 + kEdge && b >= -kEdge && b <= 1 + kEdge;
 }
 
 size_t PointCloud::count(Region r) const {

@@ -215,3 +215,25 @@ TEST(PdSolver, CholmodAgreesWithSimplicialFactorization) {
     EXPECT_LT(residual, 1e-12);
   }
 }
+
+// A bond that crosses the filter plane exactly on the rectangle's edge is cut
+// or kept the same way as its mirror image, although the lattice makes the
+// two differ in the last bits: at h = 1/3 the bar's points x = ±1/6,
+// y = 5/6 and 7/6 give crossings at y = 1 ± 1 ulp on the notch's edge y = 1
+// (measured: 5 % asymmetry of the paper-size bar before this test).
+TEST(PdBondFilter, EdgeCrossingsAreMirrorSymmetric) {
+  const Rectangle notch{Vec3(0, 1, -2), Vec3(0, 3, 0), Vec3(0, 0, 4), ""};
+  const double h = 1.0 / 3.0;
+  auto lattice = [&](double low, int k) { return low + (k + 0.5) * h; };  // as the point builder places them
+  int checked = 0;
+  for (int i = 10; i < 20; ++i)
+    for (int j = 10; j < 20; ++j)
+      for (int a = 12; a < 24; ++a)
+        for (int b = 12; b < 24; ++b) {
+          const Vec3 p(lattice(-5, i), lattice(-4, a), 0.5), q(lattice(-5, j), lattice(-4, b), 0.5);
+          const Vec3 mp(lattice(-5, 29 - i), p.y(), p.z()), mq(lattice(-5, 29 - j), q.y(), q.z());
+          ASSERT_EQ(notch.cuts(p, q), notch.cuts(mp, mq)) << "bond " << p.transpose() << " -> " << q.transpose();
+          ++checked;
+        }
+  EXPECT_EQ(checked, 14400);
+}
