@@ -80,7 +80,7 @@ case ${1:-} in
 
   prenotched_bar|compact_tension)
     # Test size: h = 0.5 (bar) / h = 1/7, FE size 0.5 (C(T)), 600 / 300
-    # evaluations. Checks outputs, PNG, symmetry; the J/J0 <= 1e-8 acceptance
+    # evaluations. Checks outputs, PNG, symmetry; the J/J0 <= 1e-8
     # acceptance is not reachable (J* > 0): see the case *_optimum.
     if [[ $1 == prenotched_bar ]]; then
       scene=$(test_copy "$root/configs/prenotched_bar.toml" bar 's/^gradient_tolerance = .*/&\nmax_evaluations = 600/')
