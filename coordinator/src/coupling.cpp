@@ -236,13 +236,17 @@ double Optimizer::evaluateScaled(const std::vector<double>& x, std::vector<doubl
   return nlopt_scale_ * e.J / J0_;
 }
 
-OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
-  started_ = std::chrono::steady_clock::now();
-  const size_t n = problem_.controlCount();
-  if (initial_controls.size() != n) throw ConfigError("initial controls have the wrong size");
+double Optimizer::scaledGradientNorm(const std::vector<double>& gradient) const {
+  double sum = 0;
+  for (double g : gradient) sum += (scale_U_ * g / J0_) * (scale_U_ * g / J0_);
+  return std::sqrt(sum);
+}
 
+Evaluation Optimizer::begin(const std::vector<double>& initial_controls, bool with_gradient) {
+  started_ = std::chrono::steady_clock::now();
+  if (initial_controls.size() != problem_.controlCount()) throw ConfigError("initial controls have the wrong size");
   // Scales from the data: J0 and the displacement magnitude in the overlap.
-  Evaluation first = problem_.evaluate(initial_controls, problem_.gradientSource() != GradientSource::kNone);
+  Evaluation first = problem_.evaluate(initial_controls, with_gradient);
   evaluations_ = 0;
   J0_ = first.J > 0 ? first.J : 1.0;
   auto values = problem_.split(initial_controls);
@@ -257,22 +261,26 @@ OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
   }
   best_J_ = first.J;
   best_controls_ = initial_controls;
+  const double g_first = scaledGradientNorm(first.gradient);
+  if (!first.gradient.empty()) g0_ = resume_scales_ && resume_scales_->g0 > 0 ? resume_scales_->g0 : g_first;
+  writeHistoryRow(first, g_first);
+  return first;
+}
+
+OptimizationResult Optimizer::nothingToOptimize(const std::vector<double>& initial_controls) const {
+  OptimizationResult result;
+  result.J0 = resume_scales_ ? J0_ : 0.0;
+  result.controls = initial_controls;
+  result.stop_reason = "J = 0 at the start: nothing to optimize";
+  return result;
+}
+
+OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
+  const size_t n = problem_.controlCount();
+  Evaluation first = begin(initial_controls, problem_.gradientSource() != GradientSource::kNone);
+  if (first.J == 0) return nothingToOptimize(initial_controls);
   OptimizationResult result;
   result.J0 = resume_scales_ ? J0_ : first.J;
-  if (first.J == 0) {
-    writeHistoryRow(first, 0);
-    result.controls = initial_controls;
-    result.stop_reason = "J = 0 at the start: nothing to optimize";
-    return result;
-  }
-  double g_first = 0;
-  if (!first.gradient.empty()) {
-    std::vector<double> scaled(n);
-    for (size_t k = 0; k < n; ++k) scaled[k] = scale_U_ * first.gradient[k] / J0_;
-    g_first = norm(scaled);
-    g0_ = resume_scales_ && resume_scales_->g0 > 0 ? resume_scales_->g0 : g_first;
-  }
-  writeHistoryRow(first, g_first);
   // NLopt's L-BFGS (Luksan) stops on a fixed absolute test, max |g_k| <= 1e-6.
   // Scaling f so that this test means max |g_k| / max |g0_k| <= gradient_tolerance
   // puts the stop where the scene wants it.

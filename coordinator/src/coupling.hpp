@@ -97,6 +97,11 @@ class Optimizer {
   double checkGradient(const std::vector<double>& controls);
 
  private:
+  // The start both methods share: the first evaluation, the scales from it
+  // (or those of a resumed run), the first history row.
+  Evaluation begin(const std::vector<double>& initial_controls, bool with_gradient);
+  OptimizationResult nothingToOptimize(const std::vector<double>& initial_controls) const;
+  double scaledGradientNorm(const std::vector<double>& gradient) const;  // |g| of the scaled problem
   double objective(const std::vector<double>& x, std::vector<double>& grad);
   double evaluateScaled(const std::vector<double>& x, std::vector<double>& grad);
   void writeHistoryRow(const Evaluation& e, double grad_norm);

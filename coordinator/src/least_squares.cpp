@@ -116,9 +116,7 @@ LeastSquaresSolution solveLeastSquares(Eigen::MatrixXd& A, const Eigen::VectorXd
 }  // namespace
 
 OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
-  started_ = std::chrono::steady_clock::now();
   const size_t n = problem_.controlCount(), n_n = problem_.nonlocalControlCount(), n_l = n - n_n;
-  if (initial.size() != n) throw ConfigError("initial controls have the wrong size");
   const size_t m = 3 * problem_.weights().size();
   // Refused before anything is allocated or requested.
   if (m < n)
@@ -134,28 +132,11 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
     throw ConfigError("coordinator.method = 'least_squares': problem too large for LAPACK's 32-bit sizes");
 
   const bool with_gradient = problem_.gradientSource() == GradientSource::kAdjoint;
-  Evaluation first = problem_.evaluate(initial, with_gradient);
-  evaluations_ = 0;
-  J0_ = first.J > 0 ? first.J : 1.0;
-  auto parts = problem_.split(initial);
-  scale_U_ = std::max({first.displacement_scale, rms(parts[Role::kNonlocal]), rms(parts[Role::kLocal])});
-  if (!(scale_U_ > 0)) scale_U_ = 1.0;
-  if (resume_scales_) J0_ = resume_scales_->J0, scale_U_ = resume_scales_->U;
-  auto scaledNorm = [&](const std::vector<double>& g) {
-    double sum = 0;
-    for (double v : g) sum += (scale_U_ * v / J0_) * (scale_U_ * v / J0_);
-    return std::sqrt(sum);
-  };
-  const double g_first = first.gradient.empty() ? 0.0 : scaledNorm(first.gradient);
-  g0_ = resume_scales_ && resume_scales_->g0 > 0 ? resume_scales_->g0 : g_first;
-  writeHistoryRow(first, g_first);
+  Evaluation first = begin(initial, with_gradient);
+  if (first.J == 0) return nothingToOptimize(initial);
   OptimizationResult result;
   result.J0 = resume_scales_ ? J0_ : first.J;
-  if (first.J == 0) {
-    result.controls = initial;
-    result.stop_reason = "J = 0 at the start: nothing to optimize";
-    return result;
-  }
+  auto parts = problem_.split(initial);
 
   Eigen::VectorXd sqrt_w(static_cast<Eigen::Index>(m));
   for (size_t k = 0; k < m; ++k) sqrt_w[static_cast<Eigen::Index>(k)] = std::sqrt(problem_.weights()[k / 3]);
@@ -264,7 +245,7 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
               << 1.0 / solution.rcond << ") leaves fewer than three digits in the controls" << std::endl;
   Evaluation last = problem_.evaluate(optimum, with_gradient);
   ++evaluations_;
-  writeHistoryRow(last, last.gradient.empty() ? 0.0 : scaledNorm(last.gradient));
+  writeHistoryRow(last, scaledGradientNorm(last.gradient));
   if (solution.residual_sq >= 0)
     std::cout << "coordinator: least squares: J at the result " << std::scientific << std::setprecision(6)
               << last.J << ", predicted by the QR " << 0.5 * solution.residual_sq << std::defaultfloat << std::endl;
