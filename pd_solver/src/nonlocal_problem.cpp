@@ -17,6 +17,25 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+// Squared norms of u − t and of t over the points, plain (paper eq. 13) and
+// volume-weighted (DESIGN §2): the errors against an exact field or a reference.
+struct ErrorSums {
+  double e2 = 0, ew2 = 0, t2 = 0, tw2 = 0;
+};
+
+ErrorSums errorSums(const Eigen::VectorXd& u, const std::vector<Vec3>& target, const std::vector<double>& volume) {
+  ErrorSums s;
+  for (size_t i = 0; i < target.size(); ++i) {
+    const double e = (u.segment<3>(3 * i) - target[i]).squaredNorm();
+    const double t = target[i].squaredNorm();
+    s.e2 += e;
+    s.ew2 += volume[i] * e;
+    s.t2 += t;
+    s.tw2 += volume[i] * t;
+  }
+  return s;
+}
+
 }  // namespace
 
 double peakMemoryBytes() {
@@ -326,17 +345,9 @@ NamedValues NonlocalProblem::errors(const Eigen::VectorXd& u) const {
   if (p.has_reference) {
     // Against a pure-PD run of the whole domain ([pd] reference): relative,
     // plain ℓ2 (paper eq. 13) and volume-weighted (DESIGN §2).
-    double e2 = 0, ew2 = 0, r2 = 0, rw2 = 0;
-    for (size_t i = 0; i < p.size(); ++i) {
-      const double e = (u.segment<3>(3 * i) - p.reference[i]).squaredNorm();
-      const double r = p.reference[i].squaredNorm();
-      e2 += e;
-      ew2 += p.volume[i] * e;
-      r2 += r;
-      rw2 += p.volume[i] * r;
-    }
-    out.emplace_back("error_reference_l2_relative", r2 > 0 ? std::sqrt(e2 / r2) : std::sqrt(e2));
-    out.emplace_back("error_reference_weighted_relative", rw2 > 0 ? std::sqrt(ew2 / rw2) : std::sqrt(ew2));
+    const ErrorSums r = errorSums(u, p.reference, p.volume);
+    out.emplace_back("error_reference_l2_relative", r.t2 > 0 ? std::sqrt(r.e2 / r.t2) : std::sqrt(r.e2));
+    out.emplace_back("error_reference_weighted_relative", r.tw2 > 0 ? std::sqrt(r.ew2 / r.tw2) : std::sqrt(r.ew2));
   }
   return out;
 }
@@ -344,19 +355,11 @@ NamedValues NonlocalProblem::errors(const Eigen::VectorXd& u) const {
 NamedValues NonlocalProblem::exactErrors(const Eigen::VectorXd& u) const {
   const PointCloud& p = points();
   if (!p.has_exact) return {};
-  double e2 = 0, ew2 = 0, u2 = 0, uw2 = 0;
-  for (size_t i = 0; i < p.size(); ++i) {
-    const double e = (u.segment<3>(3 * i) - p.exact[i]).squaredNorm();
-    const double x = p.exact[i].squaredNorm();
-    e2 += e;
-    ew2 += p.volume[i] * e;
-    u2 += x;
-    uw2 += p.volume[i] * x;
-  }
-  NamedValues out = {{"error_l2", std::sqrt(e2)}, {"error_weighted", std::sqrt(ew2)}};
-  if (u2 > 0) {
-    out.emplace_back("error_l2_relative", std::sqrt(e2 / u2));
-    out.emplace_back("error_weighted_relative", std::sqrt(ew2 / uw2));
+  const ErrorSums x = errorSums(u, p.exact, p.volume);
+  NamedValues out = {{"error_l2", std::sqrt(x.e2)}, {"error_weighted", std::sqrt(x.ew2)}};
+  if (x.t2 > 0) {
+    out.emplace_back("error_l2_relative", std::sqrt(x.e2 / x.t2));
+    out.emplace_back("error_weighted_relative", std::sqrt(x.ew2 / x.tw2));
   }
   return out;
 }
