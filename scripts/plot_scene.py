@@ -79,21 +79,26 @@ def symmetry(run, axis, odd):
     names = "xyz"
     a = names.index(axis)
     odd_c = [names.index(c) for c in odd]
-    pd = load_pd(run)
-    err, n = mirror_error(pd["points"], pd["displacement"], a, odd_c)
-    for c in range(3):
-        kind = "odd" if c in odd_c else "even"
-        print(f"pd.u_{names[c]}_{kind}_asymmetry = {err[c]:.3e}")
-    print(f"pd.mirror_pairs = {n}")
-    try:
+    def pd_field():
+        pd = load_pd(run)
+        return pd["points"], pd["displacement"]
+
+    def fe_field():
         fe = load_fe(run)
-        err, n = mirror_error(fe["x"], fe["u"], a, odd_c)
+        return fe["x"], fe["u"]
+
+    for name, load in (("pd", pd_field), ("fe", fe_field)):
+        try:
+            x, u = load()
+        except OSError:
+            if name == "fe":  # a run without an FE side
+                continue
+            raise
+        err, n = mirror_error(x, u, a, odd_c)
         for c in range(3):
             kind = "odd" if c in odd_c else "even"
-            print(f"fe.u_{names[c]}_{kind}_asymmetry = {err[c]:.3e}")
-        print(f"fe.mirror_pairs = {n}")
-    except OSError:
-        pass
+            print(f"{name}.u_{names[c]}_{kind}_asymmetry = {err[c]:.3e}")
+        print(f"{name}.mirror_pairs = {n}")
 
 
 def deformed(run, png, scale):

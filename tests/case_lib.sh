@@ -50,6 +50,13 @@ no_orphans() {  # no process may still carry the run id
 
 last_line() { tail -n 1 "$1.console"; }
 
+wait_for_history() {  # OUTDIR ROWS: until OUTDIR/history.csv has more than ROWS lines, at most 10 s
+  for _ in $(seq 200); do
+    [[ -f $1/history.csv ]] && (( $(wc -l <"$1/history.csv") > $2 )) && return 0
+    sleep 0.05
+  done
+}
+
 check_optimum() {  # SCENE OUTDIR TOLERANCE: controls.txt against the closed form
   "$optimum" "$1" "$2/controls.txt" "$3" || fail "optimum not reached"
 }

@@ -35,10 +35,7 @@ case ${1:-} in
             'coordinator|objective_tolerance = 1e-30')
     timeout 60 "$obm" run "$scene" --out "$work/out" --run-id killed1 >"$work/out.console" 2>&1 &
     launcher=$!
-    for _ in $(seq 100); do
-      [[ -f $work/out/history.csv ]] && (( $(wc -l <"$work/out/history.csv") > 3 )) && break
-      sleep 0.1
-    done
+    wait_for_history "$work/out" 3
     victim=$(pgrep -f -- "--run-id killed1.*--role local") || fail "local participant not found"
     kill -9 $victim
     killed_at=$(date +%s.%N)

@@ -59,10 +59,7 @@ case ${1:-} in
             'coordinator|objective_tolerance = 1e-30')
     timeout 60 "$obm" run "$scene" --out "$work/out" --run-id ckilled1 >"$work/out.console" 2>&1 &
     launcher=$!
-    for _ in $(seq 100); do
-      [[ -f $work/out/history.csv ]] && (( $(wc -l <"$work/out/history.csv") > 3 )) && break
-      sleep 0.1
-    done
+    wait_for_history "$work/out" 3
     victim=$(pgrep -f -- "coordinator run .* --run-id ckilled1") || fail "coordinator not found"
     kill -9 $victim
     wait $launcher; status=$?
@@ -87,10 +84,7 @@ case ${1:-} in
     # The interrupted run: killed after a few evaluations.
     timeout 60 "$obm" run "$scene" --out "$work/cut" --run-id cut1 >"$work/cut.console" 2>&1 &
     launcher=$!
-    for _ in $(seq 200); do
-      [[ -f $work/cut/history.csv ]] && (( $(wc -l <"$work/cut/history.csv") > 6 )) && break
-      sleep 0.05
-    done
+    wait_for_history "$work/cut" 6
     kill -9 $(pgrep -f -- "coordinator run .* --run-id cut1") || fail "coordinator not found"
     wait $launcher
     [[ -s $work/cut/checkpoint.txt ]] || fail "no checkpoint written"
