@@ -12,6 +12,7 @@
 #include <cstring>
 #include <iomanip>
 #include <iostream>
+#include <sstream>
 
 #include "coupling.hpp"
 #include "obm/coordinator_link.hpp"
@@ -78,6 +79,7 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
   scene.writeResolved(o.run_dir / "resolved_coordinator.toml");
   settings.transport.run_id = o.run_id;
   settings.transport.lcm_url = o.lcm_url;
+  const auto started = std::chrono::steady_clock::now();
   protocol::CoordinatorLink link(settings.transport);
   try {
     const std::vector<sdk::Role> roles = {sdk::Role::kNonlocal, sdk::Role::kLocal};
@@ -110,11 +112,13 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
       std::cout << "coordinator: resuming from " << o.resume << std::endl;
     }
     if (settings.check_gradient) optimizer.checkGradient(initial);
-    OptimizationResult result =
-        settings.method == "least_squares" ? optimizer.runLeastSquares(initial) : optimizer.run(initial);
+    OptimizationResult result = settings.method == "least_squares" ? optimizer.runLeastSquares(initial)
+                                : settings.method == "cgls"        ? optimizer.runCgls(initial)
+                                                                   : optimizer.run(initial);
     auto stats = link.stats();
     std::cout << "coordinator: " << result.stop_reason << " after " << result.evaluations
-              << " evaluations, J/J0 = " << std::scientific << std::setprecision(3)
+              << " evaluations (" << problem.forwardSolves() << " forward and " << problem.adjointSolves()
+              << " adjoint solves per side), J/J0 = " << std::scientific << std::setprecision(3)
               << (result.J0 > 0 ? result.J / result.J0 : 0.0) << ", J = " << result.J << ", "
               << std::fixed << std::setprecision(2) << result.wall_time << " s; "
               << stats.requests << " requests, " << stats.retries << " retries, "
@@ -129,7 +133,20 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
     }
     link.finalize(problem.split(result.controls));
     link.announceDone();
-    std::cout << "coordinator: finished; retries " << link.stats().retries << std::endl;
+    // The last line: how it ended, and what messaging cost.
+    stats = link.stats();
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    std::ostringstream messaging;
+    messaging << std::fixed << std::setprecision(2) << "messaging " << stats.messaging_seconds << " s ("
+              << std::setprecision(1) << 100 * stats.messaging_seconds / std::max(wall, 1e-9) << " % of "
+              << std::setprecision(2) << wall << " s), " << stats.retries << " retries, "
+              << stats.retry_wait_seconds << " s in exchanges that needed one";
+    if (result.budget_exhausted) {
+      std::cout << "coordinator: NOT CONVERGED: the budget ran out before the coupled field settled ("
+                << result.stop_reason << "); outputs are of the last iterate; " << messaging.str() << std::endl;
+      return static_cast<int>(ExitCode::kNotConverged);
+    }
+    std::cout << "coordinator: finished (" << result.stop_reason << "); " << messaging.str() << std::endl;
     return 0;
   } catch (const std::exception& e) {
     link.abort(e.what());

@@ -9,9 +9,14 @@ target_compile_definitions(obm_common PUBLIC TOML_EXCEPTIONS=1)
 
 set(OBM_LCM_SCHEMA ${CMAKE_CURRENT_SOURCE_DIR}/lcm/obm_messages.lcm)
 set(OBM_LCM_OUT ${CMAKE_CURRENT_BINARY_DIR}/lcmtypes)
-set(OBM_LCM_TYPES header_t hello_t setup_request_t setup_reply_t forward_request_t
-    forward_reply_t adjoint_request_t adjoint_reply_t finalize_request_t finalize_reply_t
-    error_t heartbeat_t)
+# The generated types are the schema's structs, read from the schema itself.
+file(STRINGS ${OBM_LCM_SCHEMA} OBM_LCM_STRUCT_LINES REGEX "^struct ")
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${OBM_LCM_SCHEMA})
+set(OBM_LCM_TYPES "")
+foreach(line ${OBM_LCM_STRUCT_LINES})
+  string(REGEX REPLACE "^struct +([A-Za-z0-9_]+).*" "\\1" type "${line}")
+  list(APPEND OBM_LCM_TYPES ${type})
+endforeach()
 set(OBM_LCM_HEADERS "")
 foreach(type ${OBM_LCM_TYPES})
   list(APPEND OBM_LCM_HEADERS ${OBM_LCM_OUT}/obm_lcm/${type}.hpp)

@@ -30,7 +30,50 @@ CouplingProblem::CouplingProblem(protocol::CoordinatorLink& link, const protocol
       n_local_(local.control_count),
       nonlocal_adjoint_(nonlocal.has_adjoint),
       local_adjoint_(local.has_adjoint),
-      gradient_source_(gradient_source) {}
+      gradient_source_(gradient_source),
+      nonlocal_sites_(nonlocal.control_sites),
+      local_sites_(local.control_sites),
+      can_substitute_(nonlocal.can_evaluate && local.can_evaluate) {}
+
+std::map<Role, sdk::ForwardResult> CouplingProblem::forward(const protocol::PerRole& controls) {
+  for (const auto& [role, v] : controls) ++forward_solves_[role == Role::kNonlocal ? 0 : 1];
+  return link_.forward(controls);
+}
+
+protocol::PerRole CouplingProblem::adjoint(const protocol::PerRole& seeds) {
+  for (const auto& [role, v] : seeds) ++adjoint_solves_[role == Role::kNonlocal ? 0 : 1];
+  return link_.adjoint(seeds);
+}
+
+bool CouplingProblem::canSubstitute() const { return can_substitute_; }
+
+std::vector<double> CouplingProblem::substitutionControls() {
+  if (!can_substitute_) throw ConfigError("the substitution start needs both participants to evaluate their fields at points");
+  auto fields = link_.evaluate({{Role::kNonlocal, local_sites_.coordinates}, {Role::kLocal, nonlocal_sites_.coordinates}});
+  std::vector<double> controls = fields[Role::kLocal];  // the FE field at the PD control sites
+  const auto& at_local_sites = fields[Role::kNonlocal];
+  controls.insert(controls.end(), at_local_sites.begin(), at_local_sites.end());
+  return controls;
+}
+
+std::vector<double> CouplingProblem::regularizationWeights(double alpha) const {
+  double overlap_volume = 0;
+  for (double w : weights_) overlap_volume += w;
+  std::vector<double> lambda;
+  for (auto [sites, count] : {std::pair{&nonlocal_sites_, n_nonlocal_}, std::pair{&local_sites_, n_local_}}) {
+    // Without announced sites every site (3 controls) weighs the same.
+    const size_t site_count = count / 3;
+    double total = 0;
+    for (double w : sites->weights) total += w;
+    for (size_t j = 0; j < count; ++j) {
+      const size_t site = j / 3;
+      const double share = sites->size() == site_count && total > 0 ? sites->weights[site] / total
+                                                                    : 1.0 / static_cast<double>(site_count);
+      lambda.push_back(alpha * overlap_volume * share);
+    }
+  }
+  return lambda;
+}
 
 protocol::PerRole CouplingProblem::split(const std::vector<double>& controls) const {
   return {{Role::kNonlocal, {controls.begin(), controls.begin() + static_cast<long>(n_nonlocal_)}},
@@ -38,14 +81,14 @@ protocol::PerRole CouplingProblem::split(const std::vector<double>& controls) co
 }
 
 protocol::PerRole CouplingProblem::overlapValues(const protocol::PerRole& controls) {
-  auto results = link_.forward(controls);
+  auto results = forward(controls);
   protocol::PerRole values;
   for (auto& [role, result] : results) values[role] = std::move(result.overlap_values);
   return values;
 }
 
 Evaluation CouplingProblem::evaluate(const std::vector<double>& controls, bool with_gradient) {
-  auto results = link_.forward(split(controls));
+  auto results = forward(split(controls));
   const auto& d_n = results[Role::kNonlocal].overlap_values;
   const auto& d_l = results[Role::kLocal].overlap_values;
   Evaluation e;
@@ -62,11 +105,16 @@ Evaluation CouplingProblem::evaluate(const std::vector<double>& controls, bool w
   e.d_nonlocal = d_n;
   e.d_local = d_l;
   if (!with_gradient) return e;
+  e.gradient = gradientFor(controls, r);
+  return e;
+}
 
+std::vector<double> CouplingProblem::gradientFor(const std::vector<double>& controls,
+                                                 const std::vector<double>& r) {
   auto parts = split(controls);
   std::vector<double> g_n, g_l;
   if (gradient_source_ == GradientSource::kAdjoint) {
-    auto g = link_.adjoint({{Role::kNonlocal, r}, {Role::kLocal, r}});
+    auto g = adjoint({{Role::kNonlocal, r}, {Role::kLocal, r}});
     g_n = std::move(g[Role::kNonlocal]);
     g_l = std::move(g[Role::kLocal]);
   } else {
@@ -74,7 +122,7 @@ Evaluation CouplingProblem::evaluate(const std::vector<double>& controls, bool w
     protocol::PerRole seeds;
     if (nonlocal_adjoint_) seeds[Role::kNonlocal] = r;
     if (local_adjoint_) seeds[Role::kLocal] = r;
-    auto g = seeds.empty() ? protocol::PerRole{} : link_.adjoint(seeds);
+    auto g = seeds.empty() ? protocol::PerRole{} : adjoint(seeds);
     g_n = nonlocal_adjoint_ ? g[Role::kNonlocal]
                             : finiteDifferenceGradient(Role::kNonlocal, parts[Role::kNonlocal], r);
     if (local_adjoint_) {
@@ -84,9 +132,9 @@ Evaluation CouplingProblem::evaluate(const std::vector<double>& controls, bool w
       g_l = finiteDifferenceGradient(Role::kLocal, parts[Role::kLocal], r);
     }
   }
-  e.gradient = g_n;
-  for (double v : g_l) e.gradient.push_back(-v);
-  return e;
+  std::vector<double> gradient = g_n;
+  for (double v : g_l) gradient.push_back(-v);
+  return gradient;
 }
 
 // (∂d/∂ν)ᵀ r by central differences of one side's forward map, column by
@@ -102,8 +150,8 @@ std::vector<double> CouplingProblem::finiteDifferenceGradient(Role role,
     std::vector<double> plus = controls, minus = controls;
     plus[k] += step;
     minus[k] -= step;
-    auto up = link_.forward({{role, plus}})[role].overlap_values;
-    auto down = link_.forward({{role, minus}})[role].overlap_values;
+    auto up = forward({{role, plus}})[role].overlap_values;
+    auto down = forward({{role, minus}})[role].overlap_values;
     double dot = 0;
     for (size_t i = 0; i < r.size(); ++i) dot += r[i] * (up[i] - down[i]) / (2 * step);
     result[k] = dot;
@@ -124,27 +172,62 @@ void Optimizer::writeHistoryRow(const Evaluation& e, double grad_norm) {
       diagnostic_names_.push_back(name);
       history_ << "," << name;
     }
-    history_ << "\n";
+    history_ << ",forward_solves,adjoint_solves,field_change\n";
   }
+  // A row without a gradient (a substitution sweep) has grad_norm < 0: NaN.
   history_ << std::setprecision(12) << evaluations_ << "," << wall << "," << e.J << ","
-           << e.J / J0_ << "," << (g0_ > 0 ? grad_norm / g0_ : 0.0);
+           << e.J / J0_ << "," << (grad_norm < 0 ? std::nan("") : g0_ > 0 ? grad_norm / g0_ : 0.0);
   for (const auto& name : diagnostic_names_) {
     double value = std::nan("");
     for (const auto& [n, v] : e.diagnostics)
       if (n == name) value = v;
     history_ << "," << value;
   }
-  history_ << "\n";
+  history_ << "," << problem_.forwardSolves() << "," << problem_.adjointSolves() << "," << last_change_ << "\n";
   history_.flush();
 
   std::ostringstream line;
   line << "iter " << std::setw(4) << evaluations_ << "  t=" << std::fixed << std::setprecision(2)
        << wall << "s" << std::scientific << std::setprecision(3) << "  J/J0=" << e.J / J0_;
-  if (g0_ > 0) line << "  |g|/|g0|=" << grad_norm / g0_;
+  if (g0_ > 0 && grad_norm >= 0) line << "  |g|/|g0|=" << grad_norm / g0_;
+  line << "  solves=" << problem_.forwardSolves() << "+" << problem_.adjointSolves() << "  change=" << last_change_;
   for (const auto& [name, value] : e.diagnostics)
     if (name.find("error") != std::string::npos && name.find("relative") == std::string::npos)
       line << "  " << name << "=" << value;
   std::cout << line.str() << std::endl;
+}
+
+bool Optimizer::settled(const Evaluation& e) {
+  auto relativeChange = [](const std::vector<double>& now, const std::vector<double>& before) {
+    if (before.size() != now.size()) return 1.0;
+    double diff = 0, size = 0;
+    for (size_t k = 0; k < now.size(); ++k) {
+      diff += (now[k] - before[k]) * (now[k] - before[k]);
+      size += now[k] * now[k];
+    }
+    return size > 0 ? std::sqrt(diff / size) : (diff > 0 ? 1.0 : 0.0);
+  };
+  double change = 1.0;
+  if (last_J_ >= 0) {
+    // J against the problem's own scale J0: near the minimum J itself creeps
+    // down by fractions of a percent per iteration while nothing visible changes.
+    const double dJ = std::abs(e.J - last_J_) / J0_;
+    change = std::max({relativeChange(e.d_nonlocal, last_d_n_), relativeChange(e.d_local, last_d_l_), dJ});
+  }
+  last_d_n_ = e.d_nonlocal;
+  last_d_l_ = e.d_local;
+  last_J_ = e.J;
+  last_change_ = change;
+  quiet_iterations_ = change <= settings_.change_tolerance ? quiet_iterations_ + 1 : 0;
+  return quiet_iterations_ >= settings_.change_window;
+}
+
+bool Optimizer::useSubstitution() const {
+  if (settings_.start == "zero" || resume_scales_) return false;
+  if (settings_.start == "substitution" && !problem_.canSubstitute())
+    throw ConfigError("coordinator.start = 'substitution', but a participant cannot evaluate its field at the "
+                      "other's control sites (it announced no control sites or can_evaluate = false); use start = 'zero'");
+  return problem_.canSubstitute();
 }
 
 void Optimizer::writeCheckpoint(const std::vector<double>& controls) const {
@@ -347,6 +430,7 @@ OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
   result.J = best_J_;
   result.evaluations = evaluations_;
   result.stop_reason = stop_reason_;
+  result.budget_exhausted = !converged && evaluations_ >= settings_.max_evaluations;
   result.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
   return result;
 }

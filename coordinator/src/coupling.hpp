@@ -13,7 +13,9 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "obm/coordinator_link.hpp"
@@ -53,14 +55,33 @@ class CouplingProblem {
   protocol::PerRole split(const std::vector<double>& controls) const;
   // Forward only: the overlap values of the roles listed in `controls`, all in flight at once.
   protocol::PerRole overlapValues(const protocol::PerRole& controls);
+  // Forward of both sides: J, the overlap values and the diagnostics, no gradient.
+  Evaluation forwardOnly(const std::vector<double>& controls) { return evaluate(controls, false); }
+  // dJ/dν for the weighted mismatch r = W (d_n − d_l) of the last forward (adjoints, or differences).
+  std::vector<double> gradientFor(const std::vector<double>& controls, const std::vector<double>& r);
+  // Each side's field (of its last forward) at the other side's control
+  // sites, as a control vector: [u_l at the nonlocal sites, u_n at the local sites].
+  std::vector<double> substitutionControls();
+  bool canSubstitute() const;
   const std::vector<double>& weights() const { return weights_; }  // Ṽ_i, one per overlap point
+  // λ_k of the Tikhonov term ½ Σ_k λ_k ν_k², for weight α (see Settings::regularization).
+  std::vector<double> regularizationWeights(double alpha) const;
+  // Solves requested so far, per side (the larger of the two sides).
+  long forwardSolves() const { return std::max(forward_solves_[0], forward_solves_[1]); }
+  long adjointSolves() const { return std::max(adjoint_solves_[0], adjoint_solves_[1]); }
 
  private:
   std::vector<double> finiteDifferenceGradient(sdk::Role role, const std::vector<double>& controls,
                                                const std::vector<double>& residual_weighted);
 
+  std::map<sdk::Role, sdk::ForwardResult> forward(const protocol::PerRole& controls);
+  protocol::PerRole adjoint(const protocol::PerRole& seeds);
+
   protocol::CoordinatorLink& link_;
   std::vector<double> weights_;  // Ṽ_i, one per overlap point
+  sdk::OverlapCloud nonlocal_sites_, local_sites_;  // may be empty
+  bool can_substitute_ = false;
+  long forward_solves_[2] = {0, 0}, adjoint_solves_[2] = {0, 0};  // nonlocal, local
   size_t n_nonlocal_, n_local_;
   bool nonlocal_adjoint_, local_adjoint_;
   GradientSource gradient_source_;
@@ -72,6 +93,7 @@ struct OptimizationResult {
   long evaluations = 0;
   std::string stop_reason;
   double wall_time = 0;
+  bool budget_exhausted = false;  // stopped on max_evaluations, not on a stopping rule
 };
 
 // Runs NLopt over the scaled controls and writes history.csv (one row per
@@ -86,6 +108,16 @@ class Optimizer {
   // only (no adjoint needed), checks that the maps are affine, solves with
   // LAPACK's rank-revealing QR (dgelsy) and evaluates J at the result.
   OptimizationResult runLeastSquares(std::vector<double> initial_controls);
+  // method = "cgls": conjugate gradients on the normal equations of the
+  // (regularized) least-squares problem, one forward and one adjoint per side
+  // per iteration (coordinator/src/quadratic.cpp), after the substitution start.
+  OptimizationResult runCgls(std::vector<double> initial_controls);
+  // The substitution start: Schwarz sweeps (both sides at once) on
+  // ν = G(ν) = each model's field at the other's control sites, accelerated
+  // by IQN-ILS. `start` was the participants' last forward (`at_start`).
+  // Returns the last evaluated controls and their evaluation.
+  std::pair<std::vector<double>, Evaluation> substitutionStart(const std::vector<double>& start,
+                                                               const Evaluation& at_start);
   // A resumed run keeps the scales of the run it resumes (J0, the displacement
   // scale, |g0|), so that its relative tolerances mean the same thing.
   struct Scales {
@@ -105,6 +137,9 @@ class Optimizer {
   double objective(const std::vector<double>& x, std::vector<double>& grad);
   double evaluateScaled(const std::vector<double>& x, std::vector<double>& grad);
   void writeHistoryRow(const Evaluation& e, double grad_norm);
+  // The stopping rule a user reads: overlap values and J stopped changing.
+  bool settled(const Evaluation& e);
+  bool useSubstitution() const;
   void writeCheckpoint(const std::vector<double>& controls) const;
 
   CouplingProblem& problem_;
@@ -122,6 +157,11 @@ class Optimizer {
   bool converged_ = false;
   std::exception_ptr pending_error_;
   std::optional<Scales> resume_scales_;
+  // settled(): the previous iterate's values and how many iterations in a row stayed within tolerance.
+  std::vector<double> last_d_n_, last_d_l_;
+  double last_J_ = -1;
+  long quiet_iterations_ = 0;
+  double last_change_ = 0;
 };
 
 // Reads checkpoint.txt; `scales` gets the written run's scales when the file has them.

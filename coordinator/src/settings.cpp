@@ -30,7 +30,17 @@ Settings Settings::read(scene::Scene& scene) {
     throw ConfigError(scene.fileName() + ": mode '" + mode + "' needs an [fe] section");
 
   if (auto c = scene.section("coordinator")) {
-    s.method = c->choice("method", {"lbfgs", "least_squares"}, s.method);
+    s.method = c->choice("method", {"cgls", "lbfgs", "least_squares"}, s.method);
+    s.start = c->choice("start", {"auto", "substitution", "zero"}, s.start);
+    s.substitution_sweeps = c->positiveInteger("substitution_sweeps", s.substitution_sweeps);
+    s.substitution_tolerance = c->positiveNumber("substitution_tolerance", s.substitution_tolerance);
+    s.regularization = c->nonNegativeNumber("regularization", s.regularization);
+    if (s.regularization > 0 && s.method == "lbfgs")
+      c->fail("regularization", "applies to method = 'cgls' and 'least_squares', not 'lbfgs'");
+    s.change_tolerance = c->positiveNumber("change_tolerance", s.change_tolerance);
+    if (s.change_tolerance >= 1) c->fail("change_tolerance", "must be below 1");
+    s.change_window = c->positiveInteger("change_window", s.change_window);
+    s.diagnose_iterates = c->flag("diagnose_iterates", s.diagnose_iterates);
     s.least_squares_memory_gib = c->positiveNumber("least_squares_memory_gib", s.least_squares_memory_gib);
     s.least_squares_rcond = c->positiveNumber("least_squares_rcond", s.least_squares_rcond);
     if (s.least_squares_rcond >= 1) c->fail("least_squares_rcond", "must be below 1");

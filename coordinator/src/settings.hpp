@@ -18,7 +18,28 @@ struct Settings {
   std::string scene_name;
   Mode mode = Mode::kCoupled;
   // [coordinator]
-  std::string method = "lbfgs";  // lbfgs | least_squares
+  std::string method = "cgls";  // cgls | lbfgs | least_squares
+  // Where cgls and lbfgs start: "substitution" (each model's field at the
+  // other's control sites, Schwarz sweeps accelerated by IQN-ILS; needs
+  // participants that evaluate) or "zero" (the controls of the start, zero
+  // unless resumed). "auto": substitution when both sides can evaluate.
+  std::string start = "auto";
+  long substitution_sweeps = 30;         // at most this many sweeps of the start
+  double substitution_tolerance = 1e-6;  // |G(ν) − ν| / |G(ν)|: the sweeps' fixed point is reached
+  // Tikhonov weight α: J + ½ α V_o Σ_sides Σ_j ŵ_j |ν_j|² with V_o the
+  // overlap's volume and ŵ_j the control sites' measures normalized per
+  // side, so α compares the mean square of the controls with the mean
+  // square of the mismatch over the overlap (dimensionless, mesh- and
+  // unit-independent). 0: the exact minimizer of J. cgls and least_squares.
+  double regularization = 0;
+  // The coupled field has settled when the overlap values of both sides
+  // (relative to their size) and J (relative to J0) change by less than
+  // change_tolerance for change_window iterations in a row.
+  double change_tolerance = 1e-5;
+  long change_window = 3;
+  // cgls: one more forward solve per iteration at the iterate itself, so
+  // that the history shows the solvers' diagnostics (errors) of every iterate.
+  bool diagnose_iterates = true;
   double least_squares_memory_gib = 8;  // refuse a dense ∂d/∂ν larger than this
   double least_squares_rcond = 1e-13;   // directions of the column-scaled A weaker than this · σ_max are dropped
   std::string gradient = "auto";  // auto | adjoint | finite_difference | none

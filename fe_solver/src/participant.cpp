@@ -54,9 +54,8 @@ FeParticipant::FeParticipant(scene::Scene& scene, const sdk::RunContext& context
     SparseMatrix S(static_cast<int>(nodes.size()), static_cast<int>(problem_->mesh().nodeCount()));
     S.setFromTriplets(t.begin(), t.end());
     buildSelection(S);
-  } else {
-    locator_ = std::make_unique<PointLocator>(problem_->mesh());
   }
+  locator_ = std::make_unique<PointLocator>(problem_->mesh());
 }
 
 void FeParticipant::buildSelection(const SparseMatrix& S) {
@@ -80,6 +79,15 @@ sdk::Description FeParticipant::describe() {
   d.version = "0.1.0";
   d.control_count = problem_->controlCount();
   d.has_adjoint = true;
+  // Control sites: the Γ_c nodes; their lumped volume stands for the area
+  // they carry (it is area × the local element size, proportional on a mesh
+  // that is uniform along Γ_c). Only the relative measures are used.
+  for (int node : problem_->controlNodes()) {
+    const auto& p = problem_->mesh().nodes[node];
+    d.control_sites.coordinates.insert(d.control_sites.coordinates.end(), {p[0], p[1], p[2]});
+    d.control_sites.weights.push_back(volumes_[node]);
+  }
+  d.can_evaluate = true;
   return d;
 }
 
@@ -121,6 +129,7 @@ sdk::ForwardResult FeParticipant::forward(const std::vector<double>& controls) {
   requireCloud("forward");
   Eigen::VectorXd u = problem_->solve(Eigen::Map<const Eigen::VectorXd>(controls.data(), controls.size()));
   Eigen::VectorXd d = s3_ * u;
+  last_u_ = u;
   sdk::ForwardResult result;
   result.overlap_values.assign(d.data(), d.data() + d.size());
   result.diagnostics = errorDiagnostics(u);
@@ -137,6 +146,16 @@ std::vector<double> FeParticipant::adjoint(const std::vector<double>& seed) {
   Eigen::VectorXd w = s3_.transpose() * Eigen::Map<const Eigen::VectorXd>(seed.data(), seed.size());
   Eigen::VectorXd g = problem_->adjoint(w);
   return std::vector<double>(g.data(), g.data() + g.size());
+}
+
+std::vector<double> FeParticipant::evaluate(const std::vector<double>& points) {
+  if (last_u_.size() == 0) throw ProtocolError("evaluate() before any forward(): there is no field yet");
+  const SparseMatrix S = locator_->evaluationOperator(points, problem_->locateTolerance());
+  std::vector<double> values(points.size(), 0.0);
+  for (int i = 0; i < S.outerSize(); ++i)
+    for (SparseMatrix::InnerIterator it(S, i); it; ++it)
+      for (int k = 0; k < 3; ++k) values[3 * it.row() + k] += it.value() * last_u_(3 * it.col() + k);
+  return values;
 }
 
 void FeParticipant::finalize(const std::vector<double>& optimal_controls) {

@@ -1,6 +1,9 @@
 #include "pd_participant.hpp"
 
+#include <cmath>
 #include <iostream>
+
+#include "obm/errors.hpp"
 
 #include "obm/pd/output.hpp"
 
@@ -20,11 +23,17 @@ sdk::Description PdParticipant::describe() {
     for (int c = 0; c < 3; ++c) d.cloud.coordinates.push_back(problem_->points().x[i][c]);
     d.cloud.weights.push_back(problem_->points().volume[i]);  // Ṽ_i = V_i (paper eq. 12)
   }
+  for (size_t i : problem_->controlPoints()) {
+    for (int c = 0; c < 3; ++c) d.control_sites.coordinates.push_back(problem_->points().x[i][c]);
+    d.control_sites.weights.push_back(problem_->points().volume[i]);
+  }
+  d.can_evaluate = true;
   return d;
 }
 
 sdk::ForwardResult PdParticipant::forward(const std::vector<double>& controls) {
   const Eigen::VectorXd u = problem_->solve(controls);
+  last_u_ = u;
   sdk::ForwardResult result;
   result.overlap_values = problem_->overlapValues(u);
   for (auto& [name, value] : problem_->errors(u)) result.diagnostics.emplace_back(name, value);
@@ -39,6 +48,22 @@ sdk::ForwardResult PdParticipant::forward(const std::vector<double>& controls) {
 
 std::vector<double> PdParticipant::adjoint(const std::vector<double>& seed) {
   return problem_->adjoint(seed);
+}
+
+std::vector<double> PdParticipant::evaluate(const std::vector<double>& points) {
+  if (last_u_.size() == 0) throw ProtocolError("evaluate() before any forward(): there is no field yet");
+  if (!evaluator_) {
+    const auto& settings = problem_->discretization().settings;
+    // Mesh points have no lattice spacing: the typical distance from the volumes.
+    double spacing = settings.spacing;
+    if (!(spacing > 0)) {
+      double volume = 0;
+      for (double v : problem_->points().volume) volume += v;
+      spacing = std::cbrt(volume / static_cast<double>(problem_->points().size()));
+    }
+    evaluator_ = std::make_unique<FieldEvaluator>(problem_->points(), spacing, settings.bond_filters);
+  }
+  return evaluator_->evaluate(last_u_, points);
 }
 
 void PdParticipant::finalize(const std::vector<double>& optimal_controls) {

@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "obm/participant.hpp"
+#include "obm/pd/field_evaluation.hpp"
 #include "obm/pd/nonlocal_problem.hpp"
 
 namespace obm::pd {
@@ -16,12 +17,16 @@ class PdParticipant : public sdk::Participant {
   sdk::Description describe() override;
   sdk::ForwardResult forward(const std::vector<double>& controls) override;
   std::vector<double> adjoint(const std::vector<double>& seed) override;
+  // The field of the last forward() at `points`, by a linear moving-least-squares fit.
+  std::vector<double> evaluate(const std::vector<double>& points) override;
   // Solves for ν*, writes pd_solution.h5/.xmf and pd_constraints.csv.
   void finalize(const std::vector<double>& optimal_controls) override;
 
  private:
   std::unique_ptr<NonlocalProblem> problem_;
   std::filesystem::path run_dir_;
+  Eigen::VectorXd last_u_;                    // of the last forward()
+  std::unique_ptr<FieldEvaluator> evaluator_;  // built at the first evaluate()
 };
 
 // What `pd_solver standalone` and finalize() write; prints a short summary.

@@ -145,7 +145,9 @@ double Table::positiveNumber(std::string_view key, double fallback) {
 
 double Table::nonNegativeNumber(std::string_view key, double fallback) {
   double value = number(key, fallback);
-  if (value < 0) fail(key, "must not be negative, found " + std::to_string(value));
+  // Written so that NaN fails too (TOML has nan and inf).
+  if (!(value >= 0) || !std::isfinite(value))
+    fail(key, "must be a finite number, not negative, found " + std::to_string(value));
   return value;
 }
 

@@ -20,6 +20,8 @@ struct PeerInfo {
   size_t control_count = 0;
   bool has_adjoint = false;
   sdk::OverlapCloud cloud;  // nonlocal only
+  sdk::OverlapCloud control_sites;  // one per 3 controls, with measures; may be empty
+  bool can_evaluate = false;
 };
 
 using PerRole = std::map<sdk::Role, std::vector<double>>;
@@ -38,6 +40,9 @@ class CoordinatorLink {
   // Requests go to all listed roles at once; the call returns when all answered.
   std::map<sdk::Role, sdk::ForwardResult> forward(const PerRole& controls);
   PerRole adjoint(const PerRole& seeds);
+  // Each listed role's field of its last forward at the given points (3 M
+  // coordinates each); only for roles that announced can_evaluate.
+  PerRole evaluate(const PerRole& points);
   void finalize(const PerRole& controls);
 
   // Tells the participants that the run is over (after finalize) or aborted.

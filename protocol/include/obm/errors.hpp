@@ -51,6 +51,7 @@ enum class ExitCode : int {
   kTimeout = 4,
   kNumerical = 5,
   kStoppedByPeer = 6,
+  kNotConverged = 7,  // the coordinator ran out of budget: outputs written, stopping rule not met
   kOther = 1,
 };
 

@@ -8,7 +8,8 @@
 //   2. describe()                 once, announces role, sizes, capabilities.
 //   3. receiveOverlapCloud(cloud) once, local role only: the points where
 //      forward() must return values.
-//   4. forward(controls) / adjoint(seed), any number of times, any order.
+//   4. forward(controls) / adjoint(seed) / evaluate(points), any number of
+//      times, any order; evaluate() always follows a forward().
 //   5. finalize(optimal_controls) once: write outputs. Then the program exits 0.
 // Any obm::Error thrown from these is sent to the coordinator as an error
 // message naming the cause, and the program exits non-zero.
@@ -41,6 +42,12 @@ struct Description {
   size_t control_count = 0;
   bool has_adjoint = true;
   OverlapCloud cloud;  // the nonlocal role announces it; the local role leaves it empty
+  // Where the controls act: one site per three controls (x, y, z in the
+  // order of the control vector), with the site's measure (volume or area)
+  // as its weight. Optional: left empty, the coordinator weighs all controls
+  // alike and cannot start from substitution.
+  OverlapCloud control_sites;
+  bool can_evaluate = false;  // evaluate() is implemented
 };
 
 // Named numbers a solver reports with each forward reply (for instance its
@@ -60,6 +67,11 @@ class Participant {
   virtual ForwardResult forward(const std::vector<double>& controls) = 0;
   // (∂d/∂ν)ᵀ seed: seed has 3 N entries, the result control_count entries.
   virtual std::vector<double> adjoint(const std::vector<double>& seed);
+  // The displacement field of the last forward() at `points` (3 M
+  // interleaved coordinates), 3 M values. Used for the substitution start
+  // (each model's field at the other model's control sites). Throw
+  // obm::ConfigError naming the point when one lies outside the body.
+  virtual std::vector<double> evaluate(const std::vector<double>& points);
   virtual void finalize(const std::vector<double>& optimal_controls) = 0;
 };
 

@@ -53,8 +53,10 @@ struct CoordinatorLink::Impl {
   std::map<Role, PeerInfo> peers;
   std::map<Role, Clock::time_point> last_heard;
   std::map<Role, std::string> last_rejection;
-  std::map<Role, double> round_trip;
-  std::map<Role, std::string> peer_state;  // from heartbeats: setup, ready, done  // seconds, per role, of the last answered request
+  // Seconds from the first send to the reply, per role and reply kind, of
+  // the last clean exchange: how long the next such request should take.
+  std::map<std::pair<Role, MessageKind>, double> round_trip;
+  std::map<Role, std::string> peer_state;  // from heartbeats: setup, ready, done
 
   // The request in flight per role and its reply once it arrived.
   struct Pending {
@@ -63,7 +65,11 @@ struct CoordinatorLink::Impl {
     std::vector<uint8_t> bytes;
     Clock::time_point sent;
     Clock::time_point first_sent;
+    double wait = 0;        // s after `sent` before the next resend
+    bool acked = false;     // the participant said it has the request
+    long resends = 0;
     std::optional<std::vector<uint8_t>> reply;
+    double compute_seconds = 0;  // as the participant reports it
   };
   std::map<Role, Pending> pending;
   bool handshake_done = false;  // every wanted participant said hello
@@ -155,13 +161,36 @@ struct CoordinatorLink::Impl {
     } else if (hello.overlap_count != 0) {
       throw ProtocolError(name + " announces an overlap cloud; only the nonlocal side does");
     }
+    if (hello.control_site_count != 0) {
+      if (3 * hello.control_site_count != hello.control_count)
+        throw ProtocolError(name + " announces " + std::to_string(hello.control_site_count) + " control sites for " +
+                            std::to_string(hello.control_count) + " controls (one site per 3 controls)");
+      if (hello.control_coordinate_count != 3 * hello.control_site_count)
+        throw ProtocolError(name + " sends " + std::to_string(hello.control_coordinate_count) +
+                            " coordinates for " + std::to_string(hello.control_site_count) + " control sites");
+      for (const auto& bad : {checkFinite(hello.control_coordinates, "control site coordinates"),
+                              checkFinite(hello.control_measures, "control site measures")})
+        if (!bad.empty()) throw ProtocolError(name + ": " + bad);
+      for (size_t i = 0; i < hello.control_measures.size(); ++i)
+        if (!(hello.control_measures[i] > 0))
+          throw ProtocolError(name + ": the measure of control site " + std::to_string(i) + " is not positive");
+    } else if (hello.control_coordinate_count != 0) {
+      throw ProtocolError(name + " sends control site coordinates but announces no control sites");
+    }
     if (peers.count(*role)) return;  // repeated hello
-    PeerInfo info{*role, hello.name, hello.version, static_cast<size_t>(hello.control_count),
-                  hello.has_adjoint != 0, {hello.coordinates, hello.weights}};
+    PeerInfo info{*role,
+                  hello.name,
+                  hello.version,
+                  static_cast<size_t>(hello.control_count),
+                  hello.has_adjoint != 0,
+                  {hello.coordinates, hello.weights},
+                  {hello.control_coordinates, hello.control_measures},
+                  hello.can_evaluate != 0 && hello.control_site_count > 0};
     peers[*role] = info;
     std::cout << "coordinator: " << name << " (version " << hello.version << ") joined with "
               << hello.control_count << " controls"
               << (hello.has_adjoint ? "" : ", without adjoint")
+              << (info.can_evaluate ? ", evaluates its field at points" : "")
               << (*role == Role::kNonlocal ? ", " + std::to_string(hello.overlap_count) + " overlap points" : "")
               << std::endl;
   }
@@ -190,6 +219,24 @@ struct CoordinatorLink::Impl {
       return;
     }
     auto it = pending.find(role);
+    if (*kind == MessageKind::kAck) {
+      obm_lcm::ack_t ack;
+      try {
+        ack = decode<obm_lcm::ack_t>(*kind, data, size);
+      } catch (const ProtocolError& e) {
+        return reject(role, e.what());
+      }
+      if (!acceptHeader(role, ack.header, "acknowledgement")) return;
+      if (it != pending.end() && it->second.seq == ack.received_seq && !it->second.acked) {
+        it->second.acked = true;
+        ++stats.acknowledged;
+        // Received: from now on only a lost reply can delay it; wait for the
+        // work it needs (its kind's last round trip) before asking again.
+        it->second.wait = afterAckWait(role, it->second.reply_kind);
+        it->second.sent = Clock::now();
+      }
+      return;
+    }
     std::string layout = checkLayout(*kind, data, size);
     if (!layout.empty()) return reject(role, std::string("malformed ") + kindName(*kind) + " from " + who(role) + ": " + layout);
     // The header sits right after the fingerprint in every message type.
@@ -208,13 +255,21 @@ struct CoordinatorLink::Impl {
       return;
     }
     it->second.reply = std::vector<uint8_t>(data, data + size);
+    // Every reply ends with the participant's compute time (schema).
+    if (size >= 8) {
+      double seconds = 0;
+      if (__double_decode_array(data, static_cast<int>(size) - 8, 8, &seconds, 1) == 8 && std::isfinite(seconds) &&
+          seconds >= 0)
+        it->second.compute_seconds = seconds;
+    }
     // A round trip measured across retries includes lost messages: letting it
     // raise the estimate makes the retry interval grow with every loss (seen
     // at 30% loss: 10 s per exchange after 40 evaluations). Only a clean
     // exchange may raise it; any exchange may lower it.
     const double measured = secondsSince(it->second.first_sent);
-    auto rtt = round_trip.find(role);
-    if (rtt == round_trip.end() || it->second.sent == it->second.first_sent) round_trip[role] = measured;
+    const auto key = std::make_pair(role, *kind);
+    auto rtt = round_trip.find(key);
+    if (rtt == round_trip.end() || it->second.resends == 0) round_trip[key] = measured;
     else rtt->second = std::min(rtt->second, measured);
   }
 
@@ -227,12 +282,13 @@ struct CoordinatorLink::Impl {
                     [this, role](const std::string&, const uint8_t* d, size_t n) { onReply(role, d, n); });
   }
 
-  double retryInterval(Role role) const {
-    // Resending while a solver is still computing only produces cached
-    // duplicates; wait at least twice its last round trip.
-    auto it = round_trip.find(role);
-    double rtt = it == round_trip.end() ? 0 : it->second;
-    return std::max(options.retry_interval, 2 * rtt);
+  // After the acknowledgement the request is being worked on: ask again
+  // only when twice the time this kind of request took last time has
+  // passed (the reply may have been lost), and less often each time.
+  double afterAckWait(Role role, MessageKind reply_kind) const {
+    auto it = round_trip.find({role, reply_kind});
+    return it == round_trip.end() ? options.retry_interval
+                                  : std::max(options.first_retry, 2 * it->second);
   }
 
   void checkAlive(Role role) {
@@ -246,7 +302,9 @@ struct CoordinatorLink::Impl {
     }
   }
 
-  // Sends one request per role and waits until every reply came.
+  // Sends one request per role and waits until every reply came. A request
+  // not acknowledged within first_retry is sent again, then after twice that,
+  // and so on up to retry_interval: a lost request costs milliseconds.
   std::map<Role, std::vector<uint8_t>> exchange(
       const std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>>& requests,
       const std::map<Role, int64_t>& seqs) {
@@ -256,8 +314,10 @@ struct CoordinatorLink::Impl {
     // before judging anyone silent.
     while (bus.poll(0)) {
     }
+    const auto started = Clock::now();
     for (const auto& [role, request] : requests) {
-      Pending p{request.first, seqs.at(role), request.second, Clock::now(), Clock::now(), std::nullopt};
+      Pending p{request.first, seqs.at(role), request.second, Clock::now(), Clock::now(),
+                options.first_retry};
       bus.publish(channels.toPeer(roleName(role)), p.bytes);
       ++stats.requests;
       pending.emplace(role, std::move(p));
@@ -271,15 +331,27 @@ struct CoordinatorLink::Impl {
         if (secondsSince(p.first_sent) > options.request_timeout)
           throw TimeoutError(who(role) + " did not answer a request within " +
                              std::to_string(options.request_timeout) + " s (request timeout)");
-        if (secondsSince(p.sent) > retryInterval(role)) {
+        if (secondsSince(p.sent) > p.wait) {
           bus.publish(channels.toPeer(roleName(role)), p.bytes);
           p.sent = Clock::now();
+          p.wait = p.acked ? 2 * p.wait : std::min(2 * p.wait, options.retry_interval);
+          ++p.resends;
           ++stats.retries;
         }
       }
       if (all_answered) break;
-      bus.poll(0.02);
+      bus.poll(0.002);
     }
+    const double wall = secondsSince(started);
+    double compute = 0;
+    bool resent = false;
+    for (const auto& [role, p] : pending) {
+      compute = std::max(compute, p.compute_seconds);
+      resent = resent || p.resends > 0;
+    }
+    stats.exchange_seconds += wall;
+    stats.messaging_seconds += std::max(0.0, wall - compute);
+    if (resent) stats.retry_wait_seconds += std::max(0.0, wall - compute);
     std::map<Role, std::vector<uint8_t>> replies;
     for (auto& [role, p] : pending) replies[role] = std::move(*p.reply);
     pending.clear();
@@ -373,6 +445,33 @@ std::map<Role, sdk::ForwardResult> CoordinatorLink::forward(const PerRole& contr
     results[role] = std::move(result);
   }
   return results;
+}
+
+PerRole CoordinatorLink::evaluate(const PerRole& points) {
+  Impl& s = *impl_;
+  for (const auto& [role, coordinates] : points) {
+    if (!s.peers.at(role).can_evaluate)
+      throw ProtocolError(s.who(role) + " cannot evaluate its field at points (it did not announce can_evaluate)");
+    if (coordinates.empty() || coordinates.size() % 3 != 0)
+      throw ProtocolError("evaluate: " + std::to_string(coordinates.size()) + " coordinates are not 3 per point");
+  }
+  auto replies = s.requestAll<obm_lcm::evaluate_request_t>(
+      points, MessageKind::kEvaluateReply, [](auto& request, const std::vector<double>& values) {
+        request.point_coordinates = values;
+        request.point_coordinate_count = static_cast<int32_t>(values.size());
+        request.point_count = static_cast<int32_t>(values.size() / 3);
+      });
+  PerRole fields;
+  for (auto& [role, bytes] : replies) {
+    auto reply = decode<obm_lcm::evaluate_reply_t>(MessageKind::kEvaluateReply, bytes.data(), bytes.size());
+    if (reply.field_values.size() != points.at(role).size())
+      throw ProtocolError(s.who(role) + " returned " + std::to_string(reply.field_values.size()) +
+                          " field values for " + std::to_string(points.at(role).size() / 3) + " points");
+    if (auto bad = checkFinite(reply.field_values, "field value"); !bad.empty())
+      throw ProtocolError(s.who(role) + " returned a non-finite field: " + bad);
+    fields[role] = std::move(reply.field_values);
+  }
+  return fields;
 }
 
 PerRole CoordinatorLink::adjoint(const PerRole& seeds) {

@@ -23,6 +23,10 @@ std::vector<double> Participant::adjoint(const std::vector<double>&) {
   throw ProtocolError("this participant announced no adjoint, yet one was requested");
 }
 
+std::vector<double> Participant::evaluate(const std::vector<double>&) {
+  throw ProtocolError("this participant cannot evaluate its field at points (can_evaluate = false), yet it was asked to");
+}
+
 namespace {
 
 // A request that fails validation (sizes, finite values): fatal during the
@@ -172,6 +176,11 @@ class Server {
     hello.coordinates = description_.cloud.coordinates;
     hello.coordinate_count = static_cast<int32_t>(hello.coordinates.size());
     hello.weights = description_.cloud.weights;
+    hello.control_coordinates = description_.control_sites.coordinates;
+    hello.control_coordinate_count = static_cast<int32_t>(hello.control_coordinates.size());
+    hello.control_measures = description_.control_sites.weights;
+    hello.control_site_count = static_cast<int32_t>(hello.control_measures.size());
+    hello.can_evaluate = description_.can_evaluate;
     bus_.publish(channels_.hello(), protocol::encode(hello));
   }
 
@@ -227,6 +236,7 @@ class Server {
           auto request = protocol::decode<obm_lcm::setup_request_t>(*kind, data, size);
           if (!acceptHeader(request.header, "setup request")) return;
           if (replayed(request.header.seq)) return;
+          const auto started = Clock::now();
           if (request.coordinate_count != 3 * request.overlap_count)
             throw ProtocolError("setup request: coordinate count is not 3 x overlap count");
           for (const auto& check : {protocol::checkFinite(request.coordinates, "coordinates"),
@@ -244,6 +254,7 @@ class Server {
           obm_lcm::setup_reply_t answer;
           answer.header = header();
           answer.request_seq = request.header.seq;
+          answer.compute_seconds = secondsSince(started);
           reply = protocol::encode(answer);
           break;
         }
@@ -252,6 +263,7 @@ class Server {
           if (!acceptHeader(request.header, "forward request")) return;
           if (replayed(request.header.seq)) return;
           checkControls(request.controls, "forward request");
+          const auto started = Clock::now();
           ForwardResult result = participant_.forward(request.controls);
           if (result.overlap_values.size() != overlap_values_)
             throw ProtocolError("forward() returned " + std::to_string(result.overlap_values.size()) +
@@ -266,6 +278,8 @@ class Server {
             answer.diagnostic_values.push_back(value);
           }
           answer.diagnostic_count = static_cast<int32_t>(answer.diagnostic_names.size());
+          answer.compute_seconds = secondsSince(started);
+          has_field_ = true;
           reply = protocol::encode(answer);
           break;
         }
@@ -278,11 +292,40 @@ class Server {
                                 " seed values, the overlap has " + std::to_string(overlap_values_));
           if (auto bad = protocol::checkFinite(request.seed, "seed"); !bad.empty())
             throw InvalidRequest("adjoint request: " + bad);
+          const auto started = Clock::now();
           obm_lcm::adjoint_reply_t answer;
           answer.header = header();
           answer.request_seq = request.header.seq;
           answer.gradient = participant_.adjoint(request.seed);
           answer.gradient_count = static_cast<int32_t>(answer.gradient.size());
+          answer.compute_seconds = secondsSince(started);
+          reply = protocol::encode(answer);
+          break;
+        }
+        case MessageKind::kEvaluateRequest: {
+          auto request = protocol::decode<obm_lcm::evaluate_request_t>(*kind, data, size);
+          if (!acceptHeader(request.header, "evaluate request")) return;
+          if (replayed(request.header.seq)) return;
+          if (request.point_count <= 0 || request.point_coordinate_count != 3 * request.point_count)
+            throw InvalidRequest("evaluate request carries " + std::to_string(request.point_coordinate_count) +
+                                 " coordinates for " + std::to_string(request.point_count) + " points");
+          if (auto bad = protocol::checkFinite(request.point_coordinates, "point coordinates"); !bad.empty())
+            throw InvalidRequest("evaluate request: " + bad);
+          if (!description_.can_evaluate)
+            throw ProtocolError("an evaluate request came, but this participant announced can_evaluate = false");
+          if (!has_field_) throw ProtocolError("an evaluate request came before any forward request: there is no field yet");
+          const auto started = Clock::now();
+          obm_lcm::evaluate_reply_t answer;
+          answer.header = header();
+          answer.request_seq = request.header.seq;
+          answer.field_values = participant_.evaluate(request.point_coordinates);
+          if (answer.field_values.size() != request.point_coordinates.size())
+            throw ProtocolError("evaluate() returned " + std::to_string(answer.field_values.size()) +
+                                " values for " + std::to_string(request.point_count) + " points");
+          if (auto bad = protocol::checkFinite(answer.field_values, "evaluated field"); !bad.empty())
+            throw NumericalError("evaluate(): " + bad);
+          answer.field_value_count = static_cast<int32_t>(answer.field_values.size());
+          answer.compute_seconds = secondsSince(started);
           reply = protocol::encode(answer);
           break;
         }
@@ -293,6 +336,7 @@ class Server {
           // Outputs are written once: a second finalize is not the run's.
           if (finalized_) throw InvalidRequest("a second finalize request (seq " + std::to_string(request.header.seq) + ")");
           checkControls(request.optimal_controls, "finalize request");
+          const auto started = Clock::now();
           participant_.finalize(request.optimal_controls);
           finalized_ = true;
           log("finalized; outputs in " + line_.context.run_dir.string());
@@ -300,6 +344,7 @@ class Server {
           answer.header = header();
           answer.request_seq = request.header.seq;
           answer.outputs = line_.context.run_dir.string();
+          answer.compute_seconds = secondsSince(started);
           reply = protocol::encode(answer);
           break;
         }
@@ -331,8 +376,14 @@ class Server {
       throw InvalidRequest(what + ": " + bad);
   }
 
-  // True when the request was answered before: the cached reply is sent again.
+  // Acknowledges the request at once (so that the coordinator stops
+  // resending it), then: true when it was answered before and the cached
+  // reply has been sent again.
   bool replayed(int64_t request_seq) {
+    obm_lcm::ack_t ack;
+    ack.header = header();
+    ack.received_seq = request_seq;
+    bus_.publish(channels_.fromPeer(role_), protocol::encode(ack));
     seq_of_last_request_ = request_seq;
     for (const auto& [seq, bytes] : cache_) {
       if (seq == request_seq) {
@@ -361,6 +412,7 @@ class Server {
   size_t overlap_values_ = 0;
   bool accepted_ = false;
   bool finalized_ = false;
+  bool has_field_ = false;  // a forward() ran: evaluate() has a field to sample
   bool done_ = false;
   Clock::time_point last_coordinator_;
   const bool trace_ = std::getenv("OBM_TRACE") != nullptr;  // log every request received
@@ -375,6 +427,16 @@ void checkDescription(const Description& d) {
       throw ConfigError("describe(): the overlap cloud needs 3 coordinates per weight");
     for (double w : d.cloud.weights)
       if (!(w > 0) || !std::isfinite(w)) throw ConfigError("describe(): an overlap weight is not positive");
+  }
+  const auto& sites = d.control_sites;
+  if (sites.size() > 0) {
+    if (3 * sites.size() != d.control_count)
+      throw ConfigError("describe(): " + std::to_string(sites.size()) + " control sites for " +
+                        std::to_string(d.control_count) + " controls (one site per 3 controls)");
+    if (sites.coordinates.size() != 3 * sites.size())
+      throw ConfigError("describe(): the control sites need 3 coordinates per measure");
+    for (double w : sites.weights)
+      if (!(w > 0) || !std::isfinite(w)) throw ConfigError("describe(): a control site's measure is not positive");
   }
 }
 

@@ -9,7 +9,7 @@ namespace obm::protocol {
 namespace {
 
 // Field kinds of the schemas in protocol/lcm/obm_messages.lcm, in order.
-enum class Field { kInt32, kInt64, kBool, kString, kHeader, kDoubles, kStrings };
+enum class Field { kInt32, kInt64, kDouble, kBool, kString, kHeader, kDoubles, kStrings };
 struct FieldSpec {
   Field kind;
   int count_field = -1;  // index of the int32 field that holds the array count
@@ -19,23 +19,29 @@ std::vector<FieldSpec> layoutOf(MessageKind kind) {
   using F = Field;
   switch (kind) {
     case MessageKind::kHello:
-      return {{F::kHeader}, {F::kString}, {F::kString}, {F::kString}, {F::kInt32},
-              {F::kBool},   {F::kInt32},  {F::kInt32},  {F::kDoubles, 7}, {F::kDoubles, 6}};
+      return {{F::kHeader}, {F::kString}, {F::kString}, {F::kString},      {F::kInt32},
+              {F::kBool},   {F::kInt32},  {F::kInt32},  {F::kDoubles, 7},  {F::kDoubles, 6},
+              {F::kInt32},  {F::kInt32},  {F::kDoubles, 11}, {F::kDoubles, 10}, {F::kBool}};
     case MessageKind::kSetupRequest:
       return {{F::kHeader}, {F::kInt32}, {F::kInt32}, {F::kDoubles, 2}, {F::kDoubles, 1}};
     case MessageKind::kSetupReply:
+      return {{F::kHeader}, {F::kInt64}, {F::kDouble}};
+    case MessageKind::kAck:
       return {{F::kHeader}, {F::kInt64}};
     case MessageKind::kForwardRequest:
     case MessageKind::kAdjointRequest:
     case MessageKind::kFinalizeRequest:
       return {{F::kHeader}, {F::kInt32}, {F::kDoubles, 1}};
+    case MessageKind::kEvaluateRequest:
+      return {{F::kHeader}, {F::kInt32}, {F::kInt32}, {F::kDoubles, 2}};
     case MessageKind::kForwardReply:
-      return {{F::kHeader}, {F::kInt64},      {F::kInt32},     {F::kDoubles, 2},
-              {F::kInt32},  {F::kStrings, 4}, {F::kDoubles, 4}};
+      return {{F::kHeader}, {F::kInt64},      {F::kInt32},      {F::kDoubles, 2},
+              {F::kInt32},  {F::kStrings, 4}, {F::kDoubles, 4}, {F::kDouble}};
     case MessageKind::kAdjointReply:
-      return {{F::kHeader}, {F::kInt64}, {F::kInt32}, {F::kDoubles, 2}};
+    case MessageKind::kEvaluateReply:
+      return {{F::kHeader}, {F::kInt64}, {F::kInt32}, {F::kDoubles, 2}, {F::kDouble}};
     case MessageKind::kFinalizeReply:
-      return {{F::kHeader}, {F::kInt64}, {F::kString}};
+      return {{F::kHeader}, {F::kInt64}, {F::kString}, {F::kDouble}};
     case MessageKind::kError:
       return {{F::kHeader}, {F::kString}, {F::kString}};
     case MessageKind::kHeartbeat:
@@ -46,26 +52,19 @@ std::vector<FieldSpec> layoutOf(MessageKind kind) {
 
 int64_t fingerprintOf(MessageKind kind) {
   switch (kind) {
-    case MessageKind::kHello: return obm_lcm::hello_t::getHash();
-    case MessageKind::kSetupRequest: return obm_lcm::setup_request_t::getHash();
-    case MessageKind::kSetupReply: return obm_lcm::setup_reply_t::getHash();
-    case MessageKind::kForwardRequest: return obm_lcm::forward_request_t::getHash();
-    case MessageKind::kForwardReply: return obm_lcm::forward_reply_t::getHash();
-    case MessageKind::kAdjointRequest: return obm_lcm::adjoint_request_t::getHash();
-    case MessageKind::kAdjointReply: return obm_lcm::adjoint_reply_t::getHash();
-    case MessageKind::kFinalizeRequest: return obm_lcm::finalize_request_t::getHash();
-    case MessageKind::kFinalizeReply: return obm_lcm::finalize_reply_t::getHash();
-    case MessageKind::kError: return obm_lcm::error_t::getHash();
-    case MessageKind::kHeartbeat: return obm_lcm::heartbeat_t::getHash();
+#define OBM_HASH(kind, type, name) \
+  case MessageKind::kind: return obm_lcm::type::getHash();
+    OBM_MESSAGE_TYPES(OBM_HASH)
+#undef OBM_HASH
   }
   return 0;
 }
 
 constexpr MessageKind kAllKinds[] = {
-    MessageKind::kHello,          MessageKind::kSetupRequest,  MessageKind::kSetupReply,
-    MessageKind::kForwardRequest, MessageKind::kForwardReply,  MessageKind::kAdjointRequest,
-    MessageKind::kAdjointReply,   MessageKind::kFinalizeRequest, MessageKind::kFinalizeReply,
-    MessageKind::kError,          MessageKind::kHeartbeat};
+#define OBM_KIND(kind, type, name) MessageKind::kind,
+    OBM_MESSAGE_TYPES(OBM_KIND)
+#undef OBM_KIND
+};
 
 // Big-endian reads, as LCM encodes.
 uint64_t readBigEndian(const uint8_t* p, int bytes) {
@@ -86,6 +85,7 @@ class LayoutWalker {
       switch (f.kind) {
         case Field::kInt32: error = readInt(4, values[i]); break;
         case Field::kInt64: error = readInt(8, values[i]); break;
+        case Field::kDouble: error = need(8) ? (pos_ += 8, "") : "truncated double"; break;
         case Field::kBool: error = need(1) ? (pos_ += 1, "") : "truncated boolean"; break;
         case Field::kString: error = readString(); break;
         case Field::kHeader: error = walkHeader(); break;
@@ -152,17 +152,10 @@ class LayoutWalker {
 
 const char* kindName(MessageKind kind) {
   switch (kind) {
-    case MessageKind::kHello: return "hello";
-    case MessageKind::kSetupRequest: return "setup request";
-    case MessageKind::kSetupReply: return "setup reply";
-    case MessageKind::kForwardRequest: return "forward request";
-    case MessageKind::kForwardReply: return "forward reply";
-    case MessageKind::kAdjointRequest: return "adjoint request";
-    case MessageKind::kAdjointReply: return "adjoint reply";
-    case MessageKind::kFinalizeRequest: return "finalize request";
-    case MessageKind::kFinalizeReply: return "finalize reply";
-    case MessageKind::kError: return "error";
-    case MessageKind::kHeartbeat: return "heartbeat";
+#define OBM_NAME(kind, type, name) \
+  case MessageKind::kind: return name;
+    OBM_MESSAGE_TYPES(OBM_NAME)
+#undef OBM_NAME
   }
   return "unknown";
 }
@@ -192,17 +185,9 @@ Message decode(MessageKind kind, const void* data, size_t size) {
   return message;
 }
 
-template obm_lcm::hello_t decode(MessageKind, const void*, size_t);
-template obm_lcm::setup_request_t decode(MessageKind, const void*, size_t);
-template obm_lcm::setup_reply_t decode(MessageKind, const void*, size_t);
-template obm_lcm::forward_request_t decode(MessageKind, const void*, size_t);
-template obm_lcm::forward_reply_t decode(MessageKind, const void*, size_t);
-template obm_lcm::adjoint_request_t decode(MessageKind, const void*, size_t);
-template obm_lcm::adjoint_reply_t decode(MessageKind, const void*, size_t);
-template obm_lcm::finalize_request_t decode(MessageKind, const void*, size_t);
-template obm_lcm::finalize_reply_t decode(MessageKind, const void*, size_t);
-template obm_lcm::error_t decode(MessageKind, const void*, size_t);
-template obm_lcm::heartbeat_t decode(MessageKind, const void*, size_t);
+#define OBM_DECODE(kind, type, name) template obm_lcm::type decode(MessageKind, const void*, size_t);
+OBM_MESSAGE_TYPES(OBM_DECODE)
+#undef OBM_DECODE
 
 std::string checkFinite(const std::vector<double>& values, const std::string& what) {
   for (size_t i = 0; i < values.size(); ++i)

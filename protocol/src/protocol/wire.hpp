@@ -11,9 +11,12 @@
 #include <string>
 #include <vector>
 
+#include "obm_lcm/ack_t.hpp"
 #include "obm_lcm/adjoint_reply_t.hpp"
 #include "obm_lcm/adjoint_request_t.hpp"
 #include "obm_lcm/error_t.hpp"
+#include "obm_lcm/evaluate_reply_t.hpp"
+#include "obm_lcm/evaluate_request_t.hpp"
 #include "obm_lcm/finalize_reply_t.hpp"
 #include "obm_lcm/finalize_request_t.hpp"
 #include "obm_lcm/forward_reply_t.hpp"
@@ -26,20 +29,31 @@
 
 namespace obm::protocol {
 
-inline constexpr int32_t kProtocolVersion = 1;
+inline constexpr int32_t kProtocolVersion = 2;
+
+// Every message type, once: kind, lcm-gen type, name in messages. A new
+// message is this line, its schema in obm_messages.lcm and its layout in
+// wire.cpp (layoutOf), besides the code that sends and answers it.
+#define OBM_MESSAGE_TYPES(X)                                 \
+  X(kHello, hello_t, "hello")                               \
+  X(kSetupRequest, setup_request_t, "setup request")        \
+  X(kSetupReply, setup_reply_t, "setup reply")              \
+  X(kAck, ack_t, "acknowledgement")                         \
+  X(kForwardRequest, forward_request_t, "forward request")  \
+  X(kForwardReply, forward_reply_t, "forward reply")        \
+  X(kAdjointRequest, adjoint_request_t, "adjoint request")  \
+  X(kAdjointReply, adjoint_reply_t, "adjoint reply")        \
+  X(kEvaluateRequest, evaluate_request_t, "evaluate request") \
+  X(kEvaluateReply, evaluate_reply_t, "evaluate reply")     \
+  X(kFinalizeRequest, finalize_request_t, "finalize request") \
+  X(kFinalizeReply, finalize_reply_t, "finalize reply")     \
+  X(kError, error_t, "error")                               \
+  X(kHeartbeat, heartbeat_t, "heartbeat")
 
 enum class MessageKind {
-  kHello,
-  kSetupRequest,
-  kSetupReply,
-  kForwardRequest,
-  kForwardReply,
-  kAdjointRequest,
-  kAdjointReply,
-  kFinalizeRequest,
-  kFinalizeReply,
-  kError,
-  kHeartbeat,
+#define OBM_KIND(kind, type, name) kind,
+  OBM_MESSAGE_TYPES(OBM_KIND)
+#undef OBM_KIND
 };
 
 const char* kindName(MessageKind kind);

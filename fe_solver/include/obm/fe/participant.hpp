@@ -26,6 +26,8 @@ class FeParticipant : public sdk::Participant {
   void receiveOverlapCloud(const sdk::OverlapCloud& cloud) override;
   sdk::ForwardResult forward(const std::vector<double>& controls) override;
   std::vector<double> adjoint(const std::vector<double>& seed) override;
+  // The field of the last forward() at `points`, by the elements' shape functions.
+  std::vector<double> evaluate(const std::vector<double>& points) override;
   void finalize(const std::vector<double>& optimal_controls) override;
 
   ElasticProblem& problem() { return *problem_; }
@@ -41,6 +43,7 @@ class FeParticipant : public sdk::Participant {
   std::filesystem::path run_dir_;
   std::unique_ptr<PointLocator> locator_;
   SparseMatrix s3_;  // S_l ⊗ I_3: 3 N_o × 3 N_l
+  Eigen::VectorXd last_u_;  // nodal field of the last forward()
   bool has_cloud_ = false;
   std::vector<double> volumes_;
   Eigen::VectorXd exact_nodal_;  // [exact] u at the nodes, when given
