@@ -112,9 +112,11 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
       std::cout << "coordinator: resuming from " << o.resume << std::endl;
     }
     if (settings.check_gradient) optimizer.checkGradient(initial);
-    OptimizationResult result = settings.method == "least_squares" ? optimizer.runLeastSquares(initial)
-                                : settings.method == "cgls"        ? optimizer.runCgls(initial)
-                                                                   : optimizer.run(initial);
+    std::string method = settings.method;
+    if (method == "auto") method = problem.gradientSource() == GradientSource::kNone ? "lbfgs" : "cgls";
+    OptimizationResult result = method == "least_squares" ? optimizer.runLeastSquares(initial)
+                                : method == "cgls"        ? optimizer.runCgls(initial)
+                                                          : optimizer.run(initial);
     auto stats = link.stats();
     std::cout << "coordinator: " << result.stop_reason << " after " << result.evaluations
               << " evaluations (" << problem.forwardSolves() << " forward and " << problem.adjointSolves()

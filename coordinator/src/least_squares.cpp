@@ -225,7 +225,25 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   const auto solve_started = std::chrono::steady_clock::now();
   // Directions weaker than the noise in A are not determined by it.
   const double threshold = std::max(settings_.least_squares_rcond, 10 * affine_error);
-  LeastSquaresSolution solution = solveLeastSquares(A, b, threshold);
+  // Tikhonov: ½ Σ λ_k (ν0 + δν)_k² as n more rows, √λ δν ≈ −√λ ν0. Every
+  // control then costs something, so none can grow where the overlap does
+  // not see it (the Γ_c checkerboard), and R is no longer near-singular.
+  Eigen::VectorXd rhs = b;
+  if (settings_.regularization > 0) {
+    const Eigen::VectorXd sqrt_lambda =
+        Eigen::Map<const Eigen::VectorXd>(problem_.regularizationWeights(settings_.regularization).data(),
+                                          static_cast<Eigen::Index>(n))
+            .cwiseSqrt();
+    Eigen::MatrixXd augmented(static_cast<Eigen::Index>(m + n), static_cast<Eigen::Index>(n));
+    augmented.topRows(static_cast<Eigen::Index>(m)) = A;
+    augmented.bottomRows(static_cast<Eigen::Index>(n)) = sqrt_lambda.asDiagonal();
+    A = std::move(augmented);
+    rhs.resize(static_cast<Eigen::Index>(m + n));
+    rhs.head(static_cast<Eigen::Index>(m)) = b;
+    rhs.tail(static_cast<Eigen::Index>(n)) = -sqrt_lambda.cwiseProduct(view(initial));
+    std::cout << "coordinator: least squares with Tikhonov weight " << settings_.regularization << std::endl;
+  }
+  LeastSquaresSolution solution = solveLeastSquares(A, rhs, threshold);
   const double solve_time = seconds(solve_started);
   A.resize(0, 0);
   std::vector<double> optimum = initial;
@@ -248,7 +266,8 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   writeHistoryRow(last, scaledGradientNorm(last.gradient));
   if (solution.residual_sq >= 0)
     std::cout << "coordinator: least squares: J at the result " << std::scientific << std::setprecision(6)
-              << last.J << ", predicted by the QR " << 0.5 * solution.residual_sq << std::defaultfloat << std::endl;
+              << last.J << (settings_.regularization > 0 ? ", J + Tikhonov term" : "") << " predicted by the QR "
+              << 0.5 * solution.residual_sq << std::defaultfloat << std::endl;
   // A minimizer can buy the last bit of J with controls the overlap barely
   // sees: measured on the bar, a checkerboard of ±3 mm on Γ_c (the FE values
   // are sampled at element centres, where Q1 cannot see it) against 1e-2 mm
@@ -258,12 +277,14 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
     auto sides = problem_.split(optimum);
     for (auto [role, name] : {std::pair{Role::kNonlocal, "nonlocal"}, std::pair{Role::kLocal, "local"}}) {
       const double size = rms(sides[role]);
+      std::cout << "coordinator: " << name << " controls: rms " << size << ", " << size / field_scale
+                << " x the overlap displacements" << std::endl;
       if (size > 10 * field_scale)
         std::cout << "coordinator: WARNING: the " << name << " controls (rms " << size
                   << ") are " << size / field_scale << " times the overlap displacements (rms " << field_scale
                   << "): the minimizer uses directions the overlap barely sees, and the " << name
-                  << " fields next to its controls are not physical; raise coordinator.least_squares_rcond "
-                     "(1e-3 on the prenotched bar) to leave those directions out" << std::endl;
+                  << " fields next to its controls are not physical; set coordinator.regularization "
+                     "(1e-7 on the prenotched bar) to give them a cost" << std::endl;
     }
   }
   if (!(last.J <= first.J))

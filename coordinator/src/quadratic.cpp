@@ -92,8 +92,20 @@ std::pair<std::vector<double>, Evaluation> Optimizer::substitutionStart(const st
               << std::setprecision(3) << 0.5 * best_M.squaredNorm() / J0_ << ", |G(nu) - nu| / |G(nu)| = " << mismatch
               << std::defaultfloat << std::endl;
     if (mismatch <= settings_.substitution_tolerance || sweep + 1 >= settings_.substitution_sweeps) break;
-    // The next sweep: substitution from the best combination.
-    x = best_G;
+    // The next point: substitution from the best combination, or (every
+    // substitution_gradient_every-th sweep) a gradient step from it, which
+    // adds the direction J itself prefers; the next combination sets its
+    // length. Measured on the prenotched bar at h = 0.5 after 30 forward
+    // solves: PD error 6.79 % with substitution only, 7.96 % alternating,
+    // 6.54 % with every third (exact minimizer: 6.09 %).
+    const long every = settings_.substitution_gradient_every;
+    if (every > 0 && problem_.gradientSource() != GradientSource::kNone && sweep % every == every - 1) {
+      std::vector<double> seed = toStd(sqrt_w.cwiseProduct(best_M));
+      const Vector g = toVector(problem_.gradientFor(toStd(best_x), seed)) + lambda.cwiseProduct(best_x);
+      x = best_x - (std::sqrt(static_cast<double>(g.size())) * scale_U_ / std::max(g.norm(), 1e-300)) * g;
+    } else {
+      x = best_G;
+    }
     current = problem_.forwardOnly(toStd(x));
     ++evaluations_;
     const bool field_settled = settled(current);
@@ -131,7 +143,7 @@ OptimizationResult Optimizer::runCgls(std::vector<double> initial) {
   const Vector lambda = toVector(problem_.regularizationWeights(settings_.regularization));
   const Vector sqrt_w = [&] {
     Vector w(static_cast<Eigen::Index>(3 * problem_.weights().size()));
-    for (Eigen::Index k = 0; k < w.size(); ++k) w[k] = problem_.weights()[static_cast<size_t>(k / 3)];
+    for (Eigen::Index k = 0; k < w.size(); ++k) w[k] = std::sqrt(problem_.weights()[static_cast<size_t>(k / 3)]);
     return w;
   }();
   auto weightedMismatch = [&](const Evaluation& e) { return toStd(sqrt_w.cwiseProduct(toVector(e.d_nonlocal) - toVector(e.d_local))); };

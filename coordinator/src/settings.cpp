@@ -30,9 +30,10 @@ Settings Settings::read(scene::Scene& scene) {
     throw ConfigError(scene.fileName() + ": mode '" + mode + "' needs an [fe] section");
 
   if (auto c = scene.section("coordinator")) {
-    s.method = c->choice("method", {"cgls", "lbfgs", "least_squares"}, s.method);
+    s.method = c->choice("method", {"auto", "cgls", "lbfgs", "least_squares"}, s.method);
     s.start = c->choice("start", {"auto", "substitution", "zero"}, s.start);
     s.substitution_sweeps = c->positiveInteger("substitution_sweeps", s.substitution_sweeps);
+    s.substitution_gradient_every = c->nonNegativeInteger("substitution_gradient_every", s.substitution_gradient_every);
     s.substitution_tolerance = c->positiveNumber("substitution_tolerance", s.substitution_tolerance);
     s.regularization = c->nonNegativeNumber("regularization", s.regularization);
     if (s.regularization > 0 && s.method == "lbfgs")

@@ -18,13 +18,15 @@ struct Settings {
   std::string scene_name;
   Mode mode = Mode::kCoupled;
   // [coordinator]
-  std::string method = "cgls";  // cgls | lbfgs | least_squares
+  // auto: cgls, or lbfgs (NLopt's derivative-free BOBYQA) when there are no gradients.
+  std::string method = "auto";  // auto | cgls | lbfgs | least_squares
   // Where cgls and lbfgs start: "substitution" (each model's field at the
   // other's control sites, Schwarz sweeps accelerated by IQN-ILS; needs
   // participants that evaluate) or "zero" (the controls of the start, zero
   // unless resumed). "auto": substitution when both sides can evaluate.
   std::string start = "auto";
-  long substitution_sweeps = 30;         // at most this many sweeps of the start
+  long substitution_gradient_every = 3;  // every n-th sweep a gradient step instead (0: never)
+  long substitution_sweeps = 29;         // at most this many sweeps of the start
   double substitution_tolerance = 1e-6;  // |G(ν) − ν| / |G(ν)|: the sweeps' fixed point is reached
   // Tikhonov weight α: J + ½ α V_o Σ_sides Σ_j ŵ_j |ν_j|² with V_o the
   // overlap's volume and ŵ_j the control sites' measures normalized per
@@ -35,7 +37,7 @@ struct Settings {
   // The coupled field has settled when the overlap values of both sides
   // (relative to their size) and J (relative to J0) change by less than
   // change_tolerance for change_window iterations in a row.
-  double change_tolerance = 1e-5;
+  double change_tolerance = 1e-4;
   long change_window = 3;
   // cgls: one more forward solve per iteration at the iterate itself, so
   // that the history shows the solvers' diagnostics (errors) of every iterate.

@@ -157,6 +157,12 @@ long long Table::positiveInteger(std::string_view key, long long fallback) {
   return value;
 }
 
+long long Table::nonNegativeInteger(std::string_view key, long long fallback) {
+  long long value = integer(key, fallback);
+  if (value < 0) fail(key, "must not be negative, found " + std::to_string(value));
+  return value;
+}
+
 std::vector<double> Table::numbers(std::string_view key, size_t expected_size) {
   const toml::node* node = lookup(key, true);
   const toml::array* array = node->as_array();

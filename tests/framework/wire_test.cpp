@@ -13,11 +13,12 @@ using namespace obm::protocol;
 
 namespace {
 
+// Every kind of the protocol's one table, so a new message is covered here too.
 constexpr MessageKind kKinds[] = {
-    MessageKind::kHello,          MessageKind::kSetupRequest,    MessageKind::kSetupReply,
-    MessageKind::kForwardRequest, MessageKind::kForwardReply,    MessageKind::kAdjointRequest,
-    MessageKind::kAdjointReply,   MessageKind::kFinalizeRequest, MessageKind::kFinalizeReply,
-    MessageKind::kError,          MessageKind::kHeartbeat};
+#define OBM_KIND(kind, type, name) MessageKind::kind,
+    OBM_MESSAGE_TYPES(OBM_KIND)
+#undef OBM_KIND
+};
 
 // One valid encoding of each kind, with non-empty arrays and strings.
 std::vector<uint8_t> sample(MessageKind kind) {
@@ -30,6 +31,8 @@ std::vector<uint8_t> sample(MessageKind kind) {
       m.control_count = 3; m.has_adjoint = 1;
       m.overlap_count = 2; m.coordinate_count = 6;
       m.coordinates = {1, 2, 3, 4, 5, 6}; m.weights = {0.5, 0.25};
+      m.control_site_count = 1; m.control_coordinate_count = 3;
+      m.control_coordinates = {0.5, 0.5, 0.5}; m.control_measures = {0.125}; m.can_evaluate = 1;
       return encode(m);
     }
     case MessageKind::kSetupRequest: {
@@ -39,7 +42,20 @@ std::vector<uint8_t> sample(MessageKind kind) {
       return encode(m);
     }
     case MessageKind::kSetupReply: {
-      obm_lcm::setup_reply_t m; m.header = header; m.request_seq = 3; return encode(m);
+      obm_lcm::setup_reply_t m; m.header = header; m.request_seq = 3; m.compute_seconds = 0.5; return encode(m);
+    }
+    case MessageKind::kAck: {
+      obm_lcm::ack_t m; m.header = header; m.received_seq = 3; return encode(m);
+    }
+    case MessageKind::kEvaluateRequest: {
+      obm_lcm::evaluate_request_t m; m.header = header; m.point_count = 2; m.point_coordinate_count = 6;
+      m.point_coordinates = {1, 2, 3, 4, 5, 6};
+      return encode(m);
+    }
+    case MessageKind::kEvaluateReply: {
+      obm_lcm::evaluate_reply_t m; m.header = header; m.request_seq = 4; m.field_value_count = 3;
+      m.field_values = {1, 2, 3}; m.compute_seconds = 0.25;
+      return encode(m);
     }
     case MessageKind::kForwardRequest: {
       obm_lcm::forward_request_t m; m.header = header; m.control_count = 2; m.controls = {1, 2};
@@ -49,6 +65,7 @@ std::vector<uint8_t> sample(MessageKind kind) {
       obm_lcm::forward_reply_t m; m.header = header; m.request_seq = 3;
       m.value_count = 3; m.values = {1, 2, 3};
       m.diagnostic_count = 2; m.diagnostic_names = {"error_l2", "x"}; m.diagnostic_values = {1e-3, 2};
+      m.compute_seconds = 0.125;
       return encode(m);
     }
     case MessageKind::kAdjointRequest: {
@@ -57,7 +74,7 @@ std::vector<uint8_t> sample(MessageKind kind) {
     }
     case MessageKind::kAdjointReply: {
       obm_lcm::adjoint_reply_t m; m.header = header; m.request_seq = 1; m.gradient_count = 2;
-      m.gradient = {1, 2};
+      m.gradient = {1, 2}; m.compute_seconds = 0.125;
       return encode(m);
     }
     case MessageKind::kFinalizeRequest: {
@@ -66,7 +83,7 @@ std::vector<uint8_t> sample(MessageKind kind) {
       return encode(m);
     }
     case MessageKind::kFinalizeReply: {
-      obm_lcm::finalize_reply_t m; m.header = header; m.request_seq = 1; m.outputs = "/tmp";
+      obm_lcm::finalize_reply_t m; m.header = header; m.request_seq = 1; m.outputs = "/tmp"; m.compute_seconds = 1;
       return encode(m);
     }
     case MessageKind::kError: {
@@ -158,6 +175,10 @@ TEST(Wire, FuzzRandomAndMutatedBytesNeverCrashTheDecoder) {
           decode<obm_lcm::hello_t>(kind, bytes.data(), bytes.size());
         else if (kind == MessageKind::kSetupRequest)
           decode<obm_lcm::setup_request_t>(kind, bytes.data(), bytes.size());
+        else if (kind == MessageKind::kEvaluateRequest)
+          decode<obm_lcm::evaluate_request_t>(kind, bytes.data(), bytes.size());
+        else if (kind == MessageKind::kEvaluateReply)
+          decode<obm_lcm::evaluate_reply_t>(kind, bytes.data(), bytes.size());
         else
           (void)checkLayout(kind, bytes.data(), bytes.size());
         ++accepted;
@@ -174,3 +195,26 @@ TEST(Wire, FuzzRandomAndMutatedBytesNeverCrashTheDecoder) {
             << " still well-formed, none crashed" << std::endl;
   EXPECT_GT(tried, 1000);
 }
+
+// A batch-like evaluate request whose point count and coordinate count
+// disagree with the bytes is refused before decoding (the count is checked
+// against the message), and a decoded one whose counts disagree is caught by
+// the receiver (participant_main: "coordinates for ... points").
+TEST(Wire, MalformedEvaluateRequestIsRefused) {
+  auto bytes = sample(MessageKind::kEvaluateRequest);
+  // The coordinate count sits right after the point count; make it claim more.
+  obm_lcm::evaluate_request_t m;
+  m.header = makeHeader("run42", 7, "coordinator");
+  m.point_count = 2; m.point_coordinate_count = 6; m.point_coordinates = {1, 2, 3, 4, 5, 6};
+  auto good = encode(m);
+  EXPECT_TRUE(accepts(MessageKind::kEvaluateRequest, good));
+  std::vector<uint8_t> cut(good.begin(), good.end() - 8);  // one coordinate missing
+  EXPECT_FALSE(accepts(MessageKind::kEvaluateRequest, cut));
+  EXPECT_THROW(decode<obm_lcm::evaluate_request_t>(MessageKind::kEvaluateRequest, cut.data(), cut.size()),
+               obm::ProtocolError);
+  // An acknowledgement is never mistaken for a reply of the same layout.
+  auto ack = sample(MessageKind::kAck);
+  EXPECT_FALSE(accepts(MessageKind::kSetupReply, ack));
+  (void)bytes;
+}
+

@@ -40,6 +40,7 @@ class Table {
   double positiveNumber(std::string_view key, double fallback);
   double nonNegativeNumber(std::string_view key, double fallback);
   long long positiveInteger(std::string_view key, long long fallback);
+  long long nonNegativeInteger(std::string_view key, long long fallback);
 
   // Arrays; `expected_size` 0 accepts any non-empty size.
   std::vector<double> numbers(std::string_view key, size_t expected_size = 0);
