@@ -113,8 +113,10 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
     }
     if (settings.check_gradient) optimizer.checkGradient(initial);
     std::string method = settings.method;
-    if (method == "auto") method = problem.gradientSource() == GradientSource::kNone ? "lbfgs" : "cgls";
+    if (method == "auto")
+      method = problem.gradientSource() == GradientSource::kNone && !problem.canSubstitute() ? "lbfgs" : "subspace";
     OptimizationResult result = method == "least_squares" ? optimizer.runLeastSquares(initial)
+                                : method == "subspace"    ? optimizer.runSubspace(initial)
                                 : method == "cgls"        ? optimizer.runCgls(initial)
                                                           : optimizer.run(initial);
     auto stats = link.stats();

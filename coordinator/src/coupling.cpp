@@ -49,7 +49,13 @@ bool CouplingProblem::canSubstitute() const { return can_substitute_; }
 
 std::vector<double> CouplingProblem::substitutionControls() {
   if (!can_substitute_) throw ConfigError("the substitution start needs both participants to evaluate their fields at points");
-  auto fields = link_.evaluate({{Role::kNonlocal, local_sites_.coordinates}, {Role::kLocal, nonlocal_sites_.coordinates}});
+  protocol::PerRole fields;
+  try {
+    fields = link_.evaluate({{Role::kNonlocal, local_sites_.coordinates}, {Role::kLocal, nonlocal_sites_.coordinates}});
+  } catch (const ConfigError& e) {
+    throw ConfigError(std::string("substitution start: ") + e.what() +
+                      "; each model's body must cover the other's control sites, or set coordinator.start = 'zero'");
+  }
   std::vector<double> controls = fields[Role::kLocal];  // the FE field at the PD control sites
   const auto& at_local_sites = fields[Role::kNonlocal];
   controls.insert(controls.end(), at_local_sites.begin(), at_local_sites.end());
@@ -207,19 +213,18 @@ bool Optimizer::settled(const Evaluation& e) {
     }
     return size > 0 ? std::sqrt(diff / size) : (diff > 0 ? 1.0 : 0.0);
   };
-  double change = 1.0;
-  if (last_J_ >= 0) {
-    // J against the problem's own scale J0: near the minimum J itself creeps
-    // down by fractions of a percent per iteration while nothing visible changes.
-    const double dJ = std::abs(e.J - last_J_) / J0_;
-    change = std::max({relativeChange(e.d_nonlocal, last_d_n_), relativeChange(e.d_local, last_d_l_), dJ});
-  }
-  last_d_n_ = e.d_nonlocal;
-  last_d_l_ = e.d_local;
-  last_J_ = e.J;
-  last_change_ = change;
-  quiet_iterations_ = change <= settings_.change_tolerance ? quiet_iterations_ + 1 : 0;
-  return quiet_iterations_ >= settings_.change_window;
+  recent_.push_back({e.d_nonlocal, e.d_local, e.J});
+  if (recent_.size() > static_cast<size_t>(settings_.change_window) + 1) recent_.pop_front();
+  // Against the iterate change_window iterations back, not the previous one:
+  // a method that alternates large and tiny steps must not look settled
+  // after a few tiny ones. J is measured against J0, the problem's own scale:
+  // near the minimum J creeps down by fractions of itself while nothing
+  // visible changes.
+  const Snapshot& then = recent_.front();
+  last_change_ = std::max({relativeChange(e.d_nonlocal, then.d_n), relativeChange(e.d_local, then.d_l),
+                           std::abs(e.J - then.J) / J0_});
+  if (recent_.size() <= static_cast<size_t>(settings_.change_window)) last_change_ = std::max(last_change_, 1.0);
+  return last_change_ <= settings_.change_tolerance;
 }
 
 bool Optimizer::useSubstitution() const {

@@ -10,6 +10,7 @@
 // start, so that the same scene in mm–MPa and in m–Pa takes the same steps.
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -118,6 +119,9 @@ class Optimizer {
   // Returns the last evaluated controls and their evaluation.
   std::pair<std::vector<double>, Evaluation> substitutionStart(const std::vector<double>& start,
                                                                const Evaluation& at_start);
+  // method = "subspace" (the default): J minimized over the affine span of
+  // every evaluated point, new points by substitution and gradient steps.
+  OptimizationResult runSubspace(std::vector<double> initial_controls);
   // A resumed run keeps the scales of the run it resumes (J0, the displacement
   // scale, |g0|), so that its relative tolerances mean the same thing.
   struct Scales {
@@ -137,6 +141,16 @@ class Optimizer {
   double objective(const std::vector<double>& x, std::vector<double>& grad);
   double evaluateScaled(const std::vector<double>& x, std::vector<double>& grad);
   void writeHistoryRow(const Evaluation& e, double grad_norm);
+  struct SubspaceOutcome {
+    std::vector<double> controls;
+    Evaluation at_controls;  // J and overlap values of the controls (diagnostics where solved)
+    std::string stop_reason;
+    bool converged = false;
+  };
+  // The iterations of runSubspace, until a stopping rule or `forward_budget`
+  // forward solves in all; `final_forward`: solve at the result for its diagnostics.
+  SubspaceOutcome subspaceIterations(const std::vector<double>& start, const Evaluation& at_start,
+                                     long forward_budget, bool final_forward);
   // The stopping rule a user reads: overlap values and J stopped changing.
   bool settled(const Evaluation& e);
   bool useSubstitution() const;
@@ -157,10 +171,12 @@ class Optimizer {
   bool converged_ = false;
   std::exception_ptr pending_error_;
   std::optional<Scales> resume_scales_;
-  // settled(): the previous iterate's values and how many iterations in a row stayed within tolerance.
-  std::vector<double> last_d_n_, last_d_l_;
-  double last_J_ = -1;
-  long quiet_iterations_ = 0;
+  // settled(): the last change_window + 1 iterates, and the change it measured.
+  struct Snapshot {
+    std::vector<double> d_n, d_l;
+    double J = 0;
+  };
+  std::deque<Snapshot> recent_;
   double last_change_ = 0;
 };
 

@@ -22,6 +22,7 @@
 #include <cmath>
 #include <iomanip>
 #include <iostream>
+#include <sstream>
 
 #include "coupling.hpp"
 #include "obm/errors.hpp"
@@ -39,96 +40,198 @@ std::vector<double> toStd(const Vector& v) { return {v.data(), v.data() + v.size
 
 }  // namespace
 
-std::pair<std::vector<double>, Evaluation> Optimizer::substitutionStart(const std::vector<double>& start,
-                                                                        const Evaluation& at_start) {
+namespace {
+
+// One evaluated point of the subspace method: its controls, both sides'
+// overlap values, and G of it (each model's field at the other's control
+// sites; empty when the participants cannot evaluate). All are affine in the
+// controls, so every combination of points is known without a solve.
+struct Point {
+  Vector x, d_n, d_l, G;
+};
+
+Point combine(const std::vector<Point>& points, const Vector& c) {
+  Point result = points[0];
+  for (Eigen::Index i = 0; i < c.size(); ++i) {
+    const Point& p = points[static_cast<size_t>(i + 1)];
+    result.x += c[i] * (p.x - points[0].x);
+    result.d_n += c[i] * (p.d_n - points[0].d_n);
+    result.d_l += c[i] * (p.d_l - points[0].d_l);
+    if (result.G.size() > 0) result.G += c[i] * (p.G - points[0].G);
+  }
+  return result;
+}
+
+}  // namespace
+
+Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<double>& start, const Evaluation& at_start,
+                                                         long forward_budget, bool final_forward) {
   const Vector lambda = toVector(problem_.regularizationWeights(settings_.regularization));
+  const Vector sqrt_lambda = lambda.cwiseSqrt();
   Vector sqrt_w(static_cast<Eigen::Index>(3 * problem_.weights().size()));
   for (Eigen::Index k = 0; k < sqrt_w.size(); ++k) sqrt_w[k] = std::sqrt(problem_.weights()[static_cast<size_t>(k / 3)]);
-  // Every evaluated point: its controls, weighted mismatch W^½ (d_n − d_l), and
-  // G of it. All three are affine in the controls, so any combination of
-  // evaluated points is known without a solve.
-  std::vector<Vector> X, M, Gs;
-  std::vector<Evaluation> evaluations;
-  Vector x = toVector(start);
-  Evaluation current = at_start;
-  Vector best_x = x, best_G;
-  double best_f = 0;
-  std::cout << "coordinator: substitution start: Schwarz sweeps (both sides at once), each from the combination "
-               "of all past sweeps that minimizes J; at most "
-            << settings_.substitution_sweeps << std::endl;
-  for (long sweep = 0;; ++sweep) {
-    X.push_back(x);
-    M.push_back(sqrt_w.cwiseProduct(toVector(current.d_nonlocal) - toVector(current.d_local)));
-    Gs.push_back(toVector(problem_.substitutionControls()));
-    // min over the affine hull x_0 + Σ c_i (x_i − x_0) of ½ |M(x)|² + ½ Σ λ x²:
-    // a small dense least-squares problem (one column per sweep).
-    const Eigen::Index k = static_cast<Eigen::Index>(X.size()) - 1;
+  const bool substitute = useSubstitution();
+  const bool gradients = problem_.gradientSource() != GradientSource::kNone;
+  if (!substitute && !gradients)
+    throw ConfigError("coordinator.method = 'subspace' needs gradients or participants that evaluate their fields");
+  const long every = substitute ? (gradients ? settings_.gradient_every : 0) : 1;  // 1: gradient steps only
+  const size_t memory = static_cast<size_t>(settings_.subspace_memory);
+
+  auto pointFrom = [&](const Vector& x, const Evaluation& e) {
+    return Point{x, toVector(e.d_nonlocal), toVector(e.d_local),
+                 substitute ? toVector(problem_.substitutionControls()) : Vector()};
+  };
+  std::vector<Point> points{pointFrom(toVector(start), at_start)};
+  std::cout << "coordinator: subspace iterations: J minimized over the span of every evaluated point; new points by "
+            << (substitute ? "substitution (each model's field at the other's control sites)" : "")
+            << (substitute && every > 0 ? ", every " + std::to_string(every) + "th by " : "")
+            << (every > 0 ? "a gradient step" : "") << "; at most " << forward_budget << " forward solves" << std::endl;
+  SubspaceOutcome outcome;
+  Point best = points[0];
+  Evaluation best_evaluation = at_start;
+  bool diagnosed = true;  // the last history row has the solvers' diagnostics
+  for (long iteration = 1;; ++iteration) {
+    // min over the affine hull p_0 + Σ c_i (p_i − p_0) of ½ |W^½ (d_n − d_l)|² + ½ Σ λ x²:
+    // a small dense least-squares problem, one column per point.
+    const Eigen::Index k = static_cast<Eigen::Index>(points.size()) - 1;
     Vector c = Vector::Zero(k);
     if (k > 0) {
-      const Vector sqrt_lambda = lambda.cwiseSqrt();
-      Eigen::MatrixXd B(M[0].size() + x.size(), k);
+      const Eigen::Index m = sqrt_w.size(), n = points[0].x.size();
+      Eigen::MatrixXd B(m + n, k);
       for (Eigen::Index i = 0; i < k; ++i) {
-        B.col(i).head(M[0].size()) = M[static_cast<size_t>(i + 1)] - M[0];
-        B.col(i).tail(x.size()) = sqrt_lambda.cwiseProduct(X[static_cast<size_t>(i + 1)] - X[0]);
+        const Point& p = points[static_cast<size_t>(i + 1)];
+        B.col(i).head(m) = sqrt_w.cwiseProduct((p.d_n - p.d_l) - (points[0].d_n - points[0].d_l));
+        B.col(i).tail(n) = sqrt_lambda.cwiseProduct(p.x - points[0].x);
       }
-      Vector rhs(B.rows());
-      rhs.head(M[0].size()) = -M[0];
-      rhs.tail(x.size()) = -sqrt_lambda.cwiseProduct(X[0]);
+      Vector rhs(m + n);
+      rhs.head(m) = -sqrt_w.cwiseProduct(points[0].d_n - points[0].d_l);
+      rhs.tail(n) = -sqrt_lambda.cwiseProduct(points[0].x);
+      // Unit columns: a substitution step near the fixed point is small next
+      // to a gradient step, and must not look dependent for being small.
+      Vector column_norm = B.colwise().norm().transpose();
+      for (auto& v : column_norm) v = v > 0 ? v : 1.0;
+      B = B * column_norm.cwiseInverse().asDiagonal();
       Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> qr(B);
-      qr.setThreshold(1e-12);  // a sweep that adds no new direction is left out
-      c = qr.solve(rhs);
+      qr.setThreshold(1e-12);  // a point that adds no new direction is left out
+      c = qr.solve(rhs).cwiseQuotient(column_norm);
     }
-    auto combine = [&](const std::vector<Vector>& v) {
-      Vector result = v[0];
-      for (Eigen::Index i = 0; i < k; ++i) result += c[i] * (v[static_cast<size_t>(i + 1)] - v[0]);
-      return result;
-    };
-    best_x = combine(X);
-    best_G = combine(Gs);
-    const Vector best_M = combine(M);
-    best_f = 0.5 * best_M.squaredNorm() + 0.5 * best_x.dot(lambda.cwiseProduct(best_x));
-    const double mismatch = (best_G - best_x).norm() / std::max(best_G.norm(), 1e-300);
-    std::cout << "coordinator: substitution sweep " << sweep << ": best combination J/J0 = " << std::scientific
-              << std::setprecision(3) << 0.5 * best_M.squaredNorm() / J0_ << ", |G(nu) - nu| / |G(nu)| = " << mismatch
-              << std::defaultfloat << std::endl;
-    if (mismatch <= settings_.substitution_tolerance || sweep + 1 >= settings_.substitution_sweeps) break;
-    // The next point: substitution from the best combination, or (every
-    // substitution_gradient_every-th sweep) a gradient step from it, which
-    // adds the direction J itself prefers; the next combination sets its
-    // length. Measured on the prenotched bar at h = 0.5 after 30 forward
-    // solves: PD error 6.79 % with substitution only, 7.96 % alternating,
-    // 6.54 % with every third (exact minimizer: 6.09 %).
-    const long every = settings_.substitution_gradient_every;
-    if (every > 0 && problem_.gradientSource() != GradientSource::kNone && sweep % every == every - 1) {
-      std::vector<double> seed = toStd(sqrt_w.cwiseProduct(best_M));
-      const Vector g = toVector(problem_.gradientFor(toStd(best_x), seed)) + lambda.cwiseProduct(best_x);
-      x = best_x - (std::sqrt(static_cast<double>(g.size())) * scale_U_ / std::max(g.norm(), 1e-300)) * g;
-    } else {
-      x = best_G;
+    best = combine(points, c);
+    Evaluation e;
+    {
+      const Vector diff = best.d_n - best.d_l;
+      e.J = 0.5 * diff.dot(sqrt_w.cwiseProduct(sqrt_w).cwiseProduct(diff));
+      e.d_nonlocal = toStd(best.d_n);
+      e.d_local = toStd(best.d_l);
+      e.diagnostics = at_start.diagnostics;
+      for (auto& [name, value] : e.diagnostics) value = std::nan("");  // measured only where a solve ran
     }
-    current = problem_.forwardOnly(toStd(x));
+    const bool budget_left = problem_.forwardSolves() + 2 <= forward_budget;
+    const bool field_settled = settled(e);
+    const bool diagnose = settings_.diagnose_every > 0 && iteration % settings_.diagnose_every == 0;
+    diagnosed = (diagnose || field_settled || !budget_left) && final_forward;
+    if (diagnosed) {
+      // The combination's own solve: its fields, the solvers' diagnostics,
+      // and a check that the participants are affine as assumed.
+      Evaluation measured = problem_.forwardOnly(toStd(best.x));
+      const double misfit = (toVector(measured.d_nonlocal) - best.d_n).norm() + (toVector(measured.d_local) - best.d_l).norm();
+      const double size = best.d_n.norm() + best.d_l.norm();
+      if (!(misfit <= 1e-6 * size))
+        throw NumericalError("coordinator.method = 'subspace': a combination of evaluated points misses its own solve by " +
+                             std::to_string(misfit / size) +
+                             " relative: the participants are not affine in their controls; use method = 'lbfgs'");
+      measured.d_nonlocal = e.d_nonlocal;  // the change measure keeps using the combination
+      measured.d_local = e.d_local;
+      e.diagnostics = measured.diagnostics;
+      if (substitute) best.G = toVector(problem_.substitutionControls());
+    }
     ++evaluations_;
-    const bool field_settled = settled(current);
-    writeHistoryRow(current, -1);
+    std::vector<double> g;
+    const bool gradient_step = every > 0 && iteration % every == 0;
+    if (gradient_step && budget_left && !field_settled) {
+      const Vector r = sqrt_w.cwiseProduct(sqrt_w).cwiseProduct(best.d_n - best.d_l);
+      g = toStd(toVector(problem_.gradientFor(toStd(best.x), toStd(r))) + lambda.cwiseProduct(best.x));
+    }
+    writeHistoryRow(e, g.empty() ? -1 : scaledGradientNorm(g));
+    best_evaluation = e;
+    // The combination minimizes J (+ the Tikhonov term) over a growing span: never worse than before.
+    best_J_ = e.J;
+    best_controls_ = toStd(best.x);
+    writeCheckpoint(best_controls_);
     if (field_settled) {
-      std::cout << "coordinator: substitution start: the coupled field stopped changing" << std::endl;
-      X.push_back(x);
+      outcome.stop_reason = "the coupled field settled (overlap values and J changed by less than change_tolerance = " +
+                            (std::ostringstream() << settings_.change_tolerance).str() + " for " +
+                            std::to_string(settings_.change_window) + " iterations)";
+      outcome.converged = true;
       break;
     }
+    if (!g.empty() && g0_ > 0 && scaledGradientNorm(g) / g0_ <= settings_.gradient_tolerance) {
+      outcome.stop_reason = "|g|/|g0| below gradient_tolerance";
+      outcome.converged = true;
+      break;
+    }
+    if (e.J / J0_ <= settings_.objective_tolerance) {
+      outcome.stop_reason = "J/J0 below objective_tolerance";
+      outcome.converged = true;
+      break;
+    }
+    if (!budget_left) {
+      outcome.stop_reason = "forward-solve budget reached (" + std::to_string(forward_budget) + ")";
+      break;
+    }
+    // The next point: substitution from the best combination, or a gradient
+    // step from it, which adds the direction J itself prefers (its length is
+    // set by the next combination). Measured on the prenotched bar at
+    // h = 0.5 after 30 forward solves: PD error 6.79 % with substitution
+    // only, 7.96 % alternating, 6.54 % with every third a gradient step
+    // (exact minimizer: 6.09 %).
+    Vector next = g.empty() ? best.G
+                            : Vector(best.x - (std::sqrt(static_cast<double>(g.size())) * scale_U_ /
+                                               std::max(toVector(g).norm(), 1e-300)) * toVector(g));
+    Evaluation at_next = problem_.forwardOnly(toStd(next));
+    // Limited memory: the best combination, exact by affinity, becomes the
+    // base point and the oldest points go.
+    if (points.size() >= memory) {
+      std::vector<Point> kept{best};
+      kept.insert(kept.end(), points.end() - static_cast<long>(memory / 2), points.end());
+      points = std::move(kept);
+    }
+    points.push_back(pointFrom(next, at_next));
   }
-  // The best combination is known only by its overlap values: one forward
-  // solve gives its fields (and the solvers' diagnostics of it).
-  (void)best_f;
-  Evaluation at_best = problem_.forwardOnly(toStd(best_x));
-  ++evaluations_;
-  settled(at_best);
-  writeHistoryRow(at_best, -1);
-  if (at_best.J < best_J_) {
-    best_J_ = at_best.J;
-    best_controls_ = toStd(best_x);
-    writeCheckpoint(best_controls_);
+  if (!diagnosed && final_forward) {
+    // Stopped on the gradient or on J: the result's own solve, for its diagnostics.
+    Evaluation measured = problem_.forwardOnly(toStd(best.x));
+    best_evaluation.diagnostics = measured.diagnostics;
+    ++evaluations_;
+    writeHistoryRow(best_evaluation, -1);
   }
-  return {toStd(best_x), at_best};
+  outcome.controls = toStd(best.x);
+  outcome.at_controls = best_evaluation;
+  return outcome;
+}
+
+std::pair<std::vector<double>, Evaluation> Optimizer::substitutionStart(const std::vector<double>& start,
+                                                                        const Evaluation& at_start) {
+  SubspaceOutcome outcome =
+      subspaceIterations(start, at_start, problem_.forwardSolves() + settings_.substitution_sweeps + 1, true);
+  // The continuation needs the true overlap values and fields at the start point.
+  Evaluation at = problem_.forwardOnly(outcome.controls);
+  return {outcome.controls, at};
+}
+
+OptimizationResult Optimizer::runSubspace(std::vector<double> initial) {
+  Evaluation first = begin(initial, problem_.gradientSource() != GradientSource::kNone);
+  if (first.J == 0) return nothingToOptimize(initial);
+  SubspaceOutcome outcome = subspaceIterations(initial, first, settings_.max_evaluations, true);
+  OptimizationResult result;
+  result.J0 = resume_scales_ ? J0_ : first.J;
+  result.controls = outcome.controls;
+  result.J = outcome.at_controls.J;
+  result.evaluations = evaluations_;
+  result.stop_reason = outcome.stop_reason;
+  result.budget_exhausted = !outcome.converged;
+  result.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  best_controls_ = result.controls;
+  return result;
 }
 
 OptimizationResult Optimizer::runCgls(std::vector<double> initial) {
@@ -153,7 +256,7 @@ OptimizationResult Optimizer::runCgls(std::vector<double> initial) {
   Evaluation current = first;
   const bool substitute = useSubstitution();
   if (substitute) std::tie(controls, current) = substitutionStart(initial, first);
-  quiet_iterations_ = 0;  // the minimizer must settle by itself
+  recent_.clear();  // the minimizer must settle by itself
   std::cout << "coordinator: CGLS over " << n << " controls" << (substitute ? " from the substitution start" : "")
             << (settings_.regularization > 0 ? ", Tikhonov weight " + std::to_string(settings_.regularization) : "")
             << "; scales U=" << scale_U_ << ", J0=" << J0_ << std::endl;

@@ -30,10 +30,13 @@ Settings Settings::read(scene::Scene& scene) {
     throw ConfigError(scene.fileName() + ": mode '" + mode + "' needs an [fe] section");
 
   if (auto c = scene.section("coordinator")) {
-    s.method = c->choice("method", {"auto", "cgls", "lbfgs", "least_squares"}, s.method);
+    s.method = c->choice("method", {"auto", "subspace", "cgls", "lbfgs", "least_squares"}, s.method);
     s.start = c->choice("start", {"auto", "substitution", "zero"}, s.start);
     s.substitution_sweeps = c->positiveInteger("substitution_sweeps", s.substitution_sweeps);
-    s.substitution_gradient_every = c->nonNegativeInteger("substitution_gradient_every", s.substitution_gradient_every);
+    s.gradient_every = c->nonNegativeInteger("gradient_every", s.gradient_every);
+    s.diagnose_every = c->nonNegativeInteger("diagnose_every", s.diagnose_every);
+    s.subspace_memory = c->positiveInteger("subspace_memory", s.subspace_memory);
+    if (s.subspace_memory < 4) c->fail("subspace_memory", "must be at least 4");
     s.substitution_tolerance = c->positiveNumber("substitution_tolerance", s.substitution_tolerance);
     s.regularization = c->nonNegativeNumber("regularization", s.regularization);
     if (s.regularization > 0 && s.method == "lbfgs")

@@ -18,15 +18,19 @@ struct Settings {
   std::string scene_name;
   Mode mode = Mode::kCoupled;
   // [coordinator]
-  // auto: cgls, or lbfgs (NLopt's derivative-free BOBYQA) when there are no gradients.
-  std::string method = "auto";  // auto | cgls | lbfgs | least_squares
-  // Where cgls and lbfgs start: "substitution" (each model's field at the
-  // other's control sites, Schwarz sweeps accelerated by IQN-ILS; needs
-  // participants that evaluate) or "zero" (the controls of the start, zero
-  // unless resumed). "auto": substitution when both sides can evaluate.
+  // auto: subspace, or lbfgs (NLopt's derivative-free BOBYQA) when there
+  // are neither gradients nor participants that evaluate their fields.
+  std::string method = "auto";  // auto | subspace | cgls | lbfgs | least_squares
+  long gradient_every = 3;     // subspace: every n-th new point by a gradient step, the others by substitution (0: never)
+  long diagnose_every = 5;     // subspace: solve at the best combination every n iterations for its diagnostics (0: at the end only)
+  long subspace_memory = 80;   // subspace: at most this many points in the span
+  // Where the methods start: "substitution" (the subspace method's first
+  // sweeps; needs participants that evaluate their fields) or "zero" (the
+  // controls of the start, zero unless resumed). "auto": substitution when
+  // both sides can evaluate. For subspace it decides whether substitution
+  // points are used at all.
   std::string start = "auto";
-  long substitution_gradient_every = 3;  // every n-th sweep a gradient step instead (0: never)
-  long substitution_sweeps = 29;         // at most this many sweeps of the start
+  long substitution_sweeps = 29;         // cgls, lbfgs: forward solves of the substitution start
   double substitution_tolerance = 1e-6;  // |G(ν) − ν| / |G(ν)|: the sweeps' fixed point is reached
   // Tikhonov weight α: J + ½ α V_o Σ_sides Σ_j ŵ_j |ν_j|² with V_o the
   // overlap's volume and ŵ_j the control sites' measures normalized per
@@ -35,10 +39,10 @@ struct Settings {
   // unit-independent). 0: the exact minimizer of J. cgls and least_squares.
   double regularization = 0;
   // The coupled field has settled when the overlap values of both sides
-  // (relative to their size) and J (relative to J0) change by less than
-  // change_tolerance for change_window iterations in a row.
-  double change_tolerance = 1e-4;
-  long change_window = 3;
+  // (relative to their size) and J (relative to J0) differ from those
+  // change_window iterations before by less than change_tolerance.
+  double change_tolerance = 1e-3;
+  long change_window = 5;
   // cgls: one more forward solve per iteration at the iterate itself, so
   // that the history shows the solvers' diagnostics (errors) of every iterate.
   bool diagnose_iterates = true;

@@ -147,7 +147,7 @@ double Table::nonNegativeNumber(std::string_view key, double fallback) {
   double value = number(key, fallback);
   // Written so that NaN fails too (TOML has nan and inf).
   if (!(value >= 0) || !std::isfinite(value))
-    fail(key, "must be a finite number, not negative, found " + std::to_string(value));
+    fail(key, "must be a finite number, not negative, found " + (std::ostringstream() << value).str());
   return value;
 }
 

@@ -1,6 +1,8 @@
 // [pd] reference: a pure-PD run of the whole domain, matched point by point
 // by coordinates; forward() then reports error_reference_* (relative ℓ2 and
 // volume-weighted). A point without a match is an error naming the key.
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -15,7 +17,9 @@ using namespace obm::pd;
 namespace {
 
 std::filesystem::path referenceRun() {
-  auto dir = std::filesystem::temp_directory_path() / "obm_pd_reference_test";
+  // One folder per test process: CTest runs these tests in parallel, and a
+  // shared folder let one test read another's half-written reference.
+  auto dir = std::filesystem::temp_directory_path() / ("obm_pd_reference_test_" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   return dir;
 }

@@ -74,7 +74,14 @@ case("overlap_in_control_only", "overlap only inside eta_c (one layer, |x| = 4.7
      sub('where = "abs(x) > 2"', 'where = "abs(x) > 4.5"'))
 case("overlap_thin", "overlap one lattice layer of free points (|x| = 2.25): fewer values than controls", "the optimum is not unique",
      sub('where = "abs(x) > 2"', 'where = "abs(x) > 2 && abs(x) < 2.5"'), via="run")
-
+case("regularization_negative", "negative Tikhonov weight", "coordinator.regularization: must be a finite number, not negative",
+     sub("max_evaluations = 200", "max_evaluations = 200\nregularization = -1e-7"))
+case("regularization_nan", "NaN Tikhonov weight", "coordinator.regularization: must be finite",
+     sub("max_evaluations = 200", "max_evaluations = 200\nregularization = nan"))
+case("start_unknown", "unknown start", "coordinator.start",
+     sub("max_evaluations = 200", 'max_evaluations = 200\nstart = "schwarz"'))
+case("substitution_outside", "PD body (y >= -3) does not cover the FE control nodes at y = -4: the substitution start cannot evaluate there",
+     "is outside the PD body", sub("min = [-5.0, -4.0, -2.0]", "min = [-5.0, -3.0, -2.0]"), via="run")
 for f in os.listdir(out):
     if f.endswith(".toml"):
         os.remove(os.path.join(out, f))

@@ -125,6 +125,37 @@ case ${1:-} in
     below "$g" 1e-9 || fail "|g|/|g0| = $g at the least-squares result, above 1e-9: not the minimizer"
     pass "$name: minimizer reached, |g|/|g0| = $g, J*/J0 = $(value "$out.summary" J_over_J0_best)" ;;
 
+  prenotched_bar_default)
+    # The default method (cgls from the substitution start) against the exact
+    # minimizer (least_squares), both with the whole-bar pure-PD reference
+    # (configs/pd_whole_bar.toml, same lattice at h = 0.5): the PD-region
+    # error must come within 10 % of the minimizer's in at most 30 forward
+    # and 30 adjoint solves per side, as the history records them, and the
+    # run must stop by its own rule (exit 0, "finished").
+    run "$root/configs/pd_whole_bar.toml" "$work/ref"
+    ref="$work/ref/pd_solution.h5"
+    [[ -s $ref ]] || fail "no reference pd_solution.h5"
+    scene=$(test_copy "$root/configs/prenotched_bar.toml" bar-default "s#^horizon = .*#&\nreference = \"$ref\"#")
+    exact=$(test_copy "$scene" bar-exact 's/^\[coordinator\]$/&\nmethod = "least_squares"/')
+    run "$exact" "$work/exact"
+    run "$scene" "$work/default"
+    grep -q "^obm: finished" "$work/default.console" || fail "the default run did not stop by its own rule: $(tail -n 1 "$work/default.console")"
+    /usr/bin/python3 - "$work/exact/history.csv" "$work/default/history.csv" <<'PY' || fail "the default method missed the count"
+import csv, sys
+key = "nonlocal.error_reference_l2_relative"
+exact = float(list(csv.DictReader(open(sys.argv[1])))[-1][key])
+rows = list(csv.DictReader(open(sys.argv[2])))
+hit = next((r for r in rows if r[key] not in ("", "nan") and float(r[key]) <= 1.1 * exact), None)
+print(f"exact minimizer's PD error {exact:.4f}; default method's final {float(rows[-1][key]):.4f} "
+      f"after {rows[-1]['forward_solves']} forward and {rows[-1]['adjoint_solves']} adjoint solves per side")
+if hit is None:
+    sys.exit("never within 10 % of the exact minimizer's error")
+f, a = int(hit["forward_solves"]), int(hit["adjoint_solves"])
+print(f"within 10 %: error {float(hit[key]):.4f} at evaluation {hit['evaluation']}, {f} forward and {a} adjoint solves per side")
+sys.exit(0 if f <= 30 and a <= 30 else f"needed {f} forward and {a} adjoint solves (at most 30 each)")
+PY
+    pass "default method within 10 % of the exact minimizer's PD error in at most 30 + 30 solves per side" ;;
+
   quadratic_convergence)
     # Test size: two levels at δ = 0.1, h = δ/2 and δ/3 (the script's
     # default is four levels); acceptance on the volume-weighted norm.
