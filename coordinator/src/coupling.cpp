@@ -45,6 +45,12 @@ protocol::PerRole CouplingProblem::adjoint(const protocol::PerRole& seeds) {
   return link_.adjoint(seeds);
 }
 
+protocol::CoordinatorLink::Batch CouplingProblem::overlapValuesBatch(const protocol::CoordinatorLink::Batch& controls) {
+  for (const auto& [role, vectors] : controls)
+    forward_solves_[role == Role::kNonlocal ? 0 : 1] += static_cast<long>(vectors.size());  // a batch of k counts k
+  return link_.forwardBatch(controls);
+}
+
 bool CouplingProblem::canSubstitute() const { return can_substitute_; }
 
 std::vector<double> CouplingProblem::substitutionControls() {

@@ -56,6 +56,8 @@ class CouplingProblem {
   protocol::PerRole split(const std::vector<double>& controls) const;
   // Forward only: the overlap values of the roles listed in `controls`, all in flight at once.
   protocol::PerRole overlapValues(const protocol::PerRole& controls);
+  // Several control vectors per role in one batched request each.
+  protocol::CoordinatorLink::Batch overlapValuesBatch(const protocol::CoordinatorLink::Batch& controls);
   // Forward of both sides: J, the overlap values and the diagnostics, no gradient.
   Evaluation forwardOnly(const std::vector<double>& controls) { return evaluate(controls, false); }
   // dJ/dν for the weighted mismatch r = W (d_n − d_l) of the last forward (adjoints, or differences).

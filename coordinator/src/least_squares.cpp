@@ -188,21 +188,36 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   Eigen::MatrixXd A(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(n));
   const auto columns_started = std::chrono::steady_clock::now();
   const size_t report_every = std::max<size_t>(1, rounds / 10);
-  for (size_t k = 0; k < rounds; ++k) {
-    protocol::PerRole request;
-    if (k < n_n) (request[Role::kNonlocal] = parts[Role::kNonlocal])[k] += s;
-    if (k < n_l) (request[Role::kLocal] = parts[Role::kLocal])[k] += s;
-    auto values = problem_.overlapValues(request);
-    const auto column = static_cast<Eigen::Index>(k);
-    if (k < n_n) A.col(column) = sqrt_w.cwiseProduct(view(values[Role::kNonlocal]) - d_n0) / s;
-    if (k < n_l)
-      A.col(static_cast<Eigen::Index>(n_n) + column) = -sqrt_w.cwiseProduct(view(values[Role::kLocal]) - d_l0) / s;
-    ++evaluations_;
-    if ((k + 1) % report_every == 0 || k + 1 == rounds) {
+  // Batches of columns: one request per side carries `batch` unit steps,
+  // solved by the participant as one block of right-hand sides. A batch is
+  // also kept below 64 MiB per message.
+  const size_t largest = std::max({m, n_n, n_l});
+  const size_t batch = std::max<size_t>(
+      1, std::min<size_t>(static_cast<size_t>(settings_.batch_size), (64u << 20) / (8 * largest)));
+  size_t done = 0, next_report = report_every;
+  for (size_t k0 = 0; k0 < rounds; k0 += batch) {
+    const size_t k1 = std::min(rounds, k0 + batch);
+    protocol::CoordinatorLink::Batch request;
+    for (size_t k = k0; k < k1; ++k) {
+      if (k < n_n) (request[Role::kNonlocal].emplace_back(parts[Role::kNonlocal]))[k] += s;
+      if (k < n_l) (request[Role::kLocal].emplace_back(parts[Role::kLocal]))[k] += s;
+    }
+    auto values = problem_.overlapValuesBatch(request);
+    for (size_t k = k0; k < k1; ++k) {
+      const auto column = static_cast<Eigen::Index>(k);
+      if (k < n_n) A.col(column) = sqrt_w.cwiseProduct(view(values[Role::kNonlocal][k - k0]) - d_n0) / s;
+      if (k < n_l)
+        A.col(static_cast<Eigen::Index>(n_n) + column) =
+            -sqrt_w.cwiseProduct(view(values[Role::kLocal][k - k0]) - d_l0) / s;
+      ++evaluations_;
+    }
+    done = k1;
+    if (done >= next_report || done == rounds) {
+      next_report += report_every;
       const double t = seconds(columns_started);
-      std::cout << "coordinator: least squares: " << k + 1 << " / " << rounds << " forward rounds, "
-                << std::fixed << std::setprecision(1) << t << " s, about "
-                << t / static_cast<double>(k + 1) * static_cast<double>(rounds - k - 1) << " s to go"
+      std::cout << "coordinator: least squares: " << done << " / " << rounds << " forward rounds (batches of "
+                << batch << "), " << std::fixed << std::setprecision(1) << t << " s, about "
+                << t / static_cast<double>(done) * static_cast<double>(rounds - done) << " s to go"
                 << std::defaultfloat << std::endl;
     }
   }
@@ -263,6 +278,11 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
               << 1.0 / solution.rcond << ") leaves fewer than three digits in the controls" << std::endl;
   Evaluation last = problem_.evaluate(optimum, with_gradient);
   ++evaluations_;
+  // With Tikhonov the optimality condition is ∇J + λ ν = 0: that is the gradient reported.
+  if (!last.gradient.empty() && settings_.regularization > 0) {
+    const auto lambda = problem_.regularizationWeights(settings_.regularization);
+    for (size_t k = 0; k < n; ++k) last.gradient[k] += lambda[k] * optimum[k];
+  }
   writeHistoryRow(last, scaledGradientNorm(last.gradient));
   if (solution.residual_sq >= 0)
     std::cout << "coordinator: least squares: J at the result " << std::scientific << std::setprecision(6)

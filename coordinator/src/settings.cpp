@@ -48,6 +48,7 @@ Settings Settings::read(scene::Scene& scene) {
     s.least_squares_memory_gib = c->positiveNumber("least_squares_memory_gib", s.least_squares_memory_gib);
     s.least_squares_rcond = c->positiveNumber("least_squares_rcond", s.least_squares_rcond);
     if (s.least_squares_rcond >= 1) c->fail("least_squares_rcond", "must be below 1");
+    s.batch_size = c->positiveInteger("batch_size", s.batch_size);
     s.gradient = c->choice("gradient", {"auto", "adjoint", "finite_difference", "none"}, s.gradient);
     s.without_adjoint =
         c->choice("without_adjoint", {"finite_difference", "derivative_free"}, s.without_adjoint);

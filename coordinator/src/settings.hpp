@@ -47,7 +47,8 @@ struct Settings {
   // that the history shows the solvers' diagnostics (errors) of every iterate.
   bool diagnose_iterates = true;
   double least_squares_memory_gib = 8;  // refuse a dense ∂d/∂ν larger than this
-  double least_squares_rcond = 1e-13;   // directions of the column-scaled A weaker than this · σ_max are dropped
+  double least_squares_rcond = 1e-13;
+  long batch_size = 32;  // least_squares: control vectors per batched forward request   // directions of the column-scaled A weaker than this · σ_max are dropped
   std::string gradient = "auto";  // auto | adjoint | finite_difference | none
   std::string without_adjoint = "finite_difference";  // what "auto" falls back to
   double gradient_tolerance = 1e-10;  // |g| / |g0|

@@ -127,9 +127,25 @@ sdk::Diagnostics FeParticipant::errorDiagnostics(const Eigen::VectorXd& u) const
 
 sdk::ForwardResult FeParticipant::forward(const std::vector<double>& controls) {
   requireCloud("forward");
-  Eigen::VectorXd u = problem_->solve(Eigen::Map<const Eigen::VectorXd>(controls.data(), controls.size()));
+  last_u_ = problem_->solve(Eigen::Map<const Eigen::VectorXd>(controls.data(), controls.size()));
+  return resultFor(last_u_);
+}
+
+std::vector<sdk::ForwardResult> FeParticipant::forwardBatch(const std::vector<std::vector<double>>& controls) {
+  requireCloud("forward");
+  Eigen::MatrixXd block(static_cast<Eigen::Index>(problem_->controlCount()), static_cast<Eigen::Index>(controls.size()));
+  for (size_t v = 0; v < controls.size(); ++v)
+    block.col(static_cast<Eigen::Index>(v)) = Eigen::Map<const Eigen::VectorXd>(controls[v].data(), controls[v].size());
+  std::vector<sdk::ForwardResult> results;
+  for (Eigen::VectorXd& u : problem_->solveMany(block)) {
+    results.push_back(resultFor(u));
+    last_u_ = std::move(u);
+  }
+  return results;
+}
+
+sdk::ForwardResult FeParticipant::resultFor(const Eigen::VectorXd& u) {
   Eigen::VectorXd d = s3_ * u;
-  last_u_ = u;
   sdk::ForwardResult result;
   result.overlap_values.assign(d.data(), d.data() + d.size());
   result.diagnostics = errorDiagnostics(u);

@@ -365,6 +365,26 @@ Eigen::VectorXd ElasticProblem::solve(const Eigen::VectorXd& controls) const {
   return u;
 }
 
+std::vector<Eigen::VectorXd> ElasticProblem::solveMany(const Eigen::MatrixXd& controls) const {
+  if (!factor_) throw NumericalError("ElasticProblem::solve called before factorize()");
+  if (controls.rows() != static_cast<Eigen::Index>(control_dofs_.size()))
+    throw ProtocolError("expected " + std::to_string(control_dofs_.size()) + " local controls, got " +
+                        std::to_string(controls.rows()));
+  Eigen::MatrixXd rhs = f_free_.replicate(1, controls.cols());
+  if (controls.rows()) rhs -= k_fc_ * controls;
+  const Eigen::MatrixXd u_free = factor_->solve(rhs);
+  if (!u_free.allFinite()) throw NumericalError("FE solve produced non-finite displacements");
+  std::vector<Eigen::VectorXd> result;
+  for (Eigen::Index v = 0; v < controls.cols(); ++v) {
+    Eigen::VectorXd u(3 * static_cast<Eigen::Index>(mesh_.nodeCount()));
+    for (size_t j = 0; j < free_dofs_.size(); ++j) u(free_dofs_[j]) = u_free(static_cast<Eigen::Index>(j), v);
+    for (size_t j = 0; j < data_dofs_.size(); ++j) u(data_dofs_[j]) = data_values_(j);
+    for (size_t j = 0; j < control_dofs_.size(); ++j) u(control_dofs_[j]) = controls(static_cast<Eigen::Index>(j), v);
+    result.push_back(std::move(u));
+  }
+  return result;
+}
+
 Eigen::VectorXd ElasticProblem::adjoint(const Eigen::VectorXd& w) const {
   if (!factor_) throw NumericalError("ElasticProblem::adjoint called before factorize()");
   Eigen::VectorXd w_free(static_cast<Eigen::Index>(free_dofs_.size()));

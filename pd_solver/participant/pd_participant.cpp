@@ -32,8 +32,20 @@ sdk::Description PdParticipant::describe() {
 }
 
 sdk::ForwardResult PdParticipant::forward(const std::vector<double>& controls) {
-  const Eigen::VectorXd u = problem_->solve(controls);
-  last_u_ = u;
+  last_u_ = problem_->solve(controls);
+  return resultFor(last_u_);
+}
+
+std::vector<sdk::ForwardResult> PdParticipant::forwardBatch(const std::vector<std::vector<double>>& controls) {
+  std::vector<sdk::ForwardResult> results;
+  for (const Eigen::VectorXd& u : problem_->solveMany(controls)) {
+    results.push_back(resultFor(u));
+    last_u_ = u;
+  }
+  return results;
+}
+
+sdk::ForwardResult PdParticipant::resultFor(const Eigen::VectorXd& u) {
   sdk::ForwardResult result;
   result.overlap_values = problem_->overlapValues(u);
   for (auto& [name, value] : problem_->errors(u)) result.diagnostics.emplace_back(name, value);

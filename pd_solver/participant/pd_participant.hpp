@@ -16,6 +16,8 @@ class PdParticipant : public sdk::Participant {
 
   sdk::Description describe() override;
   sdk::ForwardResult forward(const std::vector<double>& controls) override;
+  // One block solve with the factor for all vectors.
+  std::vector<sdk::ForwardResult> forwardBatch(const std::vector<std::vector<double>>& controls) override;
   std::vector<double> adjoint(const std::vector<double>& seed) override;
   // The field of the last forward() at `points`, by a linear moving-least-squares fit.
   std::vector<double> evaluate(const std::vector<double>& points) override;
@@ -23,6 +25,7 @@ class PdParticipant : public sdk::Participant {
   void finalize(const std::vector<double>& optimal_controls) override;
 
  private:
+  sdk::ForwardResult resultFor(const Eigen::VectorXd& u);  // overlap values and diagnostics of u
   std::unique_ptr<NonlocalProblem> problem_;
   std::filesystem::path run_dir_;
   Eigen::VectorXd last_u_;                    // of the last forward()

@@ -277,7 +277,7 @@ Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs) {
                        ")");
 }
 
-Eigen::VectorXd NonlocalProblem::solve(const std::vector<double>& controls) {
+Eigen::VectorXd NonlocalProblem::knownValues(const std::vector<double>& controls) const {
   if (controls.size() != controlCount())
     throw NumericalError("solve: expected " + std::to_string(controlCount()) +
                          " control values, got " + std::to_string(controls.size()));
@@ -286,6 +286,34 @@ Eigen::VectorXd NonlocalProblem::solve(const std::vector<double>& controls) {
   for (size_t i : dirichlet_points_) known.segment<3>(3 * i) = p.prescribed[i];
   for (size_t k = 0; k < control_points_.size(); ++k)
     for (int c = 0; c < 3; ++c) known[Eigen::Index(3 * control_points_[k] + c)] = controls[3 * k + c];
+  return known;
+}
+
+std::vector<Eigen::VectorXd> NonlocalProblem::solveMany(const std::vector<std::vector<double>>& controls) {
+  if (discretization_.settings.solver != SolverKind::kDirect || controls.size() < 2) {
+    std::vector<Eigen::VectorXd> u;
+    for (const auto& c : controls) u.push_back(solve(c));
+    return u;
+  }
+  if (!cholesky_) throw NumericalError("NonlocalProblem: factorize() has to be called before solve()");
+  std::vector<Eigen::VectorXd> known;
+  Eigen::MatrixXd rhs(f_free_.size(), static_cast<Eigen::Index>(controls.size()));
+  for (size_t v = 0; v < controls.size(); ++v) {
+    known.push_back(knownValues(controls[v]));
+    rhs.col(static_cast<Eigen::Index>(v)) = f_free_ - applyRowsF(known.back());
+  }
+  const Eigen::MatrixXd u_free = cholesky_->solve(rhs);
+  last_iterations_ = 0;
+  std::vector<Eigen::VectorXd> u;
+  for (size_t v = 0; v < controls.size(); ++v) {
+    u.push_back(known[v] + extendFree(u_free.col(static_cast<Eigen::Index>(v))));
+    if (!u.back().allFinite()) throw NumericalError("the PD solution contains NaN or Inf");
+  }
+  return u;
+}
+
+Eigen::VectorXd NonlocalProblem::solve(const std::vector<double>& controls) {
+  const Eigen::VectorXd known = knownValues(controls);
   const Eigen::VectorXd rhs = f_free_ - applyRowsF(known);
   const Eigen::VectorXd u_free = solveFree(rhs);
   Eigen::VectorXd u = known + extendFree(u_free);

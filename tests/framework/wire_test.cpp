@@ -58,22 +58,22 @@ std::vector<uint8_t> sample(MessageKind kind) {
       return encode(m);
     }
     case MessageKind::kForwardRequest: {
-      obm_lcm::forward_request_t m; m.header = header; m.control_count = 2; m.controls = {1, 2};
+      obm_lcm::forward_request_t m; m.header = header; m.vector_count = 2; m.control_count = 2; m.controls = {1, 2};
       return encode(m);
     }
     case MessageKind::kForwardReply: {
       obm_lcm::forward_reply_t m; m.header = header; m.request_seq = 3;
-      m.value_count = 3; m.values = {1, 2, 3};
+      m.vector_count = 1; m.value_count = 3; m.values = {1, 2, 3};
       m.diagnostic_count = 2; m.diagnostic_names = {"error_l2", "x"}; m.diagnostic_values = {1e-3, 2};
       m.compute_seconds = 0.125;
       return encode(m);
     }
     case MessageKind::kAdjointRequest: {
-      obm_lcm::adjoint_request_t m; m.header = header; m.seed_count = 3; m.seed = {1, 2, 3};
+      obm_lcm::adjoint_request_t m; m.header = header; m.vector_count = 1; m.seed_count = 3; m.seed = {1, 2, 3};
       return encode(m);
     }
     case MessageKind::kAdjointReply: {
-      obm_lcm::adjoint_reply_t m; m.header = header; m.request_seq = 1; m.gradient_count = 2;
+      obm_lcm::adjoint_reply_t m; m.header = header; m.request_seq = 1; m.vector_count = 1; m.gradient_count = 2;
       m.gradient = {1, 2}; m.compute_seconds = 0.125;
       return encode(m);
     }

@@ -1,8 +1,10 @@
 // bus_noise: a hostile neighbour on a live run's bus, for the robustness
 // tests. It listens to every channel of the run, and publishes on every one
 // of them random byte strings, truncated copies of the real messages, and
-// copies with random bytes changed, until SIGTERM. A correct run survives it
-// and reaches the same optimum (tests/robustness/robustness_cases.sh).
+// copies with random bytes changed, and requests whose leading count (the
+// vector count of a batched forward or adjoint request) disagrees with their
+// arrays, under a sequence number not yet used, until SIGTERM. A correct run
+// survives it and reaches the same optimum (tests/robustness/robustness_cases.sh).
 //
 //   bus_noise [--rate MESSAGES_PER_S] [--seed N]     (inside scripts/obm --with)
 //
@@ -27,6 +29,31 @@ namespace {
 
 std::atomic<bool> stop{false};
 void onSignal(int) { stop = true; }
+
+uint32_t readBigEndian32(const std::vector<uint8_t>& b, size_t at) {
+  return (uint32_t(b[at]) << 24) | (uint32_t(b[at + 1]) << 16) | (uint32_t(b[at + 2]) << 8) | uint32_t(b[at + 3]);
+}
+
+// A request with its first count after the header raised by one and its
+// sequence number moved far ahead (so that no reply cache answers it): well
+// formed, but its counts disagree. False when `b` is too short to parse.
+bool recount(std::vector<uint8_t>& b) {
+  size_t at = 8 + 4;  // fingerprint, protocol version
+  for (int part = 0; part < 3; ++part) {
+    if (part == 1) {  // the sequence number, big-endian int64
+      if (at + 8 > b.size()) return false;
+      b[at + 4] ^= 0x40;  // + or − 2^30 in the low word: a sequence number never used
+      at += 8;
+      continue;
+    }
+    if (at + 4 > b.size()) return false;
+    at += 4 + readBigEndian32(b, at);  // a string: length, then bytes
+  }
+  if (at + 4 > b.size()) return false;
+  const uint32_t count = readBigEndian32(b, at) + 1;
+  for (int k = 0; k < 4; ++k) b[at + size_t(k)] = uint8_t(count >> (24 - 8 * k));
+  return true;
+}
 
 struct Captured {
   std::mutex mutex;
@@ -79,7 +106,7 @@ int main(int argc, char** argv) {
 
   std::mt19937_64 random(seed);
   std::uniform_int_distribution<int> byte(0, 255);
-  long published[3] = {0, 0, 0};  // random, truncated, mutated
+  long published[4] = {0, 0, 0, 0};  // random, truncated, mutated, recounted
   const auto period = std::chrono::duration<double>(1.0 / rate);
   while (!stop) {
     std::string channel = channels[random() % channels.size()];
@@ -92,7 +119,8 @@ int main(int argc, char** argv) {
       real = m.second;
     }
     std::vector<uint8_t> bytes;
-    int kind = real.empty() ? 0 : int(random() % 3);
+    int kind = real.empty() ? 0 : int(random() % 4);
+    if (kind == 3 && real_channel.find("_TO_") == std::string::npos) kind = 2;
     if (kind == 0) {
       bytes.resize(random() % 512);
       // Half of them start with a real fingerprint, so that they reach the decoders.
@@ -108,6 +136,10 @@ int main(int argc, char** argv) {
       bytes = real;
       int changes = 1 + int(random() % 4);
       for (int k = 0; k < changes; ++k) bytes[random() % bytes.size()] = uint8_t(byte(random));
+      if (kind == 3) {
+        bytes = real;
+        if (!recount(bytes)) continue;
+      }
     }
     {
       std::lock_guard<std::mutex> lock(captured.mutex);
@@ -120,7 +152,8 @@ int main(int argc, char** argv) {
   }
   receiver.join();
   std::cout << "bus_noise: published " << published[0] << " random, " << published[1] << " truncated, "
-            << published[2] << " mutated messages on " << channels.size() << " channels; saw "
+            << published[2] << " mutated, " << published[3] << " recounted messages on " << channels.size()
+            << " channels; saw "
             << captured.seen << " messages" << std::endl;
   return 0;
 }

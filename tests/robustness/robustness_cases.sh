@@ -123,6 +123,9 @@ PY
     cat "$work/out/with.log"
     grep -q "published [1-9]" "$work/out/with.log" || fail "the noise publisher did not report"
     echo "coordinator: $(grep -o '[0-9]* rejected messages' "$work/out/coordinator.log" | tail -1); nonlocal: $(grep -c 'rejected' "$work/out/nonlocal.log") rejections logged; local: $(grep -c 'rejected' "$work/out/local.log")"
+    # Batched requests whose vector count disagrees with their arrays: refused with the counts named.
+    grep -hq "rejected: \(forward\|adjoint\) request carries .* for [0-9]* vectors" "$work/out/nonlocal.log" "$work/out/local.log" \
+      || fail "no recounted batched request was refused with its counts named"
     check_optimum "$scene" "$work/out" 1e-8
     no_orphans noise1
     pass "random, truncated and mutated messages on every channel of a live run: same optimum" ;;

@@ -39,6 +39,10 @@ class CoordinatorLink {
 
   // Requests go to all listed roles at once; the call returns when all answered.
   std::map<sdk::Role, sdk::ForwardResult> forward(const PerRole& controls);
+  // Several control vectors per role, one batched request each (solved as one
+  // block of right-hand sides); the overlap values come back in the same order.
+  using Batch = std::map<sdk::Role, std::vector<std::vector<double>>>;
+  Batch forwardBatch(const Batch& controls);
   PerRole adjoint(const PerRole& seeds);
   // Each listed role's field of its last forward at the given points (3 M
   // coordinates each); only for roles that announced can_evaluate.

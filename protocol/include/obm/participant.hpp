@@ -67,6 +67,12 @@ class Participant {
   virtual ForwardResult forward(const std::vector<double>& controls) = 0;
   // (∂d/∂ν)ᵀ seed: seed has 3 N entries, the result control_count entries.
   virtual std::vector<double> adjoint(const std::vector<double>& seed);
+  // Several control vectors (or seeds) at once, from one batched request.
+  // The defaults call forward() / adjoint() for each; a solver with a
+  // factorization overrides them to solve one block of right-hand sides.
+  // After forwardBatch(), evaluate() samples the field of the last vector.
+  virtual std::vector<ForwardResult> forwardBatch(const std::vector<std::vector<double>>& controls);
+  virtual std::vector<std::vector<double>> adjointBatch(const std::vector<std::vector<double>>& seeds);
   // The displacement field of the last forward() at `points` (3 M
   // interleaved coordinates), 3 M values. Used for the substitution start
   // (each model's field at the other model's control sites). Throw

@@ -373,6 +373,40 @@ struct CoordinatorLink::Impl {
     }
     return exchange(requests, seqs);
   }
+
+  // One batched forward request per role, checked: the decoded replies.
+  std::map<Role, obm_lcm::forward_reply_t> forwardReplies(const CoordinatorLink::Batch& batch) {
+    std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>> requests;
+    std::map<Role, int64_t> seqs;
+    for (const auto& [role, vectors] : batch) {
+      obm_lcm::forward_request_t request;
+      request.header = makeHeader(options.run_id, ++seq, "coordinator");
+      request.vector_count = static_cast<int32_t>(vectors.size());
+      for (const auto& v : vectors) {
+        if (v.size() != peers.at(role).control_count)
+          throw ProtocolError("forward: " + std::to_string(v.size()) + " controls for " + who(role) + ", which has " +
+                              std::to_string(peers.at(role).control_count));
+        request.controls.insert(request.controls.end(), v.begin(), v.end());
+      }
+      request.control_count = static_cast<int32_t>(request.controls.size());
+      requests[role] = {MessageKind::kForwardReply, encode(request)};
+      seqs[role] = request.header.seq;
+    }
+    std::map<Role, obm_lcm::forward_reply_t> replies;
+    for (auto& [role, bytes] : exchange(requests, seqs)) {
+      auto reply = decode<obm_lcm::forward_reply_t>(MessageKind::kForwardReply, bytes.data(), bytes.size());
+      const size_t vectors = batch.at(role).size();
+      const size_t expected = 3 * peers.at(Role::kNonlocal).cloud.size();
+      if (reply.vector_count != static_cast<int32_t>(vectors) || reply.values.size() != vectors * expected)
+        throw ProtocolError(who(role) + " returned " + std::to_string(reply.values.size()) + " overlap values for " +
+                            std::to_string(vectors) + " control vectors; the overlap cloud needs " +
+                            std::to_string(expected) + " per vector");
+      if (auto bad = checkFinite(reply.values, "overlap value"); !bad.empty())
+        throw ProtocolError(who(role) + " returned a non-finite forward result: " + bad);
+      replies[role] = std::move(reply);
+    }
+    return replies;
+  }
 };
 
 CoordinatorLink::CoordinatorLink(TransportOptions options) {
@@ -423,21 +457,11 @@ void CoordinatorLink::setup(const std::vector<Role>& roles, const sdk::OverlapCl
 }
 
 std::map<Role, sdk::ForwardResult> CoordinatorLink::forward(const PerRole& controls) {
-  Impl& s = *impl_;
-  auto replies = s.requestAll<obm_lcm::forward_request_t>(
-      controls, MessageKind::kForwardReply, [](auto& request, const std::vector<double>& values) {
-        request.controls = values;
-        request.control_count = static_cast<int32_t>(values.size());
-      });
+  Batch batch;
+  for (const auto& [role, values] : controls) batch[role] = {values};
   std::map<Role, sdk::ForwardResult> results;
-  for (auto& [role, bytes] : replies) {
-    auto reply = decode<obm_lcm::forward_reply_t>(MessageKind::kForwardReply, bytes.data(), bytes.size());
-    size_t expected = 3 * s.peers.at(Role::kNonlocal).cloud.size();
-    if (reply.values.size() != expected)
-      throw ProtocolError(s.who(role) + " returned " + std::to_string(reply.values.size()) +
-                          " overlap values; the overlap cloud needs " + std::to_string(expected));
-    if (auto bad = checkFinite(reply.values, "overlap value"); !bad.empty())
-      throw ProtocolError(s.who(role) + " returned a non-finite forward result: " + bad);
+  auto replies = impl_->forwardReplies(batch);
+  for (auto& [role, reply] : replies) {
     sdk::ForwardResult result;
     result.overlap_values = std::move(reply.values);
     for (size_t i = 0; i < reply.diagnostic_names.size(); ++i)
@@ -445,6 +469,17 @@ std::map<Role, sdk::ForwardResult> CoordinatorLink::forward(const PerRole& contr
     results[role] = std::move(result);
   }
   return results;
+}
+
+CoordinatorLink::Batch CoordinatorLink::forwardBatch(const Batch& controls) {
+  Batch values;
+  for (auto& [role, reply] : impl_->forwardReplies(controls)) {
+    const size_t per_vector = reply.values.size() / controls.at(role).size();
+    for (size_t v = 0; v < controls.at(role).size(); ++v)
+      values[role].emplace_back(reply.values.begin() + static_cast<long>(v * per_vector),
+                                reply.values.begin() + static_cast<long>((v + 1) * per_vector));
+  }
+  return values;
 }
 
 PerRole CoordinatorLink::evaluate(const PerRole& points) {
@@ -478,13 +513,14 @@ PerRole CoordinatorLink::adjoint(const PerRole& seeds) {
   Impl& s = *impl_;
   auto replies = s.requestAll<obm_lcm::adjoint_request_t>(
       seeds, MessageKind::kAdjointReply, [](auto& request, const std::vector<double>& values) {
+        request.vector_count = 1;
         request.seed = values;
         request.seed_count = static_cast<int32_t>(values.size());
       });
   PerRole gradients;
   for (auto& [role, bytes] : replies) {
     auto reply = decode<obm_lcm::adjoint_reply_t>(MessageKind::kAdjointReply, bytes.data(), bytes.size());
-    if (reply.gradient.size() != s.peers.at(role).control_count)
+    if (reply.vector_count != 1 || reply.gradient.size() != s.peers.at(role).control_count)
       throw ProtocolError(s.who(role) + " returned a gradient of " +
                           std::to_string(reply.gradient.size()) + " entries but announced " +
                           std::to_string(s.peers.at(role).control_count) + " controls");

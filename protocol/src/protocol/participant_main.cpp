@@ -23,6 +23,18 @@ std::vector<double> Participant::adjoint(const std::vector<double>&) {
   throw ProtocolError("this participant announced no adjoint, yet one was requested");
 }
 
+std::vector<ForwardResult> Participant::forwardBatch(const std::vector<std::vector<double>>& controls) {
+  std::vector<ForwardResult> results;
+  for (const auto& c : controls) results.push_back(forward(c));
+  return results;
+}
+
+std::vector<std::vector<double>> Participant::adjointBatch(const std::vector<std::vector<double>>& seeds) {
+  std::vector<std::vector<double>> results;
+  for (const auto& seed : seeds) results.push_back(adjoint(seed));
+  return results;
+}
+
 std::vector<double> Participant::evaluate(const std::vector<double>&) {
   throw ProtocolError("this participant cannot evaluate its field at points (can_evaluate = false), yet it was asked to");
 }
@@ -262,18 +274,26 @@ class Server {
           auto request = protocol::decode<obm_lcm::forward_request_t>(*kind, data, size);
           if (!acceptHeader(request.header, "forward request")) return;
           if (replayed(request.header.seq)) return;
-          checkControls(request.controls, "forward request");
+          const auto batch = splitBatch(request.controls, request.vector_count, description_.control_count,
+                                        "forward request", "controls");
+          for (const auto& controls : batch) checkControls(controls, "forward request");
           const auto started = Clock::now();
-          ForwardResult result = participant_.forward(request.controls);
-          if (result.overlap_values.size() != overlap_values_)
-            throw ProtocolError("forward() returned " + std::to_string(result.overlap_values.size()) +
-                                " values, the overlap needs " + std::to_string(overlap_values_));
+          std::vector<ForwardResult> results = participant_.forwardBatch(batch);
+          if (results.size() != batch.size())
+            throw ProtocolError("forwardBatch() returned " + std::to_string(results.size()) + " results for " +
+                                std::to_string(batch.size()) + " control vectors");
           obm_lcm::forward_reply_t answer;
           answer.header = header();
           answer.request_seq = request.header.seq;
-          answer.values = std::move(result.overlap_values);
+          answer.vector_count = request.vector_count;
+          for (auto& result : results) {
+            if (result.overlap_values.size() != overlap_values_)
+              throw ProtocolError("forward() returned " + std::to_string(result.overlap_values.size()) +
+                                  " values, the overlap needs " + std::to_string(overlap_values_));
+            answer.values.insert(answer.values.end(), result.overlap_values.begin(), result.overlap_values.end());
+          }
           answer.value_count = static_cast<int32_t>(answer.values.size());
-          for (auto& [name, value] : result.diagnostics) {
+          for (auto& [name, value] : results.back().diagnostics) {
             answer.diagnostic_names.push_back(name);
             answer.diagnostic_values.push_back(value);
           }
@@ -287,16 +307,20 @@ class Server {
           auto request = protocol::decode<obm_lcm::adjoint_request_t>(*kind, data, size);
           if (!acceptHeader(request.header, "adjoint request")) return;
           if (replayed(request.header.seq)) return;
-          if (request.seed.size() != overlap_values_)
-            throw InvalidRequest("adjoint request carries " + std::to_string(request.seed.size()) +
-                                " seed values, the overlap has " + std::to_string(overlap_values_));
+          const auto seeds = splitBatch(request.seed, request.vector_count, overlap_values_, "adjoint request", "seed values");
           if (auto bad = protocol::checkFinite(request.seed, "seed"); !bad.empty())
             throw InvalidRequest("adjoint request: " + bad);
           const auto started = Clock::now();
           obm_lcm::adjoint_reply_t answer;
           answer.header = header();
           answer.request_seq = request.header.seq;
-          answer.gradient = participant_.adjoint(request.seed);
+          answer.vector_count = request.vector_count;
+          for (const auto& gradient : participant_.adjointBatch(seeds)) {
+            if (gradient.size() != description_.control_count)
+              throw ProtocolError("adjoint() returned " + std::to_string(gradient.size()) + " values for " +
+                                  std::to_string(description_.control_count) + " controls");
+            answer.gradient.insert(answer.gradient.end(), gradient.begin(), gradient.end());
+          }
           answer.gradient_count = static_cast<int32_t>(answer.gradient.size());
           answer.compute_seconds = secondsSince(started);
           reply = protocol::encode(answer);
@@ -365,6 +389,21 @@ class Server {
     }
     remember(seq_of_last_request_, reply);
     bus_.publish(channels_.fromPeer(role_), reply);
+  }
+
+  // A batched request's flat array as its vectors; the counts must agree.
+  static std::vector<std::vector<double>> splitBatch(const std::vector<double>& flat, int32_t vector_count,
+                                                     size_t per_vector, const std::string& what,
+                                                     const std::string& items) {
+    if (vector_count < 1 || flat.size() != static_cast<size_t>(vector_count) * per_vector)
+      throw InvalidRequest(what + " carries " + std::to_string(flat.size()) + " " + items + " for " +
+                           std::to_string(vector_count) + " vectors; this participant takes " +
+                           std::to_string(per_vector) + " per vector");
+    std::vector<std::vector<double>> batch;
+    for (int32_t v = 0; v < vector_count; ++v)
+      batch.emplace_back(flat.begin() + static_cast<long>(v * per_vector),
+                         flat.begin() + static_cast<long>((v + 1) * per_vector));
+    return batch;
   }
 
   void checkControls(const std::vector<double>& controls, const std::string& what) {

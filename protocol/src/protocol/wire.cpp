@@ -30,14 +30,16 @@ std::vector<FieldSpec> layoutOf(MessageKind kind) {
       return {{F::kHeader}, {F::kInt64}};
     case MessageKind::kForwardRequest:
     case MessageKind::kAdjointRequest:
+      return {{F::kHeader}, {F::kInt32}, {F::kInt32}, {F::kDoubles, 2}};
     case MessageKind::kFinalizeRequest:
       return {{F::kHeader}, {F::kInt32}, {F::kDoubles, 1}};
     case MessageKind::kEvaluateRequest:
       return {{F::kHeader}, {F::kInt32}, {F::kInt32}, {F::kDoubles, 2}};
     case MessageKind::kForwardReply:
-      return {{F::kHeader}, {F::kInt64},      {F::kInt32},      {F::kDoubles, 2},
-              {F::kInt32},  {F::kStrings, 4}, {F::kDoubles, 4}, {F::kDouble}};
+      return {{F::kHeader}, {F::kInt64},      {F::kInt32},      {F::kInt32}, {F::kDoubles, 3},
+              {F::kInt32},  {F::kStrings, 5}, {F::kDoubles, 5}, {F::kDouble}};
     case MessageKind::kAdjointReply:
+      return {{F::kHeader}, {F::kInt64}, {F::kInt32}, {F::kInt32}, {F::kDoubles, 3}, {F::kDouble}};
     case MessageKind::kEvaluateReply:
       return {{F::kHeader}, {F::kInt64}, {F::kInt32}, {F::kDoubles, 2}, {F::kDouble}};
     case MessageKind::kFinalizeReply:

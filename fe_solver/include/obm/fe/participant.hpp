@@ -25,6 +25,8 @@ class FeParticipant : public sdk::Participant {
   sdk::Description describe() override;
   void receiveOverlapCloud(const sdk::OverlapCloud& cloud) override;
   sdk::ForwardResult forward(const std::vector<double>& controls) override;
+  // One block solve with the factor for all vectors.
+  std::vector<sdk::ForwardResult> forwardBatch(const std::vector<std::vector<double>>& controls) override;
   std::vector<double> adjoint(const std::vector<double>& seed) override;
   // The field of the last forward() at `points`, by the elements' shape functions.
   std::vector<double> evaluate(const std::vector<double>& points) override;
@@ -36,6 +38,7 @@ class FeParticipant : public sdk::Participant {
 
  private:
   void requireCloud(const char* call) const;
+  sdk::ForwardResult resultFor(const Eigen::VectorXd& u);  // overlap values and diagnostics of u
   void buildSelection(const SparseMatrix& S);  // s3_ = S ⊗ I_3
   std::string outputPrefix() const;             // "fe" or "fe_nonlocal"
 

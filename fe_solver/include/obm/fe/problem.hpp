@@ -46,6 +46,8 @@ class ElasticProblem {
   double conditionEstimate() const { return condition_estimate_; }
   // Full nodal displacement (3 per node, node-major) for the controls ν_l.
   Eigen::VectorXd solve(const Eigen::VectorXd& controls) const;
+  // solve() for the columns of `controls`, as one block of right-hand sides.
+  std::vector<Eigen::VectorXd> solveMany(const Eigen::MatrixXd& controls) const;
   // For d = S u(ν): (∂d/∂ν)ᵀ s = S_Cᵀ s − K_CF K_FF⁻¹ S_Fᵀ s, given w = Sᵀ s (3 per node).
   Eigen::VectorXd adjoint(const Eigen::VectorXd& w) const;
 

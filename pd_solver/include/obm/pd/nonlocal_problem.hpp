@@ -35,6 +35,9 @@ class NonlocalProblem {
 
   // Full displacement (3N, interleaved) for the controls ν_n (3|η_c|).
   Eigen::VectorXd solve(const std::vector<double>& controls);
+  // solve() for several control vectors; the direct path solves them as one
+  // block of right-hand sides with the factor (BLAS 3), CG one after another.
+  std::vector<Eigen::VectorXd> solveMany(const std::vector<std::vector<double>>& controls);
   // S_n u: overlap values, interleaved.
   std::vector<double> overlapValues(const Eigen::VectorXd& u) const;
   // (∂d/∂ν)ᵀ s = S_Cᵀ s − K_CF K_FF⁻¹ S_Fᵀ s (DESIGN §2), same factor.
@@ -69,6 +72,8 @@ class NonlocalProblem {
 
  private:
   Eigen::VectorXd solveFree(const Eigen::VectorXd& rhs);
+  // The prescribed values (η_D data and the controls ν_n in η_c), zero elsewhere.
+  Eigen::VectorXd knownValues(const std::vector<double>& controls) const;
   // K v restricted to the rows of F (direct: assembled rows; else matrix-free).
   Eigen::VectorXd applyRowsF(const Eigen::VectorXd& v) const;
   Eigen::VectorXd extendFree(const Eigen::VectorXd& u_free) const;
