@@ -14,7 +14,9 @@
 # layer inside the control region, |x| = 4.75), wide (overlap 4.5 horizons).
 # Every row is solved by STABILITY_METHOD (default least_squares: the exact
 # minimizer, so a row shows the physics and not how far L-BFGS got; lbfgs
-# runs STABILITY_MAX_EVALUATIONS evaluations, default 300).
+# runs STABILITY_MAX_EVALUATIONS evaluations, default 300; subspace, the
+# default method, as many forward solves at most). STABILITY_REGULARIZATION
+# sets coordinator.regularization (the Tikhonov weight) in every row.
 set -uo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 root=$(dirname "$here")
@@ -26,6 +28,7 @@ while (( $# > 0 )); do
 done
 budget=${STABILITY_MAX_EVALUATIONS:-300}
 method=${STABILITY_METHOD:-least_squares}
+regularization=${STABILITY_REGULARIZATION:-0}
 mkdir -p "$out/scenes"
 # Reference for the rows with the base's physics and lattice (base, K*, thin*,
 # wide): a pure-PD run of the whole notched bar (configs/pd_whole_bar.toml)
@@ -39,9 +42,9 @@ if [[ ! -f $reference ]]; then
 fi
 for row in $rows; do
   scene="$out/scenes/$row.toml"
-  python3 - "$root/tests/robustness/bar_mm.toml" "$scene" "$row" "$budget" "$reference" "$method" <<'PY' || { echo "cannot make row $row"; exit 2; }
+  python3 - "$root/tests/robustness/bar_mm.toml" "$scene" "$row" "$budget" "$reference" "$method" "$regularization" <<'PY' || { echo "cannot make row $row"; exit 2; }
 import re, sys
-src, dst, row, budget, reference, method = sys.argv[1:]
+src, dst, row, budget, reference, method, regularization = sys.argv[1:]
 s = open(src).read()
 def rep(old, new):
     global s
@@ -50,8 +53,7 @@ def rep(old, new):
 rep("objective_tolerance = 0.03  # reached near evaluation 20, before L-BFGS amplifies round-off (see unit_invariance.sh)",
     "objective_tolerance = 1e-20")
 rep("max_evaluations = 200", f"max_evaluations = {budget}")
-if method != "lbfgs":
-    rep("[coordinator]\n", f'[coordinator]\nmethod = "{method}"\n')
+rep("[coordinator]\n", f'[coordinator]\nmethod = "{method}"\nregularization = {regularization}\n')
 rep('name = "bar_mm"', f'name = "stability_{row.replace(".", "_").replace("-", "m")}"')
 if row.startswith("nu"):
     rep("poisson_ratio = 0.3", f"poisson_ratio = {row[2:]}")

@@ -307,13 +307,20 @@ double Optimizer::evaluateScaled(const std::vector<double>& x, std::vector<doubl
   const bool want_gradient = !grad.empty();
   Evaluation e = problem_.evaluate(controls, want_gradient);
   ++evaluations_;
+  // Tikhonov (coordinator.regularization): f = J + ½ Σ λ ν², ∇f = ∇J + λ ν.
+  double f = e.J;
+  for (size_t k = 0; k < lambda_.size(); ++k) {
+    f += 0.5 * lambda_[k] * controls[k] * controls[k];
+    if (want_gradient) e.gradient[k] += lambda_[k] * controls[k];
+  }
   double grad_norm = 0;
   if (want_gradient) {
     for (size_t k = 0; k < x.size(); ++k) grad[k] = scale_U_ * e.gradient[k] / J0_;
     grad_norm = norm(grad);  // of the scaled problem, before the NLopt factor
   }
   writeHistoryRow(e, grad_norm);
-  if (e.J < best_J_) {
+  if (f < best_f_) {
+    best_f_ = f;
     best_J_ = e.J;
     best_controls_ = controls;
     writeCheckpoint(best_controls_);
@@ -327,7 +334,7 @@ double Optimizer::evaluateScaled(const std::vector<double>& x, std::vector<doubl
     throw Converged{};
   }
   for (double& g : grad) g *= nlopt_scale_;
-  return nlopt_scale_ * e.J / J0_;
+  return nlopt_scale_ * f / J0_;
 }
 
 double Optimizer::scaledGradientNorm(const std::vector<double>& gradient) const {
@@ -355,6 +362,9 @@ Evaluation Optimizer::begin(const std::vector<double>& initial_controls, bool wi
   }
   best_J_ = first.J;
   best_controls_ = initial_controls;
+  if (settings_.regularization > 0) lambda_ = problem_.regularizationWeights(settings_.regularization);
+  best_f_ = first.J;
+  for (size_t k = 0; k < lambda_.size(); ++k) best_f_ += 0.5 * lambda_[k] * initial_controls[k] * initial_controls[k];
   const double g_first = scaledGradientNorm(first.gradient);
   if (!first.gradient.empty()) g0_ = resume_scales_ && resume_scales_->g0 > 0 ? resume_scales_->g0 : g_first;
   writeHistoryRow(first, g_first);
@@ -386,6 +396,9 @@ OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
   }
 
   const bool derivative_free = problem_.gradientSource() == GradientSource::kNone;
+  // The substitution start, when the participants can evaluate: L-BFGS then
+  // starts from its result (best_controls_).
+  if (useSubstitution()) substitutionStart(initial_controls, first);
   nlopt::opt opt(derivative_free ? nlopt::LN_BOBYQA : nlopt::LD_LBFGS, static_cast<unsigned>(n));
   opt.set_min_objective(
       [](const std::vector<double>& x, std::vector<double>& grad, void* self) {
@@ -409,7 +422,7 @@ OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
   for (int restart = 0; restart < 20 && !converged && evaluations_ < settings_.max_evaluations; ++restart) {
     std::vector<double> x(n);
     for (size_t k = 0; k < n; ++k) x[k] = best_controls_[k] / scale_U_;
-    const double J_before = best_J_;
+    const double f_before = best_f_;
     opt.set_maxeval(static_cast<int>(settings_.max_evaluations - evaluations_));
     double f = 0;
     try {
@@ -432,7 +445,7 @@ OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
     }
     if (pending_error_) std::rethrow_exception(pending_error_);
     converged = converged_;  // stop_reason_ was set by the callback
-    if (!converged && !(best_J_ < J_before)) break;  // no progress: round-off reached
+    if (!converged && !(best_f_ < f_before)) break;  // no progress: round-off reached
     if (!converged && restart + 1 < 20) std::cout << "coordinator: restarting NLopt from the best point (" << stop_reason_ << ")" << std::endl;
     // A derivative-free restart explores a smaller trust region around the best point.
     if (derivative_free) opt.set_initial_step(1e-3 * std::pow(1e-2, restart));

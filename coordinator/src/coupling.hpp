@@ -168,6 +168,8 @@ class Optimizer {
   double nlopt_scale_ = 1;  // factor on f and g as NLopt sees them (see run())
   long evaluations_ = 0;
   double best_J_ = 0;
+  double best_f_ = 0;            // J + the Tikhonov term at best_controls_
+  std::vector<double> lambda_;   // Tikhonov weights per control; empty without regularization
   std::vector<double> best_controls_;
   std::string stop_reason_;
   bool converged_ = false;

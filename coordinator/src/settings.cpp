@@ -39,8 +39,6 @@ Settings Settings::read(scene::Scene& scene) {
     if (s.subspace_memory < 4) c->fail("subspace_memory", "must be at least 4");
     s.substitution_tolerance = c->positiveNumber("substitution_tolerance", s.substitution_tolerance);
     s.regularization = c->nonNegativeNumber("regularization", s.regularization);
-    if (s.regularization > 0 && s.method == "lbfgs")
-      c->fail("regularization", "applies to method = 'cgls' and 'least_squares', not 'lbfgs'");
     s.change_tolerance = c->positiveNumber("change_tolerance", s.change_tolerance);
     if (s.change_tolerance >= 1) c->fail("change_tolerance", "must be below 1");
     s.change_window = c->positiveInteger("change_window", s.change_window);

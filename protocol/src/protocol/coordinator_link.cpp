@@ -2,8 +2,11 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <iostream>
 #include <optional>
+#include <tuple>
+#include <iomanip>
 
 #include "obm/errors.hpp"
 #include "protocol/bus.hpp"
@@ -53,9 +56,10 @@ struct CoordinatorLink::Impl {
   std::map<Role, PeerInfo> peers;
   std::map<Role, Clock::time_point> last_heard;
   std::map<Role, std::string> last_rejection;
-  // Seconds from the first send to the reply, per role and reply kind, of
-  // the last clean exchange: how long the next such request should take.
-  std::map<std::pair<Role, MessageKind>, double> round_trip;
+  // Seconds from the first send to the reply, per role, reply kind and
+  // request size (a batch of 32 vectors takes longer than one), of the last
+  // clean exchange: how long the next such request should take.
+  std::map<std::tuple<Role, MessageKind, size_t>, double> round_trip;
   std::map<Role, std::string> peer_state;  // from heartbeats: setup, ready, done
 
   // The request in flight per role and its reply once it arrived.
@@ -67,12 +71,14 @@ struct CoordinatorLink::Impl {
     Clock::time_point first_sent;
     double wait = 0;        // s after `sent` before the next resend
     bool acked = false;     // the participant said it has the request
+    double acked_after = -1;  // s from the first send to the acknowledgement
     long resends = 0;
     std::optional<std::vector<uint8_t>> reply;
     double compute_seconds = 0;  // as the participant reports it
   };
   std::map<Role, Pending> pending;
   bool handshake_done = false;  // every wanted participant said hello
+  const bool trace = std::getenv("OBM_TRACE") != nullptr;  // one line per exchange
 
   explicit Impl(TransportOptions o)
       : options(std::move(o)),
@@ -229,10 +235,11 @@ struct CoordinatorLink::Impl {
       if (!acceptHeader(role, ack.header, "acknowledgement")) return;
       if (it != pending.end() && it->second.seq == ack.received_seq && !it->second.acked) {
         it->second.acked = true;
+        it->second.acked_after = secondsSince(it->second.first_sent);
         ++stats.acknowledged;
         // Received: from now on only a lost reply can delay it; wait for the
         // work it needs (its kind's last round trip) before asking again.
-        it->second.wait = afterAckWait(role, it->second.reply_kind);
+        it->second.wait = afterAckWait(role, it->second.reply_kind, it->second.bytes.size());
         it->second.sent = Clock::now();
       }
       return;
@@ -256,18 +263,14 @@ struct CoordinatorLink::Impl {
     }
     it->second.reply = std::vector<uint8_t>(data, data + size);
     // Every reply ends with the participant's compute time (schema).
-    if (size >= 8) {
-      double seconds = 0;
-      if (__double_decode_array(data, static_cast<int>(size) - 8, 8, &seconds, 1) == 8 && std::isfinite(seconds) &&
-          seconds >= 0)
-        it->second.compute_seconds = seconds;
-    }
+    if (const double seconds = trailingDouble(data, size); std::isfinite(seconds) && seconds >= 0)
+      it->second.compute_seconds = seconds;
     // A round trip measured across retries includes lost messages: letting it
     // raise the estimate makes the retry interval grow with every loss (seen
     // at 30% loss: 10 s per exchange after 40 evaluations). Only a clean
     // exchange may raise it; any exchange may lower it.
     const double measured = secondsSince(it->second.first_sent);
-    const auto key = std::make_pair(role, *kind);
+    const auto key = std::make_tuple(role, *kind, it->second.bytes.size());
     auto rtt = round_trip.find(key);
     if (rtt == round_trip.end() || it->second.resends == 0) round_trip[key] = measured;
     else rtt->second = std::min(rtt->second, measured);
@@ -285,8 +288,8 @@ struct CoordinatorLink::Impl {
   // After the acknowledgement the request is being worked on: ask again
   // only when twice the time this kind of request took last time has
   // passed (the reply may have been lost), and less often each time.
-  double afterAckWait(Role role, MessageKind reply_kind) const {
-    auto it = round_trip.find({role, reply_kind});
+  double afterAckWait(Role role, MessageKind reply_kind, size_t request_bytes) const {
+    auto it = round_trip.find({role, reply_kind, request_bytes});
     return it == round_trip.end() ? options.retry_interval
                                   : std::max(options.first_retry, 2 * it->second);
   }
@@ -349,6 +352,12 @@ struct CoordinatorLink::Impl {
       compute = std::max(compute, p.compute_seconds);
       resent = resent || p.resends > 0;
     }
+    if (trace)
+      for (const auto& [role, p] : pending)
+        std::cout << "coordinator: trace: " << kindName(p.reply_kind) << " from the " << roleName(role) << " side: "
+                  << p.bytes.size() << " bytes out, exchange " << std::fixed << std::setprecision(2) << wall * 1e3
+                  << " ms, compute " << p.compute_seconds * 1e3 << " ms, acknowledged after " << p.acked_after * 1e3
+                  << " ms, " << p.resends << " resends" << std::defaultfloat << std::endl;
     stats.exchange_seconds += wall;
     stats.messaging_seconds += std::max(0.0, wall - compute);
     if (resent) stats.retry_wait_seconds += std::max(0.0, wall - compute);

@@ -191,6 +191,14 @@ Message decode(MessageKind kind, const void* data, size_t size) {
 OBM_MESSAGE_TYPES(OBM_DECODE)
 #undef OBM_DECODE
 
+double trailingDouble(const uint8_t* data, size_t size) {
+  if (size < 16) return std::nan("");
+  const uint64_t bits = readBigEndian(data + size - 8, 8);
+  double value = 0;
+  std::memcpy(&value, &bits, sizeof value);
+  return value;
+}
+
 std::string checkFinite(const std::vector<double>& values, const std::string& what) {
   for (size_t i = 0; i < values.size(); ++i)
     if (!std::isfinite(values[i])) return what + "[" + std::to_string(i) + "] is not finite";

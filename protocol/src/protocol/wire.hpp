@@ -75,6 +75,12 @@ std::vector<uint8_t> encode(const Message& message) {
   return bytes;
 }
 
+// The big-endian double in the last 8 bytes (every reply ends with the
+// participant's compute time). Not through lcm's __double_decode_array: it
+// writes a double through an int64_t pointer, which -O2 may drop (seen: the
+// value never arrived).
+double trailingDouble(const uint8_t* data, size_t size);
+
 // Empty when every value is finite, else "<what>[i] is not finite".
 std::string checkFinite(const std::vector<double>& values, const std::string& what);
 

@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# The coupled solve's methods side by side on the prenotched bar
+# (configs/prenotched_bar.toml, regularized as the scene is, and without):
+# the PD-region error against a whole-bar pure-PD reference on the same
+# lattice (configs/pd_whole_bar.toml) after at most 30 forward solves per
+# side and at the end, the solves, the stop, and wall time.
+#   scripts/study_methods.sh [OUT] [--h 0.5] [--hogs N]
+# --hogs N runs N busy-looping processes alongside (a loaded machine).
+# Writes OUT/methods.csv and OUT/methods.md.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+out=${1:-$root/runs/methods-$(date +%Y%m%d-%H%M%S)}; shift || true
+h=0.5 hogs=0
+while (( $# )); do
+  case $1 in
+    --h) h=$2; shift 2 ;;
+    --hogs) hogs=$2; shift 2 ;;
+    *) echo "unknown option $1" >&2; exit 2 ;;
+  esac
+done
+mkdir -p "$out"
+obm="$root/scripts/obm"
+hog_pids=()
+cleanup() { for p in "${hog_pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
+trap cleanup EXIT
+for _ in $(seq "$hogs"); do (while :; do :; done) & hog_pids+=($!); done
+
+sed "s/^spacing = .*/spacing = $h/" "$root/configs/pd_whole_bar.toml" >"$out/pd.toml"
+t0=$(date +%s.%N)
+"$obm" run "$out/pd.toml" --out "$out/pure_pd" >"$out/pure_pd.console" 2>&1
+echo "pure_pd,$(/usr/bin/python3 -c "print(f'{$(date +%s.%N) - $t0:.2f}')")" >"$out/wall.csv"
+w=$(/usr/bin/python3 -c "import math; print(round(18 - $h * math.floor(13 / $h + 1e-9), 9))")
+base="$out/base.toml"
+sed "s/^spacing = .*/spacing = $h/; s/^size = .*/size = $h/; s#^horizon = .*#&\nreference = \"$out/pure_pd/pd_solution.h5\"#; s/^min = \[-5.0, -4.0, -2.0\]/min = [-$w, -4.0, -2.0]/; s/^max = \[5.0, 4.0, 2.0\]/max = [$w, 4.0, 2.0]/" \
+  "$root/configs/prenotched_bar.toml" >"$base"
+
+variant() {  # name 'key = value'...
+  local name=$1; shift
+  cp "$base" "$out/$name.toml"
+  for kv in "$@"; do  # replace the key where the scene has it, else add it to [coordinator]
+    local key=${kv%% =*}
+    if grep -q "^$key = " "$out/$name.toml"; then sed -i "s/^$key = .*/$kv/" "$out/$name.toml"
+    else sed -i "s/^\[coordinator\]$/&\n$kv/" "$out/$name.toml"; fi
+  done
+  local t0; t0=$(date +%s.%N)
+  "$obm" run "$out/$name.toml" --out "$out/$name" >"$out/$name.console" 2>&1 || true
+  echo "$name,$(/usr/bin/python3 -c "print(f'{$(date +%s.%N) - $t0:.2f}')")" >>"$out/wall.csv"
+  echo "$name: $(tail -n 1 "$out/$name.console")"
+}
+variant exact 'method = "least_squares"' 'regularization = 0'
+variant exact_reg 'method = "least_squares"'
+variant subspace_noreg 'regularization = 0'
+variant subspace
+variant cgls 'method = "cgls"'
+variant lbfgs 'method = "lbfgs"' 'max_evaluations = 600'
+variant lbfgs_zero 'method = "lbfgs"' 'start = "zero"' 'max_evaluations = 600'
+
+/usr/bin/python3 - "$out" "$h" "$hogs" <<'PY'
+import csv, os, subprocess, sys
+out, h, hogs = sys.argv[1], sys.argv[2], sys.argv[3]
+key = "nonlocal.error_reference_l2_relative"
+wall = dict(l.strip().split(",") for l in open(os.path.join(out, "wall.csv")))
+def rows(name):
+    return list(csv.DictReader(open(os.path.join(out, name, "history.csv"))))
+def last_line(name):
+    lines = open(os.path.join(out, name, "coordinator.log")).read().strip().split("\n")
+    return lines[-1]
+exact = float(rows("exact")[-1][key]); exact_reg = float(rows("exact_reg")[-1][key])
+table = []
+for name in ["exact", "exact_reg", "subspace_noreg", "subspace", "cgls", "lbfgs", "lbfgs_zero"]:
+    r = rows(name)
+    measured = [x for x in r if x[key] not in ("", "nan")]
+    at30 = [x for x in measured if int(x["forward_solves"]) <= 30 and int(x["adjoint_solves"]) <= 30]
+    target = exact if name.endswith("noreg") or name == "exact" else exact_reg
+    first_within = next((x for x in measured if float(x[key]) <= 1.1 * target), None)
+    end = r[-1]
+    line = last_line(name)
+    messaging = line[line.find("messaging"):] if "messaging" in line else ""
+    table.append(dict(method=name, error_at_30=(f"{float(at30[-1][key]):.4f}" if at30 else ""),
+                      first_within_10pct=(f"{first_within['forward_solves']}+{first_within['adjoint_solves']}" if first_within else "never"),
+                      error_end=f"{float(measured[-1][key]):.4f}", J_over_J0=f"{float(end['J_over_J0']):.3e}",
+                      solves_end=f"{end['forward_solves']}+{end['adjoint_solves']}",
+                      stop=("NOT CONVERGED" if "NOT CONVERGED" in line else "settled/converged"),
+                      wall_s=wall[name], messaging=messaging.split(";")[0]))
+with open(os.path.join(out, "methods.csv"), "w") as f:
+    w = csv.DictWriter(f, fieldnames=list(table[0])); w.writeheader(); w.writerows(table)
+load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+with open(os.path.join(out, "methods.md"), "w") as f:
+    f.write(f"Prenotched bar, h = {h}, {hogs} CPU-hog processes; pure PD of the whole bar {wall['pure_pd']} s wall; "
+            f"exact minimizer's PD error {exact:.4f} (regularized: {exact_reg:.4f}). Load at the end: {load}\n\n")
+    f.write("| method | PD error at ≤ 30 + 30 solves | first within 10 % of the exact (solves f+a) | PD error at the end | J/J0 | solves at the end (f+a) | stop | wall s | messaging |\n|---|---|---|---|---|---|---|---|---|\n")
+    for t in table:
+        f.write("| " + " | ".join(t.values()) + " |\n")
+print(open(os.path.join(out, "methods.md")).read())
+PY
