@@ -95,6 +95,15 @@ int standalone(int argc, char** argv) {
 std::unique_ptr<obm::sdk::Participant> makeParticipant(obm::scene::Scene& scene,
                                                        const obm::sdk::RunContext& context) {
   // check: points and regions are validated (cheap), families are not built.
+  // A scene of mode "nonlocal" is a standalone run: checked as one, since it
+  // has no overlap to couple (scripts/obm check of configs/pd_whole_bar.toml).
+  if (context.check_only && scene.hasSection("scene")) {
+    auto head = scene.requireSection("scene");
+    if (head.has("mode") && head.text("mode") == "nonlocal") {
+      obm::pd::readDiscretization(scene, obm::pd::RunMode::kStandalone);
+      return nullptr;
+    }
+  }
   auto discretization = obm::pd::readDiscretization(scene, obm::pd::RunMode::kCoupled);
   if (context.check_only) return nullptr;
   auto problem = std::make_unique<obm::pd::NonlocalProblem>(std::move(discretization), &std::cout);

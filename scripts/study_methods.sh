@@ -4,17 +4,21 @@
 # the PD-region error against a whole-bar pure-PD reference on the same
 # lattice (configs/pd_whole_bar.toml) after at most 30 forward solves per
 # side and at the end, the solves, the stop, and wall time.
-#   scripts/study_methods.sh [OUT] [--h 0.5] [--hogs N]
-# --hogs N runs N busy-looping processes alongside (a loaded machine).
+#   scripts/study_methods.sh [OUT] [--h 0.5] [--hogs N] [--methods "subspace cgls"] [--exact-from DIR]
+# --hogs N runs N busy-looping processes alongside (a loaded machine);
+# --methods runs only those rows; --exact-from takes the two exact
+# minimizers' errors from an earlier OUT at the same h instead of solving them.
 # Writes OUT/methods.csv and OUT/methods.md.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 out=${1:-$root/runs/methods-$(date +%Y%m%d-%H%M%S)}; shift || true
-h=0.5 hogs=0
+h=0.5 hogs=0 methods="exact exact_reg subspace_noreg subspace cgls lbfgs lbfgs_zero" exact_from=""
 while (( $# )); do
   case $1 in
     --h) h=$2; shift 2 ;;
     --hogs) hogs=$2; shift 2 ;;
+    --methods) methods=$2; shift 2 ;;
+    --exact-from) exact_from=$2; shift 2 ;;
     *) echo "unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -47,27 +51,34 @@ variant() {  # name 'key = value'...
   echo "$name,$(/usr/bin/python3 -c "print(f'{$(date +%s.%N) - $t0:.2f}')")" >>"$out/wall.csv"
   echo "$name: $(tail -n 1 "$out/$name.console")"
 }
-variant exact 'method = "least_squares"' 'regularization = 0'
-variant exact_reg 'method = "least_squares"'
-variant subspace_noreg 'regularization = 0'
-variant subspace
-variant cgls 'method = "cgls"'
-variant lbfgs 'method = "lbfgs"' 'max_evaluations = 600'
-variant lbfgs_zero 'method = "lbfgs"' 'start = "zero"' 'max_evaluations = 600'
+for m in $methods; do
+  case $m in
+    exact) variant exact 'method = "least_squares"' 'regularization = 0' ;;
+    exact_reg) variant exact_reg 'method = "least_squares"' ;;
+    subspace_noreg) variant subspace_noreg 'regularization = 0' ;;
+    subspace) variant subspace ;;
+    cgls) variant cgls 'method = "cgls"' ;;
+    lbfgs) variant lbfgs 'method = "lbfgs"' 'max_evaluations = 600' ;;
+    lbfgs_zero) variant lbfgs_zero 'method = "lbfgs"' 'start = "zero"' 'max_evaluations = 600' ;;
+    *) echo "unknown method row $m" >&2; exit 2 ;;
+  esac
+done
 
-/usr/bin/python3 - "$out" "$h" "$hogs" <<'PY'
+/usr/bin/python3 - "$out" "$h" "$hogs" "$exact_from" <<'PY'
 import csv, os, subprocess, sys
-out, h, hogs = sys.argv[1], sys.argv[2], sys.argv[3]
+out, h, hogs, exact_from = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
 key = "nonlocal.error_reference_l2_relative"
 wall = dict(l.strip().split(",") for l in open(os.path.join(out, "wall.csv")))
-def rows(name):
-    return list(csv.DictReader(open(os.path.join(out, name, "history.csv"))))
+def rows(name, folder=None):
+    return list(csv.DictReader(open(os.path.join(folder or out, name, "history.csv"))))
 def last_line(name):
     lines = open(os.path.join(out, name, "coordinator.log")).read().strip().split("\n")
     return lines[-1]
-exact = float(rows("exact")[-1][key]); exact_reg = float(rows("exact_reg")[-1][key])
+source = exact_from or out
+exact = float(rows("exact", source)[-1][key]); exact_reg = float(rows("exact_reg", source)[-1][key])
 table = []
-for name in ["exact", "exact_reg", "subspace_noreg", "subspace", "cgls", "lbfgs", "lbfgs_zero"]:
+names = [n for n in ["exact", "exact_reg", "subspace_noreg", "subspace", "cgls", "lbfgs", "lbfgs_zero"] if n in wall]
+for name in names:
     r = rows(name)
     measured = [x for x in r if x[key] not in ("", "nan")]
     at30 = [x for x in measured if int(x["forward_solves"]) <= 30 and int(x["adjoint_solves"]) <= 30]

@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Work–precision on the long prenotched bar (configs/long_bar.toml), where PD
+# is a tenth of the volume: coupled (the default method), pure PD of the whole
+# bar (matrix-free CG; configs/pd_long_bar.toml, the same end data as volume
+# constraints) and pure FE (configs/fe_long_bar.toml, no notch), at the
+# lattice spacings given (δ = 3h, partial volumes). Errors against the finest
+# pure-PD run, at the PD points of the coupled region, split into near the
+# notch (|x| < 2) and far from it (2 < |x| < 5); plus the two models' own
+# difference without the notch (whole PD against whole FE, same points).
+#   scripts/study_long_bar.sh [OUT] [--h "0.5 0.3333333333333333 0.25"]
+# Writes OUT/long_bar.csv and OUT/long_bar.md. Opt-in: minutes to an hour.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+out=${1:-$root/runs/long-bar-$(date +%Y%m%d-%H%M%S)}; shift || true
+levels="0.5 0.3333333333333333 0.25"
+while (( $# )); do
+  case $1 in
+    --h) levels=$2; shift 2 ;;
+    *) echo "unknown option $1" >&2; exit 2 ;;
+  esac
+done
+mkdir -p "$out"
+obm="$root/scripts/obm"
+echo "level,h,case,wall_s,peak_rss_kib,forward_solves" >"$out/runs.csv"
+
+timed() {  # level h case scene
+  local run="$out/$3-$1"
+  /usr/bin/time -f "%e %M" -o "$run.time" "$obm" run "$4" --out "$run" >"$run.console" 2>&1 \
+    || { echo "$3 at h=$2 failed: $(tail -n 2 "$run.console")" >&2; exit 1; }
+  local solves=""
+  [[ -f $run/history.csv ]] && solves=$(tail -n 1 "$run/history.csv" | awk -F, '{print $(NF-2)}')
+  read -r wall rss <"$run.time"
+  echo "$1,$2,$3,$wall,$rss,$solves" >>"$out/runs.csv"
+  echo "h=$2 $3: ${wall} s, peak ${rss} KiB: $(tail -n 1 "$run.console")"
+}
+
+level=0
+for h in $levels; do
+  level=$((level + 1))
+  delta=$(/usr/bin/python3 -c "print(repr(3 * $h))")
+  n=$(/usr/bin/python3 -c "print(round(1 / $h))")
+  edit="s/^spacing = .*/spacing = $h/; s/^horizon = .*/horizon = $delta/; s/^size = .*/size = $h/"
+  sed "$edit" "$root/configs/pd_long_bar.toml" >"$out/pd-$level.toml"
+  # Without the notch: the models' own difference.
+  sed "$edit; /^\[\[pd.bond_filters\]\]/,/^edge_b/d" "$root/configs/pd_long_bar.toml" >"$out/pd_nonotch-$level.toml"
+  sed "$edit; s/divisions = \[300, 24, 12\]/divisions = [$((100 * n)), $((8 * n)), $((4 * n))]/" \
+    "$root/configs/fe_long_bar.toml" >"$out/fe-$level.toml"
+  sed "$edit; s/divisions = \[21, 24, 12\]/divisions = [21, $((8 * n)), $((4 * n))]/; s/divisions = \[18, 24, 12\]/divisions = [$((6 * n)), $((8 * n)), $((4 * n))]/" \
+    "$root/configs/long_bar.toml" >"$out/coupled-$level.toml"
+  timed "$level" "$h" pure_pd "$out/pd-$level.toml"
+  timed "$level" "$h" pure_pd_nonotch "$out/pd_nonotch-$level.toml"
+  timed "$level" "$h" pure_fe "$out/fe-$level.toml"
+  timed "$level" "$h" coupled "$out/coupled-$level.toml"
+done
+/usr/bin/python3 "$root/scripts/long_bar_table.py" "$out" "$level"
