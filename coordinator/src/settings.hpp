@@ -31,7 +31,6 @@ struct Settings {
   // points are used at all.
   std::string start = "auto";
   long substitution_sweeps = 29;         // cgls, lbfgs: forward solves of the substitution start
-  double substitution_tolerance = 1e-6;  // |G(ν) − ν| / |G(ν)|: the sweeps' fixed point is reached
   // Tikhonov weight α: J + ½ α V_o Σ_sides Σ_j ŵ_j |ν_j|² with V_o the
   // overlap's volume and ŵ_j the control sites' measures normalized per
   // side, so α compares the mean square of the controls with the mean

@@ -68,7 +68,9 @@ case ${1:-} in
   wrong_control_count)
     scene=$(make_scene count 'participant|fault_local = "wrong_gradient_size"')
     run "$scene" "$work/out" --run-id count1 && fail "run succeeded"
-    tail -n 1 "$work/out.console" | grep -q "returned a gradient of 10 entries but announced 9 controls" \
+    # The SDK catches it in the participant itself, before it goes on the bus
+    # (the coordinator checks again for participants written without the SDK).
+    tail -n 1 "$work/out.console" | grep -q "local .*adjoint() returned 10 values for 9 controls" \
       || fail "message: $(tail -n 1 "$work/out.console")"
     no_orphans count1
     pass "wrong control count rejected" ;;
@@ -107,6 +109,27 @@ case ${1:-} in
     no_orphans lsq1
     pass "least squares: the closed-form optimum from forward solves only" ;;
 
+  cgls|lbfgs)
+    # The other iterative methods reach the same closed-form optimum.
+    scene=$(make_scene "$1" "coordinator|method = \"$1\"")
+    run "$scene" "$work/out" --run-id "${1}1" || fail "run failed: $(tail -n 3 "$work/out.console")"
+    grep -q "with NLopt LD_LBFGS\|CGLS over" "$work/out/coordinator.log" || fail "method $1 did not run"
+    check_optimum "$scene" "$work/out" 1e-8
+    no_orphans "${1}1"
+    pass "$1: the closed-form optimum" ;;
+
+  budget_exhausted)
+    # A run that spends its budget before its stopping rule: outputs
+    # written, "NOT CONVERGED" in the last line, exit status 7.
+    scene=$(make_scene budget 'coordinator|max_evaluations = 5')
+    run "$scene" "$work/out" --run-id budget1; status=$?
+    (( status == 7 )) || fail "exit status $status, expected 7: $(tail -n 2 "$work/out.console")"
+    last_line "$work/out" | grep -q "NOT CONVERGED" || fail "last line: $(last_line "$work/out")"
+    grep -q "NOT CONVERGED" "$work/out/coordinator.log" || fail "coordinator's last line does not say it"
+    [[ -s $work/out/controls.txt ]] || fail "no controls written"
+    no_orphans budget1
+    pass "budget exhausted: outputs written, NOT CONVERGED, exit 7" ;;
+
   least_squares_nonlinear)
     scene=$(make_scene lsqnl 'coordinator|method = "least_squares"' 'participant|fault_local = "nonlinear"')
     run "$scene" "$work/out" --run-id lsqnl1 && fail "a non-affine participant was accepted"
@@ -143,6 +166,6 @@ case ${1:-} in
     pass "malformed scenes refused by check, each naming the key" ;;
 
   *)
-    echo "usage: $0 exact_optimum|lossy_bus|participant_killed|wrong_version|foreign_run_id|wrong_control_count|non_finite|derivative_free|no_adjoint_fallback|gradient_check|bad_scenes|least_squares|least_squares_nonlinear"
+    echo "usage: $0 exact_optimum|cgls|lbfgs|budget_exhausted|lossy_bus|participant_killed|wrong_version|foreign_run_id|wrong_control_count|non_finite|derivative_free|no_adjoint_fallback|gradient_check|bad_scenes|least_squares|least_squares_nonlinear"
     exit 2 ;;
 esac
