@@ -59,7 +59,7 @@ def main():
         last = console[-1] if console else ""
         ok = last.startswith("obm: finished")
         coord = read(os.path.join(folder, "coordinator.log"))
-        m = re.search(r"coordinator: (.*?) after (\d+) evaluations, J/J0 = ([0-9.e+-]+)", coord)
+        m = re.search(r"coordinator: (.*?) after (\d+) evaluations(?: \([^)]*\))?, J/J0 = ([0-9.e+-]+)", coord)
         stop, evals, jj = (m.group(1), m.group(2), m.group(3)) if m else ("—", "—", "—")
         pd = read(os.path.join(folder, "nonlocal.log"))
         pts = re.search(r"points (\d+)", pd)

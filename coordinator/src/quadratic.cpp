@@ -158,9 +158,9 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
     best_controls_ = toStd(best.x);
     writeCheckpoint(best_controls_);
     if (field_settled) {
-      outcome.stop_reason = "the coupled field settled (overlap values and J changed by less than change_tolerance = " +
-                            (std::ostringstream() << settings_.change_tolerance).str() + " for " +
-                            std::to_string(settings_.change_window) + " iterations)";
+      outcome.stop_reason = "the coupled field settled (overlap values and J within change_tolerance = " +
+                            (std::ostringstream() << settings_.change_tolerance).str() + " of the iterate " +
+                            std::to_string(settings_.change_window) + " back)";
       outcome.converged = true;
       break;
     }
@@ -338,9 +338,9 @@ OptimizationResult Optimizer::runCgls(std::vector<double> initial) {
     }
     f = f_new;
     if (field_settled) {
-      stop_reason_ = "the coupled field settled (overlap values and J changed by less than change_tolerance = " +
-                     std::to_string(settings_.change_tolerance) + " for " + std::to_string(settings_.change_window) +
-                     " iterations)";
+      stop_reason_ = "the coupled field settled (overlap values and J within change_tolerance = " +
+                     (std::ostringstream() << settings_.change_tolerance).str() + " of the iterate " + std::to_string(settings_.change_window) +
+                     " back)";
       converged = true;
       break;
     }
