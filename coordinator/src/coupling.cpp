@@ -33,7 +33,9 @@ CouplingProblem::CouplingProblem(protocol::CoordinatorLink& link, const protocol
       gradient_source_(gradient_source),
       nonlocal_sites_(nonlocal.control_sites),
       local_sites_(local.control_sites),
-      can_substitute_(nonlocal.can_evaluate && local.can_evaluate) {}
+      can_substitute_(nonlocal.can_evaluate && local.can_evaluate) {
+  for (double w : weights_) value_weights_.insert(value_weights_.end(), {w, w, w});
+}
 
 std::map<Role, sdk::ForwardResult> CouplingProblem::forward(const protocol::PerRole& controls) {
   for (const auto& [role, v] : controls) ++forward_solves_[role == Role::kNonlocal ? 0 : 1];
@@ -73,14 +75,14 @@ std::vector<double> CouplingProblem::regularizationWeights(double alpha) const {
   for (double w : weights_) overlap_volume += w;
   std::vector<double> lambda;
   for (auto [sites, count] : {std::pair{&nonlocal_sites_, n_nonlocal_}, std::pair{&local_sites_, n_local_}}) {
-    // Without announced sites every site (3 controls) weighs the same.
-    const size_t site_count = count / 3;
     double total = 0;
     for (double w : sites->weights) total += w;
+    const bool measured = 3 * sites->size() == count && total > 0;
     for (size_t j = 0; j < count; ++j) {
-      const size_t site = j / 3;
-      const double share = sites->size() == site_count && total > 0 ? sites->weights[site] / total
-                                                                    : 1.0 / static_cast<double>(site_count);
+      // Each site's three controls share its measure; without announced
+      // sites (a participant need not have 3 controls per site) every control
+      // weighs the same, with the same total.
+      const double share = measured ? sites->weights[j / 3] / total : 3.0 / static_cast<double>(count);
       lambda.push_back(alpha * overlap_volume * share);
     }
   }
@@ -362,7 +364,7 @@ Evaluation Optimizer::begin(const std::vector<double>& initial_controls, bool wi
   }
   best_J_ = first.J;
   best_controls_ = initial_controls;
-  if (settings_.regularization > 0) lambda_ = problem_.regularizationWeights(settings_.regularization);
+  lambda_ = problem_.regularizationWeights(settings_.regularization);
   best_f_ = first.J;
   for (size_t k = 0; k < lambda_.size(); ++k) best_f_ += 0.5 * lambda_[k] * initial_controls[k] * initial_controls[k];
   const double g_first = scaledGradientNorm(first.gradient);

@@ -67,6 +67,8 @@ class CouplingProblem {
   std::vector<double> substitutionControls();
   bool canSubstitute() const;
   const std::vector<double>& weights() const { return weights_; }  // Ṽ_i, one per overlap point
+  // W of J, one per overlap value (Ṽ_i three times): J = ½ Σ_k W_k (d_n − d_l)_k².
+  const std::vector<double>& valueWeights() const { return value_weights_; }
   // λ_k of the Tikhonov term ½ Σ_k λ_k ν_k², for weight α (see Settings::regularization).
   std::vector<double> regularizationWeights(double alpha) const;
   // Solves requested so far, per side (the larger of the two sides).
@@ -82,6 +84,7 @@ class CouplingProblem {
 
   protocol::CoordinatorLink& link_;
   std::vector<double> weights_;  // Ṽ_i, one per overlap point
+  std::vector<double> value_weights_;  // Ṽ_i per overlap value
   sdk::OverlapCloud nonlocal_sites_, local_sites_;  // may be empty
   bool can_substitute_ = false;
   long forward_solves_[2] = {0, 0}, adjoint_solves_[2] = {0, 0};  // nonlocal, local
@@ -115,10 +118,9 @@ class Optimizer {
   // (regularized) least-squares problem, one forward and one adjoint per side
   // per iteration (coordinator/src/quadratic.cpp), after the substitution start.
   OptimizationResult runCgls(std::vector<double> initial_controls);
-  // The substitution start: Schwarz sweeps (both sides at once) on
-  // ν = G(ν) = each model's field at the other's control sites, accelerated
-  // by IQN-ILS. `start` was the participants' last forward (`at_start`).
-  // Returns the last evaluated controls and their evaluation.
+  // The substitution start of cgls and lbfgs: substitution_sweeps forward
+  // solves of the subspace iterations from `start` (the participants' last
+  // forward, `at_start`). Returns the controls reached and their solve.
   std::pair<std::vector<double>, Evaluation> substitutionStart(const std::vector<double>& start,
                                                                const Evaluation& at_start);
   // method = "subspace" (the default): J minimized over the affine span of
@@ -145,14 +147,15 @@ class Optimizer {
   void writeHistoryRow(const Evaluation& e, double grad_norm);
   struct SubspaceOutcome {
     std::vector<double> controls;
-    Evaluation at_controls;  // J and overlap values of the controls (diagnostics where solved)
+    Evaluation at_controls;  // the solve at the controls (the participants' last forward)
     std::string stop_reason;
     bool converged = false;
   };
   // The iterations of runSubspace, until a stopping rule or `forward_budget`
-  // forward solves in all; `final_forward`: solve at the result for its diagnostics.
+  // forward solves in all; the result is solved once more for its diagnostics.
   SubspaceOutcome subspaceIterations(const std::vector<double>& start, const Evaluation& at_start,
-                                     long forward_budget, bool final_forward);
+                                     long forward_budget);
+  std::string settledReason() const;  // the stop reason of settled()
   // The stopping rule a user reads: overlap values and J stopped changing.
   bool settled(const Evaluation& e);
   bool useSubstitution() const;
@@ -169,7 +172,7 @@ class Optimizer {
   long evaluations_ = 0;
   double best_J_ = 0;
   double best_f_ = 0;            // J + the Tikhonov term at best_controls_
-  std::vector<double> lambda_;   // Tikhonov weights per control; empty without regularization
+  std::vector<double> lambda_;   // Tikhonov weights per control (zero without regularization), from begin()
   std::vector<double> best_controls_;
   std::string stop_reason_;
   bool converged_ = false;

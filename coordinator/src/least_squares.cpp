@@ -139,7 +139,7 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   auto parts = problem_.split(initial);
 
   Eigen::VectorXd sqrt_w(static_cast<Eigen::Index>(m));
-  for (size_t k = 0; k < m; ++k) sqrt_w[static_cast<Eigen::Index>(k)] = std::sqrt(problem_.weights()[k / 3]);
+  for (size_t k = 0; k < m; ++k) sqrt_w[static_cast<Eigen::Index>(k)] = std::sqrt(problem_.valueWeights()[k]);
   auto view = [](const std::vector<double>& v) {
     return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
   };
@@ -246,9 +246,7 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   Eigen::VectorXd rhs = b;
   if (settings_.regularization > 0) {
     const Eigen::VectorXd sqrt_lambda =
-        Eigen::Map<const Eigen::VectorXd>(problem_.regularizationWeights(settings_.regularization).data(),
-                                          static_cast<Eigen::Index>(n))
-            .cwiseSqrt();
+        Eigen::Map<const Eigen::VectorXd>(lambda_.data(), static_cast<Eigen::Index>(n)).cwiseSqrt();
     Eigen::MatrixXd augmented(static_cast<Eigen::Index>(m + n), static_cast<Eigen::Index>(n));
     augmented.topRows(static_cast<Eigen::Index>(m)) = A;
     augmented.bottomRows(static_cast<Eigen::Index>(n)) = sqrt_lambda.asDiagonal();
@@ -280,8 +278,7 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   ++evaluations_;
   // With Tikhonov the optimality condition is ∇J + λ ν = 0: that is the gradient reported.
   if (!last.gradient.empty() && settings_.regularization > 0) {
-    const auto lambda = problem_.regularizationWeights(settings_.regularization);
-    for (size_t k = 0; k < n; ++k) last.gradient[k] += lambda[k] * optimum[k];
+    for (size_t k = 0; k < n; ++k) last.gradient[k] += lambda_[k] * optimum[k];
   }
   writeHistoryRow(last, scaledGradientNorm(last.gradient));
   if (solution.residual_sq >= 0)

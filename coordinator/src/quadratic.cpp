@@ -1,21 +1,21 @@
 // Methods that use what both solvers being linear means: J is a quadratic
 // of the controls, J(ν) = ½ ‖W^½ (d_n(ν_n) − d_l(ν_l))‖², with
 // d_n, d_l affine. The coordinator still sees no matrix: it only asks for
-// forward solves, adjoint solves and (for the start) each field at points.
+// forward solves, adjoint solves and each field at points.
 //
-// The start (start = "substitution"): the controls each model would get
-// from the other, ν_n = u_l at η_c's sites and ν_l = u_n at Γ_c's nodes,
-// i.e. the fixed point of a Schwarz iteration ν = G(ν). Both sides sweep at
-// once; IQN-ILS (Degroote et al. 2009, as preCICE accelerates its coupling)
-// turns the differences of past sweeps into a least-squares model of the
-// inverse Jacobian of G − I. The fixed point is not the minimizer of J, but
-// it carries the large-scale field (the notch's bending, the far field) that
-// gradient methods from zero controls take hundreds of iterations to find.
+// method = "subspace" (and the substitution start of cgls and lbfgs): J is
+// minimized over the affine span of every point evaluated so far, which
+// needs no solve because everything is affine. New points are substitution
+// from the best combination (the controls each model would get from the
+// other, ν_n = u_l at η_c's sites and ν_l = u_n at Γ_c's nodes) and, every
+// gradient_every-th, a gradient step. Substitution carries the large-scale
+// field (the notch's bending, the far field) that gradient methods from zero
+// controls take hundreds of iterations to find.
 //
-// The minimizer (method = "cgls"): conjugate gradients on the normal
-// equations (CGLS, Hestenes–Stiefel) of ½ ‖A ν − b‖² + ½ Σ λ_k ν_k². Per
-// iteration one forward solve per side at a trial point gives A p, and one
-// adjoint per side the gradient; the step is exact because J is quadratic.
+// method = "cgls": conjugate gradients on the normal equations (CGLS,
+// Hestenes–Stiefel) of ½ ‖A ν − b‖² + ½ Σ λ_k ν_k². Per iteration one
+// forward solve per side at a trial point gives A p, and one adjoint per side
+// the gradient; the step is exact because J is quadratic.
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -37,10 +37,6 @@ Vector toVector(const std::vector<double>& v) {
 }
 
 std::vector<double> toStd(const Vector& v) { return {v.data(), v.data() + v.size()}; }
-
-}  // namespace
-
-namespace {
 
 // One evaluated point of the subspace method: its controls, both sides'
 // overlap values, and G of it (each model's field at the other's control
@@ -64,12 +60,18 @@ Point combine(const std::vector<Point>& points, const Vector& c) {
 
 }  // namespace
 
+std::string Optimizer::settledReason() const {
+  return "the coupled field settled (overlap values and J within change_tolerance = " +
+         (std::ostringstream() << settings_.change_tolerance).str() + " of the iterate " +
+         std::to_string(settings_.change_window) + " back)";
+}
+
 Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<double>& start, const Evaluation& at_start,
-                                                         long forward_budget, bool final_forward) {
-  const Vector lambda = toVector(problem_.regularizationWeights(settings_.regularization));
+                                                         long forward_budget) {
+  const Vector lambda = toVector(lambda_);
   const Vector sqrt_lambda = lambda.cwiseSqrt();
-  Vector sqrt_w(static_cast<Eigen::Index>(3 * problem_.weights().size()));
-  for (Eigen::Index k = 0; k < sqrt_w.size(); ++k) sqrt_w[k] = std::sqrt(problem_.weights()[static_cast<size_t>(k / 3)]);
+  const Vector w = toVector(problem_.valueWeights());
+  const Vector sqrt_w = w.cwiseSqrt();
   const bool substitute = useSubstitution();
   const bool gradients = problem_.gradientSource() != GradientSource::kNone;
   if (!substitute && !gradients)
@@ -89,7 +91,8 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
   SubspaceOutcome outcome;
   Point best = points[0];
   Evaluation best_evaluation = at_start;
-  bool diagnosed = true;  // the last history row has the solvers' diagnostics
+  Evaluation measured = at_start;  // the last solve at a best combination
+  bool diagnosed = true;           // the last history row has the solvers' diagnostics
   for (long iteration = 1;; ++iteration) {
     // min over the affine hull p_0 + Σ c_i (p_i − p_0) of ½ |W^½ (d_n − d_l)|² + ½ Σ λ x²:
     // a small dense least-squares problem, one column per point.
@@ -119,7 +122,7 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
     Evaluation e;
     {
       const Vector diff = best.d_n - best.d_l;
-      e.J = 0.5 * diff.dot(sqrt_w.cwiseProduct(sqrt_w).cwiseProduct(diff));
+      e.J = 0.5 * diff.dot(w.cwiseProduct(diff));
       e.d_nonlocal = toStd(best.d_n);
       e.d_local = toStd(best.d_l);
       e.diagnostics = at_start.diagnostics;
@@ -128,27 +131,25 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
     const bool budget_left = problem_.forwardSolves() + 2 <= forward_budget;
     const bool field_settled = settled(e);
     const bool diagnose = settings_.diagnose_every > 0 && iteration % settings_.diagnose_every == 0;
-    diagnosed = (diagnose || field_settled || !budget_left) && final_forward;
+    diagnosed = diagnose || field_settled || !budget_left;
     if (diagnosed) {
       // The combination's own solve: its fields, the solvers' diagnostics,
       // and a check that the participants are affine as assumed.
-      Evaluation measured = problem_.forwardOnly(toStd(best.x));
+      measured = problem_.forwardOnly(toStd(best.x));
       const double misfit = (toVector(measured.d_nonlocal) - best.d_n).norm() + (toVector(measured.d_local) - best.d_l).norm();
       const double size = best.d_n.norm() + best.d_l.norm();
       if (!(misfit <= 1e-6 * size))
         throw NumericalError("coordinator.method = 'subspace': a combination of evaluated points misses its own solve by " +
                              std::to_string(misfit / size) +
                              " relative: the participants are not affine in their controls; use method = 'lbfgs'");
-      measured.d_nonlocal = e.d_nonlocal;  // the change measure keeps using the combination
-      measured.d_local = e.d_local;
-      e.diagnostics = measured.diagnostics;
+      e.diagnostics = measured.diagnostics;  // the change measure keeps using the combination's values
       if (substitute) best.G = toVector(problem_.substitutionControls());
     }
     ++evaluations_;
     std::vector<double> g;
     const bool gradient_step = every > 0 && iteration % every == 0;
     if (gradient_step && budget_left && !field_settled) {
-      const Vector r = sqrt_w.cwiseProduct(sqrt_w).cwiseProduct(best.d_n - best.d_l);
+      const Vector r = w.cwiseProduct(best.d_n - best.d_l);
       g = toStd(toVector(problem_.gradientFor(toStd(best.x), toStd(r))) + lambda.cwiseProduct(best.x));
     }
     writeHistoryRow(e, g.empty() ? -1 : scaledGradientNorm(g));
@@ -158,9 +159,7 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
     best_controls_ = toStd(best.x);
     writeCheckpoint(best_controls_);
     if (field_settled) {
-      outcome.stop_reason = "the coupled field settled (overlap values and J within change_tolerance = " +
-                            (std::ostringstream() << settings_.change_tolerance).str() + " of the iterate " +
-                            std::to_string(settings_.change_window) + " back)";
+      outcome.stop_reason = settledReason();
       outcome.converged = true;
       break;
     }
@@ -197,31 +196,31 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
     }
     points.push_back(pointFrom(next, at_next));
   }
-  if (!diagnosed && final_forward) {
+  if (!diagnosed) {
     // Stopped on the gradient or on J: the result's own solve, for its diagnostics.
-    Evaluation measured = problem_.forwardOnly(toStd(best.x));
+    measured = problem_.forwardOnly(toStd(best.x));
     best_evaluation.diagnostics = measured.diagnostics;
     ++evaluations_;
     writeHistoryRow(best_evaluation, -1);
   }
+  // The participants' last forward is at the result: what a continuation
+  // (cgls, lbfgs) starts from, with the solved overlap values.
   outcome.controls = toStd(best.x);
-  outcome.at_controls = best_evaluation;
+  outcome.at_controls = measured;
   return outcome;
 }
 
 std::pair<std::vector<double>, Evaluation> Optimizer::substitutionStart(const std::vector<double>& start,
                                                                         const Evaluation& at_start) {
   SubspaceOutcome outcome =
-      subspaceIterations(start, at_start, problem_.forwardSolves() + settings_.substitution_sweeps + 1, true);
-  // The continuation needs the true overlap values and fields at the start point.
-  Evaluation at = problem_.forwardOnly(outcome.controls);
-  return {outcome.controls, at};
+      subspaceIterations(start, at_start, problem_.forwardSolves() + settings_.substitution_sweeps + 1);
+  return {outcome.controls, outcome.at_controls};
 }
 
 OptimizationResult Optimizer::runSubspace(std::vector<double> initial) {
   Evaluation first = begin(initial, problem_.gradientSource() != GradientSource::kNone);
   if (first.J == 0) return nothingToOptimize(initial);
-  SubspaceOutcome outcome = subspaceIterations(initial, first, settings_.max_evaluations, true);
+  SubspaceOutcome outcome = subspaceIterations(initial, first, settings_.max_evaluations);
   OptimizationResult result;
   result.J0 = resume_scales_ ? J0_ : first.J;
   result.controls = outcome.controls;
@@ -243,13 +242,9 @@ OptimizationResult Optimizer::runCgls(std::vector<double> initial) {
   if (first.J == 0) return nothingToOptimize(initial);
   OptimizationResult result;
   result.J0 = resume_scales_ ? J0_ : first.J;
-  const Vector lambda = toVector(problem_.regularizationWeights(settings_.regularization));
-  const Vector sqrt_w = [&] {
-    Vector w(static_cast<Eigen::Index>(3 * problem_.weights().size()));
-    for (Eigen::Index k = 0; k < w.size(); ++k) w[k] = std::sqrt(problem_.weights()[static_cast<size_t>(k / 3)]);
-    return w;
-  }();
-  auto weightedMismatch = [&](const Evaluation& e) { return toStd(sqrt_w.cwiseProduct(toVector(e.d_nonlocal) - toVector(e.d_local))); };
+  const Vector lambda = toVector(lambda_);
+  const Vector w = toVector(problem_.valueWeights());
+  const Vector sqrt_w = w.cwiseSqrt();
   auto penalty = [&](const Vector& nu) { return 0.5 * nu.dot(lambda.cwiseProduct(nu)); };
 
   std::vector<double> controls = initial;
@@ -265,9 +260,8 @@ OptimizationResult Optimizer::runCgls(std::vector<double> initial) {
   Vector d_n = toVector(current.d_nonlocal), d_l = toVector(current.d_local);
   auto gradientAt = [&](const Evaluation& e, const Vector& at) {
     // r = W (d_n − d_l) is the adjoint seed (CouplingProblem::evaluate).
-    std::vector<double> r = weightedMismatch(e);
-    for (size_t k = 0; k < r.size(); ++k) r[k] *= sqrt_w[static_cast<Eigen::Index>(k)];
-    return Vector(toVector(problem_.gradientFor(toStd(at), r)) + lambda.cwiseProduct(at));
+    const Vector r = w.cwiseProduct(toVector(e.d_nonlocal) - toVector(e.d_local));
+    return Vector(toVector(problem_.gradientFor(toStd(at), toStd(r))) + lambda.cwiseProduct(at));
   };
   Vector g = (!substitute && !first.gradient.empty()) ? Vector(toVector(first.gradient) + lambda.cwiseProduct(nu))
                                                       : gradientAt(current, nu);
@@ -319,7 +313,7 @@ OptimizationResult Optimizer::runCgls(std::vector<double> initial) {
       current.d_nonlocal = toStd(d_n);
       current.d_local = toStd(d_l);
       const Vector diff = d_n - d_l;
-      current.J = 0.5 * diff.dot(sqrt_w.cwiseProduct(sqrt_w).cwiseProduct(diff));
+      current.J = 0.5 * diff.dot(w.cwiseProduct(diff));
       current.diagnostics = trial.diagnostics;
       for (auto& [name, value] : current.diagnostics) value = std::nan("");  // the trial's, not the iterate's
     }
@@ -338,9 +332,7 @@ OptimizationResult Optimizer::runCgls(std::vector<double> initial) {
     }
     f = f_new;
     if (field_settled) {
-      stop_reason_ = "the coupled field settled (overlap values and J within change_tolerance = " +
-                     (std::ostringstream() << settings_.change_tolerance).str() + " of the iterate " + std::to_string(settings_.change_window) +
-                     " back)";
+      stop_reason_ = settledReason();
       converged = true;
       break;
     }

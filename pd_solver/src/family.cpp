@@ -3,28 +3,12 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <nanoflann.hpp>
 #include <sstream>
 
 #include "obm/errors.hpp"
+#include "point_tree.hpp"
 
 namespace obm::pd {
-namespace {
-
-struct CloudAdaptor {
-  const std::vector<Vec3>& x;
-  size_t kdtree_get_point_count() const { return x.size(); }
-  double kdtree_get_pt(size_t i, size_t k) const { return x[i][k]; }
-  template <class Bbox>
-  bool kdtree_get_bbox(Bbox&) const {
-    return false;
-  }
-};
-
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudAdaptor>,
-                                                   CloudAdaptor, 3, size_t>;
-
-}  // namespace
 
 double InfluenceFunction::operator()(double r) const {
   switch (kind) {
@@ -61,8 +45,8 @@ Family buildFamilies(const PointCloud& points, const Settings& settings) {
   // decide membership; δ = 3.015h keeps lattice distances away from δ anyway.
   const double radius = quadrature.reach() * (1 + 1e-12);
 
-  CloudAdaptor adaptor{points.x};
-  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  PointsAdaptor adaptor{points.x};
+  PointTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
   tree.buildIndex();
 
   Family family;

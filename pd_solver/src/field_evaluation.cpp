@@ -4,11 +4,11 @@
 #include <Eigen/QR>
 #include <cmath>
 #include <iomanip>
-#include <nanoflann.hpp>
 #include <optional>
 #include <sstream>
 
 #include "obm/errors.hpp"
+#include "point_tree.hpp"
 
 namespace obm::pd {
 namespace {
@@ -85,16 +85,8 @@ struct FieldEvaluator::Index {
   std::vector<Vec3> x;
   double spacing = 0;
   std::vector<Rectangle> bond_filters;
-
-  size_t kdtree_get_point_count() const { return x.size(); }
-  double kdtree_get_pt(size_t i, size_t k) const { return x[i][k]; }
-  template <class Bbox>
-  bool kdtree_get_bbox(Bbox&) const {
-    return false;
-  }
-  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Index>,
-                                                   Index, 3, size_t>;
-  std::unique_ptr<Tree> tree;
+  PointsAdaptor adaptor{x};  // after x: it refers to it
+  std::unique_ptr<PointTree> tree;
 };
 
 FieldEvaluator::FieldEvaluator(const PointCloud& points, double spacing,
@@ -107,7 +99,7 @@ FieldEvaluator::FieldEvaluator(const PointCloud& points, double spacing,
   index_->x = points.x;
   index_->spacing = spacing;
   index_->bond_filters = std::move(bond_filters);
-  index_->tree = std::make_unique<Index::Tree>(3, *index_, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  index_->tree = std::make_unique<PointTree>(3, index_->adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
   index_->tree->buildIndex();
 }
 

@@ -121,6 +121,21 @@ struct CoordinatorLink::Impl {
     return true;
   }
 
+  // A set of points a hello announces (the overlap cloud, the control
+  // sites): 3 finite coordinates and one positive weight per point.
+  static void checkPointSet(const std::string& who, const std::string& what, int32_t count,
+                            int32_t coordinate_count, const std::vector<double>& coordinates,
+                            const std::vector<double>& weights) {
+    if (coordinate_count != 3 * count)
+      throw ProtocolError(who + " sends " + std::to_string(coordinate_count) + " coordinates for " +
+                          std::to_string(count) + " points of its " + what);
+    for (const auto& bad : {checkFinite(coordinates, "coordinates"), checkFinite(weights, "weights")})
+      if (!bad.empty()) throw ProtocolError(who + ": " + what + ": " + bad);
+    for (size_t i = 0; i < weights.size(); ++i)
+      if (!(weights[i] > 0))
+        throw ProtocolError(who + ": " + what + ": weight " + std::to_string(i) + " is not positive");
+  }
+
   void onHello(const uint8_t* data, size_t size, const std::vector<Role>& wanted) {
     auto kind = kindOf(data, size);
     if (kind == MessageKind::kError) {
@@ -155,15 +170,8 @@ struct CoordinatorLink::Impl {
       throw ProtocolError(name + " announces " + std::to_string(hello.control_count) + " controls");
     if (*role == Role::kNonlocal) {
       if (hello.overlap_count <= 0) throw ProtocolError(name + " announces an empty overlap cloud");
-      if (hello.coordinate_count != 3 * hello.overlap_count)
-        throw ProtocolError(name + " sends " + std::to_string(hello.coordinate_count) +
-                            " coordinates for " + std::to_string(hello.overlap_count) + " points");
-      for (const auto& bad : {checkFinite(hello.coordinates, "coordinates"),
-                              checkFinite(hello.weights, "weights")})
-        if (!bad.empty()) throw ProtocolError(name + ": overlap cloud: " + bad);
-      for (size_t i = 0; i < hello.weights.size(); ++i)
-        if (!(hello.weights[i] > 0))
-          throw ProtocolError(name + ": overlap weight " + std::to_string(i) + " is not positive");
+      checkPointSet(name, "overlap cloud", hello.overlap_count, hello.coordinate_count, hello.coordinates,
+                    hello.weights);
     } else if (hello.overlap_count != 0) {
       throw ProtocolError(name + " announces an overlap cloud; only the nonlocal side does");
     }
@@ -171,15 +179,8 @@ struct CoordinatorLink::Impl {
       if (3 * hello.control_site_count != hello.control_count)
         throw ProtocolError(name + " announces " + std::to_string(hello.control_site_count) + " control sites for " +
                             std::to_string(hello.control_count) + " controls (one site per 3 controls)");
-      if (hello.control_coordinate_count != 3 * hello.control_site_count)
-        throw ProtocolError(name + " sends " + std::to_string(hello.control_coordinate_count) +
-                            " coordinates for " + std::to_string(hello.control_site_count) + " control sites");
-      for (const auto& bad : {checkFinite(hello.control_coordinates, "control site coordinates"),
-                              checkFinite(hello.control_measures, "control site measures")})
-        if (!bad.empty()) throw ProtocolError(name + ": " + bad);
-      for (size_t i = 0; i < hello.control_measures.size(); ++i)
-        if (!(hello.control_measures[i] > 0))
-          throw ProtocolError(name + ": the measure of control site " + std::to_string(i) + " is not positive");
+      checkPointSet(name, "control sites", hello.control_site_count, hello.control_coordinate_count,
+                    hello.control_coordinates, hello.control_measures);
     } else if (hello.control_coordinate_count != 0) {
       throw ProtocolError(name + " sends control site coordinates but announces no control sites");
     }
