@@ -7,7 +7,7 @@ packages=(
   build-essential cmake pkg-config
   liblcm-dev liblcm-bin
   libopenmpi-dev openmpi-bin
-  libeigen3-dev libsuitesparse-dev libnlopt-cxx-dev libhdf5-dev
+  libeigen3-dev libsuitesparse-dev libnlopt-cxx-dev libhdf5-dev libfftw3-dev
   libgmsh-dev gmsh
   libtomlplusplus-dev libnanoflann-dev libmuparser-dev
   libopenblas0-pthread liblapack-dev

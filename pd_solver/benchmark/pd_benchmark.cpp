@@ -44,7 +44,7 @@ int runCase(int n, const std::string& solver) {
   const double t_solve = seconds(t);
   const double peak = obm::pd::peakMemoryBytes();
   const double points = double(problem.points().size());
-  const double bonds = double(problem.family().bondCount());
+  const double bonds = double(problem.bondTotal());
   const size_t free_points = problem.points().count(obm::pd::Region::kFree);
   std::printf("| %s | %d^3 | %.0f | %zu | %.0f | %.3f | %.3f | %.3f | %.3f | %zu | %.1f | %.0f | %.0f |\n",
               solver.c_str(), n, points, 3 * free_points, bonds, t_families, t_assemble, t_factorize,

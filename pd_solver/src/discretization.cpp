@@ -142,9 +142,10 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   s.quadrature =
       pd.choice("quadrature", {"full", "partial"}, "full") == "full" ? QuadratureKind::kFull
                                                                      : QuadratureKind::kPartial;
-  s.solver = pd.choice("solver", {"direct", "matrix_free"}, "direct") == "direct"
-                 ? SolverKind::kDirect
-                 : SolverKind::kMatrixFree;
+  const std::string solver = pd.choice("solver", {"direct", "matrix_free", "lattice_fft"}, "direct");
+  s.solver = solver == "direct"        ? SolverKind::kDirect
+             : solver == "matrix_free" ? SolverKind::kMatrixFree
+                                       : SolverKind::kLatticeFft;
   s.cg_tolerance = pd.positiveNumber("cg_tolerance", 1e-12);
   s.cg_max_iterations = pd.positiveInteger("cg_max_iterations", 20000);
   s.memory_limit_gib = pd.positiveNumber("memory_limit_gib", 16.0);
@@ -169,6 +170,8 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
             "give either [[pd.boxes]] (a lattice) or mesh = \"file.msh\" (element centroids)");
   if (!mesh_file.empty() && s.quadrature == QuadratureKind::kPartial)
     pd.fail("quadrature", "partial volumes need a regular lattice ([[pd.boxes]]), not a mesh");
+  if (!mesh_file.empty() && s.solver == SolverKind::kLatticeFft)
+    pd.fail("solver", "lattice_fft needs a regular lattice ([[pd.boxes]]), not a mesh; use \"matrix_free\"");
   for (auto& t : box_tables) {
     s.boxes.push_back(readBox(t));
     t.finish();
@@ -217,6 +220,18 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
       volume_sum += (b.max - b.min).prod();
     }
     n_estimate = volume_sum / std::pow(s.spacing, 3);
+    // The lattice is anchored at the bounding box's corner: a spacing that
+    // does not divide its extent would move the body's faces by up to h/2.
+    for (int k = 0; k < 3; ++k) {
+      const double cells = (bound.max[k] - bound.min[k]) / s.spacing;
+      if (std::abs(cells - std::round(cells)) > 1e-6 * std::max(1.0, cells)) {
+        std::ostringstream msg;
+        msg << "does not divide the extent of pd.boxes in " << "xyz"[k] << " ("
+            << bound.max[k] - bound.min[k] << " = " << cells
+            << " spacings); the lattice would not end on the body's faces";
+        pd.fail("spacing", msg.str());
+      }
+    }
   }
   // The regions are not known yet: this bound counts the points and their
   // families only. The direct path's matrix is checked once the free points
@@ -292,13 +307,19 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
     std::array<long long, 3> n{};
     for (int k = 0; k < 3; ++k)
       n[k] = std::max(1LL, (long long)std::llround((bound.max[k] - bound.min[k]) / h));
+    p.lattice.dims = n;
+    p.lattice.origin = bound.min;
+    p.lattice.spacing = h;
     for (long long iz = 0; iz < n[2]; ++iz)
       for (long long iy = 0; iy < n[1]; ++iy)
         for (long long ix = 0; ix < n[0]; ++ix) {
           const Vec3 x = bound.min + h * Vec3(ix + 0.5, iy + 0.5, iz + 0.5);
           bool inside = false;
           for (const Box& b : s.boxes) inside = inside || b.contains(x);
-          if (inside && outsideHoles(x)) p.x.push_back(x);
+          if (inside && outsideHoles(x)) {
+            p.x.push_back(x);
+            p.lattice.site.push_back(ix + n[0] * (iy + n[1] * iz));
+          }
         }
     p.volume.assign(p.x.size(), h * h * h);
   }

@@ -101,9 +101,10 @@ Family buildFamilies(const PointCloud& points, const Settings& settings) {
   return family;
 }
 
-void checkLoadCarrying(const PointCloud& points, const Family& family) {
+void checkLoadCarrying(const PointCloud& points, const Family& family, const std::vector<char>* skip) {
   std::vector<size_t> no_bonds, weak;
   for (size_t i = 0; i < family.size(); ++i) {
+    if (skip && (*skip)[i]) continue;
     if (family.begin(i) == family.end(i)) {
       no_bonds.push_back(i);
       continue;

@@ -40,11 +40,12 @@ LpsOperator::LpsOperator(const PointCloud& points, const Family& family, const M
 }
 
 Eigen::VectorXd LpsOperator::dilatation(const Eigen::VectorXd& u) const {
-  const size_t n = family_.size();
+  const long long n = (long long)family_.size();
   Eigen::VectorXd theta(n);
-  for (size_t i = 0; i < n; ++i) {
-    double t = theta_self_[i].dot(u.segment<3>(3 * i));
-    for (int64_t b = family_.begin(i); b < family_.end(i); ++b)
+#pragma omp parallel for schedule(static)
+  for (long long i = 0; i < n; ++i) {
+    double t = theta_self_[size_t(i)].dot(u.segment<3>(3 * i));
+    for (int64_t b = family_.begin(size_t(i)); b < family_.end(size_t(i)); ++b)
       t += theta_coefficient_[b].dot(u.segment<3>(3 * family_.neighbours[b]));
     theta[i] = t;
   }
@@ -52,26 +53,24 @@ Eigen::VectorXd LpsOperator::dilatation(const Eigen::VectorXd& u) const {
 }
 
 Eigen::VectorXd LpsOperator::apply(const Eigen::VectorXd& u) const {
-  const size_t n = family_.size();
-  Eigen::VectorXd y = Eigen::VectorXd::Zero(3 * n);
-  // Bond part Bᵀ W_b B: each directed bond adds its pair stiffness to row i.
-  for (size_t i = 0; i < n; ++i) {
-    Vec3 yi = Vec3::Zero();
+  const long long n = (long long)family_.size();
+  // s_k = W_θ,k θ_k; the dilatation part is Dᵀ s.
+  const Eigen::VectorXd theta = dilatation(u);
+  Eigen::VectorXd y(3 * n);
+#pragma omp parallel for schedule(static)
+  for (long long i = 0; i < n; ++i) {
     const Vec3 ui = u.segment<3>(3 * i);
-    for (int64_t b = family_.begin(i); b < family_.end(i); ++b) {
+    // Bond part Bᵀ W_b B: each directed bond adds its pair stiffness to row i.
+    Vec3 yi = theta_weight_[size_t(i)] * theta[i] * theta_self_[size_t(i)];
+    for (int64_t b = family_.begin(size_t(i)); b < family_.end(size_t(i)); ++b) {
+      const int32_t j = family_.neighbours[b];
       const Vec3& e = bond_unit_[b];
-      const Vec3 eta = u.segment<3>(3 * family_.neighbours[b]) - ui;
+      const Vec3 eta = u.segment<3>(3 * j) - ui;
       yi -= bond_stiffness_[b] * e.dot(eta) * e;
+      // Dilatation part: row i of Dᵀ s gathers ∂θ_j/∂u_i s_j over i's bonds.
+      yi += theta_weight_[size_t(j)] * theta[j] * theta_coefficient_[reverse_[b]];
     }
     y.segment<3>(3 * i) = yi;
-  }
-  // Dilatation part Dᵀ W_θ D.
-  const Eigen::VectorXd theta = dilatation(u);
-  for (size_t i = 0; i < n; ++i) {
-    const double s = theta_weight_[i] * theta[i];
-    y.segment<3>(3 * i) += s * theta_self_[i];
-    for (int64_t b = family_.begin(i); b < family_.end(i); ++b)
-      y.segment<3>(3 * family_.neighbours[b]) += s * theta_coefficient_[b];
   }
   return y;
 }

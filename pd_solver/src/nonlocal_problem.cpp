@@ -90,67 +90,108 @@ void NonlocalProblem::setup() {
     log(out.str());
   }
   const auto start = std::chrono::steady_clock::now();
-  family_ = buildFamilies(p, s);
+  if (s.solver == SolverKind::kLatticeFft) {
+    lattice_ = std::make_unique<LatticeLpsOperator>(p, s);
+    operator_ = lattice_.get();
+  } else {
+    // On a lattice the stencil is known: no kd-tree.
+    family_ = p.lattice.empty() ? buildFamilies(p, s)
+                                : buildLatticeFamilies(p, s, buildStencil(s), /*compact=*/false).family;
+  }
   {
     std::ostringstream out;
-    out << "families: " << family_.bondCount() << " directed bonds ("
-        << double(family_.bondCount()) / double(p.size()) << " per point) in "
-        << secondsSince(start) << " s";
+    out << "families: " << bondTotal() << " directed bonds ("
+        << double(bondTotal()) / double(p.size()) << " per point) in " << secondsSince(start) << " s";
+    if (lattice_) {
+      const auto& grid = lattice_->gridSize();
+      out << "; lattice FFT operator: " << lattice_->fullCount() << " full-stencil points by convolution on a "
+          << grid[0] << " x " << grid[1] << " x " << grid[2] << " grid, "
+          << lattice_->boundaryFamily().bondCount() << " bonds stored for the other "
+          << p.size() - lattice_->fullCount() << " points";
+    }
     log(out.str());
     if (s.bond_filters.empty()) {
       log("no bond filter built");
     } else {
       for (size_t f = 0; f < s.bond_filters.size(); ++f)
-        log("bond filter " + s.bond_filters[f].name + ": " +
-            std::to_string(family_.cut_by_filter[f]) + " directed bonds cut");
+        log("bond filter " + s.bond_filters[f].name + ": " + std::to_string(bondsCutByFilter()[f]) +
+            " directed bonds cut");
     }
   }
-  checkLoadCarrying(p, family_);
+  if (lattice_)
+    checkLoadCarrying(p, lattice_->boundaryFamily(), &lattice_->fullStencil());
+  else
+    checkLoadCarrying(p, family_);
   if (control_points_.empty() && dirichlet_points_.empty())
     throw NumericalError(
         "K_FF would be singular: no dirichlet or control point removes the rigid-body modes "
         "(add [[pd.regions]] kind = \"dirichlet\" or \"control\" of width 2δ)");
-  // Free points not reached through bonds from any constrained point form a
-  // floating piece with rigid-body modes: K_FF would be singular.
-  {
-    std::vector<char> reached(p.size(), 0);
-    std::vector<size_t> stack;
-    for (size_t i = 0; i < p.size(); ++i)
-      if (p.region[i] != Region::kFree) {
-        reached[i] = 1;
-        stack.push_back(i);
-      }
-    while (!stack.empty()) {
-      const size_t i = stack.back();
-      stack.pop_back();
-      for (int64_t b = family_.begin(i); b < family_.end(i); ++b) {
-        const size_t j = size_t(family_.neighbours[b]);
-        if (!reached[j]) {
-          reached[j] = 1;
-          stack.push_back(j);
-        }
-      }
-    }
-    size_t floating = 0;
-    Vec3 first = Vec3::Zero();
-    for (size_t i = 0; i < p.size(); ++i)
-      if (!reached[i] && floating++ == 0) first = p.x[i];
-    if (floating > 0) {
-      std::ostringstream msg;
-      msg << "K_FF would be singular: " << floating
-          << " free point(s) are not connected through bonds to any dirichlet or control point "
-          << "(rigid-body modes of a floating piece), first at (" << first[0] << ", " << first[1]
-          << ", " << first[2] << "); constrain that piece or check pd.bond_filters and pd.holes";
-      throw NumericalError(msg.str());
-    }
+  checkNoFloatingPiece();
+  if (!lattice_) {
+    bond_loop_ = std::make_unique<LpsOperator>(p, family_, s.material);
+    operator_ = bond_loop_.get();
   }
-  operator_ = std::make_unique<LpsOperator>(p, family_, s.material);
+  free_mask_.assign(p.size(), 0);
+  for (size_t i : free_points_) free_mask_[i] = 1;
   f_free_.resize(Eigen::Index(3 * free_points_.size()));
   for (size_t k = 0; k < free_points_.size(); ++k) {
     const size_t i = free_points_[k];
     f_free_.segment<3>(3 * k) = p.volume[i] * p.body_force[i];  // f_i = V_i b_i
   }
   set_up_ = true;
+}
+
+size_t NonlocalProblem::bondCount(size_t i) const {
+  return lattice_ ? lattice_->bondCount(i) : size_t(family_.end(i) - family_.begin(i));
+}
+
+size_t NonlocalProblem::bondTotal() const {
+  if (!lattice_) return family_.bondCount();
+  return lattice_->fullCount() * lattice_->stencil().size() + lattice_->boundaryFamily().bondCount();
+}
+
+const std::vector<size_t>& NonlocalProblem::bondsCutByFilter() const {
+  return lattice_ ? lattice_->boundaryFamily().cut_by_filter : family_.cut_by_filter;
+}
+
+void NonlocalProblem::checkNoFloatingPiece() const {
+  // Free points not reached through bonds from any constrained point form a
+  // floating piece with rigid-body modes: K_FF would be singular.
+  const PointCloud& p = points();
+  std::vector<char> reached(p.size(), 0);
+  std::vector<size_t> stack;
+  for (size_t i = 0; i < p.size(); ++i)
+    if (p.region[i] != Region::kFree) {
+      reached[i] = 1;
+      stack.push_back(i);
+    }
+  auto visit = [&](size_t j) {
+    if (!reached[j]) {
+      reached[j] = 1;
+      stack.push_back(j);
+    }
+  };
+  while (!stack.empty()) {
+    const size_t i = stack.back();
+    stack.pop_back();
+    if (lattice_) {
+      lattice_->forEachNeighbour(i, visit);
+    } else {
+      for (int64_t b = family_.begin(i); b < family_.end(i); ++b) visit(size_t(family_.neighbours[b]));
+    }
+  }
+  size_t floating = 0;
+  Vec3 first = Vec3::Zero();
+  for (size_t i = 0; i < p.size(); ++i)
+    if (!reached[i] && floating++ == 0) first = p.x[i];
+  if (floating > 0) {
+    std::ostringstream msg;
+    msg << "K_FF would be singular: " << floating
+        << " free point(s) are not connected through bonds to any dirichlet or control point "
+        << "(rigid-body modes of a floating piece), first at (" << first[0] << ", " << first[1]
+        << ", " << first[2] << "); constrain that piece or check pd.bond_filters and pd.holes";
+    throw NumericalError(msg.str());
+  }
 }
 
 void NonlocalProblem::assemble() {
@@ -160,7 +201,7 @@ void NonlocalProblem::assemble() {
   if (discretization_.settings.solver == SolverKind::kDirect) {
     std::vector<char> mask(points().size(), 0);
     for (size_t i : free_points_) mask[i] = 1;
-    k_rows_ = operator_->assemble(mask);
+    k_rows_ = bond_loop_->assemble(mask);
     using Triplet = Eigen::Triplet<double>;
     std::vector<Triplet> triplets;
     triplets.reserve(size_t(k_rows_.nonZeros()));
@@ -181,6 +222,11 @@ void NonlocalProblem::assemble() {
         << " x " << 3 * nf << " with " << k_ff_.nonZeros() << " nonzeros in its lower triangle ("
         << double(k_ff_.nonZeros()) * 12.0 / 1048576.0 << " MiB) in " << secondsSince(start)
         << " s";
+    log(out.str());
+  } else if (lattice_) {
+    std::ostringstream out;
+    out << "lattice FFT operator: no matrix assembled, circulant (periodic bulk) preconditioner, peak memory "
+        << peakMemoryBytes() / 1048576.0 << " MiB";
     log(out.str());
   } else {
     const auto blocks = operator_->diagonalBlocks();
@@ -233,26 +279,39 @@ Eigen::VectorXd NonlocalProblem::applyRowsF(const Eigen::VectorXd& v) const {
   return out;
 }
 
-Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs) {
+Eigen::VectorXd NonlocalProblem::precondition(const Eigen::VectorXd& r) const {
+  if (lattice_) {
+    Eigen::VectorXd z = lattice_->circulantInverse(extendFree(r), free_mask_);
+    Eigen::VectorXd out(r.size());
+    for (size_t k = 0; k < free_points_.size(); ++k) out.segment<3>(3 * k) = z.segment<3>(3 * free_points_[k]);
+    return out;
+  }
+  Eigen::VectorXd z(r.size());
+  for (size_t k = 0; k < free_points_.size(); ++k) z.segment<3>(3 * k) = preconditioner_[k] * r.segment<3>(3 * k);
+  return z;
+}
+
+Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::VectorXd* start) {
   if (discretization_.settings.solver == SolverKind::kDirect) {
     if (!cholesky_) throw NumericalError("NonlocalProblem: factorize() has to be called before solve()");
     last_iterations_ = 0;
     return cholesky_->solve(rhs);
   }
   if (!assembled_) throw NumericalError("NonlocalProblem: assemble() has to be called before solve()");
-  // Preconditioned CG on K_FF, applied through the product form.
-  const size_t nf = free_points_.size();
-  auto precondition = [&](const Eigen::VectorXd& r) {
-    Eigen::VectorXd z(r.size());
-    for (size_t k = 0; k < nf; ++k) z.segment<3>(3 * k) = preconditioner_[k] * r.segment<3>(3 * k);
-    return z;
-  };
+  // Preconditioned CG on K_FF, applied without a matrix; stopped at
+  // |r| ≤ cg_tolerance |rhs| whatever the start.
   const double tolerance = discretization_.settings.cg_tolerance;
   const double rhs_norm = rhs.norm();
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(rhs.size());
   last_iterations_ = 0;
-  if (rhs_norm == 0) return x;
-  Eigen::VectorXd r = rhs, z = precondition(r), p = z;
+  if (rhs_norm == 0) return Eigen::VectorXd::Zero(rhs.size());
+  const bool warm = start && start->size() == rhs.size();
+  Eigen::VectorXd x = warm ? *start : Eigen::VectorXd::Zero(rhs.size());
+  Eigen::VectorXd r = warm ? Eigen::VectorXd(rhs - applyRowsF(extendFree(x))) : rhs;
+  if (r.norm() <= tolerance * rhs_norm) {
+    if (start) *start = x;
+    return x;
+  }
+  Eigen::VectorXd z = precondition(r), p = z;
   double rz = r.dot(z);
   for (long long it = 1; it <= discretization_.settings.cg_max_iterations; ++it) {
     const Eigen::VectorXd q = applyRowsF(extendFree(p));
@@ -264,7 +323,10 @@ Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs) {
     x += alpha * p;
     r -= alpha * q;
     last_iterations_ = size_t(it);
-    if (r.norm() <= tolerance * rhs_norm) return x;
+    if (r.norm() <= tolerance * rhs_norm) {
+      if (start) *start = x;
+      return x;
+    }
     z = precondition(r);
     const double rz_new = r.dot(z);
     p = z + (rz_new / rz) * p;
@@ -315,7 +377,7 @@ std::vector<Eigen::VectorXd> NonlocalProblem::solveMany(const std::vector<std::v
 Eigen::VectorXd NonlocalProblem::solve(const std::vector<double>& controls) {
   const Eigen::VectorXd known = knownValues(controls);
   const Eigen::VectorXd rhs = f_free_ - applyRowsF(known);
-  const Eigen::VectorXd u_free = solveFree(rhs);
+  const Eigen::VectorXd u_free = solveFree(rhs, &forward_start_);
   Eigen::VectorXd u = known + extendFree(u_free);
   if (!u.allFinite()) throw NumericalError("the PD solution contains NaN or Inf");
   return u;
@@ -346,7 +408,7 @@ std::vector<double> NonlocalProblem::adjoint(const std::vector<double>& seed) {
       if (control_index[i] >= 0) result[size_t(3 * control_index[i] + c)] += seed[3 * o + c];
     }
   }
-  const Eigen::VectorXd lambda = solveFree(s_free);
+  const Eigen::VectorXd lambda = solveFree(s_free, &adjoint_start_);
   const Eigen::VectorXd lambda_full = extendFree(lambda);
   // K_CF λ = (K_FC)ᵀ λ by symmetry: columns of the F rows, or the operator.
   const Eigen::VectorXd k_lambda = discretization_.settings.solver == SolverKind::kDirect

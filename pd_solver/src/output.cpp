@@ -137,7 +137,7 @@ void writeSolution(const std::filesystem::path& dir, const std::string& stem,
     }
     region[i] = int(p.region[i]);
     overlap[i] = p.in_overlap[i];
-    bonds[i] = int(problem.family().end(i) - problem.family().begin(i));
+    bonds[i] = int(problem.bondCount(i));
   }
   std::filesystem::create_directories(dir);
   const std::string h5_name = stem + ".h5";

@@ -87,6 +87,7 @@ TEST(PdReference, MissingPointIsAnErrorNamingTheKey) {
   // A lattice shifted by h/2: no point of it is a reference point.
   std::string shifted = pdtest::coupledScene("direct");
   shifted.replace(shifted.find("min = [0, 0, 0]"), 15, "min = [0.5, 0, 0]");
+  shifted.replace(shifted.find("max = [12, 6, 6]"), 16, "max = [12.5, 6, 6]");
   try {
     (void)pdtest::read(withReference(shifted), RunMode::kCoupled);
     FAIL() << "no ConfigError";

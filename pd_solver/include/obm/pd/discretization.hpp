@@ -19,7 +19,9 @@ using Vec3 = Eigen::Vector3d;
 enum class Region : int { kFree = 0, kDirichlet = 1, kControl = 2 };
 enum class InfluenceKind { kConstant, kInverseDistance, kSmooth };
 enum class QuadratureKind { kFull, kPartial };
-enum class SolverKind { kDirect, kMatrixFree };
+// direct: CHOLMOD on assembled K_FF; matrix_free: CG with the bond loop;
+// lattice_fft: CG with the lattice operator by FFT convolution (lattices only).
+enum class SolverKind { kDirect, kMatrixFree, kLatticeFft };
 // How a loaded constraints file acts in η_c: as displacement data, or as body
 // force densities with η_c points becoming unknowns.
 enum class ConstraintMode { kDisplacement, kForce };
@@ -74,7 +76,20 @@ struct Settings {
   Material material;
 };
 
+// The regular lattice the points were taken from ([[pd.boxes]]): cell
+// (ix, iy, iz) has its centre at origin + spacing (ix + ½, iy + ½, iz + ½).
+// Empty for points read from a mesh.
+struct LatticeGrid {
+  std::array<long long, 3> dims{0, 0, 0};
+  Vec3 origin = Vec3::Zero();
+  double spacing = 0;
+  std::vector<int64_t> site;  // per point: ix + dims[0] (iy + dims[1] iz), increasing with the point index
+  bool empty() const { return site.empty(); }
+  long long siteCount() const { return dims[0] * dims[1] * dims[2]; }
+};
+
 struct PointCloud {
+  LatticeGrid lattice;
   std::vector<Vec3> x;
   std::vector<double> volume;
   std::vector<Region> region;

@@ -50,7 +50,9 @@ Family buildFamilies(const PointCloud& points, const Settings& settings);
 
 // Throws NumericalError listing points with no bonds, or whose bonds cannot
 // carry load in every direction (Σ ω ξ⊗ξ V_ij singular or ill-conditioned).
-// Called before any factorization.
-void checkLoadCarrying(const PointCloud& points, const Family& family);
+// Called before any factorization. Points with skip[i] != 0 (full lattice
+// stencils, which carry load by construction) are not examined.
+void checkLoadCarrying(const PointCloud& points, const Family& family,
+                       const std::vector<char>* skip = nullptr);
 
 }  // namespace obm::pd

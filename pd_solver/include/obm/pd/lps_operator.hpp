@@ -10,24 +10,36 @@
 
 namespace obm::pd {
 
-class LpsOperator {
+// K applied without a matrix: the bond loop (LpsOperator) or, on a lattice,
+// FFT convolutions with a sparse exact correction (LatticeLpsOperator).
+class StiffnessOperator {
+ public:
+  virtual ~StiffnessOperator() = default;
+  // y = K u, both 3N interleaved.
+  virtual Eigen::VectorXd apply(const Eigen::VectorXd& u) const = 0;
+  // θ_i = (3/m_i) Σ ω_ij (ξ·η) V_ij (DESIGN §2).
+  virtual Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const = 0;
+  // 3×3 diagonal blocks K_ii, for block-Jacobi preconditioning.
+  virtual std::vector<Eigen::Matrix3d> diagonalBlocks() const = 0;
+};
+
+class LpsOperator : public StiffnessOperator {
  public:
   using RowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor>;
 
   LpsOperator(const PointCloud& points, const Family& family, const Material& material);
 
-  // y = K u, both 3N interleaved; the product form, no matrix stored.
-  Eigen::VectorXd apply(const Eigen::VectorXd& u) const;
-  // θ_i = (3/m_i) Σ ω_ij (ξ·η) V_ij (DESIGN §2).
-  Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const;
+  // y = K u in gather form: each point sums over its own bonds (the reverse
+  // bond gives ∂θ_j/∂u_i), so the loop runs on all OpenMP threads race-free.
+  Eigen::VectorXd apply(const Eigen::VectorXd& u) const override;
+  Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const override;
   // L_i from the force formula of DESIGN §2 / paper eq. (5), a direct loop over
   // bonds, independent of apply(): K u = −V_i L_i. Used to check assembly.
   Eigen::VectorXd forceDensityByBondLoop(const Eigen::VectorXd& u) const;
   // Rows of K for the points with row_mask[i] != 0, all columns (3N × 3N,
   // other rows empty). The dilatation part couples points up to 2δ apart.
   RowMatrix assemble(const std::vector<char>& row_mask) const;
-  // 3×3 diagonal blocks K_ii, for block-Jacobi preconditioning.
-  std::vector<Eigen::Matrix3d> diagonalBlocks() const;
+  std::vector<Eigen::Matrix3d> diagonalBlocks() const override;
 
  private:
   const PointCloud& points_;

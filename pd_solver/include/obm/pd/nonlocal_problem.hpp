@@ -1,8 +1,11 @@
 #pragma once
 // The nonlocal problem of paper eq. (8), PD side:
 //   K_FF u_F = f_F − K_FD g − K_FC ν_n   (f_i = V_i b_i, DESIGN §2)
-// with F = ω_n, D = η_D, C = η_c. K_FF is factorized once (CHOLMOD) or
-// applied matrix-free with block-Jacobi CG; forward and adjoint reuse it.
+// with F = ω_n, D = η_D, C = η_c. K_FF is factorized once (CHOLMOD), or
+// applied without a matrix in CG: by the bond loop with block-Jacobi, or on a
+// lattice by FFT convolution with the circulant preconditioner. CG starts
+// each forward from the previous forward's answer and each adjoint from the
+// previous adjoint's (a coupled run's solves are close to each other).
 #include <Eigen/CholmodSupport>
 #include <Eigen/SparseCore>
 #include <iosfwd>
@@ -13,6 +16,7 @@
 
 #include "obm/pd/discretization.hpp"
 #include "obm/pd/family.hpp"
+#include "obm/pd/lattice_operator.hpp"
 #include "obm/pd/lps_operator.hpp"
 
 namespace obm::pd {
@@ -60,8 +64,14 @@ class NonlocalProblem {
 
   const Discretization& discretization() const { return discretization_; }
   const PointCloud& points() const { return discretization_.points; }
-  const Family& family() const { return family_; }
-  const LpsOperator& lpsOperator() const { return *operator_; }
+  // The stiffness as applied (bond loop or lattice FFT), after setup().
+  const StiffnessOperator& stiffness() const { return *operator_; }
+  // Bonds of point i, and all directed bonds (the FFT path stores only the
+  // bonds of points whose family is not the full stencil).
+  size_t bondCount(size_t i) const;
+  size_t bondTotal() const;
+  // Directed bonds cut by each bond filter.
+  const std::vector<size_t>& bondsCutByFilter() const;
   const std::vector<size_t>& controlPoints() const { return control_points_; }
   const std::vector<size_t>& overlapPoints() const { return overlap_points_; }
   size_t controlCount() const { return 3 * control_points_.size(); }
@@ -71,7 +81,12 @@ class NonlocalProblem {
   double factorizationSeconds() const { return factorization_seconds_; }
 
  private:
-  Eigen::VectorXd solveFree(const Eigen::VectorXd& rhs);
+  // `start`: the CG starting guess (ignored by the direct path); the answer
+  // replaces it.
+  Eigen::VectorXd solveFree(const Eigen::VectorXd& rhs, Eigen::VectorXd* start = nullptr);
+  Eigen::VectorXd precondition(const Eigen::VectorXd& r) const;
+  // Free points not reached through bonds from a constrained point.
+  void checkNoFloatingPiece() const;
   // The prescribed values (η_D data and the controls ν_n in η_c), zero elsewhere.
   Eigen::VectorXd knownValues(const std::vector<double>& controls) const;
   // K v restricted to the rows of F (direct: assembled rows; else matrix-free).
@@ -82,8 +97,10 @@ class NonlocalProblem {
 
   Discretization discretization_;
   std::ostream* log_;
-  Family family_;
-  std::unique_ptr<LpsOperator> operator_;
+  Family family_;  // every bond (bond-loop and direct paths); empty for lattice_fft
+  std::unique_ptr<LpsOperator> bond_loop_;
+  std::unique_ptr<LatticeLpsOperator> lattice_;
+  StiffnessOperator* operator_ = nullptr;  // bond_loop_ or lattice_
   std::vector<size_t> free_points_, control_points_, dirichlet_points_, overlap_points_;
   std::vector<long long> free_index_;  // point → index in F, −1 if not free
   LpsOperator::RowMatrix k_rows_;  // rows of F, all columns (direct)
@@ -91,7 +108,9 @@ class NonlocalProblem {
   std::unique_ptr<Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>> cholesky_;
   double rcond_estimate_ = 0;      // CHOLMOD's, after factorize(); 0 on the matrix-free path
   double condition_estimate_ = 0;  // power-iteration estimate of κ(K_FF), likewise
-  std::vector<Eigen::Matrix3d> preconditioner_;  // inverse diagonal blocks of K_FF
+  std::vector<Eigen::Matrix3d> preconditioner_;  // inverse diagonal blocks of K_FF (matrix_free)
+  std::vector<char> free_mask_;                  // per point: in F
+  Eigen::VectorXd forward_start_, adjoint_start_;  // CG warm starts
   Eigen::VectorXd f_free_;
   size_t last_iterations_ = 0;
   double factorization_seconds_ = 0;

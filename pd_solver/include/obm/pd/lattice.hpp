@@ -1,0 +1,49 @@
+#pragma once
+// Families on a regular lattice without a kd-tree: every point sees the same
+// stencil of lattice offsets, cut only by the body's surface, holes and bond
+// filters. A point whose family is the whole stencil is "full": the lattice
+// FFT operator treats it by convolution and stores no bond for it.
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "obm/pd/family.hpp"
+
+namespace obm::pd {
+
+struct Stencil {
+  std::vector<std::array<int, 3>> offset;  // lattice offsets, increasing flat order (z, y, x)
+  std::vector<Vec3> xi;                     // h · offset
+  std::vector<double> weight;               // ω(|ξ|) V fraction(|ξ|), V = h³
+  double m = 0;                             // weighted volume of a full family, Σ weight |ξ|²
+  int radius = 0;                           // largest |offset component|
+  size_t size() const { return offset.size(); }
+};
+
+// The offsets with a non-zero bond weight, with the same membership rule as
+// buildFamilies' radius search (reach · (1 + 1e-12)).
+Stencil buildStencil(const Settings& settings);
+
+struct LatticeFamilies {
+  // CSR over all points, sorted neighbours, weights and m as buildFamilies
+  // gives them. With `compact`, full points have empty ranges (their family
+  // is the stencil); m is filled for every point.
+  Family family;
+  std::vector<char> full;  // family is the whole stencil, no bond cut
+  size_t full_count = 0;
+};
+
+// Throws ConfigError for a bond filter that cuts no bond (as buildFamilies),
+// Error when the cloud carries no lattice. Runs on all OpenMP threads.
+LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& settings,
+                                     const Stencil& stencil, bool compact);
+
+// FFT grid size used for a lattice of `dims` cells: the next size ≥ dims[k]
+// whose prime factors are 2, 3, 5, 7 (FFTW's fast cases).
+std::array<long long, 3> fftGridSize(const std::array<long long, 3>& dims);
+
+// Bytes the lattice FFT operator allocates for its grids and spectra on a
+// lattice of `dims` cells (without the per-point and per-bond data).
+double latticeFftGridBytes(const std::array<long long, 3>& dims);
+
+}  // namespace obm::pd

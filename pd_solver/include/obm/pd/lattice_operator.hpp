@@ -1,0 +1,84 @@
+#pragma once
+// The LPS stiffness K on a regular lattice by FFT convolution (solver =
+// "lattice_fft"). For a point whose family is the whole stencil ("full") the
+// rows of K are correlations with fixed kernels of the lattice offset ξ:
+//   θ_i  = (3/m₀) Σ_ξ g(ξ)·u(x_i+ξ),                        g = w ξ
+//   y_i  = −Σ_ξ β(ξ) q(x_i+ξ) − Σ_ξ g(ξ) t(x_i+ξ) + D_i u_i,   β = 15 G V w ξ⊗ξ/|ξ|²
+// with q_j = (1/m₀ + 1/m_j) u_j, t_j = (3K − 5G) V θ_j / m_j and
+// D_i = Σ_ξ β(ξ)(1/m₀ + 1/m_{i+ξ}) (stored per point). Every other point (near
+// a surface, a hole, a bond filter) gets its θ and its row of K from its own
+// bonds, the only bonds stored. The result is the bond loop's K to round-off.
+// Eleven real FFTs per product; the grids are the lattice's own (no padding is
+// needed: a full point's stencil never leaves the body, so no wrap-around
+// reaches the rows that use the convolution).
+#include <Eigen/Core>
+#include <array>
+#include <memory>
+#include <vector>
+
+#include "obm/pd/lattice.hpp"
+#include "obm/pd/lps_operator.hpp"
+
+namespace obm::pd {
+
+class LatticeLpsOperator : public StiffnessOperator {
+ public:
+  // Throws Error when the cloud carries no lattice or its volumes are not h³,
+  // ConfigError for a bond filter that cuts no bond.
+  LatticeLpsOperator(const PointCloud& points, const Settings& settings);
+  ~LatticeLpsOperator() override;
+  LatticeLpsOperator(const LatticeLpsOperator&) = delete;
+  LatticeLpsOperator& operator=(const LatticeLpsOperator&) = delete;
+
+  // Not reentrant: the FFT work grids are members.
+  Eigen::VectorXd apply(const Eigen::VectorXd& u) const override;
+  Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const override;
+  std::vector<Eigen::Matrix3d> diagonalBlocks() const override;
+
+  // z = C⁻¹ r for the circulant (periodic) bulk operator C on the FFT grid,
+  // shifted to be positive definite: the preconditioner of lattice_fft CG.
+  // r and z are 3N, interleaved; entries outside `rows` (a 0/1 mask per
+  // point) are treated as zero in r and returned as zero in z.
+  Eigen::VectorXd circulantInverse(const Eigen::VectorXd& r, const std::vector<char>& rows) const;
+
+  // The stored bonds (full points have empty ranges), m for every point.
+  const Family& boundaryFamily() const { return families_.family; }
+  const std::vector<char>& fullStencil() const { return families_.full; }
+  const Stencil& stencil() const { return stencil_; }
+  size_t fullCount() const { return families_.full_count; }
+  // Bonds of point i (the stencil's size for a full point).
+  size_t bondCount(size_t i) const;
+  // Calls f(j) for every neighbour j of point i.
+  template <class F>
+  void forEachNeighbour(size_t i, F&& f) const;
+  const std::array<long long, 3>& gridSize() const { return grid_; }
+
+ private:
+  struct Fft;
+  // θ on all points: by convolution at full points, by their bonds elsewhere.
+  Eigen::VectorXd dilatationOf(const Eigen::VectorXd& u) const;
+  void buildKernels();
+  void buildPreconditioner();
+  int32_t neighbourAt(size_t i, size_t q) const;  // −1 when stencil site q of i is not in the body
+
+  const PointCloud& points_;
+  Stencil stencil_;
+  LatticeFamilies families_;
+  double shear_modulus_ = 0, dilatation_modulus_ = 0, volume_ = 0;
+  std::array<long long, 3> grid_{};
+  std::vector<int32_t> point_at_;        // lattice site → point, −1 outside
+  std::vector<std::array<double, 6>> diagonal_;  // D_i (xx yy zz xy xz yz), full points
+  std::unique_ptr<Fft> fft_;
+};
+
+template <class F>
+void LatticeLpsOperator::forEachNeighbour(size_t i, F&& f) const {
+  const Family& family = families_.family;
+  if (families_.full[i]) {
+    for (size_t q = 0; q < stencil_.size(); ++q) f(size_t(neighbourAt(i, q)));
+  } else {
+    for (int64_t b = family.begin(i); b < family.end(i); ++b) f(size_t(family.neighbours[b]));
+  }
+}
+
+}  // namespace obm::pd

@@ -1,0 +1,153 @@
+#include "obm/pd/lattice.hpp"
+
+#include <cmath>
+#include <cstdlib>
+
+#include "obm/errors.hpp"
+
+namespace obm::pd {
+
+Stencil buildStencil(const Settings& settings) {
+  const InfluenceFunction influence{settings.influence, settings.horizon};
+  const Quadrature quadrature{settings.quadrature, settings.horizon, settings.spacing};
+  const double h = settings.spacing;
+  const double radius = quadrature.reach() * (1 + 1e-12);
+  const int reach = int(std::floor(radius / h));
+  const double volume = h * h * h;
+  Stencil stencil;
+  for (int dz = -reach; dz <= reach; ++dz)
+    for (int dy = -reach; dy <= reach; ++dy)
+      for (int dx = -reach; dx <= reach; ++dx) {
+        if (dx == 0 && dy == 0 && dz == 0) continue;
+        const Vec3 xi = h * Vec3(dx, dy, dz);
+        const double r = xi.norm();
+        if (r > radius) continue;
+        const double w = influence(r) * volume * quadrature.fraction(r);
+        if (!(w > 0)) continue;  // the same zero-weight rule as buildFamilies
+        stencil.offset.push_back({dx, dy, dz});
+        stencil.xi.push_back(xi);
+        stencil.weight.push_back(w);
+        stencil.m += w * r * r;
+        stencil.radius = std::max({stencil.radius, std::abs(dx), std::abs(dy), std::abs(dz)});
+      }
+  return stencil;
+}
+
+LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& settings,
+                                     const Stencil& stencil, bool compact) {
+  const LatticeGrid& lattice = points.lattice;
+  if (lattice.empty() || lattice.site.size() != points.size())
+    throw Error("buildLatticeFamilies: the point cloud carries no lattice");
+  const size_t n = points.size();
+  const auto& dims = lattice.dims;
+  // Site → point (−1 outside the body); 4 bytes per lattice cell.
+  std::vector<int32_t> point_at(size_t(lattice.siteCount()), -1);
+  for (size_t i = 0; i < n; ++i) point_at[size_t(lattice.site[i])] = int32_t(i);
+
+  const size_t filters = settings.bond_filters.size();
+  // The neighbours of point i, in stencil order (increasing site, hence
+  // increasing point index); `stencil_index` receives the stencil entry of each.
+  auto familyOf = [&](size_t i, std::vector<int32_t>& row, std::vector<int>& stencil_index,
+                      std::vector<size_t>& cut_count) {
+    row.clear();
+    stencil_index.clear();
+    const long long s = lattice.site[i];
+    const long long ix = s % dims[0], iy = (s / dims[0]) % dims[1], iz = s / (dims[0] * dims[1]);
+    for (size_t q = 0; q < stencil.size(); ++q) {
+      const auto& o = stencil.offset[q];
+      const long long jx = ix + o[0], jy = iy + o[1], jz = iz + o[2];
+      if (jx < 0 || jy < 0 || jz < 0 || jx >= dims[0] || jy >= dims[1] || jz >= dims[2]) continue;
+      const int32_t j = point_at[size_t(jx + dims[0] * (jy + dims[1] * jz))];
+      if (j < 0) continue;
+      bool cut = false;
+      for (size_t f = 0; f < filters; ++f)
+        if (settings.bond_filters[f].cuts(points.x[i], points.x[size_t(j)])) {
+          ++cut_count[f];
+          cut = true;
+        }
+      if (cut) continue;
+      row.push_back(j);
+      stencil_index.push_back(int(q));
+    }
+  };
+
+  LatticeFamilies result;
+  Family& family = result.family;
+  result.full.assign(n, 0);
+  family.m.assign(n, 0.0);
+  family.offsets.assign(n + 1, 0);
+  family.cut_by_filter.assign(filters, 0);
+  // Pass 1: sizes, m and fullness (each point writes only its own entries).
+#pragma omp parallel
+  {
+    std::vector<int32_t> row;
+    std::vector<int> index;
+    std::vector<size_t> cuts(filters, 0);
+#pragma omp for schedule(static)
+    for (size_t i = 0; i < n; ++i) {
+      familyOf(i, row, index, cuts);
+      double m = 0;
+      for (int q : index) m += stencil.weight[size_t(q)] * stencil.xi[size_t(q)].squaredNorm();
+      family.m[i] = row.size() == stencil.size() ? stencil.m : m;
+      result.full[i] = row.size() == stencil.size();
+      family.offsets[i + 1] = (compact && result.full[i]) ? 0 : int64_t(row.size());
+    }
+#pragma omp critical
+    for (size_t f = 0; f < filters; ++f) family.cut_by_filter[f] += cuts[f];
+  }
+  for (size_t f = 0; f < filters; ++f)
+    if (family.cut_by_filter[f] == 0)
+      throw ConfigError(settings.bond_filters[f].name +
+                        ": the bond filter cuts no bond: it lies outside the body "
+                        "(check origin, edge_a, edge_b against pd.boxes)");
+  for (size_t i = 0; i < n; ++i) {
+    result.full_count += result.full[i] != 0;
+    family.offsets[i + 1] += family.offsets[i];
+  }
+  family.neighbours.resize(size_t(family.offsets[n]));
+  family.weight.resize(size_t(family.offsets[n]));
+  // Pass 2: the bonds themselves.
+#pragma omp parallel
+  {
+    std::vector<int32_t> row;
+    std::vector<int> index;
+    std::vector<size_t> cuts(filters, 0);
+#pragma omp for schedule(static)
+    for (size_t i = 0; i < n; ++i) {
+      if (family.offsets[i + 1] == family.offsets[i]) continue;
+      familyOf(i, row, index, cuts);
+      for (size_t b = 0; b < row.size(); ++b) {
+        family.neighbours[size_t(family.offsets[i]) + b] = row[b];
+        family.weight[size_t(family.offsets[i]) + b] = stencil.weight[size_t(index[b])];
+      }
+    }
+  }
+  return result;
+}
+
+std::array<long long, 3> fftGridSize(const std::array<long long, 3>& dims) {
+  std::array<long long, 3> size{};
+  for (int k = 0; k < 3; ++k) {
+    long long m = std::max(1LL, dims[k]);
+    for (;; ++m) {
+      long long r = m;
+      for (long long p : {2, 3, 5, 7})
+        while (r % p == 0) r /= p;
+      if (r == 1) break;
+    }
+    size[k] = m;
+  }
+  return size;
+}
+
+double latticeFftGridBytes(const std::array<long long, 3>& dims) {
+  const auto size = fftGridSize(dims);
+  const double real = double(size[0]) * double(size[1]) * double(size[2]);
+  const double half = double(size[0]) * double(size[1]) * double(size[2] / 2 + 1);
+  // 4 real grids, 4 complex half-spectra, 15 real half-spectra (6 bond kernel,
+  // 3 dilatation kernel, 6 preconditioner), the site → point map.
+  return 4 * 8 * real + 4 * 16 * half + 15 * 8 * half +
+         4.0 * double(dims[0]) * double(dims[1]) * double(dims[2]);
+}
+
+}  // namespace obm::pd

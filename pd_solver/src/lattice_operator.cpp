@@ -1,0 +1,408 @@
+#include "obm/pd/lattice_operator.hpp"
+
+#include <fftw3.h>
+#include <omp.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <functional>
+#include <mutex>
+
+#include "obm/errors.hpp"
+
+namespace obm::pd {
+namespace {
+
+// Symmetric 3×3 stored as xx yy zz xy xz yz.
+using Sym = std::array<double, 6>;
+
+Eigen::Matrix3d full(const Sym& s) {
+  Eigen::Matrix3d m;
+  m << s[0], s[3], s[4], s[3], s[1], s[5], s[4], s[5], s[2];
+  return m;
+}
+
+Sym packed(const Eigen::Matrix3d& m) { return {m(0, 0), m(1, 1), m(2, 2), m(0, 1), m(0, 2), m(1, 2)}; }
+
+void initialiseFftwThreads() {
+  static std::once_flag once;
+  std::call_once(once, [] { fftw_init_threads(); });
+}
+
+}  // namespace
+
+// FFTW's grids: real arrays of Lz × Ly × Lx (x fastest, as the lattice's
+// sites), half spectra of Lz × Ly × (Lx/2 + 1).
+struct LatticeLpsOperator::Fft {
+  std::array<long long, 3> size{};  // Lx, Ly, Lz
+  size_t real_count = 0, half_count = 0;
+  std::array<double*, 4> real{};
+  std::array<fftw_complex*, 4> spectrum{};
+  std::array<std::vector<double>, 6> bond;           // β̂ (real: β is even)
+  std::array<std::vector<double>, 3> dilatation;     // Im ĝ (g is odd)
+  std::array<std::vector<double>, 6> preconditioner;  // (Ŝ + σI)⁻¹
+  fftw_plan forward = nullptr, backward = nullptr;
+
+  explicit Fft(const std::array<long long, 3>& grid) : size(grid) {
+    real_count = size_t(size[0] * size[1] * size[2]);
+    half_count = size_t((size[0] / 2 + 1) * size[1] * size[2]);
+    for (auto& r : real) r = fftw_alloc_real(real_count);
+    for (auto& c : spectrum) c = fftw_alloc_complex(half_count);
+    for (auto* r : real)
+      if (!r) throw NumericalError("lattice_fft: out of memory for the FFT grids");
+    for (auto* c : spectrum)
+      if (!c) throw NumericalError("lattice_fft: out of memory for the FFT grids");
+    initialiseFftwThreads();
+    fftw_plan_with_nthreads(omp_get_max_threads());
+    // Planning overwrites the arrays: done before anything is stored in them.
+    const int n[3] = {int(size[2]), int(size[1]), int(size[0])};
+    fftw_set_timelimit(2.0);
+    forward = fftw_plan_dft_r2c(3, n, real[0], spectrum[0], FFTW_MEASURE);
+    backward = fftw_plan_dft_c2r(3, n, spectrum[0], real[0], FFTW_MEASURE);
+    if (!forward || !backward) throw NumericalError("lattice_fft: FFTW could not plan the transforms");
+  }
+  ~Fft() {
+    if (forward) fftw_destroy_plan(forward);
+    if (backward) fftw_destroy_plan(backward);
+    for (auto* r : real) fftw_free(r);
+    for (auto* c : spectrum) fftw_free(c);
+  }
+  void toSpectrum(int k) const { fftw_execute_dft_r2c(forward, real[size_t(k)], spectrum[size_t(k)]); }
+  // Destroys spectrum[k].
+  void toGrid(int k) const { fftw_execute_dft_c2r(backward, spectrum[size_t(k)], real[size_t(k)]); }
+  void clear(int k) const { std::fill(real[size_t(k)], real[size_t(k)] + real_count, 0.0); }
+  size_t index(long long ix, long long iy, long long iz) const {
+    return size_t(ix + size[0] * (iy + size[1] * iz));
+  }
+  // Lattice offset → periodic grid index of −ξ (correlation as a convolution).
+  size_t mirrored(const std::array<int, 3>& o) const {
+    auto wrap = [](long long v, long long n) { return ((v % n) + n) % n; };
+    return index(wrap(-o[0], size[0]), wrap(-o[1], size[1]), wrap(-o[2], size[2]));
+  }
+};
+
+LatticeLpsOperator::LatticeLpsOperator(const PointCloud& points, const Settings& settings)
+    : points_(points), stencil_(buildStencil(settings)) {
+  const LatticeGrid& lattice = points.lattice;
+  if (lattice.empty()) throw Error("lattice_fft: the point cloud carries no lattice");
+  volume_ = std::pow(lattice.spacing, 3);
+  for (double v : points.volume)
+    if (std::abs(v - volume_) > 1e-12 * volume_)
+      throw Error("lattice_fft: every point of a lattice must have the volume h³");
+  shear_modulus_ = settings.material.shear_modulus;
+  dilatation_modulus_ = 3 * settings.material.bulk_modulus - 5 * shear_modulus_;
+  families_ = buildLatticeFamilies(points, settings, stencil_, /*compact=*/true);
+  point_at_.assign(size_t(lattice.siteCount()), -1);
+  for (size_t i = 0; i < points.size(); ++i) point_at_[size_t(lattice.site[i])] = int32_t(i);
+  grid_ = fftGridSize(lattice.dims);
+  fft_ = std::make_unique<Fft>(grid_);
+  buildKernels();
+  buildPreconditioner();
+}
+
+LatticeLpsOperator::~LatticeLpsOperator() = default;
+
+int32_t LatticeLpsOperator::neighbourAt(size_t i, size_t q) const {
+  const auto& dims = points_.lattice.dims;
+  const long long s = points_.lattice.site[i];
+  const auto& o = stencil_.offset[q];
+  const long long jx = s % dims[0] + o[0], jy = (s / dims[0]) % dims[1] + o[1],
+                  jz = s / (dims[0] * dims[1]) + o[2];
+  if (jx < 0 || jy < 0 || jz < 0 || jx >= dims[0] || jy >= dims[1] || jz >= dims[2]) return -1;
+  return point_at_[size_t(jx + dims[0] * (jy + dims[1] * jz))];
+}
+
+size_t LatticeLpsOperator::bondCount(size_t i) const {
+  if (families_.full[i]) return stencil_.size();
+  return size_t(families_.family.end(i) - families_.family.begin(i));
+}
+
+void LatticeLpsOperator::buildKernels() {
+  Fft& f = *fft_;
+  const double bond_scale = 15 * shear_modulus_ * volume_;
+  // β components into grids 0..3 and 0..1 in two rounds (four grids at a time).
+  auto transformKernel = [&](const std::vector<std::function<double(size_t)>>& parts,
+                             auto&& store) {
+    for (size_t k = 0; k < parts.size(); ++k) {
+      f.clear(int(k));
+      for (size_t q = 0; q < stencil_.size(); ++q) f.real[k][f.mirrored(stencil_.offset[q])] = parts[k](q);
+      f.toSpectrum(int(k));
+    }
+    for (size_t k = 0; k < parts.size(); ++k) store(k, f.spectrum[k]);
+  };
+  auto beta = [&](int a, int b) {
+    return [&, a, b](size_t q) {
+      const Vec3& xi = stencil_.xi[q];
+      return bond_scale * stencil_.weight[q] * xi[a] * xi[b] / xi.squaredNorm();
+    };
+  };
+  const std::array<std::pair<int, int>, 6> pairs{{{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}}};
+  for (int round = 0; round < 2; ++round) {
+    std::vector<std::function<double(size_t)>> parts;
+    const int first = round * 4, last = std::min(6, first + 4);
+    for (int c = first; c < last; ++c) parts.push_back(beta(pairs[size_t(c)].first, pairs[size_t(c)].second));
+    transformKernel(parts, [&](size_t k, const fftw_complex* s) {
+      auto& out = f.bond[size_t(first) + k];
+      out.resize(f.half_count);
+      for (size_t z = 0; z < f.half_count; ++z) out[z] = s[z][0];
+    });
+  }
+  std::vector<std::function<double(size_t)>> parts;
+  for (int a = 0; a < 3; ++a)
+    parts.push_back([&, a](size_t q) { return stencil_.weight[q] * stencil_.xi[q][a]; });
+  transformKernel(parts, [&](size_t k, const fftw_complex* s) {
+    auto& out = f.dilatation[k];
+    out.resize(f.half_count);
+    for (size_t z = 0; z < f.half_count; ++z) out[z] = s[z][1];
+  });
+
+  // D_i = Σ_ξ β(ξ)(1/m₀ + 1/m_{i+ξ}) for full points.
+  const long long n = (long long)points_.size();
+  const double inverse_m0 = 1.0 / stencil_.m;
+  diagonal_.assign(points_.size(), Sym{});
+#pragma omp parallel for schedule(static)
+  for (long long i = 0; i < n; ++i) {
+    if (!families_.full[size_t(i)]) continue;
+    Eigen::Matrix3d d = Eigen::Matrix3d::Zero();
+    for (size_t q = 0; q < stencil_.size(); ++q) {
+      const Vec3& xi = stencil_.xi[q];
+      const size_t j = size_t(neighbourAt(size_t(i), q));
+      d += bond_scale * stencil_.weight[q] * (inverse_m0 + 1.0 / families_.family.m[j]) / xi.squaredNorm() *
+           (xi * xi.transpose());
+    }
+    diagonal_[size_t(i)] = packed(d);
+  }
+}
+
+void LatticeLpsOperator::buildPreconditioner() {
+  Fft& f = *fft_;
+  // Symbol of the bulk operator (every point full, m = m₀) at each frequency:
+  // S = (2/m₀)(Σβ − β̂) + 3 (3K − 5G) V / m₀² · Im ĝ Im ĝᵀ, positive
+  // semi-definite and zero at k = 0 (translations).
+  Eigen::Matrix3d beta_sum = Eigen::Matrix3d::Zero();
+  for (size_t q = 0; q < stencil_.size(); ++q) {
+    const Vec3& xi = stencil_.xi[q];
+    beta_sum += 15 * shear_modulus_ * volume_ * stencil_.weight[q] / xi.squaredNorm() * (xi * xi.transpose());
+  }
+  const double m0 = stencil_.m;
+  const double dilatation_scale = 3 * dilatation_modulus_ * volume_ / (m0 * m0);
+  auto symbol = [&](size_t z) {
+    Sym b;
+    for (int c = 0; c < 6; ++c) b[size_t(c)] = f.bond[size_t(c)][z];
+    const Vec3 g(f.dilatation[0][z], f.dilatation[1][z], f.dilatation[2][z]);
+    return Eigen::Matrix3d((2 / m0) * (beta_sum - full(b)) + dilatation_scale * g * g.transpose());
+  };
+  // The shift: the symbol's smallest eigenvalue at the lowest frequency
+  // along the longest grid direction, about the smallest eigenvalue of K_FF
+  // for a body clamped at one end (the periodic operator is singular at k = 0).
+  int longest = 0;
+  for (int k = 1; k < 3; ++k)
+    if (f.size[size_t(k)] > f.size[size_t(longest)]) longest = k;
+  const size_t lowest = longest == 0 ? f.index(1, 0, 0)
+                        : longest == 1 ? size_t((f.size[0] / 2 + 1) * 1)
+                                       : size_t((f.size[0] / 2 + 1) * f.size[1]);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> lowest_eig(symbol(lowest), Eigen::EigenvaluesOnly);
+  const double shift = std::max(lowest_eig.eigenvalues()[0], 1e-12 * beta_sum.trace() / m0);
+  for (auto& p : f.preconditioner) p.resize(f.half_count);
+#pragma omp parallel for schedule(static)
+  for (long long z = 0; z < (long long)f.half_count; ++z) {
+    const Eigen::Matrix3d inverse = (symbol(size_t(z)) + shift * Eigen::Matrix3d::Identity()).inverse();
+    const Sym s = packed(inverse);
+    for (int c = 0; c < 6; ++c) f.preconditioner[size_t(c)][size_t(z)] = s[size_t(c)];
+  }
+}
+
+Eigen::VectorXd LatticeLpsOperator::dilatationOf(const Eigen::VectorXd& u) const {
+  const Fft& f = *fft_;
+  const long long n = (long long)points_.size();
+  const auto& site = points_.lattice.site;
+  const auto& dims = points_.lattice.dims;
+  auto gridIndex = [&](long long s) {
+    return f.index(s % dims[0], (s / dims[0]) % dims[1], s / (dims[0] * dims[1]));
+  };
+  for (int c = 0; c < 3; ++c) f.clear(c);
+#pragma omp parallel for schedule(static)
+  for (long long i = 0; i < n; ++i) {
+    const size_t g = gridIndex(site[size_t(i)]);
+    for (int c = 0; c < 3; ++c) f.real[size_t(c)][g] = u[3 * i + c];
+  }
+  for (int c = 0; c < 3; ++c) f.toSpectrum(c);
+  // θ̂ = Σ_c i Im ĝ_c û_c
+  fftw_complex* theta_hat = f.spectrum[3];
+#pragma omp parallel for schedule(static)
+  for (long long z = 0; z < (long long)f.half_count; ++z) {
+    double re = 0, im = 0;
+    for (int c = 0; c < 3; ++c) {
+      const double g = f.dilatation[size_t(c)][size_t(z)];
+      re -= g * f.spectrum[size_t(c)][z][1];
+      im += g * f.spectrum[size_t(c)][z][0];
+    }
+    theta_hat[z][0] = re;
+    theta_hat[z][1] = im;
+  }
+  f.toGrid(3);
+  const double scale = 3.0 / stencil_.m / double(f.real_count);
+  const Family& family = families_.family;
+  Eigen::VectorXd theta(n);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (long long i = 0; i < n; ++i) {
+    if (families_.full[size_t(i)]) {
+      theta[i] = scale * f.real[3][gridIndex(site[size_t(i)])];
+      continue;
+    }
+    const Vec3 ui = u.segment<3>(3 * i);
+    double t = 0;
+    for (int64_t b = family.begin(size_t(i)); b < family.end(size_t(i)); ++b) {
+      const int32_t j = family.neighbours[b];
+      t += family.weight[b] * (points_.x[size_t(j)] - points_.x[size_t(i)]).dot(u.segment<3>(3 * j) - ui);
+    }
+    theta[i] = family.m[size_t(i)] > 0 ? 3.0 / family.m[size_t(i)] * t : 0.0;
+  }
+  return theta;
+}
+
+Eigen::VectorXd LatticeLpsOperator::dilatation(const Eigen::VectorXd& u) const { return dilatationOf(u); }
+
+Eigen::VectorXd LatticeLpsOperator::apply(const Eigen::VectorXd& u) const {
+  const Fft& f = *fft_;
+  const Family& family = families_.family;
+  const long long n = (long long)points_.size();
+  const auto& site = points_.lattice.site;
+  const auto& dims = points_.lattice.dims;
+  auto gridIndex = [&](long long s) {
+    return f.index(s % dims[0], (s / dims[0]) % dims[1], s / (dims[0] * dims[1]));
+  };
+  const Eigen::VectorXd theta = dilatationOf(u);
+  const double inverse_m0 = 1.0 / stencil_.m;
+  auto inverseM = [&](size_t i) { return family.m[i] > 0 ? 1.0 / family.m[i] : 0.0; };
+  // t_j = (3K − 5G) V θ_j / m_j and q_j = (1/m₀ + 1/m_j) u_j on the grids.
+  Eigen::VectorXd t(n);
+  for (int c = 0; c < 4; ++c) f.clear(c);
+#pragma omp parallel for schedule(static)
+  for (long long i = 0; i < n; ++i) {
+    const double inv_m = inverseM(size_t(i));
+    t[i] = dilatation_modulus_ * volume_ * theta[i] * inv_m;
+    const size_t g = gridIndex(site[size_t(i)]);
+    for (int c = 0; c < 3; ++c) f.real[size_t(c)][g] = (inverse_m0 + inv_m) * u[3 * i + c];
+    f.real[3][g] = t[i];
+  }
+  for (int c = 0; c < 4; ++c) f.toSpectrum(c);
+  // ŷ = −β̂ q̂ − i Im ĝ t̂
+#pragma omp parallel for schedule(static)
+  for (long long z = 0; z < (long long)f.half_count; ++z) {
+    Sym b;
+    for (int c = 0; c < 6; ++c) b[size_t(c)] = f.bond[size_t(c)][size_t(z)];
+    const Eigen::Matrix3d beta = full(b);
+    const Vec3 q_re(f.spectrum[0][z][0], f.spectrum[1][z][0], f.spectrum[2][z][0]);
+    const Vec3 q_im(f.spectrum[0][z][1], f.spectrum[1][z][1], f.spectrum[2][z][1]);
+    const double t_re = f.spectrum[3][z][0], t_im = f.spectrum[3][z][1];
+    const Vec3 g(f.dilatation[0][size_t(z)], f.dilatation[1][size_t(z)], f.dilatation[2][size_t(z)]);
+    const Vec3 y_re = -beta * q_re + g * t_im;
+    const Vec3 y_im = -beta * q_im - g * t_re;
+    for (int c = 0; c < 3; ++c) {
+      f.spectrum[size_t(c)][z][0] = y_re[c];
+      f.spectrum[size_t(c)][z][1] = y_im[c];
+    }
+  }
+  for (int c = 0; c < 3; ++c) f.toGrid(c);
+  const double scale = 1.0 / double(f.real_count);
+  const double bond_scale = 15 * shear_modulus_ * volume_;
+  Eigen::VectorXd y(3 * n);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (long long i = 0; i < n; ++i) {
+    const Vec3 ui = u.segment<3>(3 * i);
+    if (families_.full[size_t(i)]) {
+      const size_t g = gridIndex(site[size_t(i)]);
+      const Vec3 conv(f.real[0][g], f.real[1][g], f.real[2][g]);
+      y.segment<3>(3 * i) = scale * conv + full(diagonal_[size_t(i)]) * ui;
+      continue;
+    }
+    // Row i from its own bonds: −Σ c_ij E_ij (u_j − u_i) − Σ w ξ_ij (t_j + t_i).
+    const double inv_mi = inverseM(size_t(i));
+    Vec3 yi = Vec3::Zero();
+    for (int64_t b = family.begin(size_t(i)); b < family.end(size_t(i)); ++b) {
+      const size_t j = size_t(family.neighbours[b]);
+      const Vec3 xi = points_.x[j] - points_.x[size_t(i)];
+      const double c = bond_scale * family.weight[b] * (inv_mi + inverseM(j));
+      yi -= c * xi.dot(u.segment<3>(3 * Eigen::Index(j)) - ui) / xi.squaredNorm() * xi;
+      yi -= family.weight[b] * (t[Eigen::Index(j)] + t[i]) * xi;
+    }
+    y.segment<3>(3 * i) = yi;
+  }
+  return y;
+}
+
+std::vector<Eigen::Matrix3d> LatticeLpsOperator::diagonalBlocks() const {
+  const long long n = (long long)points_.size();
+  const Family& family = families_.family;
+  const double bond_scale = 15 * shear_modulus_ * volume_;
+  const double theta_weight = dilatation_modulus_ * volume_ / 3.0;
+  auto inverseM = [&](size_t i) { return family.m[i] > 0 ? 1.0 / family.m[i] : 0.0; };
+  std::vector<Eigen::Matrix3d> blocks(points_.size());
+  // K_ii = Σ_j c_ij E_ij + W_i θ'_ii θ'_iiᵀ + Σ_k W_k θ'_ki θ'_kiᵀ, where
+  // θ'_ki = ∂θ_k/∂u_i = (3/m_k) w ξ_ki and θ'_ii = −(3/m_i) Σ_j w ξ_ij.
+#pragma omp parallel for schedule(dynamic, 256)
+  for (long long i = 0; i < n; ++i) {
+    Eigen::Matrix3d k = Eigen::Matrix3d::Zero();
+    Vec3 self = Vec3::Zero();
+    const double inv_mi = inverseM(size_t(i));
+    auto bond = [&](size_t j, double w) {
+      const Vec3 xi = points_.x[j] - points_.x[size_t(i)];
+      k += bond_scale * w * (inv_mi + inverseM(j)) / xi.squaredNorm() * (xi * xi.transpose());
+      self -= 3 * inv_mi * w * xi;
+      const Vec3 d = -3 * inverseM(j) * w * xi;  // ξ_ji = −ξ_ij
+      k += theta_weight * d * d.transpose();
+    };
+    if (families_.full[size_t(i)]) {
+      for (size_t q = 0; q < stencil_.size(); ++q) bond(size_t(neighbourAt(size_t(i), q)), stencil_.weight[q]);
+    } else {
+      for (int64_t b = family.begin(size_t(i)); b < family.end(size_t(i)); ++b)
+        bond(size_t(family.neighbours[b]), family.weight[b]);
+    }
+    blocks[size_t(i)] = k + theta_weight * self * self.transpose();
+  }
+  return blocks;
+}
+
+Eigen::VectorXd LatticeLpsOperator::circulantInverse(const Eigen::VectorXd& r, const std::vector<char>& rows) const {
+  const Fft& f = *fft_;
+  const long long n = (long long)points_.size();
+  const auto& site = points_.lattice.site;
+  const auto& dims = points_.lattice.dims;
+  auto gridIndex = [&](long long s) {
+    return f.index(s % dims[0], (s / dims[0]) % dims[1], s / (dims[0] * dims[1]));
+  };
+  for (int c = 0; c < 3; ++c) f.clear(c);
+#pragma omp parallel for schedule(static)
+  for (long long i = 0; i < n; ++i) {
+    if (!rows[size_t(i)]) continue;
+    const size_t g = gridIndex(site[size_t(i)]);
+    for (int c = 0; c < 3; ++c) f.real[size_t(c)][g] = r[3 * i + c];
+  }
+  for (int c = 0; c < 3; ++c) f.toSpectrum(c);
+#pragma omp parallel for schedule(static)
+  for (long long z = 0; z < (long long)f.half_count; ++z) {
+    Sym p;
+    for (int c = 0; c < 6; ++c) p[size_t(c)] = f.preconditioner[size_t(c)][size_t(z)];
+    const Eigen::Matrix3d inverse = full(p);
+    const Vec3 re(f.spectrum[0][z][0], f.spectrum[1][z][0], f.spectrum[2][z][0]);
+    const Vec3 im(f.spectrum[0][z][1], f.spectrum[1][z][1], f.spectrum[2][z][1]);
+    const Vec3 zr = inverse * re, zi = inverse * im;
+    for (int c = 0; c < 3; ++c) {
+      f.spectrum[size_t(c)][z][0] = zr[c];
+      f.spectrum[size_t(c)][z][1] = zi[c];
+    }
+  }
+  for (int c = 0; c < 3; ++c) f.toGrid(c);
+  const double scale = 1.0 / double(f.real_count);
+  Eigen::VectorXd z = Eigen::VectorXd::Zero(3 * n);
+#pragma omp parallel for schedule(static)
+  for (long long i = 0; i < n; ++i) {
+    if (!rows[size_t(i)]) continue;
+    const size_t g = gridIndex(site[size_t(i)]);
+    for (int c = 0; c < 3; ++c) z[3 * i + c] = scale * f.real[size_t(c)][g];
+  }
+  return z;
+}
+
+}  // namespace obm::pd

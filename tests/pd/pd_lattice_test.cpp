@@ -1,0 +1,156 @@
+// The lattice FFT operator (solver = "lattice_fft") against the bond loop:
+// the same K to round-off on bodies with free surfaces, a hole, a prenotch,
+// partial volumes and every influence function; the stencil families against
+// the kd-tree's; patch test, solutions and adjoints through NonlocalProblem.
+#include <gtest/gtest.h>
+
+#include <iostream>
+#include <random>
+
+#include "obm/errors.hpp"
+#include "obm/pd/lattice.hpp"
+#include "obm/pd/lattice_operator.hpp"
+#include "obm/pd/lps_operator.hpp"
+#include "obm/pd/nonlocal_problem.hpp"
+#include "pd_test_scenes.hpp"
+
+using namespace obm::pd;
+
+namespace {
+
+// An off-origin, non-cubic box with a box hole and a prenotch; δ = 2.015h
+// (full) or the partial-volume reach; ν = 0.2 makes 3K − 5G negative.
+std::string cutBody(const std::string& influence, const std::string& quadrature, const std::string& solver) {
+  return "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.2\n"
+         "[pd]\nspacing = 0.5\nhorizon = 1.0075\ninfluence = \"" + influence + "\"\nquadrature = \"" +
+         quadrature + "\"\nsolver = \"" + solver + "\"\ncg_tolerance = 1e-13\n"
+         "[[pd.boxes]]\nmin = [-1.5, 2.0, 0.5]\nmax = [5.5, 6.0, 3.5]\n"
+         "[[pd.holes]]\nshape = \"box\"\nmin = [3.6, 2.9, 1.1]\nmax = [4.4, 3.6, 2.4]\n"
+         "[[pd.bond_filters]]\norigin = [1.0, 3.0, 0.5]\nedge_a = [0, 3, 0]\nedge_b = [0, 0, 3]\n"
+         "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < -0.5\"\nu = [\"0\", \"0\", \"0\"]\n";
+}
+
+Eigen::VectorXd randomField(size_t n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> uniform(-1, 1);
+  Eigen::VectorXd u(Eigen::Index(3 * n));
+  for (auto& v : u) v = uniform(rng);
+  return u;
+}
+
+double relative(const Eigen::VectorXd& a, const Eigen::VectorXd& b) { return (a - b).norm() / b.norm(); }
+
+}  // namespace
+
+TEST(LatticeFamilies, EqualTheKdTreeFamilies) {
+  for (const char* quadrature : {"full", "partial"}) {
+    auto d = pdtest::read(cutBody("smooth", quadrature, "matrix_free"), RunMode::kStandalone);
+    const Family tree = buildFamilies(d.points, d.settings);
+    const LatticeFamilies lattice = buildLatticeFamilies(d.points, d.settings, buildStencil(d.settings), false);
+    ASSERT_EQ(lattice.family.offsets, tree.offsets) << quadrature;
+    EXPECT_EQ(lattice.family.neighbours, tree.neighbours) << quadrature;
+    EXPECT_EQ(lattice.family.cut_by_filter, tree.cut_by_filter) << quadrature;
+    double weight = 0, m = 0;
+    for (size_t b = 0; b < tree.bondCount(); ++b)
+      weight = std::max(weight, std::abs(lattice.family.weight[b] - tree.weight[b]) / tree.weight[b]);
+    for (size_t i = 0; i < tree.size(); ++i) m = std::max(m, std::abs(lattice.family.m[i] - tree.m[i]) / tree.m[i]);
+    EXPECT_LT(weight, 1e-13) << quadrature;
+    EXPECT_LT(m, 1e-13) << quadrature;
+    EXPECT_GT(lattice.full_count, 0u);
+    EXPECT_LT(lattice.full_count, d.points.size());
+  }
+}
+
+TEST(LatticeFft, SameOperatorAsTheBondLoopForEveryInfluenceAndQuadrature) {
+  for (const char* influence : {"smooth", "constant", "inverse_distance"})
+    for (const char* quadrature : {"full", "partial"}) {
+      auto d = pdtest::read(cutBody(influence, quadrature, "lattice_fft"), RunMode::kStandalone);
+      const Family family = buildFamilies(d.points, d.settings);
+      const LpsOperator loop(d.points, family, d.settings.material);
+      const LatticeLpsOperator fft(d.points, d.settings);
+      ASSERT_GT(fft.fullCount(), 0u);
+      const Eigen::VectorXd u = randomField(d.points.size(), 11);
+      const double apply = relative(fft.apply(u), loop.apply(u));
+      const double theta = relative(fft.dilatation(u), loop.dilatation(u));
+      const auto blocks_fft = fft.diagonalBlocks(), blocks_loop = loop.diagonalBlocks();
+      double blocks = 0;
+      for (size_t i = 0; i < blocks_loop.size(); ++i)
+        blocks = std::max(blocks, (blocks_fft[i] - blocks_loop[i]).norm() / blocks_loop[i].norm());
+      // Adjoint identity vᵀ K u = uᵀ K v.
+      const Eigen::VectorXd v = randomField(d.points.size(), 12);
+      const double vku = v.dot(fft.apply(u)), ukv = u.dot(fft.apply(v));
+      const double symmetry = std::abs(vku - ukv) / (fft.apply(u).norm() * v.norm());
+      std::cout << influence << "/" << quadrature << ": " << fft.fullCount() << " of " << d.points.size()
+                << " points full; |K_fft u − K_loop u|/|K u| = " << apply << ", θ " << theta
+                << ", diagonal blocks " << blocks << ", |vᵀKu − uᵀKv| " << symmetry << "\n";
+      EXPECT_LT(apply, 1e-12) << influence << " " << quadrature;
+      EXPECT_LT(theta, 1e-12) << influence << " " << quadrature;
+      EXPECT_LT(blocks, 1e-12) << influence << " " << quadrature;
+      EXPECT_LT(symmetry, 1e-12) << influence << " " << quadrature;
+    }
+}
+
+TEST(LatticeFft, PatchTestGeneralAffineFieldNu02OffOriginBox) {
+  // An off-origin non-cubic box, η = everything but a central box, values
+  // from a general affine field: the free points reproduce it.
+  const std::string text =
+      "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.2\n"
+      "[exact]\nu = [\"1e-3 + 2e-3*x - 3e-3*y + 4e-3*z\", \"-5e-3 + 6e-3*x + 7e-3*y - 8e-3*z\","
+      " \"9e-3 - 1e-2*x + 1.1e-2*y + 1.2e-2*z\"]\n"
+      "[pd]\nspacing = 1.0\nhorizon = 3.015\nsolver = \"lattice_fft\"\ncg_tolerance = 1e-13\n"
+      "[[pd.boxes]]\nmin = [-3, 5, 2]\nmax = [16, 20, 19]\n"
+      "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"1\"\n"
+      "[[pd.regions]]\nkind = \"free\"\nmin = [3, 11, 8]\nmax = [10, 14, 13]\n";
+  NonlocalProblem problem(pdtest::read(text, RunMode::kStandalone), nullptr);
+  problem.run();
+  const Eigen::VectorXd u = problem.solve({});
+  double e2 = 0, x2 = 0;
+  for (size_t i = 0; i < problem.points().size(); ++i) {
+    if (problem.points().region[i] != Region::kFree) continue;
+    e2 += (u.segment<3>(3 * i) - problem.points().exact[i]).squaredNorm();
+    x2 += problem.points().exact[i].squaredNorm();
+  }
+  std::cout << "lattice_fft patch: relative error " << std::sqrt(e2 / x2) << " after "
+            << problem.lastIterations() << " CG iterations\n";
+  EXPECT_LT(std::sqrt(e2 / x2), 1e-10);
+}
+
+TEST(LatticeFft, SolutionsAndAdjointsAgreeWithTheDirectPath) {
+  for (double nu : {0.3, 0.2}) {
+    NonlocalProblem direct(pdtest::read(pdtest::coupledScene("direct", nu), RunMode::kCoupled), nullptr);
+    NonlocalProblem fft(pdtest::read(pdtest::coupledScene("lattice_fft", nu), RunMode::kCoupled), nullptr);
+    direct.run();
+    fft.run();
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> uniform(-1e-3, 1e-3);
+    std::vector<double> controls(direct.controlCount()), seed(3 * direct.overlapPoints().size());
+    for (auto& c : controls) c = uniform(rng);
+    for (auto& s : seed) s = uniform(rng);
+    const Eigen::VectorXd u_direct = direct.solve(controls);
+    const Eigen::VectorXd u_fft = fft.solve(controls);
+    const std::vector<double> g_direct = direct.adjoint(seed), g_fft = fft.adjoint(seed);
+    const double du = relative(u_fft, u_direct);
+    const double dg = relative(Eigen::Map<const Eigen::VectorXd>(g_fft.data(), Eigen::Index(g_fft.size())),
+                               Eigen::Map<const Eigen::VectorXd>(g_direct.data(), Eigen::Index(g_direct.size())));
+    std::cout << "nu " << nu << ": lattice_fft vs direct: solution " << du << ", adjoint " << dg << "\n";
+    // CG stops at |r| ≤ 1e-12 |rhs|; K_FF's condition number here is O(10²).
+    EXPECT_LT(du, 1e-9);
+    EXPECT_LT(dg, 1e-9);
+    // A warm start from the previous answer takes no iteration for the same controls.
+    (void)fft.solve(controls);
+    EXPECT_EQ(fft.lastIterations(), 0u);
+  }
+}
+
+TEST(LatticeFft, SpacingThatDoesNotDivideTheBoxIsAnErrorNamingTheKey) {
+  std::string text = pdtest::coupledScene("lattice_fft");
+  text.replace(text.find("max = [12, 6, 6]"), 16, "max = [12.4, 6, 6]");
+  try {
+    (void)pdtest::read(text, RunMode::kCoupled);
+    FAIL() << "no ConfigError";
+  } catch (const obm::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("pd.spacing: does not divide the extent of pd.boxes in x"),
+              std::string::npos)
+        << e.what();
+  }
+}
