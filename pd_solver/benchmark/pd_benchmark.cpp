@@ -4,13 +4,22 @@
 // preconditioner (matrix-free), factorize, solve, and peak memory (VmHWM).
 //
 // Usage: pd_benchmark                      run the default series, one process per case
-//        pd_benchmark N direct|matrix_free [max_seconds] run one case, print one row
+//        pd_benchmark N direct|matrix_free|lattice_fft   run one case, print one row
+//        pd_benchmark N products           time y = K u by the bond loop and by the
+//                                          lattice FFT (and the circulant preconditioner)
+//                                          on 1 and 2 threads, side by side
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <string>
 
+#include <omp.h>
+
+#include <random>
+
+#include "obm/pd/lattice_operator.hpp"
 #include "obm/pd/nonlocal_problem.hpp"
 
 namespace {
@@ -19,15 +28,59 @@ double seconds(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-int runCase(int n, const std::string& solver) {
+std::string blockScene(int n, const std::string& solver) {
   const std::string e = std::to_string(n);
-  const std::string text =
+  return
       "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.3\n"
       "[pd]\nspacing = 1.0\nhorizon = 3.015\nsolver = \"" + solver + "\"\nmemory_limit_gib = 20\n"
       "body_force = [\"0\", \"0\", \"-1\"]\n[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [" + e + ", " + e +
       ", " + e + "]\n[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < 2*delta\"\n"
       "u = [\"0\", \"0\", \"0\"]\n";
-  auto scene = obm::scene::Scene::parse(text, "benchmark.toml");
+}
+
+// Median seconds of `repeats` calls of f.
+template <class F>
+double medianSeconds(int repeats, F&& f) {
+  std::vector<double> t;
+  for (int r = 0; r < repeats; ++r) {
+    const auto start = std::chrono::steady_clock::now();
+    f();
+    t.push_back(seconds(start));
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+int runProducts(int n) {
+  auto scene = obm::scene::Scene::parse(blockScene(n, "matrix_free"), "benchmark.toml");
+  const obm::pd::Discretization d = obm::pd::readDiscretization(scene, obm::pd::RunMode::kStandalone);
+  const obm::pd::Family family = obm::pd::buildFamilies(d.points, d.settings);
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> uniform(-1, 1);
+  Eigen::VectorXd u(3 * Eigen::Index(d.points.size()));
+  for (auto& v : u) v = uniform(rng);
+  std::vector<size_t> all(d.points.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = i;
+  Eigen::VectorXd y, z;
+  const int repeats = 7;
+  std::printf("| lattice | points | threads | bond loop K u ms | lattice FFT K u ms | circulant preconditioner ms | "
+              "bond loop / FFT |\n|---|---|---|---|---|---|---|\n");
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    const obm::pd::LpsOperator loop(d.points, family, d.settings.material);
+    const obm::pd::LatticeLpsOperator fft(d.points, d.settings);  // FFTW plans for this thread count
+    const double t_loop = medianSeconds(repeats, [&] { loop.applyInto(u, y); });
+    const double t_fft = medianSeconds(repeats, [&] { fft.applyInto(u, y); });
+    const double t_pre = medianSeconds(repeats, [&] { fft.circulantInverse(u, all, z); });
+    std::printf("| %d^3 | %zu | %d | %.1f | %.1f | %.1f | %.2f |\n", n, d.points.size(), threads, 1e3 * t_loop,
+                1e3 * t_fft, 1e3 * t_pre, t_loop / t_fft);
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
+int runCase(int n, const std::string& solver) {
+  auto scene = obm::scene::Scene::parse(blockScene(n, solver), "benchmark.toml");
   obm::pd::NonlocalProblem problem(obm::pd::readDiscretization(scene, obm::pd::RunMode::kStandalone),
                                    nullptr);
   auto t = std::chrono::steady_clock::now();
@@ -56,6 +109,7 @@ int runCase(int n, const std::string& solver) {
 
 int main(int argc, char** argv) {
   try {
+    if (argc >= 3 && std::string(argv[2]) == "products") return runProducts(std::atoi(argv[1]));
     if (argc >= 3) return runCase(std::atoi(argv[1]), argv[2]);
     std::printf("| path | lattice | points | free dofs | directed bonds | families s | assemble s | "
                 "factorize s | solve s | CG its | peak MiB | peak B/point | peak B/bond |\n"

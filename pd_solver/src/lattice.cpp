@@ -140,13 +140,23 @@ std::array<long long, 3> fftGridSize(const std::array<long long, 3>& dims) {
   return size;
 }
 
-double latticeFftGridBytes(const std::array<long long, 3>& dims) {
-  const auto size = fftGridSize(dims);
-  const double real = double(size[0]) * double(size[1]) * double(size[2]);
-  const double half = double(size[0]) * double(size[1]) * double(size[2] / 2 + 1);
-  // 4 real grids, 4 complex half-spectra, 15 real half-spectra (6 bond kernel,
-  // 3 dilatation kernel, 6 preconditioner), the site → point map.
-  return 4 * 8 * real + 4 * 16 * half + 15 * 8 * half +
+std::array<long long, 3> preconditionerLattice(const std::array<long long, 3>& dims, int radius) {
+  auto padded = dims;
+  for (auto& d : padded) d += std::max((d + 3) / 4, 2LL * radius);
+  return padded;
+}
+
+double latticeFftGridBytes(const std::array<long long, 3>& dims, int radius) {
+  auto bytes = [](const std::array<long long, 3>& lattice, int grids, int spectra) {
+    const auto size = fftGridSize(lattice);
+    const double real = double(size[0]) * double(size[1]) * double(size[2]);
+    const double half = double(size[0] / 2 + 1) * double(size[1]) * double(size[2]);
+    return grids * (8 * real + 16 * half) + spectra * 8 * half;
+  };
+  // The operator: 4 grids and spectra, 9 kernel half-spectra (6 bond, 3
+  // dilatation); the preconditioner: 3 grids, 6 half-spectra kept, 9 while
+  // it is built; the site → point map.
+  return bytes(dims, 4, 9) + bytes(preconditionerLattice(dims, radius), 3, 15) +
          4.0 * double(dims[0]) * double(dims[1]) * double(dims[2]);
 }
 

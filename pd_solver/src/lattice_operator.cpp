@@ -36,18 +36,21 @@ void initialiseFftwThreads() {
 struct LatticeLpsOperator::Fft {
   std::array<long long, 3> size{};  // Lx, Ly, Lz
   size_t real_count = 0, half_count = 0;
-  std::array<double*, 4> real{};
-  std::array<fftw_complex*, 4> spectrum{};
+  std::vector<double*> real;
+  std::vector<fftw_complex*> spectrum;
   std::array<std::vector<double>, 6> bond;           // β̂ (real: β is even)
   std::array<std::vector<double>, 3> dilatation;     // Im ĝ (g is odd)
   std::array<std::vector<double>, 6> preconditioner;  // (Ŝ + σI)⁻¹
   fftw_plan forward = nullptr, backward = nullptr;
 
-  explicit Fft(const std::array<long long, 3>& grid) : size(grid) {
+  // `arrays` real grids and as many half spectra.
+  Fft(const std::array<long long, 3>& grid, int arrays) : size(grid) {
     real_count = size_t(size[0] * size[1] * size[2]);
     half_count = size_t((size[0] / 2 + 1) * size[1] * size[2]);
-    for (auto& r : real) r = fftw_alloc_real(real_count);
-    for (auto& c : spectrum) c = fftw_alloc_complex(half_count);
+    for (int k = 0; k < arrays; ++k) {
+      real.push_back(fftw_alloc_real(real_count));
+      spectrum.push_back(fftw_alloc_complex(half_count));
+    }
     for (auto* r : real)
       if (!r) throw NumericalError("lattice_fft: out of memory for the FFT grids");
     for (auto* c : spectrum)
@@ -95,7 +98,8 @@ LatticeLpsOperator::LatticeLpsOperator(const PointCloud& points, const Settings&
   point_at_.assign(size_t(lattice.siteCount()), -1);
   for (size_t i = 0; i < points.size(); ++i) point_at_[size_t(lattice.site[i])] = int32_t(i);
   grid_ = fftGridSize(lattice.dims);
-  fft_ = std::make_unique<Fft>(grid_);
+  fft_ = std::make_unique<Fft>(grid_, 4);
+  grid_index_ = gridIndices(*fft_);
   buildKernels();
   buildPreconditioner();
 }
@@ -112,50 +116,67 @@ int32_t LatticeLpsOperator::neighbourAt(size_t i, size_t q) const {
   return point_at_[size_t(jx + dims[0] * (jy + dims[1] * jz))];
 }
 
+std::vector<uint32_t> LatticeLpsOperator::gridIndices(const Fft& f) const {
+  const auto& dims = points_.lattice.dims;
+  if (double(f.real_count) >= 4294967296.0)
+    throw ConfigError("pd.spacing: the lattice_fft grid would have " + std::to_string(f.real_count) +
+                      " cells, more than 2³² (use a larger spacing or a smaller body)");
+  std::vector<uint32_t> index(points_.size());
+  for (size_t i = 0; i < points_.size(); ++i) {
+    const long long s = points_.lattice.site[i];
+    index[i] = uint32_t(f.index(s % dims[0], (s / dims[0]) % dims[1], s / (dims[0] * dims[1])));
+  }
+  return index;
+}
+
+std::array<long long, 3> LatticeLpsOperator::preconditionerGridSize() const { return preconditioner_fft_->size; }
+
 size_t LatticeLpsOperator::bondCount(size_t i) const {
   if (families_.full[i]) return stencil_.size();
   return size_t(families_.family.end(i) - families_.family.begin(i));
 }
 
-void LatticeLpsOperator::buildKernels() {
-  Fft& f = *fft_;
+void LatticeLpsOperator::computeKernelSpectra(Fft& f) const {
   const double bond_scale = 15 * shear_modulus_ * volume_;
-  // β components into grids 0..3 and 0..1 in two rounds (four grids at a time).
-  auto transformKernel = [&](const std::vector<std::function<double(size_t)>>& parts,
-                             auto&& store) {
-    for (size_t k = 0; k < parts.size(); ++k) {
-      f.clear(int(k));
-      for (size_t q = 0; q < stencil_.size(); ++q) f.real[k][f.mirrored(stencil_.offset[q])] = parts[k](q);
-      f.toSpectrum(int(k));
-    }
-    for (size_t k = 0; k < parts.size(); ++k) store(k, f.spectrum[k]);
-  };
-  auto beta = [&](int a, int b) {
-    return [&, a, b](size_t q) {
+  // Each kernel component on the periodic grid at −ξ, transformed in rounds
+  // of as many components as the grids allow.
+  std::vector<std::function<double(size_t)>> parts;
+  std::vector<std::function<void(const fftw_complex*)>> stores;
+  const std::array<std::pair<int, int>, 6> pairs{{{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}}};
+  for (size_t c = 0; c < 6; ++c) {
+    const int a = pairs[c].first, b = pairs[c].second;
+    parts.push_back([&, a, b](size_t q) {
       const Vec3& xi = stencil_.xi[q];
       return bond_scale * stencil_.weight[q] * xi[a] * xi[b] / xi.squaredNorm();
-    };
-  };
-  const std::array<std::pair<int, int>, 6> pairs{{{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}}};
-  for (int round = 0; round < 2; ++round) {
-    std::vector<std::function<double(size_t)>> parts;
-    const int first = round * 4, last = std::min(6, first + 4);
-    for (int c = first; c < last; ++c) parts.push_back(beta(pairs[size_t(c)].first, pairs[size_t(c)].second));
-    transformKernel(parts, [&](size_t k, const fftw_complex* s) {
-      auto& out = f.bond[size_t(first) + k];
-      out.resize(f.half_count);
-      for (size_t z = 0; z < f.half_count; ++z) out[z] = s[z][0];
+    });
+    stores.push_back([&f, c](const fftw_complex* s) {
+      f.bond[c].resize(f.half_count);
+      for (size_t z = 0; z < f.half_count; ++z) f.bond[c][z] = s[z][0];
     });
   }
-  std::vector<std::function<double(size_t)>> parts;
-  for (int a = 0; a < 3; ++a)
-    parts.push_back([&, a](size_t q) { return stencil_.weight[q] * stencil_.xi[q][a]; });
-  transformKernel(parts, [&](size_t k, const fftw_complex* s) {
-    auto& out = f.dilatation[k];
-    out.resize(f.half_count);
-    for (size_t z = 0; z < f.half_count; ++z) out[z] = s[z][1];
-  });
+  for (size_t a = 0; a < 3; ++a) {
+    parts.push_back([&, a](size_t q) { return stencil_.weight[q] * stencil_.xi[q][int(a)]; });
+    stores.push_back([&f, a](const fftw_complex* s) {
+      f.dilatation[a].resize(f.half_count);
+      for (size_t z = 0; z < f.half_count; ++z) f.dilatation[a][z] = s[z][1];
+    });
+  }
+  const size_t width = f.real.size();
+  for (size_t first = 0; first < parts.size(); first += width) {
+    const size_t last = std::min(parts.size(), first + width);
+    for (size_t k = first; k < last; ++k) {
+      const int slot = int(k - first);
+      f.clear(slot);
+      for (size_t q = 0; q < stencil_.size(); ++q) f.real[size_t(slot)][f.mirrored(stencil_.offset[q])] = parts[k](q);
+      f.toSpectrum(slot);
+      stores[k](f.spectrum[size_t(slot)]);
+    }
+  }
+}
 
+void LatticeLpsOperator::buildKernels() {
+  computeKernelSpectra(*fft_);
+  const double bond_scale = 15 * shear_modulus_ * volume_;
   // D_i = Σ_ξ β(ξ)(1/m₀ + 1/m_{i+ξ}) for full points.
   const long long n = (long long)points_.size();
   const double inverse_m0 = 1.0 / stencil_.m;
@@ -175,7 +196,15 @@ void LatticeLpsOperator::buildKernels() {
 }
 
 void LatticeLpsOperator::buildPreconditioner() {
-  Fft& f = *fft_;
+  // The periodic operator on a grid padded by a quarter of the lattice (at
+  // least two stencil radii) in every direction: without the gap the torus
+  // would bond opposite free faces to each other (measured on the benchmark
+  // block: 46/72 CG iterations at 20³/40³ padded, 60/116 unpadded).
+  preconditioner_fft_ =
+      std::make_unique<Fft>(fftGridSize(preconditionerLattice(points_.lattice.dims, stencil_.radius)), 3);
+  Fft& f = *preconditioner_fft_;
+  preconditioner_index_ = gridIndices(f);
+  computeKernelSpectra(f);
   // Symbol of the bulk operator (every point full, m = m₀) at each frequency:
   // S = (2/m₀)(Σβ − β̂) + 3 (3K − 5G) V / m₀² · Im ĝ Im ĝᵀ, positive
   // semi-definite and zero at k = 0 (translations).
@@ -210,20 +239,17 @@ void LatticeLpsOperator::buildPreconditioner() {
     const Sym s = packed(inverse);
     for (int c = 0; c < 6; ++c) f.preconditioner[size_t(c)][size_t(z)] = s[size_t(c)];
   }
+  for (auto& v : f.bond) std::vector<double>().swap(v);
+  for (auto& v : f.dilatation) std::vector<double>().swap(v);
 }
 
-Eigen::VectorXd LatticeLpsOperator::dilatationOf(const Eigen::VectorXd& u) const {
+void LatticeLpsOperator::dilatationInto(const Eigen::VectorXd& u, Eigen::VectorXd& theta) const {
   const Fft& f = *fft_;
   const long long n = (long long)points_.size();
-  const auto& site = points_.lattice.site;
-  const auto& dims = points_.lattice.dims;
-  auto gridIndex = [&](long long s) {
-    return f.index(s % dims[0], (s / dims[0]) % dims[1], s / (dims[0] * dims[1]));
-  };
   for (int c = 0; c < 3; ++c) f.clear(c);
 #pragma omp parallel for schedule(static)
   for (long long i = 0; i < n; ++i) {
-    const size_t g = gridIndex(site[size_t(i)]);
+    const size_t g = grid_index_[size_t(i)];
     for (int c = 0; c < 3; ++c) f.real[size_t(c)][g] = u[3 * i + c];
   }
   for (int c = 0; c < 3; ++c) f.toSpectrum(c);
@@ -243,11 +269,11 @@ Eigen::VectorXd LatticeLpsOperator::dilatationOf(const Eigen::VectorXd& u) const
   f.toGrid(3);
   const double scale = 3.0 / stencil_.m / double(f.real_count);
   const Family& family = families_.family;
-  Eigen::VectorXd theta(n);
+  theta.resize(n);
 #pragma omp parallel for schedule(dynamic, 256)
   for (long long i = 0; i < n; ++i) {
     if (families_.full[size_t(i)]) {
-      theta[i] = scale * f.real[3][gridIndex(site[size_t(i)])];
+      theta[i] = scale * f.real[3][grid_index_[size_t(i)]];
       continue;
     }
     const Vec3 ui = u.segment<3>(3 * i);
@@ -258,31 +284,31 @@ Eigen::VectorXd LatticeLpsOperator::dilatationOf(const Eigen::VectorXd& u) const
     }
     theta[i] = family.m[size_t(i)] > 0 ? 3.0 / family.m[size_t(i)] * t : 0.0;
   }
+}
+
+Eigen::VectorXd LatticeLpsOperator::dilatation(const Eigen::VectorXd& u) const {
+  Eigen::VectorXd theta;
+  dilatationInto(u, theta);
   return theta;
 }
 
-Eigen::VectorXd LatticeLpsOperator::dilatation(const Eigen::VectorXd& u) const { return dilatationOf(u); }
-
-Eigen::VectorXd LatticeLpsOperator::apply(const Eigen::VectorXd& u) const {
+void LatticeLpsOperator::applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const {
   const Fft& f = *fft_;
   const Family& family = families_.family;
   const long long n = (long long)points_.size();
-  const auto& site = points_.lattice.site;
-  const auto& dims = points_.lattice.dims;
-  auto gridIndex = [&](long long s) {
-    return f.index(s % dims[0], (s / dims[0]) % dims[1], s / (dims[0] * dims[1]));
-  };
-  const Eigen::VectorXd theta = dilatationOf(u);
+  dilatationInto(u, theta_);
+  const Eigen::VectorXd& theta = theta_;
   const double inverse_m0 = 1.0 / stencil_.m;
   auto inverseM = [&](size_t i) { return family.m[i] > 0 ? 1.0 / family.m[i] : 0.0; };
   // t_j = (3K − 5G) V θ_j / m_j and q_j = (1/m₀ + 1/m_j) u_j on the grids.
-  Eigen::VectorXd t(n);
+  Eigen::VectorXd& t = t_;
+  t.resize(n);
   for (int c = 0; c < 4; ++c) f.clear(c);
 #pragma omp parallel for schedule(static)
   for (long long i = 0; i < n; ++i) {
     const double inv_m = inverseM(size_t(i));
     t[i] = dilatation_modulus_ * volume_ * theta[i] * inv_m;
-    const size_t g = gridIndex(site[size_t(i)]);
+    const size_t g = grid_index_[size_t(i)];
     for (int c = 0; c < 3; ++c) f.real[size_t(c)][g] = (inverse_m0 + inv_m) * u[3 * i + c];
     f.real[3][g] = t[i];
   }
@@ -307,12 +333,12 @@ Eigen::VectorXd LatticeLpsOperator::apply(const Eigen::VectorXd& u) const {
   for (int c = 0; c < 3; ++c) f.toGrid(c);
   const double scale = 1.0 / double(f.real_count);
   const double bond_scale = 15 * shear_modulus_ * volume_;
-  Eigen::VectorXd y(3 * n);
+  y.resize(3 * n);
 #pragma omp parallel for schedule(dynamic, 256)
   for (long long i = 0; i < n; ++i) {
     const Vec3 ui = u.segment<3>(3 * i);
     if (families_.full[size_t(i)]) {
-      const size_t g = gridIndex(site[size_t(i)]);
+      const size_t g = grid_index_[size_t(i)];
       const Vec3 conv(f.real[0][g], f.real[1][g], f.real[2][g]);
       y.segment<3>(3 * i) = scale * conv + full(diagonal_[size_t(i)]) * ui;
       continue;
@@ -329,7 +355,6 @@ Eigen::VectorXd LatticeLpsOperator::apply(const Eigen::VectorXd& u) const {
     }
     y.segment<3>(3 * i) = yi;
   }
-  return y;
 }
 
 std::vector<Eigen::Matrix3d> LatticeLpsOperator::diagonalBlocks() const {
@@ -364,45 +389,38 @@ std::vector<Eigen::Matrix3d> LatticeLpsOperator::diagonalBlocks() const {
   return blocks;
 }
 
-Eigen::VectorXd LatticeLpsOperator::circulantInverse(const Eigen::VectorXd& r, const std::vector<char>& rows) const {
-  const Fft& f = *fft_;
-  const long long n = (long long)points_.size();
-  const auto& site = points_.lattice.site;
-  const auto& dims = points_.lattice.dims;
-  auto gridIndex = [&](long long s) {
-    return f.index(s % dims[0], (s / dims[0]) % dims[1], s / (dims[0] * dims[1]));
-  };
+void LatticeLpsOperator::circulantInverse(const Eigen::VectorXd& r, const std::vector<size_t>& rows,
+                                          Eigen::VectorXd& z) const {
+  const Fft& f = *preconditioner_fft_;
+  const long long n = (long long)rows.size();
   for (int c = 0; c < 3; ++c) f.clear(c);
 #pragma omp parallel for schedule(static)
-  for (long long i = 0; i < n; ++i) {
-    if (!rows[size_t(i)]) continue;
-    const size_t g = gridIndex(site[size_t(i)]);
-    for (int c = 0; c < 3; ++c) f.real[size_t(c)][g] = r[3 * i + c];
+  for (long long k = 0; k < n; ++k) {
+    const size_t g = preconditioner_index_[rows[size_t(k)]];
+    for (int c = 0; c < 3; ++c) f.real[size_t(c)][g] = r[3 * k + c];
   }
   for (int c = 0; c < 3; ++c) f.toSpectrum(c);
 #pragma omp parallel for schedule(static)
-  for (long long z = 0; z < (long long)f.half_count; ++z) {
+  for (long long q = 0; q < (long long)f.half_count; ++q) {
     Sym p;
-    for (int c = 0; c < 6; ++c) p[size_t(c)] = f.preconditioner[size_t(c)][size_t(z)];
+    for (int c = 0; c < 6; ++c) p[size_t(c)] = f.preconditioner[size_t(c)][size_t(q)];
     const Eigen::Matrix3d inverse = full(p);
-    const Vec3 re(f.spectrum[0][z][0], f.spectrum[1][z][0], f.spectrum[2][z][0]);
-    const Vec3 im(f.spectrum[0][z][1], f.spectrum[1][z][1], f.spectrum[2][z][1]);
+    const Vec3 re(f.spectrum[0][q][0], f.spectrum[1][q][0], f.spectrum[2][q][0]);
+    const Vec3 im(f.spectrum[0][q][1], f.spectrum[1][q][1], f.spectrum[2][q][1]);
     const Vec3 zr = inverse * re, zi = inverse * im;
     for (int c = 0; c < 3; ++c) {
-      f.spectrum[size_t(c)][z][0] = zr[c];
-      f.spectrum[size_t(c)][z][1] = zi[c];
+      f.spectrum[size_t(c)][q][0] = zr[c];
+      f.spectrum[size_t(c)][q][1] = zi[c];
     }
   }
   for (int c = 0; c < 3; ++c) f.toGrid(c);
   const double scale = 1.0 / double(f.real_count);
-  Eigen::VectorXd z = Eigen::VectorXd::Zero(3 * n);
+  z.resize(3 * n);
 #pragma omp parallel for schedule(static)
-  for (long long i = 0; i < n; ++i) {
-    if (!rows[size_t(i)]) continue;
-    const size_t g = gridIndex(site[size_t(i)]);
-    for (int c = 0; c < 3; ++c) z[3 * i + c] = scale * f.real[size_t(c)][g];
+  for (long long k = 0; k < n; ++k) {
+    const size_t g = preconditioner_index_[rows[size_t(k)]];
+    for (int c = 0; c < 3; ++c) z[3 * k + c] = scale * f.real[size_t(c)][g];
   }
-  return z;
 }
 
 }  // namespace obm::pd

@@ -52,11 +52,11 @@ Eigen::VectorXd LpsOperator::dilatation(const Eigen::VectorXd& u) const {
   return theta;
 }
 
-Eigen::VectorXd LpsOperator::apply(const Eigen::VectorXd& u) const {
+void LpsOperator::applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const {
   const long long n = (long long)family_.size();
   // s_k = W_θ,k θ_k; the dilatation part is Dᵀ s.
   const Eigen::VectorXd theta = dilatation(u);
-  Eigen::VectorXd y(3 * n);
+  y.resize(3 * n);
 #pragma omp parallel for schedule(static)
   for (long long i = 0; i < n; ++i) {
     const Vec3 ui = u.segment<3>(3 * i);
@@ -72,7 +72,6 @@ Eigen::VectorXd LpsOperator::apply(const Eigen::VectorXd& u) const {
     }
     y.segment<3>(3 * i) = yi;
   }
-  return y;
 }
 
 Eigen::VectorXd LpsOperator::forceDensityByBondLoop(const Eigen::VectorXd& u) const {

@@ -105,7 +105,9 @@ void NonlocalProblem::setup() {
     if (lattice_) {
       const auto& grid = lattice_->gridSize();
       out << "; lattice FFT operator: " << lattice_->fullCount() << " full-stencil points by convolution on a "
-          << grid[0] << " x " << grid[1] << " x " << grid[2] << " grid, "
+          << grid[0] << " x " << grid[1] << " x " << grid[2] << " grid (preconditioner "
+          << lattice_->preconditionerGridSize()[0] << " x " << lattice_->preconditionerGridSize()[1] << " x "
+          << lattice_->preconditionerGridSize()[2] << "), "
           << lattice_->boundaryFamily().bondCount() << " bonds stored for the other "
           << p.size() - lattice_->fullCount() << " points";
     }
@@ -279,16 +281,21 @@ Eigen::VectorXd NonlocalProblem::applyRowsF(const Eigen::VectorXd& v) const {
   return out;
 }
 
-Eigen::VectorXd NonlocalProblem::precondition(const Eigen::VectorXd& r) const {
+void NonlocalProblem::precondition(const Eigen::VectorXd& r, Eigen::VectorXd& z) const {
   if (lattice_) {
-    Eigen::VectorXd z = lattice_->circulantInverse(extendFree(r), free_mask_);
-    Eigen::VectorXd out(r.size());
-    for (size_t k = 0; k < free_points_.size(); ++k) out.segment<3>(3 * k) = z.segment<3>(3 * free_points_[k]);
-    return out;
+    lattice_->circulantInverse(r, free_points_, z);
+    return;
   }
-  Eigen::VectorXd z(r.size());
+  z.resize(r.size());
   for (size_t k = 0; k < free_points_.size(); ++k) z.segment<3>(3 * k) = preconditioner_[k] * r.segment<3>(3 * k);
-  return z;
+}
+
+void NonlocalProblem::applyFreeRows(const Eigen::VectorXd& v_free, Eigen::VectorXd& out) const {
+  full_work_.setZero(Eigen::Index(3 * points().size()));
+  for (size_t k = 0; k < free_points_.size(); ++k) full_work_.segment<3>(3 * free_points_[k]) = v_free.segment<3>(3 * k);
+  operator_->applyInto(full_work_, product_work_);
+  out.resize(v_free.size());
+  for (size_t k = 0; k < free_points_.size(); ++k) out.segment<3>(3 * k) = product_work_.segment<3>(3 * free_points_[k]);
 }
 
 Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::VectorXd* start) {
@@ -306,15 +313,20 @@ Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::Ve
   if (rhs_norm == 0) return Eigen::VectorXd::Zero(rhs.size());
   const bool warm = start && start->size() == rhs.size();
   Eigen::VectorXd x = warm ? *start : Eigen::VectorXd::Zero(rhs.size());
-  Eigen::VectorXd r = warm ? Eigen::VectorXd(rhs - applyRowsF(extendFree(x))) : rhs;
+  Eigen::VectorXd r = rhs, z, q;
+  if (warm) {
+    applyFreeRows(x, q);
+    r -= q;
+  }
   if (r.norm() <= tolerance * rhs_norm) {
     if (start) *start = x;
     return x;
   }
-  Eigen::VectorXd z = precondition(r), p = z;
+  precondition(r, z);
+  Eigen::VectorXd p = z;
   double rz = r.dot(z);
   for (long long it = 1; it <= discretization_.settings.cg_max_iterations; ++it) {
-    const Eigen::VectorXd q = applyRowsF(extendFree(p));
+    applyFreeRows(p, q);
     const double pq = p.dot(q);
     if (!(pq > 0))
       throw NumericalError("matrix-free CG: K_FF is not positive definite (pᵀKp = " +
@@ -327,7 +339,7 @@ Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::Ve
       if (start) *start = x;
       return x;
     }
-    z = precondition(r);
+    precondition(r, z);
     const double rz_new = r.dot(z);
     p = z + (rz_new / rz) * p;
     rz = rz_new;

@@ -42,8 +42,12 @@ LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& s
 // whose prime factors are 2, 3, 5, 7 (FFTW's fast cases).
 std::array<long long, 3> fftGridSize(const std::array<long long, 3>& dims);
 
+// The lattice the circulant preconditioner works on: `dims` padded by a
+// quarter (at least two stencil radii) in every direction.
+std::array<long long, 3> preconditionerLattice(const std::array<long long, 3>& dims, int radius);
+
 // Bytes the lattice FFT operator allocates for its grids and spectra on a
 // lattice of `dims` cells (without the per-point and per-bond data).
-double latticeFftGridBytes(const std::array<long long, 3>& dims);
+double latticeFftGridBytes(const std::array<long long, 3>& dims, int radius);
 
 }  // namespace obm::pd

@@ -31,15 +31,14 @@ class LatticeLpsOperator : public StiffnessOperator {
   LatticeLpsOperator& operator=(const LatticeLpsOperator&) = delete;
 
   // Not reentrant: the FFT work grids are members.
-  Eigen::VectorXd apply(const Eigen::VectorXd& u) const override;
+  void applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const override;
   Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const override;
   std::vector<Eigen::Matrix3d> diagonalBlocks() const override;
 
-  // z = C⁻¹ r for the circulant (periodic) bulk operator C on the FFT grid,
-  // shifted to be positive definite: the preconditioner of lattice_fft CG.
-  // r and z are 3N, interleaved; entries outside `rows` (a 0/1 mask per
-  // point) are treated as zero in r and returned as zero in z.
-  Eigen::VectorXd circulantInverse(const Eigen::VectorXd& r, const std::vector<char>& rows) const;
+  // z = R C⁻¹ Rᵀ r for the circulant (periodic) bulk operator C on a padded
+  // FFT grid, shifted to be positive definite: the preconditioner of
+  // lattice_fft CG. r and z hold 3 values per entry of `rows` (point indices).
+  void circulantInverse(const Eigen::VectorXd& r, const std::vector<size_t>& rows, Eigen::VectorXd& z) const;
 
   // The stored bonds (full points have empty ranges), m for every point.
   const Family& boundaryFamily() const { return families_.family; }
@@ -52,11 +51,14 @@ class LatticeLpsOperator : public StiffnessOperator {
   template <class F>
   void forEachNeighbour(size_t i, F&& f) const;
   const std::array<long long, 3>& gridSize() const { return grid_; }
+  std::array<long long, 3> preconditionerGridSize() const;
 
  private:
   struct Fft;
   // θ on all points: by convolution at full points, by their bonds elsewhere.
-  Eigen::VectorXd dilatationOf(const Eigen::VectorXd& u) const;
+  void dilatationInto(const Eigen::VectorXd& u, Eigen::VectorXd& theta) const;
+  // β̂ (6 components) and Im ĝ (3) on the grid of f.
+  void computeKernelSpectra(Fft& f) const;
   void buildKernels();
   void buildPreconditioner();
   int32_t neighbourAt(size_t i, size_t q) const;  // −1 when stencil site q of i is not in the body
@@ -68,7 +70,12 @@ class LatticeLpsOperator : public StiffnessOperator {
   std::array<long long, 3> grid_{};
   std::vector<int32_t> point_at_;        // lattice site → point, −1 outside
   std::vector<std::array<double, 6>> diagonal_;  // D_i (xx yy zz xy xz yz), full points
-  std::unique_ptr<Fft> fft_;
+  // Each point's cell in the operator's and the preconditioner's grid.
+  std::vector<uint32_t> gridIndices(const Fft& f) const;
+  std::vector<uint32_t> grid_index_, preconditioner_index_;
+  std::unique_ptr<Fft> fft_;                 // the operator's grids: the lattice's own size
+  std::unique_ptr<Fft> preconditioner_fft_;  // padded grid of the circulant preconditioner
+  mutable Eigen::VectorXd theta_, t_;        // work vectors of apply
 };
 
 template <class F>

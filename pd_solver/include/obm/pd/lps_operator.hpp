@@ -15,8 +15,13 @@ namespace obm::pd {
 class StiffnessOperator {
  public:
   virtual ~StiffnessOperator() = default;
-  // y = K u, both 3N interleaved.
-  virtual Eigen::VectorXd apply(const Eigen::VectorXd& u) const = 0;
+  // y = K u, both 3N interleaved; y is resized (no allocation when it has the size).
+  virtual void applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const = 0;
+  Eigen::VectorXd apply(const Eigen::VectorXd& u) const {
+    Eigen::VectorXd y;
+    applyInto(u, y);
+    return y;
+  }
   // θ_i = (3/m_i) Σ ω_ij (ξ·η) V_ij (DESIGN §2).
   virtual Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const = 0;
   // 3×3 diagonal blocks K_ii, for block-Jacobi preconditioning.
@@ -31,7 +36,7 @@ class LpsOperator : public StiffnessOperator {
 
   // y = K u in gather form: each point sums over its own bonds (the reverse
   // bond gives ∂θ_j/∂u_i), so the loop runs on all OpenMP threads race-free.
-  Eigen::VectorXd apply(const Eigen::VectorXd& u) const override;
+  void applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const override;
   Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const override;
   // L_i from the force formula of DESIGN §2 / paper eq. (5), a direct loop over
   // bonds, independent of apply(): K u = −V_i L_i. Used to check assembly.

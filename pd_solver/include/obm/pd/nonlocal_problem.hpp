@@ -84,7 +84,10 @@ class NonlocalProblem {
   // `start`: the CG starting guess (ignored by the direct path); the answer
   // replaces it.
   Eigen::VectorXd solveFree(const Eigen::VectorXd& rhs, Eigen::VectorXd* start = nullptr);
-  Eigen::VectorXd precondition(const Eigen::VectorXd& r) const;
+  void precondition(const Eigen::VectorXd& r, Eigen::VectorXd& z) const;
+  // out = K v restricted to F for v given on F (zero elsewhere), through work
+  // vectors that CG reuses (no allocation per iteration).
+  void applyFreeRows(const Eigen::VectorXd& v_free, Eigen::VectorXd& out) const;
   // Free points not reached through bonds from a constrained point.
   void checkNoFloatingPiece() const;
   // The prescribed values (η_D data and the controls ν_n in η_c), zero elsewhere.
@@ -111,6 +114,7 @@ class NonlocalProblem {
   std::vector<Eigen::Matrix3d> preconditioner_;  // inverse diagonal blocks of K_FF (matrix_free)
   std::vector<char> free_mask_;                  // per point: in F
   Eigen::VectorXd forward_start_, adjoint_start_;  // CG warm starts
+  mutable Eigen::VectorXd full_work_, product_work_;  // 3N work vectors of CG
   Eigen::VectorXd f_free_;
   size_t last_iterations_ = 0;
   double factorization_seconds_ = 0;
