@@ -19,6 +19,7 @@
 
 #include <random>
 
+#include "obm/pd/lattice.hpp"
 #include "obm/pd/lattice_operator.hpp"
 #include "obm/pd/nonlocal_problem.hpp"
 
@@ -54,7 +55,12 @@ double medianSeconds(int repeats, F&& f) {
 int runProducts(int n) {
   auto scene = obm::scene::Scene::parse(blockScene(n, "matrix_free"), "benchmark.toml");
   const obm::pd::Discretization d = obm::pd::readDiscretization(scene, obm::pd::RunMode::kStandalone);
-  const obm::pd::Family family = obm::pd::buildFamilies(d.points, d.settings);
+  // The bond loop's per-bond data take ≈ 76 bytes per directed bond: above
+  // 70³ it is left out of the comparison (its time grows like the bonds).
+  const bool with_loop = n <= 70;
+  const obm::pd::Family family =
+      with_loop ? obm::pd::buildLatticeFamilies(d.points, d.settings, obm::pd::buildStencil(d.settings), false).family
+                : obm::pd::Family{};
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> uniform(-1, 1);
   Eigen::VectorXd u(3 * Eigen::Index(d.points.size()));
@@ -67,9 +73,12 @@ int runProducts(int n) {
               "bond loop / FFT |\n|---|---|---|---|---|---|---|\n");
   for (int threads : {1, 2}) {
     omp_set_num_threads(threads);
-    const obm::pd::LpsOperator loop(d.points, family, d.settings.material);
     const obm::pd::LatticeLpsOperator fft(d.points, d.settings);  // FFTW plans for this thread count
-    const double t_loop = medianSeconds(repeats, [&] { loop.applyInto(u, y); });
+    double t_loop = std::nan("");
+    if (with_loop) {
+      const obm::pd::LpsOperator loop(d.points, family, d.settings.material);
+      t_loop = medianSeconds(repeats, [&] { loop.applyInto(u, y); });
+    }
     const double t_fft = medianSeconds(repeats, [&] { fft.applyInto(u, y); });
     const double t_pre = medianSeconds(repeats, [&] { fft.circulantInverse(u, all, z); });
     std::printf("| %d^3 | %zu | %d | %.1f | %.1f | %.1f | %.2f |\n", n, d.points.size(), threads, 1e3 * t_loop,

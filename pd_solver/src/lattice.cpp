@@ -8,6 +8,10 @@
 namespace obm::pd {
 
 Stencil buildStencil(const Settings& settings) {
+  if (std::pow(2 * std::floor(Quadrature{settings.quadrature, settings.horizon, settings.spacing}.reach() *
+                              (1 + 1e-12) / settings.spacing) + 1, 3) > 65536)
+    throw ConfigError("pd.horizon: δ/h = " + std::to_string(settings.horizon / settings.spacing) +
+                      " gives a stencil of more than 65536 lattice offsets; use δ/h ≤ 19");
   const InfluenceFunction influence{settings.influence, settings.horizon};
   const Quadrature quadrature{settings.quadrature, settings.horizon, settings.spacing};
   const double h = settings.spacing;
@@ -106,6 +110,7 @@ LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& s
   }
   family.neighbours.resize(size_t(family.offsets[n]));
   family.weight.resize(size_t(family.offsets[n]));
+  result.stencil_index.resize(size_t(family.offsets[n]));
   // Pass 2: the bonds themselves.
 #pragma omp parallel
   {
@@ -119,20 +124,23 @@ LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& s
       for (size_t b = 0; b < row.size(); ++b) {
         family.neighbours[size_t(family.offsets[i]) + b] = row[b];
         family.weight[size_t(family.offsets[i]) + b] = stencil.weight[size_t(index[b])];
+        result.stencil_index[size_t(family.offsets[i]) + b] = uint16_t(index[b]);
       }
     }
   }
   return result;
 }
 
-std::array<long long, 3> fftGridSize(const std::array<long long, 3>& dims) {
+std::array<long long, 3> fftGridSize(const std::array<long long, 3>& dims, bool only_2_and_3) {
   std::array<long long, 3> size{};
   for (int k = 0; k < 3; ++k) {
     long long m = std::max(1LL, dims[k]);
     for (;; ++m) {
       long long r = m;
-      for (long long p : {2, 3, 5, 7})
+      for (long long p : {2, 3, 5}) {
+        if (p == 5 && only_2_and_3) break;
         while (r % p == 0) r /= p;
+      }
       if (r == 1) break;
     }
     size[k] = m;
@@ -147,8 +155,8 @@ std::array<long long, 3> preconditionerLattice(const std::array<long long, 3>& d
 }
 
 double latticeFftGridBytes(const std::array<long long, 3>& dims, int radius) {
-  auto bytes = [](const std::array<long long, 3>& lattice, int grids, int spectra) {
-    const auto size = fftGridSize(lattice);
+  auto bytes = [](const std::array<long long, 3>& lattice, bool only_2_and_3, int grids, int spectra) {
+    const auto size = fftGridSize(lattice, only_2_and_3);
     const double real = double(size[0]) * double(size[1]) * double(size[2]);
     const double half = double(size[0] / 2 + 1) * double(size[1]) * double(size[2]);
     return grids * (8 * real + 16 * half) + spectra * 8 * half;
@@ -156,7 +164,7 @@ double latticeFftGridBytes(const std::array<long long, 3>& dims, int radius) {
   // The operator: 4 grids and spectra, 9 kernel half-spectra (6 bond, 3
   // dilatation); the preconditioner: 3 grids, 6 half-spectra kept, 9 while
   // it is built; the site → point map.
-  return bytes(dims, 4, 9) + bytes(preconditionerLattice(dims, radius), 3, 15) +
+  return bytes(dims, false, 4, 9) + bytes(preconditionerLattice(dims, radius), true, 3, 15) +
          4.0 * double(dims[0]) * double(dims[1]) * double(dims[2]);
 }
 

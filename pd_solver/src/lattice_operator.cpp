@@ -95,6 +95,14 @@ LatticeLpsOperator::LatticeLpsOperator(const PointCloud& points, const Settings&
   shear_modulus_ = settings.material.shear_modulus;
   dilatation_modulus_ = 3 * settings.material.bulk_modulus - 5 * shear_modulus_;
   families_ = buildLatticeFamilies(points, settings, stencil_, /*compact=*/true);
+  inverse_m_.resize(points.size());
+  for (size_t i = 0; i < points.size(); ++i)
+    inverse_m_[i] = families_.family.m[i] > 0 ? 1.0 / families_.family.m[i] : 0.0;
+  for (size_t q = 0; q < stencil_.size(); ++q) {
+    unit_.push_back(stencil_.xi[q].normalized());
+    bond_kernel_.push_back(15 * shear_modulus_ * volume_ * stencil_.weight[q]);
+    dilatation_kernel_.push_back(stencil_.weight[q] * stencil_.xi[q]);
+  }
   point_at_.assign(size_t(lattice.siteCount()), -1);
   for (size_t i = 0; i < points.size(); ++i) point_at_[size_t(lattice.site[i])] = int32_t(i);
   grid_ = fftGridSize(lattice.dims);
@@ -201,7 +209,7 @@ void LatticeLpsOperator::buildPreconditioner() {
   // would bond opposite free faces to each other (measured on the benchmark
   // block: 46/72 CG iterations at 20³/40³ padded, 60/116 unpadded).
   preconditioner_fft_ =
-      std::make_unique<Fft>(fftGridSize(preconditionerLattice(points_.lattice.dims, stencil_.radius)), 3);
+      std::make_unique<Fft>(fftGridSize(preconditionerLattice(points_.lattice.dims, stencil_.radius), true), 3);
   Fft& f = *preconditioner_fft_;
   preconditioner_index_ = gridIndices(f);
   computeKernelSpectra(f);
@@ -280,9 +288,9 @@ void LatticeLpsOperator::dilatationInto(const Eigen::VectorXd& u, Eigen::VectorX
     double t = 0;
     for (int64_t b = family.begin(size_t(i)); b < family.end(size_t(i)); ++b) {
       const int32_t j = family.neighbours[b];
-      t += family.weight[b] * (points_.x[size_t(j)] - points_.x[size_t(i)]).dot(u.segment<3>(3 * j) - ui);
+      t += dilatation_kernel_[families_.stencil_index[size_t(b)]].dot(u.segment<3>(3 * j) - ui);
     }
-    theta[i] = family.m[size_t(i)] > 0 ? 3.0 / family.m[size_t(i)] * t : 0.0;
+    theta[i] = 3.0 * inverse_m_[size_t(i)] * t;
   }
 }
 
@@ -299,14 +307,13 @@ void LatticeLpsOperator::applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y)
   dilatationInto(u, theta_);
   const Eigen::VectorXd& theta = theta_;
   const double inverse_m0 = 1.0 / stencil_.m;
-  auto inverseM = [&](size_t i) { return family.m[i] > 0 ? 1.0 / family.m[i] : 0.0; };
   // t_j = (3K − 5G) V θ_j / m_j and q_j = (1/m₀ + 1/m_j) u_j on the grids.
   Eigen::VectorXd& t = t_;
   t.resize(n);
   for (int c = 0; c < 4; ++c) f.clear(c);
 #pragma omp parallel for schedule(static)
   for (long long i = 0; i < n; ++i) {
-    const double inv_m = inverseM(size_t(i));
+    const double inv_m = inverse_m_[size_t(i)];
     t[i] = dilatation_modulus_ * volume_ * theta[i] * inv_m;
     const size_t g = grid_index_[size_t(i)];
     for (int c = 0; c < 3; ++c) f.real[size_t(c)][g] = (inverse_m0 + inv_m) * u[3 * i + c];
@@ -332,7 +339,6 @@ void LatticeLpsOperator::applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y)
   }
   for (int c = 0; c < 3; ++c) f.toGrid(c);
   const double scale = 1.0 / double(f.real_count);
-  const double bond_scale = 15 * shear_modulus_ * volume_;
   y.resize(3 * n);
 #pragma omp parallel for schedule(dynamic, 256)
   for (long long i = 0; i < n; ++i) {
@@ -344,14 +350,15 @@ void LatticeLpsOperator::applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y)
       continue;
     }
     // Row i from its own bonds: −Σ c_ij E_ij (u_j − u_i) − Σ w ξ_ij (t_j + t_i).
-    const double inv_mi = inverseM(size_t(i));
+    const double inv_mi = inverse_m_[size_t(i)];
     Vec3 yi = Vec3::Zero();
     for (int64_t b = family.begin(size_t(i)); b < family.end(size_t(i)); ++b) {
       const size_t j = size_t(family.neighbours[b]);
-      const Vec3 xi = points_.x[j] - points_.x[size_t(i)];
-      const double c = bond_scale * family.weight[b] * (inv_mi + inverseM(j));
-      yi -= c * xi.dot(u.segment<3>(3 * Eigen::Index(j)) - ui) / xi.squaredNorm() * xi;
-      yi -= family.weight[b] * (t[Eigen::Index(j)] + t[i]) * xi;
+      const size_t q = families_.stencil_index[size_t(b)];
+      const Vec3& e = unit_[q];
+      const double c = bond_kernel_[q] * (inv_mi + inverse_m_[j]);
+      yi -= c * e.dot(u.segment<3>(3 * Eigen::Index(j)) - ui) * e;
+      yi -= (t[Eigen::Index(j)] + t[i]) * dilatation_kernel_[q];
     }
     y.segment<3>(3 * i) = yi;
   }

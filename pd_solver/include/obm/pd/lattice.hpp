@@ -29,6 +29,7 @@ struct LatticeFamilies {
   // gives them. With `compact`, full points have empty ranges (their family
   // is the stencil); m is filled for every point.
   Family family;
+  std::vector<uint16_t> stencil_index;  // per stored bond: its entry in the stencil
   std::vector<char> full;  // family is the whole stencil, no bond cut
   size_t full_count = 0;
 };
@@ -39,8 +40,9 @@ LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& s
                                      const Stencil& stencil, bool compact);
 
 // FFT grid size used for a lattice of `dims` cells: the next size ≥ dims[k]
-// whose prime factors are 2, 3, 5, 7 (FFTW's fast cases).
-std::array<long long, 3> fftGridSize(const std::array<long long, 3>& dims);
+// whose prime factors are 2, 3 and 5, or only 2 and 3 (measured: FFTW's
+// two-thread plans for 125³ took 544 ms against 39 ms for 128³).
+std::array<long long, 3> fftGridSize(const std::array<long long, 3>& dims, bool only_2_and_3 = false);
 
 // The lattice the circulant preconditioner works on: `dims` padded by a
 // quarter (at least two stencil radii) in every direction.

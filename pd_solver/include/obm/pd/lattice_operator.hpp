@@ -76,6 +76,10 @@ class LatticeLpsOperator : public StiffnessOperator {
   std::unique_ptr<Fft> fft_;                 // the operator's grids: the lattice's own size
   std::unique_ptr<Fft> preconditioner_fft_;  // padded grid of the circulant preconditioner
   mutable Eigen::VectorXd theta_, t_;        // work vectors of apply
+  std::vector<double> inverse_m_;            // 1/m_i (0 for a point without bonds)
+  // Per stencil entry, for the rows computed from bonds: ξ/|ξ|, 15 G V w, w ξ.
+  std::vector<Vec3> unit_, dilatation_kernel_;
+  std::vector<double> bond_kernel_;
 };
 
 template <class F>
