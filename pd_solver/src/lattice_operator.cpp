@@ -95,6 +95,9 @@ LatticeLpsOperator::LatticeLpsOperator(const PointCloud& points, const Settings&
   shear_modulus_ = settings.material.shear_modulus;
   dilatation_modulus_ = 3 * settings.material.bulk_modulus - 5 * shear_modulus_;
   families_ = buildLatticeFamilies(points, settings, stencil_, /*compact=*/true);
+  checkLoadCarrying(points, families_.family, &families_.full);
+  // From here on a stored bond's weight is read from the stencil.
+  std::vector<double>().swap(families_.family.weight);
   inverse_m_.resize(points.size());
   for (size_t i = 0; i < points.size(); ++i)
     inverse_m_[i] = families_.family.m[i] > 0 ? 1.0 / families_.family.m[i] : 0.0;
@@ -240,14 +243,14 @@ void LatticeLpsOperator::buildPreconditioner() {
                                        : size_t((f.size[0] / 2 + 1) * f.size[1]);
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> lowest_eig(symbol(lowest), Eigen::EigenvaluesOnly);
   const double shift = std::max(lowest_eig.eigenvalues()[0], 1e-12 * beta_sum.trace() / m0);
-  for (auto& p : f.preconditioner) p.resize(f.half_count);
+  // (S + σI)⁻¹ overwrites β̂ frequency by frequency (no second set of arrays).
 #pragma omp parallel for schedule(static)
   for (long long z = 0; z < (long long)f.half_count; ++z) {
     const Eigen::Matrix3d inverse = (symbol(size_t(z)) + shift * Eigen::Matrix3d::Identity()).inverse();
     const Sym s = packed(inverse);
-    for (int c = 0; c < 6; ++c) f.preconditioner[size_t(c)][size_t(z)] = s[size_t(c)];
+    for (int c = 0; c < 6; ++c) f.bond[size_t(c)][size_t(z)] = s[size_t(c)];
   }
-  for (auto& v : f.bond) std::vector<double>().swap(v);
+  f.preconditioner = std::move(f.bond);
   for (auto& v : f.dilatation) std::vector<double>().swap(v);
 }
 
@@ -389,7 +392,7 @@ std::vector<Eigen::Matrix3d> LatticeLpsOperator::diagonalBlocks() const {
       for (size_t q = 0; q < stencil_.size(); ++q) bond(size_t(neighbourAt(size_t(i), q)), stencil_.weight[q]);
     } else {
       for (int64_t b = family.begin(size_t(i)); b < family.end(size_t(i)); ++b)
-        bond(size_t(family.neighbours[b]), family.weight[b]);
+        bond(size_t(family.neighbours[b]), stencil_.weight[families_.stencil_index[size_t(b)]]);
     }
     blocks[size_t(i)] = k + theta_weight * self * self.transpose();
   }

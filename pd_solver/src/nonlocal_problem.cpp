@@ -120,10 +120,7 @@ void NonlocalProblem::setup() {
             " directed bonds cut");
     }
   }
-  if (lattice_)
-    checkLoadCarrying(p, lattice_->boundaryFamily(), &lattice_->fullStencil());
-  else
-    checkLoadCarrying(p, family_);
+  if (!lattice_) checkLoadCarrying(p, family_);  // the lattice operator checks its own
   if (control_points_.empty() && dirichlet_points_.empty())
     throw NumericalError(
         "K_FF would be singular: no dirichlet or control point removes the rigid-body modes "

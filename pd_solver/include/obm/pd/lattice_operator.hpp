@@ -24,7 +24,8 @@ namespace obm::pd {
 class LatticeLpsOperator : public StiffnessOperator {
  public:
   // Throws Error when the cloud carries no lattice or its volumes are not h³,
-  // ConfigError for a bond filter that cuts no bond.
+  // ConfigError for a bond filter that cuts no bond, NumericalError for
+  // points that cannot carry load (checkLoadCarrying).
   LatticeLpsOperator(const PointCloud& points, const Settings& settings);
   ~LatticeLpsOperator() override;
   LatticeLpsOperator(const LatticeLpsOperator&) = delete;
@@ -40,7 +41,8 @@ class LatticeLpsOperator : public StiffnessOperator {
   // lattice_fft CG. r and z hold 3 values per entry of `rows` (point indices).
   void circulantInverse(const Eigen::VectorXd& r, const std::vector<size_t>& rows, Eigen::VectorXd& z) const;
 
-  // The stored bonds (full points have empty ranges), m for every point.
+  // The stored bonds (full points have empty ranges; no weights: they are
+  // the stencil's), m for every point.
   const Family& boundaryFamily() const { return families_.family; }
   const std::vector<char>& fullStencil() const { return families_.full; }
   const Stencil& stencil() const { return stencil_; }
