@@ -9,6 +9,7 @@
 
 #include "obm/errors.hpp"
 #include "obm/expression.hpp"
+#include "obm/pd/lattice.hpp"
 #include "obm/pd/mesh_points.hpp"
 #include <filesystem>
 
@@ -96,10 +97,22 @@ size_t PointCloud::overlapCount() const {
   return n;
 }
 
-double estimateMemoryBytes(double point_count, const Settings& settings, size_t free_count) {
+double estimateMemoryBytes(double point_count, const Settings& settings, size_t free_count,
+                           const std::array<long long, 3>& lattice_dims) {
   const double reach = settings.horizon / settings.spacing +
                        (settings.quadrature == QuadratureKind::kPartial ? 0.5 : 0.0);
   const double bonds_per_point = 4.0 / 3.0 * kPi * reach * reach * reach;
+  if (settings.solver == SolverKind::kLatticeFft) {
+    // Grids and spectra; per point the cloud, m, grid indices, D_i and the
+    // CG vectors (≈ 450 bytes); bonds (neighbour, stencil entry: 6 bytes)
+    // only for the points within the stencil's radius of the lattice's faces
+    // (holes and filters add a thin shell more).
+    const int radius = int(std::ceil(reach));
+    double interior = 1;
+    for (long long d : lattice_dims) interior *= std::max(0.0, 1.0 - 2.0 * radius / double(std::max(1LL, d)));
+    return latticeFftGridBytes(lattice_dims, radius) + point_count * 450 +
+           point_count * (1 - interior) * bonds_per_point * 6;
+  }
   // Families: neighbour index + weight per directed bond, plus the D rows of
   // the dilatation (3 coefficients + index per bond).
   double bytes = point_count * bonds_per_point * (4 + 8 + 3 * 8 + 8);
@@ -204,6 +217,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   // the element count of the mesh).
   MeshCells cells;
   Box bound;
+  std::array<long long, 3> lattice_dims{1, 1, 1};
   double n_estimate = 0;
   if (!mesh_file.empty()) {
     std::filesystem::path path = mesh_file;
@@ -231,18 +245,24 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
             << " spacings); the lattice would not end on the body's faces";
         pd.fail("spacing", msg.str());
       }
+      lattice_dims[size_t(k)] = std::max(1LL, (long long)std::llround(cells));
     }
   }
   // The regions are not known yet: this bound counts the points and their
   // families only. The direct path's matrix is checked once the free points
   // are counted (below), before anything is assembled.
-  const double bytes = estimateMemoryBytes(n_estimate, s, 0);
-  if (bytes > s.memory_limit_gib * 1073741824.0 || n_estimate > 2e9) {
+  const double bytes = estimateMemoryBytes(n_estimate, s, 0, lattice_dims);
+  const double sites = double(lattice_dims[0]) * double(lattice_dims[1]) * double(lattice_dims[2]);
+  if (bytes > s.memory_limit_gib * 1073741824.0 || n_estimate > 2e9 ||
+      (s.solver == SolverKind::kLatticeFft && sites > 2e9)) {
     std::ostringstream msg;
-    msg << "about " << n_estimate << " points with δ/h = " << s.horizon / s.spacing
-        << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
-        << s.memory_limit_gib << "); use a larger spacing, a smaller body or "
-        << "solver = \"matrix_free\"";
+    msg << "about " << n_estimate << " points with δ/h = " << s.horizon / s.spacing;
+    if (s.solver == SolverKind::kLatticeFft)
+      msg << " on a lattice of " << lattice_dims[0] << " x " << lattice_dims[1] << " x " << lattice_dims[2]
+          << " cells (FFT grids " << latticeFftGridBytes(lattice_dims, 0) / 1073741824.0 << " GiB)";
+    msg << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
+        << s.memory_limit_gib << "); use a larger spacing or a smaller body"
+        << (s.solver == SolverKind::kMatrixFree ? "" : s.solver == SolverKind::kDirect ? " or solver = \"lattice_fft\"" : "");
     pd.fail("spacing", msg.str());
   }
 
@@ -369,12 +389,12 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   }
   if (p.count(Region::kFree) == 0)
     pd.fail("regions", "no free point is left: every point is dirichlet or control");
-  if (const double bytes = estimateMemoryBytes(double(count), s, p.count(Region::kFree));
+  if (const double bytes = estimateMemoryBytes(double(count), s, p.count(Region::kFree), p.lattice.dims);
       bytes > s.memory_limit_gib * 1073741824.0) {
     std::ostringstream msg;
     msg << count << " points (" << p.count(Region::kFree) << " free) with δ/h = " << s.horizon / s.spacing
         << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
-        << s.memory_limit_gib << "); use a larger spacing, a smaller body or solver = \"matrix_free\"";
+        << s.memory_limit_gib << "); use a larger spacing, a smaller body or solver = \"lattice_fft\"";
     pd.fail("spacing", msg.str());
   }
   if (!s.reference_file.empty()) {

@@ -82,6 +82,10 @@ case("start_unknown", "unknown start", "coordinator.start",
      sub("max_evaluations = 200", 'max_evaluations = 200\nstart = "schwarz"'))
 case("substitution_outside", "PD body (y >= -3) does not cover the FE control nodes at y = -4: the substitution start cannot evaluate there",
      "is outside the PD body", sub("min = [-5.0, -4.0, -2.0]", "min = [-5.0, -3.0, -2.0]"), via="run")
+case("spacing_not_dividing", "PD spacing 0.3 does not divide the 10 mm box: the lattice would not end on its faces",
+     "pd.spacing: does not divide the extent of pd.boxes in x", sub("spacing = 0.5", "spacing = 0.3"))
+case("lattice_fft_memory", "lattice_fft on 5000 x 4000 x 2000 cells: FFT grids of terabytes, refused before allocating",
+     "x 2000 cells (FFT grids", sub("spacing = 0.5", 'spacing = 2e-3\nsolver = "lattice_fft"'))
 for f in os.listdir(out):
     if f.endswith(".toml"):
         os.remove(os.path.join(out, f))

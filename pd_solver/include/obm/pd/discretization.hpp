@@ -118,7 +118,9 @@ enum class RunMode { kCoupled, kStandalone };
 Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_points = true);
 
 // Upper estimate of the memory (bytes) the families and the operator will take,
-// from N and (δ/h)³, before anything is allocated.
-double estimateMemoryBytes(double point_count, const Settings& settings, size_t free_count);
+// from N and (δ/h)³ (and for lattice_fft the lattice's cells, which set the
+// FFT grids), before anything is allocated.
+double estimateMemoryBytes(double point_count, const Settings& settings, size_t free_count,
+                           const std::array<long long, 3>& lattice_dims = {1, 1, 1});
 
 }  // namespace obm::pd
