@@ -5,6 +5,7 @@
 //
 // Usage: pd_benchmark                      run the default series, one process per case
 //        pd_benchmark N direct|matrix_free|lattice_fft   run one case, print one row
+//                                          (200 lattice_fft: 8 M points, ≈ 8 GiB)
 //        pd_benchmark N products           time y = K u by the bond loop and by the
 //                                          lattice FFT (and the circulant preconditioner)
 //                                          on 1 and 2 threads, side by side
@@ -127,6 +128,7 @@ int main(int argc, char** argv) {
     const std::string self = argv[0];
     for (int n : {10, 12, 14, 16, 18}) std::system((self + " " + std::to_string(n) + " direct").c_str());
     for (int n : {10, 14, 18, 22, 26, 30}) std::system((self + " " + std::to_string(n) + " matrix_free").c_str());
+    for (int n : {10, 20, 30, 50, 70, 100}) std::system((self + " " + std::to_string(n) + " lattice_fft").c_str());
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "pd_benchmark: " << e.what() << std::endl;
