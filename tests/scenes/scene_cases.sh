@@ -41,9 +41,14 @@ check_log() {  # out expected-pattern...
 }
 
 case ${1:-} in
-  linear_patch)
-    out="$work/lp"
-    run "$root/configs/linear_patch.toml" "$out"
+  linear_patch | linear_patch_lattice_fft)
+    # The second: the same scene with the PD side on the lattice FFT operator
+    # (CG, warm starts) instead of CHOLMOD; the same round-off is required.
+    scene="$root/configs/linear_patch.toml" out="$work/lp"
+    [[ $1 == linear_patch_lattice_fft ]] && out="$work/lp_fft" &&
+      scene=$(test_copy "$scene" lp-fft 's/^horizon = 0.1$/&\nsolver = "lattice_fft"\ncg_tolerance = 1e-13/')
+    run "$scene" "$out"
+    [[ $1 == linear_patch_lattice_fft ]] && check_log "$out" "lattice FFT operator"
     $post summary "$out" | tee "$out.summary"
     check_log "$out" "no bond filter built" "started coordinator" "started nonlocal" "started local"
     check_log "$out" "no traction assembled"
