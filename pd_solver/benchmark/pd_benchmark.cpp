@@ -70,20 +70,23 @@ int runProducts(int n) {
   for (size_t i = 0; i < all.size(); ++i) all[i] = i;
   Eigen::VectorXd y, z;
   const int repeats = 7;
-  std::printf("| lattice | points | threads | bond loop K u ms | lattice FFT K u ms | circulant preconditioner ms | "
-              "bond loop / FFT |\n|---|---|---|---|---|---|---|\n");
+  std::printf("| lattice | points | threads | bond loop K u ms | lattice FFT K u ms | reflected preconditioner ms | "
+              "circulant preconditioner ms | bond loop / FFT |\n|---|---|---|---|---|---|---|---|\n");
   for (int threads : {1, 2}) {
     omp_set_num_threads(threads);
-    const obm::pd::LatticeLpsOperator fft(d.points, d.settings);  // FFTW plans for this thread count
+    obm::pd::LatticeLpsOperator fft(d.points, d.settings);  // FFTW plans for this thread count
+    fft.buildReflectedPreconditioner(all);
+    fft.buildCirculantPreconditioner();
     double t_loop = std::nan("");
     if (with_loop) {
       const obm::pd::LpsOperator loop(d.points, family, d.settings.material);
       t_loop = medianSeconds(repeats, [&] { loop.applyInto(u, y); });
     }
     const double t_fft = medianSeconds(repeats, [&] { fft.applyInto(u, y); });
-    const double t_pre = medianSeconds(repeats, [&] { fft.circulantInverse(u, all, z); });
-    std::printf("| %d^3 | %zu | %d | %.1f | %.1f | %.1f | %.2f |\n", n, d.points.size(), threads, 1e3 * t_loop,
-                1e3 * t_fft, 1e3 * t_pre, t_loop / t_fft);
+    const double t_reflected = medianSeconds(repeats, [&] { fft.reflectedInverse(u, all, z); });
+    const double t_circulant = medianSeconds(repeats, [&] { fft.circulantInverse(u, all, z); });
+    std::printf("| %d^3 | %zu | %d | %.1f | %.1f | %.1f | %.1f | %.2f |\n", n, d.points.size(), threads, 1e3 * t_loop,
+                1e3 * t_fft, 1e3 * t_reflected, 1e3 * t_circulant, t_loop / t_fft);
     std::fflush(stdout);
   }
   return 0;

@@ -110,7 +110,8 @@ double estimateMemoryBytes(double point_count, const Settings& settings, size_t 
     const int radius = int(std::ceil(reach));
     double interior = 1;
     for (long long d : lattice_dims) interior *= std::max(0.0, 1.0 - 2.0 * radius / double(std::max(1LL, d)));
-    return latticeFftGridBytes(lattice_dims, radius) + point_count * 450 +
+    return latticeFftGridBytes(lattice_dims, radius, settings.preconditioner == PreconditionerKind::kCirculant) +
+           point_count * 450 +
            point_count * (1 - interior) * bonds_per_point * 6;
   }
   // Families: neighbour index + weight per directed bond, plus the D rows of
@@ -161,6 +162,11 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
                                        : SolverKind::kLatticeFft;
   s.cg_tolerance = pd.positiveNumber("cg_tolerance", 1e-12);
   s.cg_max_iterations = pd.positiveInteger("cg_max_iterations", 20000);
+  if (pd.has("preconditioner") && s.solver != SolverKind::kLatticeFft)
+    pd.fail("preconditioner", "applies to solver = \"lattice_fft\" only (matrix_free uses block-Jacobi)");
+  s.preconditioner = pd.choice("preconditioner", {"reflected", "circulant"}, "reflected") == "reflected"
+                         ? PreconditionerKind::kReflected
+                         : PreconditionerKind::kCirculant;
   s.memory_limit_gib = pd.positiveNumber("memory_limit_gib", 16.0);
   s.constraint_mode =
       pd.choice("constraint_mode", {"displacement", "force"}, "displacement") == "displacement"
@@ -259,7 +265,9 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
     msg << "about " << n_estimate << " points with δ/h = " << s.horizon / s.spacing;
     if (s.solver == SolverKind::kLatticeFft)
       msg << " on a lattice of " << lattice_dims[0] << " x " << lattice_dims[1] << " x " << lattice_dims[2]
-          << " cells (FFT grids " << latticeFftGridBytes(lattice_dims, 0) / 1073741824.0 << " GiB)";
+          << " cells (FFT grids "
+          << latticeFftGridBytes(lattice_dims, 0, s.preconditioner == PreconditionerKind::kCirculant) / 1073741824.0
+          << " GiB)";
     msg << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
         << s.memory_limit_gib << "); use a larger spacing or a smaller body"
         << (s.solver == SolverKind::kMatrixFree ? "" : s.solver == SolverKind::kDirect ? " or solver = \"lattice_fft\"" : "");

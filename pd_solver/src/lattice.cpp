@@ -154,7 +154,7 @@ std::array<long long, 3> preconditionerLattice(const std::array<long long, 3>& d
   return padded;
 }
 
-double latticeFftGridBytes(const std::array<long long, 3>& dims, int radius) {
+double latticeFftGridBytes(const std::array<long long, 3>& dims, int radius, bool circulant) {
   auto bytes = [](const std::array<long long, 3>& lattice, bool only_2_and_3, int grids, int spectra) {
     const auto size = fftGridSize(lattice, only_2_and_3);
     const double real = double(size[0]) * double(size[1]) * double(size[2]);
@@ -162,10 +162,12 @@ double latticeFftGridBytes(const std::array<long long, 3>& dims, int radius) {
     return grids * (8 * real + 16 * half) + spectra * 8 * half;
   };
   // The operator: 4 grids and spectra, 9 kernel half-spectra (6 bond, 3
-  // dilatation); the preconditioner: 3 grids, 6 half-spectra kept, 9 while
-  // it is built; the site → point map.
-  return bytes(dims, false, 4, 9) + bytes(preconditionerLattice(dims, radius), true, 3, 15) +
-         4.0 * double(dims[0]) * double(dims[1]) * double(dims[2]);
+  // dilatation); the circulant preconditioner: 3 grids, 9 half-spectra while
+  // it is built, 6 kept; the reflected one: a grid and 3 symbols of the
+  // lattice's size; the site → point map.
+  const double cells = double(dims[0]) * double(dims[1]) * double(dims[2]);
+  return bytes(dims, false, 4, 9) +
+         (circulant ? bytes(preconditionerLattice(dims, radius), true, 3, 9) : 4 * 8 * cells) + 4 * cells;
 }
 
 }  // namespace obm::pd

@@ -8,6 +8,7 @@
 #include <functional>
 #include <mutex>
 
+#include "lattice_reflected.hpp"
 #include "obm/errors.hpp"
 
 namespace obm::pd {
@@ -112,7 +113,6 @@ LatticeLpsOperator::LatticeLpsOperator(const PointCloud& points, const Settings&
   fft_ = std::make_unique<Fft>(grid_, 4);
   grid_index_ = gridIndices(*fft_);
   buildKernels();
-  buildPreconditioner();
 }
 
 LatticeLpsOperator::~LatticeLpsOperator() = default;
@@ -140,7 +140,26 @@ std::vector<uint32_t> LatticeLpsOperator::gridIndices(const Fft& f) const {
   return index;
 }
 
-std::array<long long, 3> LatticeLpsOperator::preconditionerGridSize() const { return preconditioner_fft_->size; }
+std::array<long long, 3> LatticeLpsOperator::preconditionerGridSize() const {
+  return preconditioner_fft_ ? preconditioner_fft_->size : points_.lattice.dims;
+}
+
+void LatticeLpsOperator::buildPreconditioner(PreconditionerKind kind, const std::vector<size_t>& rows) {
+  if (kind == PreconditionerKind::kCirculant)
+    buildCirculantPreconditioner();
+  else
+    buildReflectedPreconditioner(rows);
+}
+
+void LatticeLpsOperator::precondition(const Eigen::VectorXd& r, const std::vector<size_t>& rows,
+                                      Eigen::VectorXd& z) const {
+  if (reflected_)
+    reflectedInverse(r, rows, z);
+  else if (preconditioner_fft_)
+    circulantInverse(r, rows, z);
+  else
+    throw NumericalError("lattice_fft: buildPreconditioner() has to be called before precondition()");
+}
 
 size_t LatticeLpsOperator::bondCount(size_t i) const {
   if (families_.full[i]) return stencil_.size();
@@ -206,7 +225,7 @@ void LatticeLpsOperator::buildKernels() {
   }
 }
 
-void LatticeLpsOperator::buildPreconditioner() {
+void LatticeLpsOperator::buildCirculantPreconditioner() {
   // The periodic operator on a grid padded by a quarter of the lattice (at
   // least two stencil radii) in every direction: without the gap the torus
   // would bond opposite free faces to each other (measured on the benchmark

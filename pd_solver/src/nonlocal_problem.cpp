@@ -105,9 +105,7 @@ void NonlocalProblem::setup() {
     if (lattice_) {
       const auto& grid = lattice_->gridSize();
       out << "; lattice FFT operator: " << lattice_->fullCount() << " full-stencil points by convolution on a "
-          << grid[0] << " x " << grid[1] << " x " << grid[2] << " grid (preconditioner "
-          << lattice_->preconditionerGridSize()[0] << " x " << lattice_->preconditionerGridSize()[1] << " x "
-          << lattice_->preconditionerGridSize()[2] << "), "
+          << grid[0] << " x " << grid[1] << " x " << grid[2] << " grid, "
           << lattice_->boundaryFamily().bondCount() << " bonds stored for the other "
           << p.size() - lattice_->fullCount() << " points";
     }
@@ -223,8 +221,14 @@ void NonlocalProblem::assemble() {
         << " s";
     log(out.str());
   } else if (lattice_) {
+    const PreconditionerKind kind = discretization_.settings.preconditioner;
+    lattice_->buildPreconditioner(kind, free_points_);
     std::ostringstream out;
-    out << "lattice FFT operator: no matrix assembled, circulant (periodic bulk) preconditioner, peak memory "
+    out << "lattice FFT operator: no matrix assembled; "
+        << (kind == PreconditionerKind::kReflected
+                ? "reflected preconditioner (per component, cosine/sine transforms with the faces' conditions)"
+                : "circulant preconditioner (periodic bulk operator on a padded grid)")
+        << " in " << secondsSince(start) << " s, peak memory "
         << peakMemoryBytes() / 1048576.0 << " MiB";
     log(out.str());
   } else {
@@ -280,7 +284,7 @@ Eigen::VectorXd NonlocalProblem::applyRowsF(const Eigen::VectorXd& v) const {
 
 void NonlocalProblem::precondition(const Eigen::VectorXd& r, Eigen::VectorXd& z) const {
   if (lattice_) {
-    lattice_->circulantInverse(r, free_points_, z);
+    lattice_->precondition(r, free_points_, z);
     return;
   }
   z.resize(r.size());

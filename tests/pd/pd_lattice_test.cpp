@@ -92,8 +92,10 @@ TEST(LatticeFft, SameOperatorAsTheBondLoopForEveryInfluenceAndQuadrature) {
 
 TEST(LatticeFft, PatchTestGeneralAffineFieldNu02OffOriginBox) {
   // An off-origin non-cubic box, η = everything but a central box, values
-  // from a general affine field: the free points reproduce it.
-  const std::string text =
+  // from a general affine field: the free points reproduce it, with either
+  // preconditioner.
+  for (const char* preconditioner : {"reflected", "circulant"}) {
+  std::string text =
       "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.2\n"
       "[exact]\nu = [\"1e-3 + 2e-3*x - 3e-3*y + 4e-3*z\", \"-5e-3 + 6e-3*x + 7e-3*y - 8e-3*z\","
       " \"9e-3 - 1e-2*x + 1.1e-2*y + 1.2e-2*z\"]\n"
@@ -101,6 +103,7 @@ TEST(LatticeFft, PatchTestGeneralAffineFieldNu02OffOriginBox) {
       "[[pd.boxes]]\nmin = [-3, 5, 2]\nmax = [16, 20, 19]\n"
       "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"1\"\n"
       "[[pd.regions]]\nkind = \"free\"\nmin = [3, 11, 8]\nmax = [10, 14, 13]\n";
+  text.insert(text.find("cg_tolerance"), "preconditioner = \"" + std::string(preconditioner) + "\"\n");
   NonlocalProblem problem(pdtest::read(text, RunMode::kStandalone), nullptr);
   problem.run();
   const Eigen::VectorXd u = problem.solve({});
@@ -110,9 +113,23 @@ TEST(LatticeFft, PatchTestGeneralAffineFieldNu02OffOriginBox) {
     e2 += (u.segment<3>(3 * i) - problem.points().exact[i]).squaredNorm();
     x2 += problem.points().exact[i].squaredNorm();
   }
-  std::cout << "lattice_fft patch: relative error " << std::sqrt(e2 / x2) << " after "
-            << problem.lastIterations() << " CG iterations\n";
-  EXPECT_LT(std::sqrt(e2 / x2), 1e-10);
+  std::cout << "lattice_fft patch, " << preconditioner << " preconditioner: relative error " << std::sqrt(e2 / x2)
+            << " after " << problem.lastIterations() << " CG iterations\n";
+  EXPECT_LT(std::sqrt(e2 / x2), 1e-10) << preconditioner;
+  }
+}
+
+TEST(LatticeFft, PreconditionerKeyOutsideLatticeFftIsAnErrorNamingTheKey) {
+  std::string text = pdtest::coupledScene("matrix_free");
+  text.insert(text.find("[[pd.boxes]]"), "preconditioner = \"reflected\"\n");
+  try {
+    (void)pdtest::read(text, RunMode::kCoupled);
+    FAIL() << "no ConfigError";
+  } catch (const obm::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("pd.preconditioner: applies to solver = \"lattice_fft\" only"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(LatticeFft, SolutionsAndAdjointsAgreeWithTheDirectPath) {

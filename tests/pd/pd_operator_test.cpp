@@ -25,18 +25,19 @@ double relativeErrorInFree(const NonlocalProblem& problem, const Eigen::VectorXd
   return std::sqrt(e2 / x2);
 }
 
-void runPatch(double nu, const std::string& quadrature) {
+void runPatch(double nu, const std::string& quadrature, const std::string& solver = "direct") {
   // Partial volumes reach δ + h/2, so the interior needs a thicker η.
   const bool partial = quadrature == "partial";
   const int n = partial ? 17 : 15;
-  auto d = pdtest::read(pdtest::patchScene(n, partial ? 7 : 6, partial ? 10 : 9, nu, quadrature),
-                        RunMode::kStandalone);
+  std::string text = pdtest::patchScene(n, partial ? 7 : 6, partial ? 10 : 9, nu, quadrature);
+  text.replace(text.find("[pd]\n"), 5, "[pd]\nsolver = \"" + solver + "\"\ncg_tolerance = 1e-13\n");
+  auto d = pdtest::read(text, RunMode::kStandalone);
   NonlocalProblem problem(std::move(d), nullptr);
   problem.run();
   ASSERT_EQ(problem.points().count(Region::kFree), 27u);
   const Eigen::VectorXd u = problem.solve({});
   const double error = relativeErrorInFree(problem, u);
-  std::cout << "patch nu=" << nu << " " << quadrature << ": relative error in omega " << error
+  std::cout << "patch nu=" << nu << " " << quadrature << " " << solver << ": relative error in omega " << error
             << "\n";
   EXPECT_LT(error, 1e-10);
 }
@@ -47,6 +48,8 @@ TEST(LpsPatch, AffineFieldExactNu03Full) { runPatch(0.3, "full"); }
 TEST(LpsPatch, AffineFieldExactNu02Full) { runPatch(0.2, "full"); }  // 3K − 5G < 0
 TEST(LpsPatch, AffineFieldExactNu03Partial) { runPatch(0.3, "partial"); }
 TEST(LpsPatch, AffineFieldExactNu02Partial) { runPatch(0.2, "partial"); }
+TEST(LpsPatch, AffineFieldExactNu03FullLatticeFft) { runPatch(0.3, "full", "lattice_fft"); }
+TEST(LpsPatch, AffineFieldExactNu02PartialLatticeFft) { runPatch(0.2, "partial", "lattice_fft"); }
 
 // K u (forces) must equal −V_i L_i from the force formula, and K must be symmetric,
 // on a body with free surfaces (m_i varies) and a prenotch.

@@ -68,10 +68,12 @@ void checkAdjoint(const std::string& solver, double nu_poisson) {
 TEST(PdAdjoint, MatchesCentralDifferencesDirect) { checkAdjoint("direct", 0.3); }
 TEST(PdAdjoint, MatchesCentralDifferencesDirectNu02) { checkAdjoint("direct", 0.2); }
 TEST(PdAdjoint, MatchesCentralDifferencesMatrixFree) { checkAdjoint("matrix_free", 0.3); }
+TEST(PdAdjoint, MatchesCentralDifferencesLatticeFft) { checkAdjoint("lattice_fft", 0.3); }
+TEST(PdAdjoint, MatchesCentralDifferencesLatticeFftNu02) { checkAdjoint("lattice_fft", 0.2); }
 
 // Overlap points in η_D (fixed data), ω and η_c at once.
 TEST(PdAdjoint, MatchesCentralDifferencesWithDataPointsInOverlap) {
-  for (const char* solver : {"direct", "matrix_free"}) {
+  for (const char* solver : {"direct", "matrix_free", "lattice_fft"}) {
     const std::string text =
         "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.3\n"
         "[pd]\nspacing = 1.0\nhorizon = 1.5\nsolver = \"" + std::string(solver) + "\"\n"

@@ -22,6 +22,10 @@ enum class QuadratureKind { kFull, kPartial };
 // direct: CHOLMOD on assembled K_FF; matrix_free: CG with the bond loop;
 // lattice_fft: CG with the lattice operator by FFT convolution (lattices only).
 enum class SolverKind { kDirect, kMatrixFree, kLatticeFft };
+// lattice_fft's CG preconditioner: per-component cosine/sine transforms with
+// the body's face conditions (reflected), or the periodic bulk operator on a
+// padded grid (circulant). docs/pd_benchmark.md measures both.
+enum class PreconditionerKind { kReflected, kCirculant };
 // How a loaded constraints file acts in η_c: as displacement data, or as body
 // force densities with η_c points becoming unknowns.
 enum class ConstraintMode { kDisplacement, kForce };
@@ -57,6 +61,7 @@ struct Settings {
   SolverKind solver = SolverKind::kDirect;
   double cg_tolerance = 1e-12;
   long long cg_max_iterations = 20000;
+  PreconditionerKind preconditioner = PreconditionerKind::kReflected;
   double memory_limit_gib = 16;
   ConstraintMode constraint_mode = ConstraintMode::kDisplacement;
   std::string constraints_file;  // empty: none

@@ -50,6 +50,6 @@ std::array<long long, 3> preconditionerLattice(const std::array<long long, 3>& d
 
 // Bytes the lattice FFT operator allocates for its grids and spectra on a
 // lattice of `dims` cells (without the per-point and per-bond data).
-double latticeFftGridBytes(const std::array<long long, 3>& dims, int radius);
+double latticeFftGridBytes(const std::array<long long, 3>& dims, int radius, bool circulant);
 
 }  // namespace obm::pd

@@ -36,10 +36,24 @@ class LatticeLpsOperator : public StiffnessOperator {
   Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const override;
   std::vector<Eigen::Matrix3d> diagonalBlocks() const override;
 
-  // z = R C⁻¹ Rᵀ r for the circulant (periodic) bulk operator C on a padded
-  // FFT grid, shifted to be positive definite: the preconditioner of
-  // lattice_fft CG. r and z hold 3 values per entry of `rows` (point indices).
+  // Builds the preconditioner of lattice_fft CG for the rows `rows` (the free
+  // points); precondition() then applies it: z ≈ K_FF⁻¹ r, where r and z hold
+  // 3 values per entry of `rows` (point indices).
+  void buildPreconditioner(PreconditionerKind kind, const std::vector<size_t>& rows);
+  void precondition(const Eigen::VectorXd& r, const std::vector<size_t>& rows, Eigen::VectorXd& z) const;
+
+  // The two kinds. Circulant: z = R C⁻¹ Rᵀ r for the periodic bulk operator C
+  // on a padded FFT grid, shifted to be positive definite.
+  void buildCirculantPreconditioner();
   void circulantInverse(const Eigen::VectorXd& r, const std::vector<size_t>& rows, Eigen::VectorXd& z) const;
+
+  // The reflected preconditioner for the rows `rows` (the free points): per
+  // component, the inverse of the bulk operator's diagonal part on the
+  // lattice's box, each face reflected evenly (free) or oddly (its outer
+  // layer mostly not in `rows`), by FFTW's cosine and sine transforms.
+  void buildReflectedPreconditioner(const std::vector<size_t>& rows);
+  void reflectedInverse(const Eigen::VectorXd& r, const std::vector<size_t>& rows, Eigen::VectorXd& z) const;
+
 
   // The stored bonds (full points have empty ranges; no weights: they are
   // the stencil's), m for every point.
@@ -62,7 +76,6 @@ class LatticeLpsOperator : public StiffnessOperator {
   // β̂ (6 components) and Im ĝ (3) on the grid of f.
   void computeKernelSpectra(Fft& f) const;
   void buildKernels();
-  void buildPreconditioner();
   int32_t neighbourAt(size_t i, size_t q) const;  // −1 when stencil site q of i is not in the body
 
   const PointCloud& points_;
@@ -77,6 +90,8 @@ class LatticeLpsOperator : public StiffnessOperator {
   std::vector<uint32_t> grid_index_, preconditioner_index_;
   std::unique_ptr<Fft> fft_;                 // the operator's grids: the lattice's own size
   std::unique_ptr<Fft> preconditioner_fft_;  // padded grid of the circulant preconditioner
+  struct Reflected;
+  std::unique_ptr<Reflected> reflected_;
   mutable Eigen::VectorXd theta_, t_;        // work vectors of apply
   std::vector<double> inverse_m_;            // 1/m_i (0 for a point without bonds)
   // Per stencil entry, for the rows computed from bonds: ξ/|ξ|, 15 G V w, w ξ.
