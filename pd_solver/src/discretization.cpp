@@ -107,12 +107,13 @@ double estimateMemoryBytes(double point_count, const Settings& settings, size_t 
     // CG vectors (≈ 450 bytes); bonds (neighbour, stencil entry: 6 bytes)
     // only for the points within the stencil's radius of the lattice's faces
     // (holes and filters add a thin shell more).
-    const int radius = int(std::ceil(reach));
+    const int radius = stencilRadius(settings);
     double interior = 1;
     for (long long d : lattice_dims) interior *= std::max(0.0, 1.0 - 2.0 * radius / double(std::max(1LL, d)));
+    // Bonds: neighbour and stencil entry kept, the weight (8 bytes) while the
+    // families are checked.
     return latticeFftGridBytes(lattice_dims, radius, settings.preconditioner == PreconditionerKind::kCirculant) +
-           point_count * 450 +
-           point_count * (1 - interior) * bonds_per_point * 6;
+           point_count * 450 + point_count * (1 - interior) * bonds_per_point * 14;
   }
   // Families: neighbour index + weight per directed bond, plus the D rows of
   // the dilatation (3 coefficients + index per bond).
@@ -258,15 +259,28 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   // families only. The direct path's matrix is checked once the free points
   // are counted (below), before anything is assembled.
   const double bytes = estimateMemoryBytes(n_estimate, s, 0, lattice_dims);
-  const double sites = double(lattice_dims[0]) * double(lattice_dims[1]) * double(lattice_dims[2]);
-  if (bytes > s.memory_limit_gib * 1073741824.0 || n_estimate > 2e9 ||
-      (s.solver == SolverKind::kLatticeFft && sites > 2e9)) {
+  // FFTW's grids are indexed by 32 bits here (and FFTW plans take int sizes).
+  double largest_grid = 0;
+  if (s.solver == SolverKind::kLatticeFft) {
+    auto cells = [](const std::array<long long, 3>& g) { return double(g[0]) * double(g[1]) * double(g[2]); };
+    largest_grid = cells(fftGridSize(lattice_dims));
+    if (s.preconditioner == PreconditionerKind::kCirculant)
+      largest_grid = std::max(largest_grid, cells(fftGridSize(preconditionerLattice(lattice_dims, stencilRadius(s)), true)));
+  }
+  if (largest_grid >= 4294967296.0) {
+    std::ostringstream msg;
+    msg << "lattice_fft on " << lattice_dims[0] << " x " << lattice_dims[1] << " x " << lattice_dims[2]
+        << " cells needs an FFT grid of " << largest_grid << " cells, more than 2³²; use a larger spacing or a smaller body";
+    pd.fail("spacing", msg.str());
+  }
+  if (bytes > s.memory_limit_gib * 1073741824.0 || n_estimate > 2e9) {
     std::ostringstream msg;
     msg << "about " << n_estimate << " points with δ/h = " << s.horizon / s.spacing;
     if (s.solver == SolverKind::kLatticeFft)
       msg << " on a lattice of " << lattice_dims[0] << " x " << lattice_dims[1] << " x " << lattice_dims[2]
           << " cells (FFT grids "
-          << latticeFftGridBytes(lattice_dims, 0, s.preconditioner == PreconditionerKind::kCirculant) / 1073741824.0
+          << latticeFftGridBytes(lattice_dims, stencilRadius(s), s.preconditioner == PreconditionerKind::kCirculant) /
+                 1073741824.0
           << " GiB)";
     msg << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
         << s.memory_limit_gib << "); use a larger spacing or a smaller body"

@@ -7,16 +7,21 @@
 
 namespace obm::pd {
 
+int stencilRadius(const Settings& settings) {
+  const Quadrature quadrature{settings.quadrature, settings.horizon, settings.spacing};
+  return int(std::floor(quadrature.reach() * (1 + 1e-12) / settings.spacing));
+}
+
 Stencil buildStencil(const Settings& settings) {
-  if (std::pow(2 * std::floor(Quadrature{settings.quadrature, settings.horizon, settings.spacing}.reach() *
-                              (1 + 1e-12) / settings.spacing) + 1, 3) > 65536)
+  if (std::pow(2.0 * stencilRadius(settings) + 1, 3) > 65536)
     throw ConfigError("pd.horizon: δ/h = " + std::to_string(settings.horizon / settings.spacing) +
-                      " gives a stencil of more than 65536 lattice offsets; use δ/h ≤ 19");
+                      " gives a lattice stencil of more than 65536 offsets (a cube of side 2·reach/h + 1 = " +
+                      std::to_string(2 * stencilRadius(settings) + 1) + "); use a smaller horizon or a larger spacing");
   const InfluenceFunction influence{settings.influence, settings.horizon};
   const Quadrature quadrature{settings.quadrature, settings.horizon, settings.spacing};
   const double h = settings.spacing;
   const double radius = quadrature.reach() * (1 + 1e-12);
-  const int reach = int(std::floor(radius / h));
+  const int reach = stencilRadius(settings);
   const double volume = h * h * h;
   Stencil stencil;
   for (int dz = -reach; dz <= reach; ++dz)

@@ -52,10 +52,11 @@ struct LatticeLpsOperator::Fft {
       real.push_back(fftw_alloc_real(real_count));
       spectrum.push_back(fftw_alloc_complex(half_count));
     }
-    for (auto* r : real)
-      if (!r) throw NumericalError("lattice_fft: out of memory for the FFT grids");
-    for (auto* c : spectrum)
-      if (!c) throw NumericalError("lattice_fft: out of memory for the FFT grids");
+    for (size_t k = 0; k < real.size(); ++k)
+      if (!real[k] || !spectrum[k]) {
+        release();  // the destructor does not run for a constructor that throws
+        throw NumericalError("lattice_fft: out of memory for the FFT grids");
+      }
     initialiseFftwThreads();
     fftw_plan_with_nthreads(omp_get_max_threads());
     // Planning overwrites the arrays: done before anything is stored in them.
@@ -63,13 +64,20 @@ struct LatticeLpsOperator::Fft {
     fftw_set_timelimit(2.0);
     forward = fftw_plan_dft_r2c(3, n, real[0], spectrum[0], FFTW_MEASURE);
     backward = fftw_plan_dft_c2r(3, n, spectrum[0], real[0], FFTW_MEASURE);
-    if (!forward || !backward) throw NumericalError("lattice_fft: FFTW could not plan the transforms");
+    if (!forward || !backward) {
+      release();
+      throw NumericalError("lattice_fft: FFTW could not plan the transforms");
+    }
   }
-  ~Fft() {
+  ~Fft() { release(); }
+  void release() {
     if (forward) fftw_destroy_plan(forward);
     if (backward) fftw_destroy_plan(backward);
+    forward = backward = nullptr;
     for (auto* r : real) fftw_free(r);
     for (auto* c : spectrum) fftw_free(c);
+    real.clear();
+    spectrum.clear();
   }
   void toSpectrum(int k) const { fftw_execute_dft_r2c(forward, real[size_t(k)], spectrum[size_t(k)]); }
   // Destroys spectrum[k].
@@ -145,6 +153,9 @@ std::array<long long, 3> LatticeLpsOperator::preconditionerGridSize() const {
 }
 
 void LatticeLpsOperator::buildPreconditioner(PreconditionerKind kind, const std::vector<size_t>& rows) {
+  // One kind at a time: precondition() applies whichever is built.
+  preconditioner_fft_.reset();
+  reflected_.reset();
   if (kind == PreconditionerKind::kCirculant)
     buildCirculantPreconditioner();
   else
@@ -310,7 +321,7 @@ void LatticeLpsOperator::dilatationInto(const Eigen::VectorXd& u, Eigen::VectorX
     double t = 0;
     for (int64_t b = family.begin(size_t(i)); b < family.end(size_t(i)); ++b) {
       const int32_t j = family.neighbours[b];
-      t += dilatation_kernel_[families_.stencil_index[size_t(b)]].dot(u.segment<3>(3 * j) - ui);
+      t += dilatation_kernel_[families_.stencil_index[size_t(b)]].dot(u.segment<3>(3 * Eigen::Index(j)) - ui);
     }
     theta[i] = 3.0 * inverse_m_[size_t(i)] * t;
   }

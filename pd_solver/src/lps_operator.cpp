@@ -1,5 +1,7 @@
 #include "obm/pd/lps_operator.hpp"
 
+#include "obm/errors.hpp"
+
 #include <Eigen/SparseCore>
 #include <algorithm>
 
@@ -34,7 +36,12 @@ LpsOperator::LpsOperator(const PointCloud& points, const Family& family, const M
       theta_self_[i] -= theta_coefficient_[b];
       auto first = family.neighbours.begin() + family.begin(j);
       auto last = family.neighbours.begin() + family.end(j);
-      reverse_[b] = int64_t(std::lower_bound(first, last, int32_t(i)) - family.neighbours.begin());
+      const auto found = std::lower_bound(first, last, int32_t(i));
+      // The gather form reads ∂θ_j/∂u_i through this bond: families must be symmetric.
+      if (found == last || *found != int32_t(i))
+        throw NumericalError("families are not symmetric: point " + std::to_string(j) + " misses neighbour " +
+                             std::to_string(i));
+      reverse_[b] = int64_t(found - family.neighbours.begin());
     }
   }
 }
@@ -46,7 +53,7 @@ Eigen::VectorXd LpsOperator::dilatation(const Eigen::VectorXd& u) const {
   for (long long i = 0; i < n; ++i) {
     double t = theta_self_[size_t(i)].dot(u.segment<3>(3 * i));
     for (int64_t b = family_.begin(size_t(i)); b < family_.end(size_t(i)); ++b)
-      t += theta_coefficient_[b].dot(u.segment<3>(3 * family_.neighbours[b]));
+      t += theta_coefficient_[b].dot(u.segment<3>(3 * Eigen::Index(family_.neighbours[b])));
     theta[i] = t;
   }
   return theta;
@@ -65,7 +72,7 @@ void LpsOperator::applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const 
     for (int64_t b = family_.begin(size_t(i)); b < family_.end(size_t(i)); ++b) {
       const int32_t j = family_.neighbours[b];
       const Vec3& e = bond_unit_[b];
-      const Vec3 eta = u.segment<3>(3 * j) - ui;
+      const Vec3 eta = u.segment<3>(3 * Eigen::Index(j)) - ui;
       yi -= bond_stiffness_[b] * e.dot(eta) * e;
       // Dilatation part: row i of Dᵀ s gathers ∂θ_j/∂u_i s_j over i's bonds.
       yi += theta_weight_[size_t(j)] * theta[j] * theta_coefficient_[reverse_[b]];

@@ -313,19 +313,29 @@ Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::Ve
   last_iterations_ = 0;
   if (rhs_norm == 0) return Eigen::VectorXd::Zero(rhs.size());
   const bool warm = start && start->size() == rhs.size();
-  Eigen::VectorXd x = warm ? *start : Eigen::VectorXd::Zero(rhs.size());
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(rhs.size());
   Eigen::VectorXd r = rhs, z, q;
   if (warm) {
-    applyFreeRows(x, q);
-    r -= q;
+    // The previous answer, scaled to minimize the energy along it: a start
+    // much larger than this answer (adjoint seeds shrink as a coupled run
+    // converges) would leave a true residual at round-off of |K||x₀|.
+    applyFreeRows(*start, q);
+    const double xq = start->dot(q);
+    const double scale = xq > 0 ? start->dot(rhs) / xq : 0.0;
+    if (scale != 0 && (rhs - scale * q).norm() < rhs_norm) {
+      x = scale * *start;
+      r = rhs - scale * q;
+    }
   }
-  if (r.norm() <= tolerance * rhs_norm) {
+  auto converged = [&] { return r.norm() <= tolerance * rhs_norm; };
+  if (converged()) {
     if (start) *start = x;
     return x;
   }
   precondition(r, z);
   Eigen::VectorXd p = z;
   double rz = r.dot(z);
+  bool verified = !warm;  // a warm start's answer is checked against the true residual once
   for (long long it = 1; it <= discretization_.settings.cg_max_iterations; ++it) {
     applyFreeRows(p, q);
     const double pq = p.dot(q);
@@ -336,7 +346,18 @@ Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::Ve
     x += alpha * p;
     r -= alpha * q;
     last_iterations_ = size_t(it);
-    if (r.norm() <= tolerance * rhs_norm) {
+    if (converged() && !verified) {
+      verified = true;
+      applyFreeRows(x, q);
+      r = rhs - q;  // restart from the true residual if the updated one drifted
+      if (!converged()) {
+        precondition(r, z);
+        p = z;
+        rz = r.dot(z);
+        continue;
+      }
+    }
+    if (converged()) {
       if (start) *start = x;
       return x;
     }

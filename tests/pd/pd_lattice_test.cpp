@@ -156,6 +156,18 @@ TEST(LatticeFft, SolutionsAndAdjointsAgreeWithTheDirectPath) {
     // A warm start from the previous answer takes no iteration for the same controls.
     (void)fft.solve(controls);
     EXPECT_EQ(fft.lastIterations(), 0u);
+    // Seeds that shrink by orders of magnitude (as a coupled run converges)
+    // keep their accuracy: the warm start is scaled, not taken as it is.
+    for (double scale : {1e-3, 1e-6, 1e-9}) {
+      std::vector<double> small(seed.size());
+      for (auto& v : small) v = scale * uniform(rng);  // a new direction, much smaller
+      const std::vector<double> a = direct.adjoint(small), b = fft.adjoint(small);
+      const double d = relative(Eigen::Map<const Eigen::VectorXd>(b.data(), Eigen::Index(b.size())),
+                                Eigen::Map<const Eigen::VectorXd>(a.data(), Eigen::Index(a.size())));
+      std::cout << "  adjoint seed × " << scale << ": lattice_fft vs direct " << d << " ("
+                << fft.lastIterations() << " CG iterations)\n";
+      EXPECT_LT(d, 1e-9) << scale;
+    }
   }
 }
 
@@ -169,5 +181,36 @@ TEST(LatticeFft, SpacingThatDoesNotDivideTheBoxIsAnErrorNamingTheKey) {
     EXPECT_NE(std::string(e.what()).find("pd.spacing: does not divide the extent of pd.boxes in x"),
               std::string::npos)
         << e.what();
+  }
+}
+
+TEST(LatticeFft, WarmStartKeepsItsAccuracyWhenSeedsShrink) {
+  // A coupled run's adjoint seeds shrink by orders of magnitude as it
+  // converges. Each adjoint starts from the previous one's answer; taken as
+  // it is, that start would leave a true residual at round-off of |K||x₀|
+  // (measured before the fix: 2e-5 relative at a seed 1e-9 times the last).
+  const std::string text =
+      "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.3\n"
+      "[pd]\nspacing = 1.0\nhorizon = 3.015\nsolver = \"lattice_fft\"\n"
+      "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [40, 8, 8]\n"
+      "[[pd.regions]]\nkind = \"control\"\nwhere = \"x < 7\"\n"  // a cantilever: soft, so K_FF is ill-conditioned
+      "[[pd.overlap]]\nwhere = \"x > 6 && x < 20\"\n";
+  NonlocalProblem warm(pdtest::read(text, RunMode::kCoupled), nullptr);
+  warm.run();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> uniform(-1, 1);
+  std::vector<double> seed(3 * warm.overlapPoints().size());
+  for (auto& s : seed) s = uniform(rng);
+  for (double scale : {1e-3, 1e-6, 1e-9}) {
+    for (auto& s : seed) s = uniform(rng);
+    (void)warm.adjoint(seed);
+    for (auto& s : seed) s *= scale;  // the same seed, much smaller
+    NonlocalProblem cold(pdtest::read(text, RunMode::kCoupled), nullptr);
+    cold.run();
+    const std::vector<double> a = cold.adjoint(seed), b = warm.adjoint(seed);
+    const double d = relative(Eigen::Map<const Eigen::VectorXd>(b.data(), Eigen::Index(b.size())),
+                              Eigen::Map<const Eigen::VectorXd>(a.data(), Eigen::Index(a.size())));
+    std::cout << "seed × " << scale << ": warm-started against cold-started adjoint " << d << "\n";
+    EXPECT_LT(d, 1e-9) << scale;
   }
 }

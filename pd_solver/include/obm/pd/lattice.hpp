@@ -20,6 +20,9 @@ struct Stencil {
   size_t size() const { return offset.size(); }
 };
 
+// The largest lattice offset a family can reach: ⌊reach · (1 + 1e-12) / h⌋.
+int stencilRadius(const Settings& settings);
+
 // The offsets with a non-zero bond weight, with the same membership rule as
 // buildFamilies' radius search (reach · (1 + 1e-12)).
 Stencil buildStencil(const Settings& settings);
