@@ -84,8 +84,10 @@ case("substitution_outside", "PD body (y >= -3) does not cover the FE control no
      "is outside the PD body", sub("min = [-5.0, -4.0, -2.0]", "min = [-5.0, -3.0, -2.0]"), via="run")
 case("spacing_not_dividing", "PD spacing 0.3 does not divide the 10 mm box: the lattice would not end on its faces",
      "pd.spacing: does not divide the extent of pd.boxes in x", sub("spacing = 0.5", "spacing = 0.3"))
-case("lattice_fft_memory", "lattice_fft on 5000 x 4000 x 2000 cells: FFT grids of terabytes, refused before allocating",
-     "x 2000 cells (FFT grids", sub("spacing = 0.5", 'spacing = 2e-3\nsolver = "lattice_fft"'))
+case("lattice_fft_memory", "lattice_fft on 1250 x 1000 x 500 cells: FFT grids of tens of GiB, refused before allocating",
+     "x 500 cells (FFT grids", sub("spacing = 0.5", 'spacing = 8e-3\nsolver = "lattice_fft"'))
+case("lattice_fft_grid_too_large", "lattice_fft on 5000 x 4000 x 2000 cells: an FFT grid beyond 2^32 cells",
+     "needs an FFT grid of 4e+10 cells, more than 2³²", sub("spacing = 0.5", 'spacing = 2e-3\nsolver = "lattice_fft"'))
 for f in os.listdir(out):
     if f.endswith(".toml"):
         os.remove(os.path.join(out, f))
