@@ -85,3 +85,15 @@ TEST(PdMesh, MissingMeshFileNamesTheKey) {
     EXPECT_NE(std::string(e.what()).find("pd.mesh"), std::string::npos) << e.what();
   }
 }
+
+TEST(PdMesh, LatticeFftOnMeshPointsIsAnErrorNamingTheKey) {
+  const std::string text = "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.3\n"
+                           "[pd]\nspacing = 0.5\nhorizon = 1.5\nsolver = \"lattice_fft\"\nmesh = \"/nonexistent/x.msh\"\n";
+  try {
+    pdtest::read(text, RunMode::kStandalone);
+    FAIL() << "no error";
+  } catch (const obm::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("pd.solver: lattice_fft needs a regular lattice"), std::string::npos)
+        << e.what();
+  }
+}
