@@ -60,7 +60,8 @@ int runProducts(int n) {
   // 70³ it is left out of the comparison (its time grows like the bonds).
   const bool with_loop = n <= 70;
   const obm::pd::Family family =
-      with_loop ? obm::pd::buildLatticeFamilies(d.points, d.settings, obm::pd::buildStencil(d.settings), false).family
+      with_loop ? obm::pd::buildLatticeFamilies(d.points, d.settings, obm::pd::buildStencil(d.settings),
+                                                   obm::pd::LatticeSites(d.points), false).family
                 : obm::pd::Family{};
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> uniform(-1, 1);

@@ -42,16 +42,27 @@ Stencil buildStencil(const Settings& settings) {
   return stencil;
 }
 
+LatticeSites::LatticeSites(const PointCloud& points) : lattice_(points.lattice) {
+  if (lattice_.empty() || lattice_.site.size() != points.size())
+    throw Error("LatticeSites: the point cloud carries no lattice");
+  point_at_.assign(size_t(lattice_.siteCount()), -1);
+  for (size_t i = 0; i < points.size(); ++i) point_at_[size_t(lattice_.site[i])] = int32_t(i);
+}
+
+int32_t LatticeSites::neighbour(size_t i, const std::array<int, 3>& offset) const {
+  const auto c = lattice_.cell(lattice_.site[i]);
+  const auto& dims = lattice_.dims;
+  std::array<long long, 3> j{};
+  for (size_t k = 0; k < 3; ++k) {
+    j[k] = c[k] + offset[k];
+    if (j[k] < 0 || j[k] >= dims[k]) return -1;
+  }
+  return point_at_[size_t(j[0] + dims[0] * (j[1] + dims[1] * j[2]))];
+}
+
 LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& settings,
-                                     const Stencil& stencil, bool compact) {
-  const LatticeGrid& lattice = points.lattice;
-  if (lattice.empty() || lattice.site.size() != points.size())
-    throw Error("buildLatticeFamilies: the point cloud carries no lattice");
+                                     const Stencil& stencil, const LatticeSites& sites, bool compact) {
   const size_t n = points.size();
-  const auto& dims = lattice.dims;
-  // Site → point (−1 outside the body); 4 bytes per lattice cell.
-  std::vector<int32_t> point_at(size_t(lattice.siteCount()), -1);
-  for (size_t i = 0; i < n; ++i) point_at[size_t(lattice.site[i])] = int32_t(i);
 
   const size_t filters = settings.bond_filters.size();
   // The neighbours of point i, in stencil order (increasing site, hence
@@ -60,13 +71,8 @@ LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& s
                       std::vector<size_t>& cut_count) {
     row.clear();
     stencil_index.clear();
-    const long long s = lattice.site[i];
-    const long long ix = s % dims[0], iy = (s / dims[0]) % dims[1], iz = s / (dims[0] * dims[1]);
     for (size_t q = 0; q < stencil.size(); ++q) {
-      const auto& o = stencil.offset[q];
-      const long long jx = ix + o[0], jy = iy + o[1], jz = iz + o[2];
-      if (jx < 0 || jy < 0 || jz < 0 || jx >= dims[0] || jy >= dims[1] || jz >= dims[2]) continue;
-      const int32_t j = point_at[size_t(jx + dims[0] * (jy + dims[1] * jz))];
+      const int32_t j = sites.neighbour(i, stencil.offset[q]);
       if (j < 0) continue;
       bool cut = false;
       for (size_t f = 0; f < filters; ++f)

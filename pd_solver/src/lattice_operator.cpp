@@ -94,16 +94,15 @@ struct LatticeLpsOperator::Fft {
 };
 
 LatticeLpsOperator::LatticeLpsOperator(const PointCloud& points, const Settings& settings)
-    : points_(points), stencil_(buildStencil(settings)) {
+    : points_(points), stencil_(buildStencil(settings)), sites_(points) {
   const LatticeGrid& lattice = points.lattice;
-  if (lattice.empty()) throw Error("lattice_fft: the point cloud carries no lattice");
   volume_ = std::pow(lattice.spacing, 3);
   for (double v : points.volume)
     if (std::abs(v - volume_) > 1e-12 * volume_)
       throw Error("lattice_fft: every point of a lattice must have the volume h³");
   shear_modulus_ = settings.material.shear_modulus;
   dilatation_modulus_ = 3 * settings.material.bulk_modulus - 5 * shear_modulus_;
-  families_ = buildLatticeFamilies(points, settings, stencil_, /*compact=*/true);
+  families_ = buildLatticeFamilies(points, settings, stencil_, sites_, /*compact=*/true);
   checkLoadCarrying(points, families_.family, &families_.full);
   // From here on a stored bond's weight is read from the stencil.
   std::vector<double>().swap(families_.family.weight);
@@ -115,8 +114,6 @@ LatticeLpsOperator::LatticeLpsOperator(const PointCloud& points, const Settings&
     bond_kernel_.push_back(15 * shear_modulus_ * volume_ * stencil_.weight[q]);
     dilatation_kernel_.push_back(stencil_.weight[q] * stencil_.xi[q]);
   }
-  point_at_.assign(size_t(lattice.siteCount()), -1);
-  for (size_t i = 0; i < points.size(); ++i) point_at_[size_t(lattice.site[i])] = int32_t(i);
   grid_ = fftGridSize(lattice.dims);
   fft_ = std::make_unique<Fft>(grid_, 4);
   grid_index_ = gridIndices(*fft_);
@@ -125,31 +122,16 @@ LatticeLpsOperator::LatticeLpsOperator(const PointCloud& points, const Settings&
 
 LatticeLpsOperator::~LatticeLpsOperator() = default;
 
-int32_t LatticeLpsOperator::neighbourAt(size_t i, size_t q) const {
-  const auto& dims = points_.lattice.dims;
-  const long long s = points_.lattice.site[i];
-  const auto& o = stencil_.offset[q];
-  const long long jx = s % dims[0] + o[0], jy = (s / dims[0]) % dims[1] + o[1],
-                  jz = s / (dims[0] * dims[1]) + o[2];
-  if (jx < 0 || jy < 0 || jz < 0 || jx >= dims[0] || jy >= dims[1] || jz >= dims[2]) return -1;
-  return point_at_[size_t(jx + dims[0] * (jy + dims[1] * jz))];
-}
-
 std::vector<uint32_t> LatticeLpsOperator::gridIndices(const Fft& f) const {
-  const auto& dims = points_.lattice.dims;
   if (double(f.real_count) >= 4294967296.0)
     throw ConfigError("pd.spacing: the lattice_fft grid would have " + std::to_string(f.real_count) +
                       " cells, more than 2³² (use a larger spacing or a smaller body)");
   std::vector<uint32_t> index(points_.size());
   for (size_t i = 0; i < points_.size(); ++i) {
-    const long long s = points_.lattice.site[i];
-    index[i] = uint32_t(f.index(s % dims[0], (s / dims[0]) % dims[1], s / (dims[0] * dims[1])));
+    const auto c = points_.lattice.cell(points_.lattice.site[i]);
+    index[i] = uint32_t(f.index(c[0], c[1], c[2]));
   }
   return index;
-}
-
-std::array<long long, 3> LatticeLpsOperator::preconditionerGridSize() const {
-  return preconditioner_fft_ ? preconditioner_fft_->size : points_.lattice.dims;
 }
 
 void LatticeLpsOperator::buildPreconditioner(PreconditionerKind kind, const std::vector<size_t>& rows) {
@@ -178,7 +160,6 @@ size_t LatticeLpsOperator::bondCount(size_t i) const {
 }
 
 void LatticeLpsOperator::computeKernelSpectra(Fft& f) const {
-  const double bond_scale = 15 * shear_modulus_ * volume_;
   // Each kernel component on the periodic grid at −ξ, transformed in rounds
   // of as many components as the grids allow.
   std::vector<std::function<double(size_t)>> parts;
@@ -186,17 +167,14 @@ void LatticeLpsOperator::computeKernelSpectra(Fft& f) const {
   const std::array<std::pair<int, int>, 6> pairs{{{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}}};
   for (size_t c = 0; c < 6; ++c) {
     const int a = pairs[c].first, b = pairs[c].second;
-    parts.push_back([&, a, b](size_t q) {
-      const Vec3& xi = stencil_.xi[q];
-      return bond_scale * stencil_.weight[q] * xi[a] * xi[b] / xi.squaredNorm();
-    });
+    parts.push_back([&, a, b](size_t q) { return bond_kernel_[q] * unit_[q][a] * unit_[q][b]; });
     stores.push_back([&f, c](const fftw_complex* s) {
       f.bond[c].resize(f.half_count);
       for (size_t z = 0; z < f.half_count; ++z) f.bond[c][z] = s[z][0];
     });
   }
   for (size_t a = 0; a < 3; ++a) {
-    parts.push_back([&, a](size_t q) { return stencil_.weight[q] * stencil_.xi[q][int(a)]; });
+    parts.push_back([&, a](size_t q) { return dilatation_kernel_[q][int(a)]; });
     stores.push_back([&f, a](const fftw_complex* s) {
       f.dilatation[a].resize(f.half_count);
       for (size_t z = 0; z < f.half_count; ++z) f.dilatation[a][z] = s[z][1];
@@ -217,7 +195,6 @@ void LatticeLpsOperator::computeKernelSpectra(Fft& f) const {
 
 void LatticeLpsOperator::buildKernels() {
   computeKernelSpectra(*fft_);
-  const double bond_scale = 15 * shear_modulus_ * volume_;
   // D_i = Σ_ξ β(ξ)(1/m₀ + 1/m_{i+ξ}) for full points.
   const long long n = (long long)points_.size();
   const double inverse_m0 = 1.0 / stencil_.m;
@@ -227,10 +204,8 @@ void LatticeLpsOperator::buildKernels() {
     if (!families_.full[size_t(i)]) continue;
     Eigen::Matrix3d d = Eigen::Matrix3d::Zero();
     for (size_t q = 0; q < stencil_.size(); ++q) {
-      const Vec3& xi = stencil_.xi[q];
       const size_t j = size_t(neighbourAt(size_t(i), q));
-      d += bond_scale * stencil_.weight[q] * (inverse_m0 + 1.0 / families_.family.m[j]) / xi.squaredNorm() *
-           (xi * xi.transpose());
+      d += bond_kernel_[q] * (inverse_m0 + inverse_m_[j]) * (unit_[q] * unit_[q].transpose());
     }
     diagonal_[size_t(i)] = packed(d);
   }
@@ -250,10 +225,7 @@ void LatticeLpsOperator::buildCirculantPreconditioner() {
   // S = (2/m₀)(Σβ − β̂) + 3 (3K − 5G) V / m₀² · Im ĝ Im ĝᵀ, positive
   // semi-definite and zero at k = 0 (translations).
   Eigen::Matrix3d beta_sum = Eigen::Matrix3d::Zero();
-  for (size_t q = 0; q < stencil_.size(); ++q) {
-    const Vec3& xi = stencil_.xi[q];
-    beta_sum += 15 * shear_modulus_ * volume_ * stencil_.weight[q] / xi.squaredNorm() * (xi * xi.transpose());
-  }
+  for (size_t q = 0; q < stencil_.size(); ++q) beta_sum += bond_kernel_[q] * (unit_[q] * unit_[q].transpose());
   const double m0 = stencil_.m;
   const double dilatation_scale = 3 * dilatation_modulus_ * volume_ / (m0 * m0);
   auto symbol = [&](size_t z) {
@@ -400,9 +372,7 @@ void LatticeLpsOperator::applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y)
 std::vector<Eigen::Matrix3d> LatticeLpsOperator::diagonalBlocks() const {
   const long long n = (long long)points_.size();
   const Family& family = families_.family;
-  const double bond_scale = 15 * shear_modulus_ * volume_;
   const double theta_weight = dilatation_modulus_ * volume_ / 3.0;
-  auto inverseM = [&](size_t i) { return family.m[i] > 0 ? 1.0 / family.m[i] : 0.0; };
   std::vector<Eigen::Matrix3d> blocks(points_.size());
   // K_ii = Σ_j c_ij E_ij + W_i θ'_ii θ'_iiᵀ + Σ_k W_k θ'_ki θ'_kiᵀ, where
   // θ'_ki = ∂θ_k/∂u_i = (3/m_k) w ξ_ki and θ'_ii = −(3/m_i) Σ_j w ξ_ij.
@@ -410,19 +380,18 @@ std::vector<Eigen::Matrix3d> LatticeLpsOperator::diagonalBlocks() const {
   for (long long i = 0; i < n; ++i) {
     Eigen::Matrix3d k = Eigen::Matrix3d::Zero();
     Vec3 self = Vec3::Zero();
-    const double inv_mi = inverseM(size_t(i));
-    auto bond = [&](size_t j, double w) {
-      const Vec3 xi = points_.x[j] - points_.x[size_t(i)];
-      k += bond_scale * w * (inv_mi + inverseM(j)) / xi.squaredNorm() * (xi * xi.transpose());
-      self -= 3 * inv_mi * w * xi;
-      const Vec3 d = -3 * inverseM(j) * w * xi;  // ξ_ji = −ξ_ij
+    const double inv_mi = inverse_m_[size_t(i)];
+    auto bond = [&](size_t j, size_t q) {
+      k += bond_kernel_[q] * (inv_mi + inverse_m_[j]) * (unit_[q] * unit_[q].transpose());
+      self -= 3 * inv_mi * dilatation_kernel_[q];
+      const Vec3 d = -3 * inverse_m_[j] * dilatation_kernel_[q];  // ξ_ji = −ξ_ij
       k += theta_weight * d * d.transpose();
     };
     if (families_.full[size_t(i)]) {
-      for (size_t q = 0; q < stencil_.size(); ++q) bond(size_t(neighbourAt(size_t(i), q)), stencil_.weight[q]);
+      for (size_t q = 0; q < stencil_.size(); ++q) bond(size_t(neighbourAt(size_t(i), q)), q);
     } else {
       for (int64_t b = family.begin(size_t(i)); b < family.end(size_t(i)); ++b)
-        bond(size_t(family.neighbours[b]), stencil_.weight[families_.stencil_index[size_t(b)]]);
+        bond(size_t(family.neighbours[b]), families_.stencil_index[size_t(b)]);
     }
     blocks[size_t(i)] = k + theta_weight * self * self.transpose();
   }

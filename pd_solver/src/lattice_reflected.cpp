@@ -32,8 +32,7 @@ void LatticeLpsOperator::buildReflectedPreconditioner(const std::vector<size_t>&
   for (size_t i : rows) free[i] = 1;
   std::array<std::array<size_t, 2>, 3> total{}, fixed{};
   for (size_t i = 0; i < points_.size(); ++i) {
-    const long long s = points_.lattice.site[i];
-    const std::array<long long, 3> c{s % dims[0], (s / dims[0]) % dims[1], s / (dims[0] * dims[1])};
+    const auto c = points_.lattice.cell(points_.lattice.site[i]);
     for (int d = 0; d < 3; ++d)
       for (int side = 0; side < 2; ++side)
         if (c[size_t(d)] == (side == 0 ? 0 : dims[size_t(d)] - 1)) {
@@ -90,7 +89,7 @@ void LatticeLpsOperator::buildReflectedPreconditioner(const std::vector<size_t>&
     bond_diagonal[q] = bond_kernel_[q] / stencil_.xi[q].squaredNorm() * stencil_.xi[q].cwiseProduct(stencil_.xi[q]);
 #pragma omp parallel for schedule(static)
   for (long long z = 0; z < (long long)count; ++z) {
-    const long long m[3] = {z % dims[0], (z / dims[0]) % dims[1], z / (dims[0] * dims[1])};
+    const auto m = points_.lattice.cell(z);  // modes are laid out as the sites
     Vec3 bond = Vec3::Zero(), sine = Vec3::Zero();
     for (size_t q = 0; q < stencil_.size(); ++q) {
       const auto& o = stencil_.offset[q];

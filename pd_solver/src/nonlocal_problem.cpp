@@ -96,7 +96,7 @@ void NonlocalProblem::setup() {
   } else {
     // On a lattice the stencil is known: no kd-tree.
     family_ = p.lattice.empty() ? buildFamilies(p, s)
-                                : buildLatticeFamilies(p, s, buildStencil(s), /*compact=*/false).family;
+                                : buildLatticeFamilies(p, s, buildStencil(s), LatticeSites(p), /*compact=*/false).family;
   }
   {
     std::ostringstream out;

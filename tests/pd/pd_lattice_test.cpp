@@ -46,7 +46,7 @@ TEST(LatticeFamilies, EqualTheKdTreeFamilies) {
   for (const char* quadrature : {"full", "partial"}) {
     auto d = pdtest::read(cutBody("smooth", quadrature, "matrix_free"), RunMode::kStandalone);
     const Family tree = buildFamilies(d.points, d.settings);
-    const LatticeFamilies lattice = buildLatticeFamilies(d.points, d.settings, buildStencil(d.settings), false);
+    const LatticeFamilies lattice = buildLatticeFamilies(d.points, d.settings, buildStencil(d.settings), LatticeSites(d.points), false);
     ASSERT_EQ(lattice.family.offsets, tree.offsets) << quadrature;
     EXPECT_EQ(lattice.family.neighbours, tree.neighbours) << quadrature;
     EXPECT_EQ(lattice.family.cut_by_filter, tree.cut_by_filter) << quadrature;

@@ -91,6 +91,10 @@ struct LatticeGrid {
   std::vector<int64_t> site;  // per point: ix + dims[0] (iy + dims[1] iz), increasing with the point index
   bool empty() const { return site.empty(); }
   long long siteCount() const { return dims[0] * dims[1] * dims[2]; }
+  // (ix, iy, iz) of a site index.
+  std::array<long long, 3> cell(long long s) const {
+    return {s % dims[0], (s / dims[0]) % dims[1], s / (dims[0] * dims[1])};
+  }
 };
 
 struct PointCloud {

@@ -27,6 +27,20 @@ int stencilRadius(const Settings& settings);
 // buildFamilies' radius search (reach · (1 + 1e-12)).
 Stencil buildStencil(const Settings& settings);
 
+// Site → point map of a lattice cloud (4 bytes per lattice cell), for
+// finding a point's neighbour at a lattice offset.
+class LatticeSites {
+ public:
+  // Throws Error when the cloud carries no lattice.
+  explicit LatticeSites(const PointCloud& points);
+  // The point at point i's cell + offset; −1 outside the lattice or the body.
+  int32_t neighbour(size_t i, const std::array<int, 3>& offset) const;
+
+ private:
+  const LatticeGrid& lattice_;
+  std::vector<int32_t> point_at_;
+};
+
 struct LatticeFamilies {
   // CSR over all points, sorted neighbours, weights and m as buildFamilies
   // gives them. With `compact`, full points have empty ranges (their family
@@ -37,10 +51,10 @@ struct LatticeFamilies {
   size_t full_count = 0;
 };
 
-// Throws ConfigError for a bond filter that cuts no bond (as buildFamilies),
-// Error when the cloud carries no lattice. Runs on all OpenMP threads.
+// Throws ConfigError for a bond filter that cuts no bond (as buildFamilies).
+// Runs on all OpenMP threads.
 LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& settings,
-                                     const Stencil& stencil, bool compact);
+                                     const Stencil& stencil, const LatticeSites& sites, bool compact);
 
 // FFT grid size used for a lattice of `dims` cells: the next size ≥ dims[k]
 // whose prime factors are 2, 3 and 5, or only 2 and 3 (measured: FFTW's

@@ -58,7 +58,6 @@ class LatticeLpsOperator : public StiffnessOperator {
   // The stored bonds (full points have empty ranges; no weights: they are
   // the stencil's), m for every point.
   const Family& boundaryFamily() const { return families_.family; }
-  const std::vector<char>& fullStencil() const { return families_.full; }
   const Stencil& stencil() const { return stencil_; }
   size_t fullCount() const { return families_.full_count; }
   // Bonds of point i (the stencil's size for a full point).
@@ -67,7 +66,6 @@ class LatticeLpsOperator : public StiffnessOperator {
   template <class F>
   void forEachNeighbour(size_t i, F&& f) const;
   const std::array<long long, 3>& gridSize() const { return grid_; }
-  std::array<long long, 3> preconditionerGridSize() const;
 
  private:
   struct Fft;
@@ -76,14 +74,14 @@ class LatticeLpsOperator : public StiffnessOperator {
   // β̂ (6 components) and Im ĝ (3) on the grid of f.
   void computeKernelSpectra(Fft& f) const;
   void buildKernels();
-  int32_t neighbourAt(size_t i, size_t q) const;  // −1 when stencil site q of i is not in the body
+  int32_t neighbourAt(size_t i, size_t q) const { return sites_.neighbour(i, stencil_.offset[q]); }
 
   const PointCloud& points_;
   Stencil stencil_;
+  LatticeSites sites_;
   LatticeFamilies families_;
   double shear_modulus_ = 0, dilatation_modulus_ = 0, volume_ = 0;
   std::array<long long, 3> grid_{};
-  std::vector<int32_t> point_at_;        // lattice site → point, −1 outside
   std::vector<std::array<double, 6>> diagonal_;  // D_i (xx yy zz xy xz yz), full points
   // Each point's cell in the operator's and the preconditioner's grid.
   std::vector<uint32_t> gridIndices(const Fft& f) const;

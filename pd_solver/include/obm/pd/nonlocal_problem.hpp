@@ -3,9 +3,10 @@
 //   K_FF u_F = f_F − K_FD g − K_FC ν_n   (f_i = V_i b_i, DESIGN §2)
 // with F = ω_n, D = η_D, C = η_c. K_FF is factorized once (CHOLMOD), or
 // applied without a matrix in CG: by the bond loop with block-Jacobi, or on a
-// lattice by FFT convolution with the circulant preconditioner. CG starts
-// each forward from the previous forward's answer and each adjoint from the
-// previous adjoint's (a coupled run's solves are close to each other).
+// lattice by FFT convolution with a transform preconditioner (reflected or
+// circulant). CG starts each forward from the previous forward's answer and
+// each adjoint from the previous adjoint's, scaled (a coupled run's solves are
+// close to each other).
 #include <Eigen/CholmodSupport>
 #include <Eigen/SparseCore>
 #include <iosfwd>
