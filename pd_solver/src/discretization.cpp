@@ -55,6 +55,11 @@ class Selector {
   std::optional<Box> box_;
 };
 
+// The advice of a memory refusal: the direct path can drop its matrix.
+std::string lighterSolver(SolverKind solver) {
+  return solver == SolverKind::kDirect ? " or solver = \"lattice_fft\" (a lattice) or \"matrix_free\"" : "";
+}
+
 }  // namespace
 
 bool Box::contains(const Vec3& x) const {
@@ -104,9 +109,9 @@ double estimateMemoryBytes(double point_count, const Settings& settings, size_t 
   const double bonds_per_point = 4.0 / 3.0 * kPi * reach * reach * reach;
   if (settings.solver == SolverKind::kLatticeFft) {
     // Grids and spectra; per point the cloud, m, grid indices, D_i and the
-    // CG vectors (≈ 450 bytes); bonds (neighbour, stencil entry: 6 bytes)
-    // only for the points within the stencil's radius of the lattice's faces
-    // (holes and filters add a thin shell more).
+    // CG vectors (≈ 450 bytes); bonds only for the points within the
+    // stencil's radius of the lattice's faces (holes and filters add a thin
+    // shell more).
     const int radius = stencilRadius(settings);
     double interior = 1;
     for (long long d : lattice_dims) interior *= std::max(0.0, 1.0 - 2.0 * radius / double(std::max(1LL, d)));
@@ -283,8 +288,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
                  1073741824.0
           << " GiB)";
     msg << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
-        << s.memory_limit_gib << "); use a larger spacing or a smaller body"
-        << (s.solver == SolverKind::kMatrixFree ? "" : s.solver == SolverKind::kDirect ? " or solver = \"lattice_fft\"" : "");
+        << s.memory_limit_gib << "); use a larger spacing or a smaller body" << lighterSolver(s.solver);
     pd.fail("spacing", msg.str());
   }
 
@@ -346,9 +350,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
         p.volume.push_back(cells.volume[e]);
       }
   } else {
-    std::array<long long, 3> n{};
-    for (int k = 0; k < 3; ++k)
-      n[k] = std::max(1LL, (long long)std::llround((bound.max[k] - bound.min[k]) / h));
+    const std::array<long long, 3>& n = lattice_dims;
     p.lattice.dims = n;
     p.lattice.origin = bound.min;
     p.lattice.spacing = h;
@@ -416,7 +418,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
     std::ostringstream msg;
     msg << count << " points (" << p.count(Region::kFree) << " free) with δ/h = " << s.horizon / s.spacing
         << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
-        << s.memory_limit_gib << "); use a larger spacing, a smaller body or solver = \"lattice_fft\"";
+        << s.memory_limit_gib << "); use a larger spacing or a smaller body" << lighterSolver(s.solver);
     pd.fail("spacing", msg.str());
   }
   if (!s.reference_file.empty()) {
