@@ -15,22 +15,13 @@
 #include <thread>
 
 #include "obm/fe/problem.hpp"
+#include "obm/timing.hpp"
 
 namespace {
 
 double now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
-
-long statusKb(const std::string& key) {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind(key + ":", 0) == 0) return std::atol(line.c_str() + key.size() + 1);
-  return -1;
-}
-
-void resetPeak() { std::ofstream("/proc/self/clear_refs") << "5"; }
 
 std::string firstLine(const std::string& file, const std::string& key) {
   std::ifstream in(file);
@@ -88,7 +79,7 @@ int main(int argc, char** argv) {
   for (const Series& s : series) {
     if (!only.empty() && only != s.element) continue;
     for (double size : s.sizes) {
-      resetPeak();
+      obm::resetPeakMemory();
       double t0 = now();
       obm::scene::Scene sc = obm::scene::Scene::parse(scene(s.element, size), "benchmark.toml");
       obm::fe::ElasticProblem problem(sc, ".");
@@ -99,7 +90,7 @@ int main(int argc, char** argv) {
       double t3 = now();
       Eigen::VectorXd u = problem.solve(problem.sceneControls());
       double t4 = now();
-      long peak = statusKb("VmHWM");
+      long peak = long(obm::peakMemoryBytes() / 1024);
       std::ostringstream row;
       row.precision(3);
       row << "| " << (s.element == std::string("tet") ? "P1 tet" : "Q1 hex") << " | "

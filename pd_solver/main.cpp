@@ -12,7 +12,7 @@
 //       or force densities applied as body force there) or from [exact] u.
 //   pd_solver check SCENE            validate the scene, allocate nothing big
 //   pd_solver serve SCENE [...]      take part in a coupled run (participant SDK)
-// Outputs (run dir): pd_solution.h5 + pd_solution.xmf (ParaView), pd_constraints.csv.
+// Outputs (run dir): pd_solution.h5 + pd_solution.xdmf (ParaView), pd_constraints.csv.
 #include <chrono>
 #include <filesystem>
 #include <iostream>

@@ -88,15 +88,15 @@ def main(out):
             if m == "pure_pd":
                 err = last_value(f"{run}/standalone.log", "error_weighted_relative")
             elif m == "pure_fe":
-                err = last_value(f"{run}/standalone.log", "relative_error_weighted")
+                err = last_value(f"{run}/standalone.log", "error_weighted_relative")
             else:
                 hist = plot_scene.read_history(run)
                 last = hist[-1]
                 err = float(last["nonlocal.error_weighted_relative"])
-                note = (f"local side {float(last['local.relative_error_weighted']):.2e}; {len(hist)} evaluations")
+                note = (f"local side {float(last['local.error_weighted_relative']):.2e}; {len(hist)} evaluations")
             table.append((c, h, m, err, wall, note))
     with open(f"{out}/work_precision.csv", "w") as f:
-        f.write("case,h,method,relative_error_weighted,wall_s,note\n")
+        f.write("case,h,method,error_weighted_relative,wall_s,note\n")
         for t in table:
             f.write(f"{t[0]},{t[1]:.6g},{t[2]},{t[3]:.4e},{t[4]:.2f},\"{t[5]}\"\n")
     with open(f"{out}/work_precision.md", "w") as f:

@@ -1,31 +1,10 @@
 #include "obm/fe/output.hpp"
 
-#include <hdf5.h>
-
-#include <fstream>
-
 #include "obm/errors.hpp"
 #include "obm/fe/element.hpp"
+#include "obm/support/field_file.hpp"
 
 namespace obm::fe {
-namespace {
-
-template <class T>
-void writeDataset(hid_t file, const std::string& name, const std::vector<T>& data, hsize_t rows,
-                  hsize_t cols, hid_t type) {
-  hsize_t dims[2] = {rows, cols};
-  hid_t space = H5Screate_simple(cols > 1 ? 2 : 1, dims, nullptr);
-  hid_t lcpl = H5Pcreate(H5P_LINK_CREATE);
-  H5Pset_create_intermediate_group(lcpl, 1);
-  hid_t set = H5Dcreate2(file, name.c_str(), type, space, lcpl, H5P_DEFAULT, H5P_DEFAULT);
-  herr_t status = set < 0 ? -1 : H5Dwrite(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
-  if (set >= 0) H5Dclose(set);
-  H5Pclose(lcpl);
-  H5Sclose(space);
-  if (status < 0) throw Error("HDF5: cannot write dataset " + name);
-}
-
-}  // namespace
 
 void writeSolution(const ElasticProblem& problem, const Eigen::VectorXd& u,
                    const std::filesystem::path& run_dir, const std::string& prefix) {
@@ -54,47 +33,14 @@ void writeSolution(const ElasticProblem& problem, const Eigen::VectorXd& u,
       stress[6 * e + j] = s6[j];
     }
   }
-  std::filesystem::create_directories(run_dir);
-  const std::filesystem::path h5 = run_dir / (prefix + ".h5");
-  hid_t file = H5Fcreate(h5.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
-  if (file < 0) throw Error("HDF5: cannot create " + h5.string());
-  try {
-    writeDataset(file, "/mesh/coordinates", xyz, nn, 3, H5T_NATIVE_DOUBLE);
-    writeDataset(file, "/mesh/topology", topology, ne, per, H5T_NATIVE_LLONG);
-    writeDataset(file, "/fields/displacement", disp, nn, 3, H5T_NATIVE_DOUBLE);
-    writeDataset(file, "/fields/node_tag", node_tags, nn, 1, H5T_NATIVE_INT);
-    writeDataset(file, "/fields/strain", strain, ne, 6, H5T_NATIVE_DOUBLE);
-    writeDataset(file, "/fields/stress", stress, ne, 6, H5T_NATIVE_DOUBLE);
-    writeDataset(file, "/fields/cell_region", region, ne, 1, H5T_NATIVE_INT);
-  } catch (...) {
-    H5Fclose(file);
-    throw;
-  }
-  H5Fclose(file);
-
-  const std::string name = prefix + ".h5";
-  auto item = [&](const std::string& path, size_t rows, int cols, const char* type, int bytes) {
-    std::string dims = std::to_string(rows) + (cols > 1 ? " " + std::to_string(cols) : "");
-    return "<DataItem Dimensions=\"" + dims + "\" NumberType=\"" + type + "\" Precision=\"" +
-           std::to_string(bytes) + "\" Format=\"HDF\">" + name + ":" + path + "</DataItem>";
-  };
-  std::ofstream x(run_dir / (prefix + ".xdmf"));
-  if (!x) throw Error("cannot write " + (run_dir / (prefix + ".xdmf")).string());
-  x << "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n<Domain>\n<Grid Name=\"fe_mesh\" GridType=\"Uniform\">\n"
-    << "<Topology TopologyType=\"" << (mesh.type == ElementType::kTet4 ? "Tetrahedron" : "Hexahedron")
-    << "\" NumberOfElements=\"" << ne << "\">" << item("/mesh/topology", ne, per, "Int", 8) << "</Topology>\n"
-    << "<Geometry GeometryType=\"XYZ\">" << item("/mesh/coordinates", nn, 3, "Float", 8) << "</Geometry>\n"
-    << "<Attribute Name=\"displacement\" AttributeType=\"Vector\" Center=\"Node\">"
-    << item("/fields/displacement", nn, 3, "Float", 8) << "</Attribute>\n"
-    << "<Attribute Name=\"node_tag\" AttributeType=\"Scalar\" Center=\"Node\">"
-    << item("/fields/node_tag", nn, 1, "Int", 4) << "</Attribute>\n"
-    << "<Attribute Name=\"strain\" AttributeType=\"Tensor6\" Center=\"Cell\">"
-    << item("/fields/strain", ne, 6, "Float", 8) << "</Attribute>\n"
-    << "<Attribute Name=\"stress\" AttributeType=\"Tensor6\" Center=\"Cell\">"
-    << item("/fields/stress", ne, 6, "Float", 8) << "</Attribute>\n"
-    << "<Attribute Name=\"cell_region\" AttributeType=\"Scalar\" Center=\"Cell\">"
-    << item("/fields/cell_region", ne, 1, "Int", 4) << "</Attribute>\n"
-    << "</Grid>\n</Domain>\n</Xdmf>\n";
+  support::FieldFile file(run_dir, prefix, "fe_mesh");
+  file.setMesh(xyz, topology, per, mesh.type == ElementType::kTet4 ? "Tetrahedron" : "Hexahedron");
+  file.addField("displacement", disp, 3);
+  file.addField("node_tag", node_tags, 1);
+  file.addField("strain", strain, 6, support::Center::kCell);
+  file.addField("stress", stress, 6, support::Center::kCell);
+  file.addField("cell_region", region, 1, support::Center::kCell);
+  file.close();
 }
 
 }  // namespace obm::fe

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "obm/errors.hpp"
+#include "obm/support/norms.hpp"
 #include "obm/fe/output.hpp"
 
 namespace obm::fe {
@@ -107,22 +108,9 @@ void FeParticipant::requireCloud(const char* call) const {
 }
 
 sdk::Diagnostics FeParticipant::errorDiagnostics(const Eigen::VectorXd& u) const {
-  sdk::Diagnostics d;
-  if (!problem_->hasExact()) return d;
-  const Eigen::VectorXd& exact = exact_nodal_;
-  Eigen::VectorXd e = u - exact;
-  double weighted = 0, weighted_exact = 0;
-  for (size_t a = 0; a < volumes_.size(); ++a) {
-    weighted += volumes_[a] * e.segment<3>(3 * a).squaredNorm();
-    weighted_exact += volumes_[a] * exact.segment<3>(3 * a).squaredNorm();
-  }
-  const double l2 = e.norm(), l2_exact = exact.norm();
-  d.emplace_back("error_l2", l2);  // paper eq. 13
-  d.emplace_back("error_weighted", std::sqrt(weighted));
-  d.emplace_back("relative_error_l2", l2_exact > 0 ? l2 / l2_exact : l2);
-  d.emplace_back("relative_error_weighted",
-                 weighted_exact > 0 ? std::sqrt(weighted / weighted_exact) : std::sqrt(weighted));
-  return d;
+  if (!problem_->hasExact()) return {};
+  // Nodal errors against [exact] u, weighted by the lumped nodal volumes.
+  return support::errorNorms(u.data(), exact_nodal_.data(), volumes_.data(), volumes_.size());
 }
 
 sdk::ForwardResult FeParticipant::forward(const std::vector<double>& controls) {

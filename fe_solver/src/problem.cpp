@@ -106,8 +106,7 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
   data_values_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(dofs));
   std::vector<double> full_data(dofs, 0.0);
   for (scene::Table& t : fe.tables("dirichlet")) {
-    scene::Table where = t.requireSubtable("where");
-    Region region = readRegion(where, mesh_);
+    Region region = readRegion(t, "where", mesh_, constants);
     std::vector<int> comps = {0, 1, 2};
     if (t.has("components")) {
       comps.clear();
@@ -138,9 +137,8 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
     log(t.path() + ": " + std::to_string(region.nodes.size()) + " nodes, components " + comp_names);
   }
   for (scene::Table& t : fe.tables("traction")) {
-    scene::Table where = t.requireSubtable("where");
-    Region region = readRegion(where, mesh_);
-    if (region.faces.empty()) where.fail("", "selects nodes but no boundary face for a traction");
+    Region region = readRegion(t, "where", mesh_, constants);
+    if (region.faces.empty()) throw ConfigError(region.name + ": selects nodes but no boundary face for a traction");
     tractions_.push_back({region.faces, VectorExpression(t.texts("value", 3), constants, t.path() + ".value")});
     t.finish();
     log(t.path() + ": " + std::to_string(region.faces.size()) + " faces, " +
@@ -150,8 +148,7 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
   if (!body_force_) log("no body force");
 
   if (auto control = fe.subtable("control")) {
-    scene::Table where = control->requireSubtable("where");
-    Region region = readRegion(where, mesh_);
+    Region region = readRegion(*control, "where", mesh_, constants);
     if (control->has("value"))
       control_value_.emplace(control->texts("value", 3), constants, control->path() + ".value");
     control->finish();
@@ -172,8 +169,7 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
   }
   if (role == FeRole::kNonlocal) {
     scene::Table overlap = fe.requireSubtable("overlap");
-    scene::Table where = overlap.requireSubtable("where");
-    Region region = readRegion(where, mesh_);
+    Region region = readRegion(overlap, "where", mesh_, constants);
     overlap.finish();
     overlap_nodes_ = region.nodes;
     log(fe.path() + ".overlap: " + std::to_string(overlap_nodes_.size()) +

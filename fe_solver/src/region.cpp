@@ -2,23 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <optional>
 
 #include "obm/errors.hpp"
-#include "obm/expression.hpp"
+#include "obm/support/selector.hpp"
 
 namespace obm::fe {
 namespace {
-
-// A number or an array of numbers: the selector "x = c" or "x = [c1, c2]".
-std::optional<std::vector<double>> readPlanes(scene::Table& where, std::string_view key) {
-  if (!where.has(key)) return std::nullopt;
-  try {
-    return where.numbers(key);
-  } catch (const ConfigError&) {
-    return std::vector<double>{where.number(key)};
-  }
-}
 
 double meshDiameter(const Mesh& mesh) {
   std::array<double, 3> lo = mesh.nodes[0], hi = mesh.nodes[0];
@@ -30,67 +19,39 @@ double meshDiameter(const Mesh& mesh) {
   return std::sqrt(std::pow(hi[0] - lo[0], 2) + std::pow(hi[1] - lo[1], 2) + std::pow(hi[2] - lo[2], 2));
 }
 
+// The nodes of a physical group; an unknown or empty group names the known ones.
+std::vector<char> groupNodes(const support::Selector& selector, const Mesh& mesh) {
+  const std::string& name = *selector.group();
+  auto it = mesh.groups.find(name);
+  if (it == mesh.groups.end() || it->second.empty()) {
+    std::string known;
+    for (const auto& [g, nodes] : mesh.groups) known += (known.empty() ? "" : ", ") + ("'" + g + "'");
+    selector.fail("physical group '" + name + "' " + (it == mesh.groups.end() ? "does not exist" : "is empty") +
+                  " in the mesh (groups: " + (known.empty() ? "none" : known) + ")");
+  }
+  std::vector<char> in_group(mesh.nodeCount(), 0);
+  for (int a : it->second) in_group[a] = 1;
+  return in_group;
+}
+
 }  // namespace
 
-Region readRegion(scene::Table& where, const Mesh& mesh) {
+Region readRegion(scene::Table& table, std::string_view key, const Mesh& mesh,
+                  const std::map<std::string, double>& constants) {
+  support::Selector selector(table, key, constants, support::Selector::Groups::kAllowed);
+  selector.setDefaultTolerance(1e-8 * meshDiameter(mesh));
   Region region;
-  region.name = where.path();
-  const double tol = where.positiveNumber("tolerance", 1e-8 * meshDiameter(mesh));
+  region.name = selector.location();
   std::vector<char> selected(mesh.nodeCount(), 1);
-  bool any_selector = false;
-
-  if (where.has("group")) {
-    any_selector = true;
-    std::string name = where.text("group");
-    auto it = mesh.groups.find(name);
-    if (it == mesh.groups.end() || it->second.empty()) {
-      std::string known;
-      for (const auto& [g, nodes] : mesh.groups)
-        known += (known.empty() ? "" : ", ") + ("'" + g + "'");
-      where.fail("group", "physical group '" + name + "' " +
-                              (it == mesh.groups.end() ? "does not exist" : "is empty") +
-                              " in the mesh (groups: " + (known.empty() ? "none" : known) + ")");
-    }
-    std::vector<char> in_group(mesh.nodeCount(), 0);
-    for (int a : it->second) in_group[a] = 1;
-    for (size_t a = 0; a < mesh.nodeCount(); ++a) selected[a] &= in_group[a];
-  }
-  const char* axes[3] = {"x", "y", "z"};
-  for (int k = 0; k < 3; ++k) {
-    auto planes = readPlanes(where, axes[k]);
-    if (!planes) continue;
-    any_selector = true;
-    for (size_t a = 0; a < mesh.nodeCount(); ++a) {
-      bool on = false;
-      for (double c : *planes) on = on || std::abs(mesh.nodes[a][k] - c) <= tol;
-      selected[a] &= on;
-    }
-  }
-  if (where.has("box")) {
-    any_selector = true;
-    std::vector<double> b = where.numbers("box", 6);
-    for (size_t a = 0; a < mesh.nodeCount(); ++a) {
-      bool in = true;
-      for (int k = 0; k < 3; ++k)
-        in = in && mesh.nodes[a][k] >= b[k] - tol && mesh.nodes[a][k] <= b[3 + k] + tol;
-      selected[a] &= in;
-    }
-  }
-  if (where.has("condition")) {
-    any_selector = true;
-    Expression condition(where.text("condition"), {}, region.name + ".condition");
-    for (size_t a = 0; a < mesh.nodeCount(); ++a)
-      selected[a] &= condition(mesh.nodes[a][0], mesh.nodes[a][1], mesh.nodes[a][2]) != 0.0;
-  }
-  where.finish();
-  if (!any_selector) where.fail("", "give at least one selector: group, x, y, z, box or condition");
-
+  if (selector.group()) selected = groupNodes(selector, mesh);
   for (size_t a = 0; a < mesh.nodeCount(); ++a)
-    if (selected[a]) region.nodes.push_back(static_cast<int>(a));
-  if (region.nodes.empty()) where.fail("", "selects no mesh nodes (check coordinates and tolerance)");
+    if (selected[a] && selector.contains(mesh.nodes[a])) region.nodes.push_back(static_cast<int>(a));
+  if (region.nodes.empty()) selector.fail("selects no mesh nodes (check coordinates and tolerance)");
+  std::vector<char> in_region(mesh.nodeCount(), 0);
+  for (int a : region.nodes) in_region[a] = 1;
   for (size_t f = 0; f < mesh.boundary_faces.size(); ++f) {
     bool all = true;
-    for (int a : mesh.boundary_faces[f].nodes) all = all && selected[a];
+    for (int a : mesh.boundary_faces[f].nodes) all = all && in_region[a];
     if (all) region.faces.push_back(static_cast<int>(f));
   }
   return region;

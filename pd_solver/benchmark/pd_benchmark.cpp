@@ -109,7 +109,7 @@ int runCase(int n, const std::string& solver) {
   t = std::chrono::steady_clock::now();
   const Eigen::VectorXd u = problem.solve({});
   const double t_solve = seconds(t);
-  const double peak = obm::pd::peakMemoryBytes();
+  const double peak = obm::peakMemoryBytes();
   const double points = double(problem.points().size());
   const double bonds = double(problem.bondTotal());
   const size_t free_points = problem.points().count(obm::pd::Region::kFree);

@@ -86,7 +86,7 @@ void writeOutputs(const std::filesystem::path& run_dir, const NonlocalProblem& p
                   const Eigen::VectorXd& u) {
   writeSolution(run_dir, "pd_solution", problem, u);
   if (!problem.controlPoints().empty()) writeConstraints(run_dir / "pd_constraints.csv", problem, u);
-  std::cout << "pd_solver: wrote " << (run_dir / "pd_solution.h5").string() << ", pd_solution.xmf"
+  std::cout << "pd_solver: wrote " << (run_dir / "pd_solution.h5").string() << ", pd_solution.xdmf"
             << (problem.controlPoints().empty() ? "" : ", pd_constraints.csv") << "\n";
   for (auto& [name, value] : problem.errors(u)) std::cout << "pd_solver: " << name << " = " << value << "\n";
   double max_u = 0;

@@ -21,7 +21,7 @@ class PdParticipant : public sdk::Participant {
   std::vector<double> adjoint(const std::vector<double>& seed) override;
   // The field of the last forward() at `points`, by a linear moving-least-squares fit.
   std::vector<double> evaluate(const std::vector<double>& points) override;
-  // Solves for ν*, writes pd_solution.h5/.xmf and pd_constraints.csv.
+  // Solves for ν*, writes pd_solution.h5/.xdmf and pd_constraints.csv.
   void finalize(const std::vector<double>& optimal_controls) override;
 
  private:

@@ -11,6 +11,7 @@
 #include "obm/expression.hpp"
 #include "obm/pd/lattice.hpp"
 #include "obm/pd/mesh_points.hpp"
+#include "obm/support/selector.hpp"
 #include <filesystem>
 
 namespace obm::pd {
@@ -29,31 +30,6 @@ Box readBox(scene::Table& table) {
     if (!(box.min[k] < box.max[k])) table.fail("max", "must exceed min in every component");
   return box;
 }
-
-// A region or overlap entry: either a box (min, max) or a muParser condition
-// `where` in x, y, z (nonzero means inside).
-class Selector {
- public:
-  Selector(scene::Table& table, const std::map<std::string, double>& constants) {
-    const bool has_where = table.has("where");
-    const bool has_box = table.has("min") || table.has("max");
-    if (has_where == has_box) table.fail("where", "give either `where` or a box `min`/`max`");
-    if (has_where) {
-      expression_ = std::make_unique<Expression>(table.text("where"), constants,
-                                                 table.path() + ".where");
-    } else {
-      box_ = readBox(table);
-    }
-  }
-  bool contains(const Vec3& x) const {
-    if (expression_) return (*expression_)(x[0], x[1], x[2]) != 0.0;
-    return box_->contains(x);
-  }
-
- private:
-  std::unique_ptr<Expression> expression_;
-  std::optional<Box> box_;
-};
 
 // The advice of a memory refusal: the direct path can drop its matrix.
 std::string lighterSolver(SolverKind solver) {
@@ -303,7 +279,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
 
   struct RegionEntry {
     Region region;
-    Selector selector;
+    support::Selector selector;
     std::optional<VectorExpression> values;
   };
   std::vector<RegionEntry> regions;
@@ -312,7 +288,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
     Region region = kind == "free"        ? Region::kFree
                     : kind == "dirichlet" ? Region::kDirichlet
                                           : Region::kControl;
-    Selector selector(t, constants);
+    support::Selector selector(t, "where", constants, support::Selector::Groups::kRefused);
     std::optional<VectorExpression> values;
     if (t.has("u")) {
       if (region != Region::kDirichlet) t.fail("u", "only a dirichlet region takes values u");
@@ -323,9 +299,9 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
     regions.push_back({region, std::move(selector), std::move(values)});
     t.finish();
   }
-  std::vector<Selector> overlap;
+  std::vector<support::Selector> overlap;
   for (auto& t : pd.tables("overlap")) {
-    overlap.emplace_back(t, constants);
+    overlap.emplace_back(t, "where", constants, support::Selector::Groups::kRefused);
     t.finish();
   }
   pd.finish();
@@ -376,11 +352,17 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   p.body_force.assign(count, Vec3::Zero());
   p.exact.assign(count, Vec3::Zero());
   p.has_exact = exact.has_value();
+  // Planes and boxes of the selectors hold within 1e-8 of the body's size.
+  Vec3 lo = p.x.front(), hi = p.x.front();
+  for (const Vec3& x : p.x) lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+  for (RegionEntry& r : regions) r.selector.setDefaultTolerance(1e-8 * (hi - lo).norm());
+  for (support::Selector& o : overlap) o.setDefaultTolerance(1e-8 * (hi - lo).norm());
+  std::vector<size_t> selected_by_region(regions.size(), 0), selected_by_overlap(overlap.size(), 0);
   for (size_t i = 0; i < count; ++i) {
     const Vec3& x = p.x[i];
     const RegionEntry* chosen = nullptr;
-    for (const RegionEntry& r : regions)  // later entries override earlier ones
-      if (r.selector.contains(x)) chosen = &r;
+    for (size_t r = 0; r < regions.size(); ++r)  // later entries override earlier ones
+      if (regions[r].selector.contains(x[0], x[1], x[2])) chosen = &regions[r], ++selected_by_region[r];
     if (chosen) p.region[i] = chosen->region;
     if (exact) {
       auto e = (*exact)(x[0], x[1], x[2]);
@@ -394,8 +376,20 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
       auto b = (*body_force)(x[0], x[1], x[2]);
       p.body_force[i] = Vec3(b[0], b[1], b[2]);
     }
-    for (const Selector& o : overlap) p.in_overlap[i] = p.in_overlap[i] || o.contains(x);
+    for (size_t o = 0; o < overlap.size(); ++o)
+      if (overlap[o].contains(x[0], x[1], x[2])) p.in_overlap[i] = 1, ++selected_by_overlap[o];
   }
+  // A selector that holds for no point is a mistake in the scene (a region
+  // outside the body, a sign error), not an empty set to accept.
+  for (size_t r = 0; r < regions.size(); ++r)
+    if (selected_by_region[r] == 0) {
+      const Region kind = regions[r].region;
+      regions[r].selector.fail(std::string("this ") +
+                               (kind == Region::kFree ? "free" : kind == Region::kDirichlet ? "dirichlet" : "control") +
+                               " region selects no point of the body (check coordinates)");
+    }
+  for (size_t o = 0; o < overlap.size(); ++o)
+    if (selected_by_overlap[o] == 0) overlap[o].fail("this overlap selects no point of the body (check coordinates)");
   if (mode == RunMode::kCoupled && p.count(Region::kControl) == 0)
     pd.fail("regions", "coupled mode needs a control region η_c ([[pd.regions]] kind = "
                        "\"control\"), but no point was selected");

@@ -9,6 +9,7 @@
 
 #include "obm/cholmod_condition.hpp"
 #include "obm/errors.hpp"
+#include "obm/support/norms.hpp"
 
 namespace obm::pd {
 namespace {
@@ -17,34 +18,7 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// Squared norms of u − t and of t over the points, plain (paper eq. 13) and
-// volume-weighted (DESIGN §2): the errors against an exact field or a reference.
-struct ErrorSums {
-  double e2 = 0, ew2 = 0, t2 = 0, tw2 = 0;
-};
-
-ErrorSums errorSums(const Eigen::VectorXd& u, const std::vector<Vec3>& target, const std::vector<double>& volume) {
-  ErrorSums s;
-  for (size_t i = 0; i < target.size(); ++i) {
-    const double e = (u.segment<3>(3 * i) - target[i]).squaredNorm();
-    const double t = target[i].squaredNorm();
-    s.e2 += e;
-    s.ew2 += volume[i] * e;
-    s.t2 += t;
-    s.tw2 += volume[i] * t;
-  }
-  return s;
-}
-
 }  // namespace
-
-double peakMemoryBytes() {
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) * 1024.0;
-  return 0;
-}
 
 NonlocalProblem::NonlocalProblem(Discretization discretization, std::ostream* log)
     : discretization_(std::move(discretization)), log_(log) {}
@@ -467,11 +441,9 @@ NamedValues NonlocalProblem::errors(const Eigen::VectorXd& u) const {
   const PointCloud& p = points();
   NamedValues out = exactErrors(u);
   if (p.has_reference) {
-    // Against a pure-PD run of the whole domain ([pd] reference): relative,
-    // plain ℓ2 (paper eq. 13) and volume-weighted (DESIGN §2).
-    const ErrorSums r = errorSums(u, p.reference, p.volume);
-    out.emplace_back("error_reference_l2_relative", r.t2 > 0 ? std::sqrt(r.e2 / r.t2) : std::sqrt(r.e2));
-    out.emplace_back("error_reference_weighted_relative", r.tw2 > 0 ? std::sqrt(r.ew2 / r.tw2) : std::sqrt(r.ew2));
+    // Against a pure-PD run of the whole domain ([pd] reference).
+    for (auto& named : support::errorNorms(u.data(), p.reference.front().data(), p.volume.data(), p.size(), "reference"))
+      out.push_back(named);
   }
   return out;
 }
@@ -479,13 +451,7 @@ NamedValues NonlocalProblem::errors(const Eigen::VectorXd& u) const {
 NamedValues NonlocalProblem::exactErrors(const Eigen::VectorXd& u) const {
   const PointCloud& p = points();
   if (!p.has_exact) return {};
-  const ErrorSums x = errorSums(u, p.exact, p.volume);
-  NamedValues out = {{"error_l2", std::sqrt(x.e2)}, {"error_weighted", std::sqrt(x.ew2)}};
-  if (x.t2 > 0) {
-    out.emplace_back("error_l2_relative", std::sqrt(x.e2 / x.t2));
-    out.emplace_back("error_weighted_relative", std::sqrt(x.ew2 / x.tw2));
-  }
-  return out;
+  return support::errorNorms(u.data(), p.exact.front().data(), p.volume.data(), p.size());
 }
 
 std::vector<double> NonlocalProblem::exactControls() const {

@@ -1,7 +1,5 @@
 #include "obm/pd/output.hpp"
 
-#include <hdf5.h>
-
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -10,78 +8,19 @@
 
 #include "obm/errors.hpp"
 #include "obm/expression.hpp"
+#include "obm/support/field_file.hpp"
 
 namespace obm::pd {
-namespace {
-
-// HDF5 reports failures by negative ids/codes: turn them into exceptions here.
-hid_t checked(hid_t id, const std::string& what) {
-  if (id < 0) throw Error("HDF5: " + what + " failed");
-  return id;
-}
-
-void writeDataset(hid_t file, const std::string& name, hid_t type, const void* data, hsize_t rows,
-                  hsize_t columns) {
-  hsize_t dims[2] = {rows, columns};
-  const hid_t space = checked(H5Screate_simple(columns == 1 ? 1 : 2, dims, nullptr), "dataspace " + name);
-  const hid_t set = checked(H5Dcreate2(file, name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT,
-                                       H5P_DEFAULT), "create " + name);
-  const herr_t status = H5Dwrite(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
-  H5Dclose(set);
-  H5Sclose(space);
-  if (status < 0) throw Error("HDF5: write " + name + " failed");
-}
-
-std::string xdmfAttribute(const std::string& h5, const std::string& name, size_t n, int columns,
-                          const char* number_type, int precision) {
-  std::ostringstream out;
-  out << "      <Attribute Name=\"" << name << "\" AttributeType=\""
-      << (columns == 3 ? "Vector" : "Scalar") << "\" Center=\"Node\">\n"
-      << "        <DataItem Dimensions=\"" << n << (columns == 3 ? " 3" : "") << "\" NumberType=\""
-      << number_type << "\" Precision=\"" << precision << "\" Format=\"HDF\">" << h5 << ":/"
-      << name << "</DataItem>\n      </Attribute>\n";
-  return out.str();
-}
-
-std::vector<double> readDataset(hid_t file, const std::string& name, size_t columns, const std::string& path) {
-  if (H5Lexists(file, name.c_str(), H5P_DEFAULT) <= 0)
-    throw ConfigError(path + ": no dataset '" + name + "' (not a pd_solution.h5?)");
-  const hid_t set = checked(H5Dopen2(file, name.c_str(), H5P_DEFAULT), "open " + name);
-  const hid_t space = H5Dget_space(set);
-  hsize_t dims[2] = {0, 0};
-  const int rank = H5Sget_simple_extent_dims(space, dims, nullptr);
-  H5Sclose(space);
-  if (rank != 2 || dims[1] != columns) {
-    H5Dclose(set);
-    throw ConfigError(path + ": dataset '" + name + "' is not N x " + std::to_string(columns));
-  }
-  std::vector<double> data(dims[0] * dims[1]);
-  const herr_t status = H5Dread(set, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data());
-  H5Dclose(set);
-  if (status < 0) throw Error("HDF5: read " + name + " of " + path + " failed");
-  return data;
-}
-
-}  // namespace
 
 StoredSolution readSolution(const std::filesystem::path& h5) {
-  if (!std::filesystem::exists(h5)) throw ConfigError(h5.string() + ": no such file");
-  const hid_t file = H5Fopen(h5.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-  if (file < 0) throw ConfigError(h5.string() + ": not an HDF5 file");
+  const auto x = support::readDataset(h5, "/mesh/coordinates", 3);
+  const auto u = support::readDataset(h5, "/fields/displacement", 3);
+  if (x.size() != u.size()) throw ConfigError(h5.string() + ": points and displacement differ in size");
   StoredSolution s;
-  try {
-    const auto x = readDataset(file, "points", 3, h5.string());
-    const auto u = readDataset(file, "displacement", 3, h5.string());
-    if (x.size() != u.size()) throw ConfigError(h5.string() + ": points and displacement differ in size");
-    for (size_t i = 0; i < x.size() / 3; ++i) {
-      s.x.emplace_back(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
-      s.displacement.emplace_back(u[3 * i], u[3 * i + 1], u[3 * i + 2]);
-    }
-  } catch (...) {
-    H5Fclose(file);
-    throw;
+  for (size_t i = 0; i < x.size() / 3; ++i) {
+    s.x.emplace_back(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+    s.displacement.emplace_back(u[3 * i], u[3 * i + 1], u[3 * i + 2]);
   }
-  H5Fclose(file);
   return s;
 }
 
@@ -125,10 +64,8 @@ void writeSolution(const std::filesystem::path& dir, const std::string& stem,
                    const NonlocalProblem& problem, const Eigen::VectorXd& u) {
   const PointCloud& p = problem.points();
   const size_t n = p.size();
-  std::vector<double> x(3 * n), b(3 * n), exact(3 * n), error(3 * n);
+  std::vector<double> x(3 * n), exact(3 * n), error(3 * n), weighted_volume(n);
   std::vector<int> region(n), overlap(n), bonds(n);
-  const Eigen::VectorXd force = problem.forceDensity(u);
-  const Eigen::VectorXd theta = problem.dilatation(u);
   for (size_t i = 0; i < n; ++i) {
     for (int c = 0; c < 3; ++c) {
       x[3 * i + c] = p.x[i][c];
@@ -138,51 +75,23 @@ void writeSolution(const std::filesystem::path& dir, const std::string& stem,
     region[i] = int(p.region[i]);
     overlap[i] = p.in_overlap[i];
     bonds[i] = int(problem.bondCount(i));
+    weighted_volume[i] = problem.stiffness().weightedVolume(i);
   }
-  std::filesystem::create_directories(dir);
-  const std::string h5_name = stem + ".h5";
-  const std::filesystem::path h5 = dir / h5_name;
-  const hid_t file = checked(H5Fcreate(h5.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
-                             "create " + h5.string());
-  try {
-    writeDataset(file, "points", H5T_NATIVE_DOUBLE, x.data(), n, 3);
-    writeDataset(file, "volume", H5T_NATIVE_DOUBLE, p.volume.data(), n, 1);
-    writeDataset(file, "region", H5T_NATIVE_INT, region.data(), n, 1);
-    writeDataset(file, "in_overlap", H5T_NATIVE_INT, overlap.data(), n, 1);
-    writeDataset(file, "displacement", H5T_NATIVE_DOUBLE, u.data(), n, 3);
-    writeDataset(file, "force_density", H5T_NATIVE_DOUBLE, force.data(), n, 3);
-    writeDataset(file, "dilatation", H5T_NATIVE_DOUBLE, theta.data(), n, 1);
-    writeDataset(file, "bond_count", H5T_NATIVE_INT, bonds.data(), n, 1);
-    if (p.has_exact) {
-      writeDataset(file, "exact_displacement", H5T_NATIVE_DOUBLE, exact.data(), n, 3);
-      writeDataset(file, "error", H5T_NATIVE_DOUBLE, error.data(), n, 3);
-    }
-  } catch (...) {
-    H5Fclose(file);
-    throw;
+  support::FieldFile file(dir, stem, "pd_points");
+  file.setPoints(x);
+  file.addField("volume", p.volume, 1);
+  file.addField("weighted_volume", weighted_volume, 1);
+  file.addField("region", region, 1);
+  file.addField("in_overlap", overlap, 1);
+  file.addField("displacement", u.data(), 3);
+  file.addField("force_density", problem.forceDensity(u).data(), 3);
+  file.addField("dilatation", problem.dilatation(u).data(), 1);
+  file.addField("bond_count", bonds, 1);
+  if (p.has_exact) {
+    file.addField("exact_displacement", exact, 3);
+    file.addField("error", error, 3);
   }
-  H5Fclose(file);
-
-  std::ofstream xmf(dir / (stem + ".xmf"));
-  if (!xmf) throw ConfigError((dir / (stem + ".xmf")).string() + ": cannot write");
-  xmf << "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n  <Domain>\n"
-      << "    <Grid Name=\"pd_points\" GridType=\"Uniform\">\n"
-      << "      <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << n
-      << "\" NodesPerElement=\"1\"/>\n"
-      << "      <Geometry GeometryType=\"XYZ\">\n        <DataItem Dimensions=\"" << n
-      << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << h5_name
-      << ":/points</DataItem>\n      </Geometry>\n"
-      << xdmfAttribute(h5_name, "volume", n, 1, "Float", 8)
-      << xdmfAttribute(h5_name, "region", n, 1, "Int", 4)
-      << xdmfAttribute(h5_name, "in_overlap", n, 1, "Int", 4)
-      << xdmfAttribute(h5_name, "displacement", n, 3, "Float", 8)
-      << xdmfAttribute(h5_name, "force_density", n, 3, "Float", 8)
-      << xdmfAttribute(h5_name, "dilatation", n, 1, "Float", 8)
-      << xdmfAttribute(h5_name, "bond_count", n, 1, "Int", 4);
-  if (p.has_exact)
-    xmf << xdmfAttribute(h5_name, "exact_displacement", n, 3, "Float", 8)
-        << xdmfAttribute(h5_name, "error", n, 3, "Float", 8);
-  xmf << "    </Grid>\n  </Domain>\n</Xdmf>\n";
+  file.close();
 }
 
 void writeConstraints(const std::filesystem::path& file, const NonlocalProblem& problem,

@@ -47,6 +47,13 @@ std::string Table::where(std::string_view key) const {
   return out.str();
 }
 
+std::string Table::location(std::string_view key) const { return where(key); }
+
+bool Table::isTable(std::string_view key) const {
+  const toml::node* node = table_ ? table_->get(key) : nullptr;
+  return node && node->is_table();
+}
+
 void Table::fail(std::string_view key, const std::string& message) const {
   throw ConfigError(where(key) + ": " + message);
 }

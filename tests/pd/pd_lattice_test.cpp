@@ -102,7 +102,7 @@ TEST(LatticeFft, PatchTestGeneralAffineFieldNu02OffOriginBox) {
       "[pd]\nspacing = 1.0\nhorizon = 3.015\nsolver = \"lattice_fft\"\ncg_tolerance = 1e-13\n"
       "[[pd.boxes]]\nmin = [-3, 5, 2]\nmax = [16, 20, 19]\n"
       "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"1\"\n"
-      "[[pd.regions]]\nkind = \"free\"\nmin = [3, 11, 8]\nmax = [10, 14, 13]\n";
+      "[[pd.regions]]\nkind = \"free\"\nwhere = { box = [3, 11, 8, 10, 14, 13] }\n";
   text.insert(text.find("cg_tolerance"), "preconditioner = \"" + std::string(preconditioner) + "\"\n");
   NonlocalProblem problem(pdtest::read(text, RunMode::kStandalone), nullptr);
   problem.run();

@@ -43,6 +43,6 @@ TEST(PdParticipant, DescribeForwardAdjointFinalize) {
   EXPECT_EQ(participant.adjoint(std::vector<double>(3 * overlap, 1.0)).size(), controls);
   participant.finalize(nu);
   EXPECT_TRUE(std::filesystem::exists(dir / "pd_solution.h5"));
-  EXPECT_TRUE(std::filesystem::exists(dir / "pd_solution.xmf"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "pd_solution.xdmf"));
   EXPECT_TRUE(std::filesystem::exists(dir / "pd_constraints.csv"));
 }

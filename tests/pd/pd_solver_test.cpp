@@ -178,7 +178,7 @@ TEST(PdConstraints, RoundTripDisplacementAndForceModes) {
   writeConstraints(dir / "pd_constraints.csv", original, u);
   writeSolution(dir, "pd_solution", original, u);
   EXPECT_TRUE(std::filesystem::exists(dir / "pd_solution.h5"));
-  EXPECT_TRUE(std::filesystem::exists(dir / "pd_solution.xmf"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "pd_solution.xdmf"));
   const auto constraints = readConstraints(dir / "pd_constraints.csv");
   ASSERT_EQ(constraints.x.size(), original.controlPoints().size());
   for (ConstraintMode mode : {ConstraintMode::kDisplacement, ConstraintMode::kForce}) {

@@ -17,9 +17,9 @@ inline std::string patchScene(int n, double lo, double hi, double nu, const std:
          "[pd]\nspacing = 1.0\nhorizon = 3.015\nquadrature = \"" + quadrature + "\"\n"
          "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [" + e + ", " + e + ", " + e + "]\n"
          "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"1\"\n"
-         "[[pd.regions]]\nkind = \"free\"\nmin = [" + std::to_string(lo) + ", " + std::to_string(lo) +
-         ", " + std::to_string(lo) + "]\nmax = [" + std::to_string(hi) + ", " + std::to_string(hi) +
-         ", " + std::to_string(hi) + "]\n";
+         "[[pd.regions]]\nkind = \"free\"\nwhere = { box = [" + std::to_string(lo) + ", " + std::to_string(lo) +
+         ", " + std::to_string(lo) + ", " + std::to_string(hi) + ", " + std::to_string(hi) +
+         ", " + std::to_string(hi) + "] }\n";
 }
 
 // A coupled-style bar [0,12]×[0,6]×[0,6], h = 1, δ = 1.5: η_c at x < 3 and

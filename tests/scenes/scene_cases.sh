@@ -52,7 +52,7 @@ case ${1:-} in
     $post summary "$out" | tee "$out.summary"
     check_log "$out" "no bond filter built" "started coordinator" "started nonlocal" "started local"
     check_log "$out" "no traction assembled"
-    for k in nonlocal.error_l2_relative local.relative_error_l2 nonlocal.error_weighted_relative local.relative_error_weighted; do
+    for k in nonlocal.error_l2_relative local.error_l2_relative nonlocal.error_weighted_relative local.error_weighted_relative; do
       v=$(value "$out.summary" $k); [[ -n $v ]] || fail "no $k in history"
       below "$v" 1e-10 || fail "$k = $v above 1e-10"
     done
@@ -98,7 +98,7 @@ case ${1:-} in
     run "$scene" "$out"
     $post summary "$out" | tee "$out.summary"
     check_log "$out" "$built" "no traction assembled" "started coordinator"
-    for f in pd_solution.h5 pd_solution.xmf fe_solution.h5 fe_solution.xdmf history.csv; do
+    for f in pd_solution.h5 pd_solution.xdmf fe_solution.h5 fe_solution.xdmf history.csv; do
       [[ -s $out/$f ]] || fail "no $f (ParaView output)"
     done
     $post deformed "$out" "$out/deformed.png" $scale || fail "deformed-shape plot"

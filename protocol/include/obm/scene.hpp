@@ -65,6 +65,10 @@ class Table {
   [[noreturn]] void fail(std::string_view key, const std::string& message) const;
   // Source line of `key` (0 when unknown or absent).
   int lineOf(std::string_view key) const;
+  // "scene.toml:12: pd.horizon", the prefix of every error about `key`.
+  std::string location(std::string_view key) const;
+  // Whether `key` holds a table (false when absent or of another type).
+  bool isTable(std::string_view key) const;
 
  private:
   const toml::node* lookup(std::string_view key, bool required);

@@ -1,12 +1,11 @@
 #pragma once
-// Boundary regions (Γ_D, Γ_N, Γ_c) as node sets, chosen in the scene by an
-// inline table of selectors, all of which must hold (intersection):
-//   group = "name"          nodes of a gmsh physical group
-//   x = c | [c1, c2, ...]   plane(s) x = c (likewise y, z); two axes give an edge
-//   box = [x0,y0,z0,x1,y1,z1]
-//   condition = "abs(x) > 17"  muParser condition in x, y, z (non-zero = inside)
-//   tolerance = 1e-8        for planes and boxes, in length units (default 1e-8 × mesh size)
+// Boundary regions (Γ_D, Γ_N, Γ_c) as node sets, chosen in the scene by the
+// selector syntax every program shares (obm/support/selector.hpp): a
+// condition string, or a table of planes, box, condition, gmsh physical
+// group and tolerance, all of which must hold.
+#include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "obm/fe/mesh.hpp"
@@ -15,13 +14,15 @@
 namespace obm::fe {
 
 struct Region {
-  std::string name;        // for messages: "fe.dirichlet[0].where"
+  std::string name;        // for messages: "scene.toml:31: fe.dirichlet[0].where"
   std::vector<int> nodes;  // sorted mesh node indices
   // Boundary faces whose nodes all lie in the region (for tractions).
   std::vector<int> faces;
 };
 
-// Reads the selector table and evaluates it; an empty selection is a ConfigError.
-Region readRegion(scene::Table& where, const Mesh& mesh);
+// Reads the selector `key` of `table` and evaluates it on the mesh; an empty
+// selection is a ConfigError naming the selector.
+Region readRegion(scene::Table& table, std::string_view key, const Mesh& mesh,
+                  const std::map<std::string, double>& constants);
 
 }  // namespace obm::fe

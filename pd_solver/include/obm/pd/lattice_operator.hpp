@@ -91,7 +91,6 @@ class LatticeLpsOperator : public StiffnessOperator {
   struct Reflected;
   std::unique_ptr<Reflected> reflected_;
   mutable Eigen::VectorXd theta_, t_;        // work vectors of apply
-  std::vector<double> inverse_m_;            // 1/m_i (0 for a point without bonds)
   // Per stencil entry, for the rows computed from bonds: ξ/|ξ|, 15 G V w, w ξ.
   std::vector<Vec3> unit_, dilatation_kernel_;
   std::vector<double> bond_kernel_;

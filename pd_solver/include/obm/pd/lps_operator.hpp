@@ -26,6 +26,11 @@ class StiffnessOperator {
   virtual Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const = 0;
   // 3×3 diagonal blocks K_ii, for block-Jacobi preconditioning.
   virtual std::vector<Eigen::Matrix3d> diagonalBlocks() const = 0;
+  // Weighted volume m_i = Σ ω_ij |ξ_ij|² V_ij (0 for a point without bonds).
+  double weightedVolume(size_t i) const { return inverse_m_[i] > 0 ? 1.0 / inverse_m_[i] : 0.0; }
+
+ protected:
+  std::vector<double> inverse_m_;  // 1/m_i, 0 for a point without bonds
 };
 
 class LpsOperator : public StiffnessOperator {
@@ -56,7 +61,6 @@ class LpsOperator : public StiffnessOperator {
   std::vector<Vec3> theta_coefficient_;  // ∂θ_i/∂u_j = (3/m_i) ω V_ij ξ, per bond
   std::vector<Vec3> theta_self_;         // ∂θ_i/∂u_i = −Σ_j of the above
   std::vector<double> theta_weight_;     // W_θ = (3K − 5G) V_i / 3
-  std::vector<double> inverse_m_;
   std::vector<int64_t> reverse_;  // bond j→i for each bond i→j
 };
 

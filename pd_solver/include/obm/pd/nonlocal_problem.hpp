@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "obm/timing.hpp"
 #include "obm/pd/discretization.hpp"
 #include "obm/pd/family.hpp"
 #include "obm/pd/lattice_operator.hpp"
@@ -121,8 +122,5 @@ class NonlocalProblem {
   double factorization_seconds_ = 0;
   bool set_up_ = false, assembled_ = false;
 };
-
-// Peak resident memory of this process in bytes (VmHWM), 0 when unknown.
-double peakMemoryBytes();
 
 }  // namespace obm::pd

@@ -9,9 +9,14 @@
 
 namespace obm::pd {
 
-// Writes <stem>.h5 and <stem>.xmf into `dir`: points, volume, region,
-// in_overlap, displacement, force_density, dilatation, bond_count (and
-// exact_displacement, error when the scene has [exact] u).
+// Writes <stem>.h5 and <stem>.xdmf into `dir` (the layout of
+// obm/support/field_file.hpp): the points, and the fields volume,
+// weighted_volume (m_i), region, in_overlap, displacement, force_density
+// (−L_i = (K u)_i / V_i: L_i is the force per unit volume the rest of the
+// body exerts on point i, so −L_i is the external force density that holds
+// it, equal to the body force b_i in ω and the reaction in η_D and η_c),
+// dilatation and bond_count,
+// plus exact_displacement and error when the scene has [exact] u.
 void writeSolution(const std::filesystem::path& dir, const std::string& stem,
                    const NonlocalProblem& problem, const Eigen::VectorXd& u);
 
