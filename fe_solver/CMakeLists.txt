@@ -6,7 +6,7 @@ add_library(fe_core STATIC
 target_include_directories(fe_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${NANOFLANN_INCLUDE_DIR})
 target_link_libraries(fe_core PUBLIC obm_common Eigen3::Eigen obm_suitesparse
-  PRIVATE ${GMSH_LIBRARY} obm_hdf5)
+  PRIVATE obm_solver_support ${GMSH_LIBRARY} obm_hdf5)
 
 target_link_libraries(fe_core PUBLIC obm_protocol)
 add_executable(fe_solver main.cpp)

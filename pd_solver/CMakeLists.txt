@@ -8,7 +8,7 @@ add_library(pd_core STATIC ${PD_CORE_SOURCES})
 target_include_directories(pd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                    PRIVATE ${NANOFLANN_INCLUDE_DIR})
 target_link_libraries(pd_core PUBLIC obm_common Eigen3::Eigen obm_suitesparse obm_hdf5 OpenMP::OpenMP_CXX
-                              PRIVATE ${GMSH_LIBRARY} ${FFTW3_OMP_LIBRARY} PkgConfig::FFTW3)
+                              PRIVATE obm_solver_support ${GMSH_LIBRARY} ${FFTW3_OMP_LIBRARY} PkgConfig::FFTW3)
 
 add_executable(pd_benchmark benchmark/pd_benchmark.cpp)
 target_link_libraries(pd_benchmark PRIVATE pd_core)

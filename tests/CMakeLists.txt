@@ -1,6 +1,6 @@
 include(GoogleTest)
 add_executable(common_tests unit/scene_test.cpp unit/condition_test.cpp)
-target_link_libraries(common_tests PRIVATE obm_common obm_suitesparse Eigen3::Eigen GTest::gtest_main)
+target_link_libraries(common_tests PRIVATE obm_common obm_solver_support GTest::gtest_main)
 gtest_discover_tests(common_tests)
 
 foreach(part participants pd fe framework scenes robustness)

@@ -8,10 +8,10 @@
 #include <numeric>
 #include <sstream>
 
-#include "obm/cholmod_condition.hpp"
 #include "obm/errors.hpp"
 #include "obm/fe/element.hpp"
 #include "obm/fe/region.hpp"
+#include "obm/support/cholmod_condition.hpp"
 
 namespace obm::fe {
 namespace {

@@ -7,8 +7,8 @@
 #include <iostream>
 #include <sstream>
 
-#include "obm/cholmod_condition.hpp"
 #include "obm/errors.hpp"
+#include "obm/support/cholmod_condition.hpp"
 
 namespace obm::pd {
 namespace {

@@ -2,7 +2,7 @@
 
 #include <Eigen/Sparse>
 
-#include "obm/cholmod_condition.hpp"
+#include "obm/support/cholmod_condition.hpp"
 
 // A diagonal SPD matrix with eigenvalues 1 ... 1e4 spread over the diagonal:
 // κ = 1e4 exactly, and CHOLMOD's rcond is (min/max sqrt(λ))² = 1e-4.
