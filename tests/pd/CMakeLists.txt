@@ -5,28 +5,22 @@ target_link_libraries(pd_tests PRIVATE pd_core ${GMSH_LIBRARY} GTest::gtest_main
 gtest_discover_tests(pd_tests DISCOVERY_TIMEOUT 30)
 
 # The participant class needs the SDK (obm_protocol) for its base class.
-if(TARGET pd_participant)
-  add_executable(pd_participant_tests pd_participant_test.cpp)
-  target_link_libraries(pd_participant_tests PRIVATE pd_participant GTest::gtest_main)
-  gtest_discover_tests(pd_participant_tests DISCOVERY_TIMEOUT 30)
-endif()
+add_executable(pd_participant_tests pd_participant_test.cpp)
+target_link_libraries(pd_participant_tests PRIVATE pd_participant GTest::gtest_main)
+gtest_discover_tests(pd_participant_tests DISCOVERY_TIMEOUT 30)
 
 # The program itself: the example scene solves to round-off; a bad scene is
 # refused with the key named (exit code checked by the script).
-if(TARGET pd_solver)
-  add_test(NAME PdSolverProgram.StandalonePatchScene
-           COMMAND pd_solver standalone ${PROJECT_SOURCE_DIR}/configs/pd_standalone_patch.toml
-                   --run-dir ${CMAKE_CURRENT_BINARY_DIR}/run_patch)
-  set_tests_properties(PdSolverProgram.StandalonePatchScene PROPERTIES
-                       PASS_REGULAR_EXPRESSION "error_l2_relative = [0-9.]+e-1[0-9]")
-  add_test(NAME PdSolverProgram.BadSceneNamesKeyAndExitsWithConfigCode
-           COMMAND sh -c "$<TARGET_FILE:pd_solver> standalone ${CMAKE_CURRENT_SOURCE_DIR}/data/pd_bad_horizon.toml 2>&1; echo exit=$?")
-  set_tests_properties(PdSolverProgram.BadSceneNamesKeyAndExitsWithConfigCode PROPERTIES
-                       PASS_REGULAR_EXPRESSION "pd_bad_horizon.toml:8: pd.horizon: must be at least.*exit=2")
-endif()
-if(TARGET pd_solver)
-  add_test(NAME PdSolverProgram.CheckPrenotchedBarScene
-           COMMAND pd_solver check ${PROJECT_SOURCE_DIR}/configs/pd_prenotched_bar.toml)
-  set_tests_properties(PdSolverProgram.CheckPrenotchedBarScene PROPERTIES
-                       PASS_REGULAR_EXPRESSION "scene is valid")
-endif()
+add_test(NAME PdSolverProgram.StandalonePatchScene
+         COMMAND pd_solver standalone ${PROJECT_SOURCE_DIR}/configs/pd_standalone_patch.toml
+                 --run-dir ${CMAKE_CURRENT_BINARY_DIR}/run_patch)
+set_tests_properties(PdSolverProgram.StandalonePatchScene PROPERTIES
+                     PASS_REGULAR_EXPRESSION "error_l2_relative = [0-9.]+e-1[0-9]")
+add_test(NAME PdSolverProgram.BadSceneNamesKeyAndExitsWithConfigCode
+         COMMAND sh -c "$<TARGET_FILE:pd_solver> standalone ${CMAKE_CURRENT_SOURCE_DIR}/data/pd_bad_horizon.toml 2>&1; echo exit=$?")
+set_tests_properties(PdSolverProgram.BadSceneNamesKeyAndExitsWithConfigCode PROPERTIES
+                     PASS_REGULAR_EXPRESSION "pd_bad_horizon.toml:8: pd.horizon: must be at least.*exit=2")
+add_test(NAME PdSolverProgram.CheckPrenotchedBarScene
+         COMMAND pd_solver check ${PROJECT_SOURCE_DIR}/configs/pd_prenotched_bar.toml)
+set_tests_properties(PdSolverProgram.CheckPrenotchedBarScene PROPERTIES
+                     PASS_REGULAR_EXPRESSION "scene is valid")
