@@ -11,6 +11,10 @@ add_compile_options(-Wall -Wextra)
 
 option(OBM_BUILD_TESTS "Build unit and integration tests" ON)
 
+# The participant SDK (protocol/) installs as the CMake package obm
+# (find_package(obm)) and as obm.pc; see "Writing your own participant" in README.md.
+include(GNUInstallDirs)
+
 # Dependencies, all from Debian's packages (scripts/install-deps.sh).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(NLopt REQUIRED)
@@ -30,6 +34,8 @@ find_library(UMFPACK_LIBRARY umfpack REQUIRED)
 find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
 find_path(SUITESPARSE_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+# obm::lcm and obm::muparser, the same imported targets the installed package defines.
+include(cmake/obmLinkDependencies.cmake)
 
 add_library(obm_suitesparse INTERFACE)
 target_include_directories(obm_suitesparse INTERFACE ${SUITESPARSE_INCLUDE_DIR})

@@ -4,10 +4,16 @@
 #                lcm-gen are private to this library: they never leave protocol/.
 #   solver_support/ obm_solver_support: what both solvers share beyond the SDK
 #                (Eigen, CHOLMOD); not installed.
+# obm_common and obm_protocol are the installed SDK: package obm, targets
+# obm::common and obm::protocol (the same names in this tree, as aliases).
+# include/obm/ holds only headers a participant may include; all are installed.
 add_library(obm_common STATIC src/errors.cpp src/scene.cpp src/material.cpp src/expression.cpp)
-target_include_directories(obm_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(obm_common PUBLIC tomlplusplus::tomlplusplus PRIVATE ${MUPARSER_LIBRARY})
+add_library(obm::common ALIAS obm_common)
+target_include_directories(obm_common PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(obm_common PUBLIC tomlplusplus::tomlplusplus PRIVATE obm::muparser)
 target_compile_definitions(obm_common PUBLIC TOML_EXCEPTIONS=1)
+target_compile_features(obm_common PUBLIC cxx_std_20)
 
 set(OBM_LCM_SCHEMA ${CMAKE_CURRENT_SOURCE_DIR}/lcm/obm_messages.lcm)
 set(OBM_LCM_OUT ${CMAKE_CURRENT_BINARY_DIR}/lcmtypes)
@@ -34,8 +40,39 @@ add_custom_target(obm_lcm_types DEPENDS ${OBM_LCM_HEADERS})
 add_library(obm_protocol STATIC
   src/protocol/bus.cpp src/protocol/wire.cpp src/protocol/heartbeat.cpp
   src/protocol/participant_main.cpp src/protocol/coordinator_link.cpp)
+add_library(obm::protocol ALIAS obm_protocol)
 add_dependencies(obm_protocol obm_lcm_types)
 target_include_directories(obm_protocol PRIVATE ${OBM_LCM_OUT} ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(obm_protocol PUBLIC obm_common Threads::Threads PRIVATE ${LCM_LIBRARY})
+target_link_libraries(obm_protocol PUBLIC obm_common Threads::Threads PRIVATE obm::lcm)
 
 add_subdirectory(solver_support)
+
+# ---- the installed SDK ------------------------------------------------------
+# Static archives, position independent so that a participant may also be a
+# shared library (bindings, plug-ins).
+set_target_properties(obm_common PROPERTIES EXPORT_NAME common POSITION_INDEPENDENT_CODE ON)
+set_target_properties(obm_protocol PROPERTIES EXPORT_NAME protocol POSITION_INDEPENDENT_CODE ON)
+set(OBM_PACKAGE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/obm)
+set(OBM_SCHEMA_INSTALL_FILE ${CMAKE_INSTALL_DATADIR}/obm/obm_messages.lcm)
+install(TARGETS obm_common obm_protocol EXPORT obmTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/obm DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
+install(FILES ${OBM_LCM_SCHEMA} DESTINATION ${CMAKE_INSTALL_DATADIR}/obm)
+install(EXPORT obmTargets NAMESPACE obm:: DESTINATION ${OBM_PACKAGE_DIR})
+
+include(CMakePackageConfigHelpers)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/obmConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/obmConfig.cmake
+  INSTALL_DESTINATION ${OBM_PACKAGE_DIR}
+  PATH_VARS OBM_SCHEMA_INSTALL_FILE)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/obmConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/obmConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/obmConfigVersion.cmake
+              ${PROJECT_SOURCE_DIR}/cmake/obmLinkDependencies.cmake
+        DESTINATION ${OBM_PACKAGE_DIR})
+
+# pkg-config, relocatable: the prefix is found from the .pc file's own place.
+file(RELATIVE_PATH OBM_PC_RELATIVE_PREFIX /${CMAKE_INSTALL_LIBDIR}/pkgconfig /)
+string(REGEX REPLACE "/$" "" OBM_PC_RELATIVE_PREFIX "${OBM_PC_RELATIVE_PREFIX}")
+configure_file(${PROJECT_SOURCE_DIR}/cmake/obm.pc.in ${CMAKE_CURRENT_BINARY_DIR}/obm.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/obm.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
