@@ -205,7 +205,9 @@ int main(int argc, char** argv) {
     const auto load = table.numbers("load", 3), end = table.numbers("end_displacement", 3);
     std::copy(load.begin(), load.end(), bar.load.begin());
     std::copy(end.begin(), end.end(), bar.end_displacement.begin());
-    bar.cells = int(table.positiveInteger("cells", 20));
+    const long long cells = table.positiveInteger("cells", 20);
+    if (cells > 1'000'000) table.fail("cells", "must be at most 1000000");
+    bar.cells = int(cells);
     const auto overlap = table.numbers("overlap", 2);
     table.finish();
     if (!(0 < overlap[0] && overlap[0] < overlap[1] && overlap[1] < 1))
