@@ -1,5 +1,6 @@
-# obm_solver_support: what both solvers share and a participant of the SDK does
-# not need: output files (HDF5 + XDMF), error norms, region selectors.
+# obm_solver_support: what both solvers share and a participant of the SDK
+# does not need, so it is never installed: output files (HDF5 + XDMF), error
+# norms, region selectors, and the CHOLMOD condition estimate (Eigen, CHOLMOD).
 add_library(obm_solver_support STATIC src/field_file.cpp src/norms.cpp src/selector.cpp)
 target_include_directories(obm_solver_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(obm_solver_support PUBLIC obm_common PRIVATE obm_hdf5)
+target_link_libraries(obm_solver_support PUBLIC obm_common Eigen3::Eigen obm_suitesparse PRIVATE obm_hdf5)
