@@ -4,45 +4,126 @@
     scripts/lcmlog_summary.py RUN_DIR/bus.lcmlog [--events]
 
 Prints, per channel, the number of messages, their total size and the message
-types (from the fingerprint of each message, matched against the schemas in
-protocol/lcm). With --events, one line per message in time order.
+types. A message's type is found from its fingerprint (its first 8 bytes),
+matched against the types of protocol/lcm/*.lcm as lcm-gen --python computes
+them; without lcm-gen, or for a message of no known type, the fingerprint is
+printed in hex. With --events, one line per message in time order.
+
+Exit status 2, with one line naming the file and the cause, when the file is
+missing, unreadable or not an LCM event log.
 """
+import glob
+import importlib
+import os
+import shutil
+import signal
 import struct
+import subprocess
 import sys
+import tempfile
 
 EVENT_MAGIC = 0xEDA1DA01
+EVENT_HEADER = struct.Struct(">IqqII")  # magic, event number, utime, channel length, data length
+SCHEMAS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "protocol", "lcm")
 
 
-def events(path):
-    with open(path, "rb") as f:
-        while True:
-            head = f.read(28)
-            if len(head) < 28:
-                return
-            magic, number, utime, channel_len, data_len = struct.unpack(">IqqII", head)
-            if magic != EVENT_MAGIC:
-                raise SystemExit(f"{path}: not an LCM event log (bad magic at event {number})")
-            channel = f.read(channel_len).decode("utf-8", "replace")
-            data = f.read(data_len)
-            yield number, utime, channel, data
+class NotAnEventLog(Exception):
+    pass
 
 
-def main():
-    if len(sys.argv) < 2:
-        raise SystemExit(__doc__)
+def events(f, path):
+    """(number, utime, channel, data) of every complete event; a log cut
+    inside its last event (a run stopped while recording) ends there."""
+    offset = 0
+    while True:
+        head = f.read(EVENT_HEADER.size)
+        if not head:
+            return
+        if len(head) < EVENT_HEADER.size:
+            print(f"{path}: the last event is cut short at byte {offset}; ignored", file=sys.stderr)
+            return
+        magic, number, utime, channel_len, data_len = EVENT_HEADER.unpack(head)
+        if magic != EVENT_MAGIC:
+            where = "it does not start with an LCM event" if offset == 0 else f"bad event header at byte {offset}"
+            raise NotAnEventLog(f"{path}: not an LCM event log ({where})")
+        channel = f.read(channel_len)
+        data = f.read(data_len)
+        if len(channel) < channel_len or len(data) < data_len:
+            print(f"{path}: the last event is cut short at byte {offset}; ignored", file=sys.stderr)
+            return
+        offset += EVENT_HEADER.size + channel_len + data_len
+        yield number, utime, channel.decode("utf-8", "replace"), data
+
+
+def type_names():
+    """fingerprint (8 bytes) -> 'package.type' for every type of the schemas,
+    from the Python code lcm-gen generates; {} when lcm-gen is not there."""
+    schemas = sorted(glob.glob(os.path.join(SCHEMAS, "*.lcm")))
+    if not schemas or shutil.which("lcm-gen") is None:
+        return {}
+    names = {}
+    with tempfile.TemporaryDirectory(prefix="lcmlog-types-") as out:
+        generated = subprocess.run(["lcm-gen", "--python", "--ppath", out, *schemas],
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        if generated.returncode != 0:
+            return {}
+        sys.path.insert(0, out)
+        try:
+            for module_file in glob.glob(os.path.join(out, "*", "*_t.py")):
+                package = os.path.basename(os.path.dirname(module_file))
+                type_name = os.path.basename(module_file)[:-3]
+                module = importlib.import_module(f"{package}.{type_name}")
+                names[getattr(module, type_name)._get_packed_fingerprint()] = f"{package}.{type_name}"
+        finally:
+            sys.path.remove(out)
+    return names
+
+
+def main(argv):
+    args = [a for a in argv[1:] if a != "--events"]
+    if len(args) != 1:
+        print(__doc__, file=sys.stderr)
+        return 2
+    path = args[0]
+    names = type_names()
+    def kind_of(channel, data):
+        if channel == "LCM_SELF_TEST":  # LCM's own loopback check when a process starts
+            return "LCM self-test"
+        return names.get(data[:8], data[:8].hex() if len(data) >= 8 else "short message")
+
     per_channel = {}
     first = None
-    for number, utime, channel, data in events(sys.argv[1]):
-        first = first if first is not None else utime
-        fingerprint = data[:8].hex() if len(data) >= 8 else "short"
-        if "--events" in sys.argv:
-            print(f"{(utime - first) / 1e6:10.4f} s  {channel:40s} {len(data):8d} bytes  {fingerprint}")
-        count, size, kinds = per_channel.get(channel, (0, 0, set()))
-        per_channel[channel] = (count + 1, size + len(data), kinds | {fingerprint})
-    print(f"{'channel':40s} {'messages':>9s} {'bytes':>12s}  fingerprints")
+    try:
+        with open(path, "rb") as f:
+            for number, utime, channel, data in events(f, path):
+                first = first if first is not None else utime
+                kind = kind_of(channel, data)
+                if "--events" in argv:
+                    print(f"{(utime - first) / 1e6:10.4f} s  {channel:40s} {len(data):8d} bytes  {kind}")
+                count, size, kinds = per_channel.get(channel, (0, 0, {}))
+                kinds[kind] = kinds.get(kind, 0) + 1
+                per_channel[channel] = (count + 1, size + len(data), kinds)
+    except OSError as e:
+        print(f"lcmlog_summary: cannot read {path}: {e.strerror}", file=sys.stderr)
+        return 2
+    except NotAnEventLog as e:
+        print(f"lcmlog_summary: {e}", file=sys.stderr)
+        return 2
+    if not per_channel:
+        print(f"{path}: no messages")
+        return 0
+    if not names:
+        print("(lcm-gen is not available: message types shown by fingerprint)")
+    print(f"{'channel':40s} {'messages':>9s} {'bytes':>12s}  types (messages)")
     for channel, (count, size, kinds) in sorted(per_channel.items()):
-        print(f"{channel:40s} {count:9d} {size:12d}  {len(kinds)}")
+        listed = ", ".join(f"{k} ({n})" for k, n in sorted(kinds.items()))
+        print(f"{channel:40s} {count:9d} {size:12d}  {listed}")
+    total_messages = sum(c for c, _, _ in per_channel.values())
+    total_bytes = sum(s for _, s, _ in per_channel.values())
+    print(f"{'total':40s} {total_messages:9d} {total_bytes:12d}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # `| head` ends the listing, not an error
+    sys.exit(main(sys.argv))

@@ -5,8 +5,9 @@ history.csv, pd_solution.h5, fe_solution.h5, pd_constraints.csv.
 
   plot_scene.py summary RUN                 final J/J0, errors (key = value lines)
   plot_scene.py symmetry RUN AXIS ODD       mirror x_AXIS -> -x_AXIS; ODD = components that flip
-  plot_scene.py deformed RUN PNG SCALE      deformed shape (PD points and FE nodes), magnified
-  plot_scene.py history RUN PNG             errors against wall time (every evaluation)
+  plot_scene.py deformed RUN PNG [SCALE]    deformed shape (PD points and FE nodes), magnified
+                                            (by default the largest displacement is a tenth of the body)
+  plot_scene.py history RUN PNG             J/J0 and errors against wall time (every evaluation)
   plot_scene.py constraints RUN PNG WHERE   u and b in eta_c where WHERE (python expr in x) holds
   plot_scene.py compare RUN_A RUN_B         max |u_A - u_B| / max |u_B| over the PD points
   plot_scene.py swap RUN REF                FE-FE swap scene: both sides' nodal displacements
@@ -101,32 +102,80 @@ def symmetry(run, axis, odd):
         print(f"{name}.mirror_pairs = {n}")
 
 
-def deformed(run, png, scale):
+# Fields a run can hold, each a set of points and their displacements.
+FIELD_FILES = (("pd_solution.h5", "PD points"), ("fe_solution.h5", "FE nodes"),
+               ("fe_nonlocal_solution.h5", "FE nodes (nonlocal side)"))
+MAX_PLOTTED_POINTS = 60000  # beyond, every k-th point: a scatter of millions takes minutes
+
+
+def fields(run):
+    """[(label, points, displacements)] of the field files the run wrote."""
+    import os
+    found = []
+    for name, label in FIELD_FILES:
+        if not os.path.exists(f"{run}/{name}"):
+            continue
+        if name == "pd_solution.h5":
+            pd = load_pd(run)
+            found.append((label, pd["points"], pd["displacement"]))
+        else:
+            fe = load_fe(run, name[:-len("_solution.h5")])
+            found.append((label, fe["x"], fe["u"]))
+    return found
+
+
+def magnification(found):
+    """A round factor that makes the largest displacement a tenth of the body's size."""
+    x = np.vstack([p for _, p, _ in found])
+    size = (x.max(axis=0) - x.min(axis=0)).max()
+    umax = max(np.abs(u).max() for _, _, u in found)
+    if umax == 0 or size == 0:
+        return 1.0
+    raw = 0.1 * size / umax
+    return float(f"{raw:.1g}")
+
+
+def deformed(run, png, scale=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    found = fields(run)
+    if not found:
+        raise OSError(f"{run}: no pd_solution.h5, fe_solution.h5 or fe_nonlocal_solution.h5")
+    if scale is None:
+        scale = magnification(found)
     fig, ax = plt.subplots(figsize=(11, 4))
-    try:
-        fe = load_fe(run)
-        y = fe["x"] + scale * fe["u"]
-        mag = np.linalg.norm(fe["u"], axis=1)
-        ax.scatter(y[:, 0], y[:, 1], c=mag, s=2, marker="s", cmap="viridis", label="FE nodes")
-    except OSError:
-        pass
-    pd = load_pd(run)
-    y = pd["points"] + scale * pd["displacement"]
-    mag = np.linalg.norm(pd["displacement"], axis=1)
-    sc = ax.scatter(y[:, 0], y[:, 1], c=mag, s=4, cmap="viridis", edgecolors="k", linewidths=0.1,
-                    label="PD points")
+    thinned = ""
+    sc = None
+    for label, x, u in found:
+        step = max(1, len(x) // MAX_PLOTTED_POINTS)
+        if step > 1:
+            thinned = f", every {step}th point"
+        x, u = x[::step], u[::step]
+        y = x + scale * u
+        mag = np.linalg.norm(u, axis=1)
+        if label == "PD points":
+            sc = ax.scatter(y[:, 0], y[:, 1], c=mag, s=4, cmap="viridis", edgecolors="k", linewidths=0.1,
+                            label=label)
+        else:
+            s = ax.scatter(y[:, 0], y[:, 1], c=mag, s=2, marker="s", cmap="viridis", label=label)
+            sc = sc or s
     fig.colorbar(sc, ax=ax, label="|u|")
     ax.set_aspect("equal")
     ax.set_xlabel("x")
     ax.set_ylabel("y")
-    ax.set_title(f"{run.rstrip('/').split('/')[-1]}: deformed shape, displacements x {scale:g} (XY projection)")
+    ax.set_title(f"{run.rstrip('/').split('/')[-1]}: deformed shape, displacements x {scale:g} "
+                 f"(XY projection{thinned})")
     ax.legend(loc="upper right", markerscale=3)
     fig.tight_layout()
     fig.savefig(png, dpi=130)
+    plt.close(fig)
     print(f"wrote {png}")
+
+
+def is_error_column(name):
+    return name.endswith("error_weighted_relative") or name.endswith("relative_error_weighted") or \
+        name.endswith("error_reference_weighted_relative")
 
 
 def history(run, png):
@@ -134,19 +183,25 @@ def history(run, png):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     rows = read_history(run)
+    if not rows:
+        raise ValueError(f"{run}/history.csv has no rows")
     t = np.array([float(r["wall_time_s"]) for r in rows])
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    ax.loglog(t, [float(r["J_over_J0"]) for r in rows], "k-", lw=0.8, label="J/J0")
-    for k in rows[0].keys():
-        if k.endswith("error_weighted_relative") or k.endswith("relative_error_weighted") or \
-                k.endswith("error_reference_weighted_relative"):
-            ax.loglog(t, [float(r[k]) for r in rows], label=k)
+    # The errors are NaN where an iterate was not solved (diagnose_every):
+    # each series is drawn through its computed values only.
+    for k, style in [("J_over_J0", "k.-")] + [(k, ".-") for k in rows[0].keys() if is_error_column(k)]:
+        v = np.array([float(r[k]) for r in rows])
+        keep = np.isfinite(v) & (v > 0) & (t > 0)
+        if keep.any():
+            ax.loglog(t[keep], v[keep], style, lw=0.8, ms=3, label="J/J0" if k == "J_over_J0" else k)
     ax.set_xlabel("wall time [s]")
     ax.set_ylabel("relative error (volume-weighted) / J/J0")
+    ax.set_title(f"{run.rstrip('/').split('/')[-1]}: J and the errors against time", fontsize=9)
     ax.grid(True, which="both", lw=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(png, dpi=130)
+    plt.close(fig)
     print(f"wrote {png}")
 
 
@@ -229,7 +284,7 @@ if __name__ == "__main__":
     elif cmd == "symmetry":
         symmetry(args[0], args[1], args[2] if len(args) > 2 else "")
     elif cmd == "deformed":
-        deformed(args[0], args[1], float(args[2]))
+        deformed(args[0], args[1], float(args[2]) if len(args) > 2 else None)
     elif cmd == "history":
         history(args[0], args[1])
     elif cmd == "constraints":

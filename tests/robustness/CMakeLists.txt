@@ -6,7 +6,8 @@ add_executable(bus_noise bus_noise.cpp)
 target_link_libraries(bus_noise PRIVATE obm_protocol ${LCM_LIBRARY})
 
 set(OBM_ROBUSTNESS_CASES lossy_bus_30 hang crash_at_setup crash_mid_run coordinator_killed restart
-    bus_noise bad_inputs unit_invariance unit_invariance_optimum)
+    bus_noise bad_inputs unit_invariance unit_invariance_optimum
+    interrupt_sigint interrupt_sigterm record_summary lcmlog_summary_bad_files)
 foreach(case ${OBM_ROBUSTNESS_CASES})
   add_test(NAME robust.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/robustness_cases.sh ${case})

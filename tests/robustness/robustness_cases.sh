@@ -130,6 +130,105 @@ PY
     no_orphans noise1
     pass "random, truncated and mutated messages on every channel of a live run: same optimum" ;;
 
+  interrupt_sigint|interrupt_sigterm)
+    # A coupled run stopped from outside once it is under way: everything must
+    # stop within 5 s, no process blamed, the last line saying why.
+    # Slow forwards: the run would take more than 10 s by itself.
+    scene=$(make_scene interrupt 'participant|forward_delay = 0.4')
+    if [[ $1 == interrupt_sigint ]]; then
+      id=sigint1 expected=130 said="INTERRUPTED by the user (SIGINT)"
+      # What Ctrl-C does: SIGINT to the whole foreground process group (tee
+      # included). The launcher gets a group of its own (setsid), and SIGINT
+      # its default action back, as in a terminal's foreground (a script's
+      # background job starts with SIGINT ignored).
+      setsid env --default-signal=INT "$obm" run "$scene" --out "$work/out" --run-id $id --record \
+        >"$work/out.console" 2>&1 &
+    else
+      id=sigterm1 expected=143 said="TERMINATED by signal SIGTERM"
+      "$obm" run "$scene" --out "$work/out" --run-id $id --record >"$work/out.console" 2>&1 &
+    fi
+    launcher=$!
+    wait_for_history "$work/out" 3
+    [[ -f $work/out/history.csv ]] || { kill -KILL $(pgrep -P $launcher) $launcher; fail "the run did not get under way: $(tail -n 3 "$work/out.console")"; }
+    sent=$(date +%s%N)
+    if [[ $1 == interrupt_sigint ]]; then
+      [[ $(ps -o pgid= -p $launcher | tr -d ' ') == "$launcher" ]] || fail "the launcher did not get a process group of its own"
+      kill -INT -- -$launcher
+    else
+      kill -TERM $launcher
+    fi
+    deadline=$(( sent + 5000000000 ))
+    while kill -0 $launcher 2>/dev/null && (( $(date +%s%N) < deadline )); do sleep 0.05; done
+    if kill -0 $launcher 2>/dev/null; then
+      # unshare (the launcher's child) takes its namespace down when killed.
+      kill -KILL $(pgrep -P $launcher) $launcher
+      fail "the launcher was still running 5 s after the signal"
+    fi
+    took_ms=$(( ($(date +%s%N) - sent) / 1000000 ))
+    wait $launcher; status=$?
+    took=$(printf '%d.%03d' $((took_ms / 1000)) $((took_ms % 1000)))
+    echo "launcher exit status $status, ${took} s after the signal; last line: $(last_line "$work/out")"
+    (( status == expected )) || fail "exit status $status, expected $expected"
+    last_line "$work/out" | grep -qF "obm: $said" || fail "last line does not say: $said"
+    no_orphans $id
+    if pgrep -f -- "$work/out/" >/dev/null; then pgrep -af -- "$work/out/"; fail "processes writing to the run folder are still running"; fi
+    if grep -n "signal 13\|SIGPIPE\|FAILED" "$work/out/launcher.log" "$work/out.console"; then
+      fail "a process was blamed for the interruption"
+    fi
+    # The coordinator was stopped by the launcher (signal 15), not by a dead log copy.
+    grep -q "^obm: coordinator (killed by signal 15)" "$work/out/launcher.log" \
+      || fail "the coordinator did not end by the launcher's SIGTERM: $(grep '^obm: coordinator (' "$work/out/launcher.log")"
+    # The coordinator's log holds everything its console copy showed, and
+    # the console everything the log holds: one copy did not die before the other.
+    grep -v '^obm: ' "$work/out.console" | diff -q - "$work/out/coordinator.log" >/dev/null \
+      || fail "coordinator.log and the console differ: $(grep -v '^obm: ' "$work/out.console" | diff - "$work/out/coordinator.log" | head -5)"
+    grep -q "obm: recorded [0-9]* bytes" "$work/out.console" || fail "the record's size was not reported"
+    pass "$said: stopped in ${took} s with status $status; nothing left running; nobody blamed" ;;
+
+  record_summary)
+    # --record reports the record's size; scripts/lcmlog_summary.py names the
+    # message types; --record-channels records only the channels matched.
+    summary="$root/scripts/lcmlog_summary.py"
+    scene=$(make_scene record)
+    run "$scene" "$work/all" --run-id recall --record || fail "run failed: $(tail -n 3 "$work/all.console")"
+    size=$(stat -c %s "$work/all/bus.lcmlog")
+    grep -q "^obm: recorded $size bytes" "$work/all.console" \
+      || fail "recorded size not reported as $size bytes: $(grep 'recorded' "$work/all.console")"
+    "$summary" "$work/all/bus.lcmlog" >"$work/all.summary" || fail "summary failed"
+    cat "$work/all.summary"
+    for t in hello_t setup_request_t forward_request_t forward_reply_t adjoint_request_t ack_t heartbeat_t finalize_request_t; do
+      grep -q "obm_lcm\.$t" "$work/all.summary" || fail "type $t not named in the summary"
+    done
+    grep -qE '\b[0-9a-f]{16}\b' "$work/all.summary" && fail "a message shown by fingerprint, not by type"
+    total=$(awk '$1 == "total" {print $3}' "$work/all.summary")
+    (( total > 0 && total < size )) || fail "summary's total of $total bytes does not fit a log of $size bytes"
+    run "$scene" "$work/hello" --run-id rechello --record-channels 'OBM_rechello_HELLO' \
+      || fail "run failed: $(tail -n 3 "$work/hello.console")"
+    "$summary" "$work/hello/bus.lcmlog" >"$work/hello.summary" || fail "summary failed"
+    channels=$(awk 'NR > 1 && $1 != "total" {print $1}' "$work/hello.summary" | sort -u | tr '\n' ' ')
+    [[ $channels == "OBM_rechello_HELLO " ]] || fail "--record-channels recorded channels: $channels"
+    grep -q "obm_lcm.hello_t" "$work/hello.summary" || fail "no hello_t on the hello channel"
+    filtered=$(stat -c %s "$work/hello/bus.lcmlog")
+    echo "whole bus: $size bytes; hello channel only: $filtered bytes"
+    pass "record size reported, message types named, channel filter applied" ;;
+
+  lcmlog_summary_bad_files)
+    # A missing, unreadable or foreign file: one line naming it and the cause, status 2.
+    summary="$root/scripts/lcmlog_summary.py"
+    printf 'not a log\n' >"$work/text.lcmlog"
+    mkdir "$work/folder.lcmlog"
+    for f in "$work/missing.lcmlog" "$work/text.lcmlog" "$work/folder.lcmlog"; do
+      "$summary" "$f" >"$work/out" 2>"$work/err"; status=$?
+      echo "$(basename "$f"): status $status: $(cat "$work/err")"
+      (( status == 2 )) || fail "$f: exit status $status, expected 2"
+      [[ $(wc -l <"$work/err") == 1 && ! -s $work/out ]] || fail "$f: not one line: $(cat "$work/out" "$work/err")"
+      grep -q "Traceback" "$work/err" && fail "$f: a traceback"
+      grep -qF "$f" "$work/err" || fail "$f: the file is not named"
+    done
+    grep -q "No such file" <("$summary" "$work/missing.lcmlog" 2>&1) || fail "missing file: cause not named"
+    grep -q "not an LCM event log" <("$summary" "$work/text.lcmlog" 2>&1) || fail "text file: cause not named"
+    pass "missing, foreign and folder files refused in one line with status 2" ;;
+
   bad_inputs)
     bash "$here/bad_inputs.sh" "$work" ;;
 
@@ -140,6 +239,6 @@ PY
     bash "$here/unit_invariance.sh" "$work" least_squares ;;
 
   *)
-    echo "usage: $0 lossy_bus_30|hang|crash_at_setup|crash_mid_run|coordinator_killed|restart|bus_noise|bad_inputs|unit_invariance|unit_invariance_optimum"
+    echo "usage: $0 lossy_bus_30|hang|crash_at_setup|crash_mid_run|coordinator_killed|restart|bus_noise|interrupt_sigint|interrupt_sigterm|record_summary|lcmlog_summary_bad_files|bad_inputs|unit_invariance|unit_invariance_optimum"
     exit 2 ;;
 esac

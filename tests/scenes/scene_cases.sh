@@ -197,5 +197,45 @@ PY
     below "$worst" $tol || fail "coupled FE-FE differs from the whole-bar FE solve by $worst (relative) > $tol"
     pass "FE-FE swap: coupled = whole-bar FE to $worst relative (tolerance $tol), J/J0 = $(value "$out.summary" J_over_J0_best)" ;;
 
+  run_outputs)
+    # The end of a run that wrote its outputs: the standard PNGs (< 3 s) and
+    # one line per file of the run folder; plotting never fails a run.
+    is_png() { [[ $(head -c 8 "$1" 2>/dev/null | od -An -tx1 | tr -d ' \n') == 89504e470d0a1a0a ]]; }
+    lists_every_file() {  # OUT: each file of the folder on a line "  NAME SIZE  WHAT"
+      local f
+      for f in "$1"/*; do
+        grep -qE "^  $(basename "$f") +[0-9.]+ (B|KiB|MiB|GiB)  [a-zA-Z]" "$1.console" \
+          || fail "the summary does not list $(basename "$f"): $(sed -n '/the run folder/,$p' "$1.console")"
+      done
+    }
+    out="$work/lp"
+    run "$root/configs/linear_patch.toml" "$out"
+    sed -n '/^obm: plotted/,$p' "$out.console"
+    for png in deformed.png history.png; do
+      is_png "$out/$png" || fail "no $png"
+      grep -qE "^  $png .*  plot: " "$out.console" || fail "$png not described in the summary"
+    done
+    lists_every_file "$out"
+    # CPU time: the wall time of a shared test machine says little about the plots.
+    secs=$(sed -n 's/^obm: plotted deformed.png, history.png in [0-9.]* s (\([0-9.]*\) s of CPU)$/\1/p' "$out.console")
+    [[ -n $secs ]] || fail "no line says the plots were made"
+    below "$secs" 3 || fail "plotting took $secs s of CPU (more than 3 s)"
+    tail -n 1 "$out.console" | grep -q "^obm: finished" || fail "the last line is not the launcher's: $(tail -n 1 "$out.console")"
+    # Without matplotlib: one line, the listing, and the run still succeeds.
+    mkdir -p "$work/no-matplotlib/matplotlib"
+    echo 'raise ModuleNotFoundError("No module named matplotlib", name="matplotlib")' \
+      >"$work/no-matplotlib/matplotlib/__init__.py"
+    PYTHONPATH="$work/no-matplotlib" run "$root/configs/pd_standalone_patch.toml" "$work/nompl"
+    [[ $(grep -c "^obm: no plots: matplotlib is not installed" "$work/nompl.console") == 1 ]] \
+      || fail "a missing matplotlib is not said in one line: $(sed -n '/no plots/,$p' "$work/nompl.console")"
+    ls "$work/nompl"/*.png 2>/dev/null && fail "PNGs without matplotlib"
+    lists_every_file "$work/nompl"
+    # --no-plots: the listing only.
+    run "$root/configs/pd_standalone_patch.toml" "$work/noplots" --no-plots
+    ls "$work/noplots"/*.png 2>/dev/null && fail "PNGs written with --no-plots"
+    grep -q "plotted\|no plots" "$work/noplots.console" && fail "--no-plots still plotted"
+    lists_every_file "$work/noplots"
+    pass "deformed.png and history.png in $secs s of CPU, every file of the run folder described; no matplotlib or --no-plots: listing only" ;;
+
   *) echo "usage: $0 CASE"; exit 2 ;;
 esac
