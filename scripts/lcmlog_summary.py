@@ -39,13 +39,14 @@ def events(f, path):
         head = f.read(EVENT_HEADER.size)
         if not head:
             return
+        magic = struct.unpack(">I", head[:4])[0] if len(head) >= 4 else None
+        if magic != EVENT_MAGIC and not (magic is None and offset > 0):
+            where = "it does not start with an LCM event" if offset == 0 else f"bad event header at byte {offset}"
+            raise NotAnEventLog(f"{path}: not an LCM event log ({where})")
         if len(head) < EVENT_HEADER.size:
             print(f"{path}: the last event is cut short at byte {offset}; ignored", file=sys.stderr)
             return
-        magic, number, utime, channel_len, data_len = EVENT_HEADER.unpack(head)
-        if magic != EVENT_MAGIC:
-            where = "it does not start with an LCM event" if offset == 0 else f"bad event header at byte {offset}"
-            raise NotAnEventLog(f"{path}: not an LCM event log ({where})")
+        _, number, utime, channel_len, data_len = EVENT_HEADER.unpack(head)
         channel = f.read(channel_len)
         data = f.read(data_len)
         if len(channel) < channel_len or len(data) < data_len:

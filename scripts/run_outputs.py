@@ -38,6 +38,7 @@ DESCRIPTIONS = [
     ("pd_constraints.csv", "the PD volume constraints in eta_c: position, displacement, force density"),
     ("fe_solution.h5", "FE mesh and nodal displacements (HDF5)"),
     ("fe_solution.xdmf", "ParaView view of fe_solution.h5 (XDMF)"),
+    ("fe_controls.csv", "the FE Dirichlet controls on Gamma_c: node, position, displacement"),
     ("fe_nonlocal_solution.h5", "the nonlocal side's FE mesh and displacements (HDF5)"),
     ("fe_nonlocal_solution.xdmf", "ParaView view of fe_nonlocal_solution.h5 (XDMF)"),
     ("*_resolved_scene.toml", "the scene as the FE solver resolved it (defaults filled in)"),

@@ -225,13 +225,13 @@ PY
     mkdir -p "$work/no-matplotlib/matplotlib"
     echo 'raise ModuleNotFoundError("No module named matplotlib", name="matplotlib")' \
       >"$work/no-matplotlib/matplotlib/__init__.py"
-    PYTHONPATH="$work/no-matplotlib" run "$root/configs/pd_standalone_patch.toml" "$work/nompl"
+    PYTHONPATH="$work/no-matplotlib" run "$root/configs/fe_whole_bar.toml" "$work/nompl"
     [[ $(grep -c "^obm: no plots: matplotlib is not installed" "$work/nompl.console") == 1 ]] \
       || fail "a missing matplotlib is not said in one line: $(sed -n '/no plots/,$p' "$work/nompl.console")"
     ls "$work/nompl"/*.png 2>/dev/null && fail "PNGs without matplotlib"
     lists_every_file "$work/nompl"
     # --no-plots: the listing only.
-    run "$root/configs/pd_standalone_patch.toml" "$work/noplots" --no-plots
+    run "$root/configs/fe_whole_bar.toml" "$work/noplots" --no-plots
     ls "$work/noplots"/*.png 2>/dev/null && fail "PNGs written with --no-plots"
     grep -q "plotted\|no plots" "$work/noplots.console" && fail "--no-plots still plotted"
     lists_every_file "$work/noplots"
