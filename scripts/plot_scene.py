@@ -33,7 +33,8 @@ def read_history(run):
 def load_pd(run):
     import h5py
     with h5py.File(f"{run}/pd_solution.h5", "r") as h:
-        return {k: h[k][()] for k in h.keys()}
+        fields = {k: h["fields"][k][()] for k in h["fields"].keys()}
+        return {"points": h["mesh/coordinates"][()], **fields}
 
 
 def load_fe(run, prefix="fe"):
