@@ -9,12 +9,12 @@
 //   coordinator run SCENE --run-dir DIR --run-id ID [--lcm-url URL] [--resume CHECKPOINT]
 //
 // Normally started by scripts/obm, which gives it a private bus.
-#include <cstring>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
 
 #include "coupling.hpp"
+#include "obm/cli.hpp"
 #include "obm/coordinator_link.hpp"
 #include "obm/errors.hpp"
 #include "settings.hpp"
@@ -33,25 +33,27 @@ struct Options {
   std::filesystem::path resume;
 };
 
-Options parseCommandLine(int argc, char** argv) {
-  const std::string usage =
-      "usage: coordinator check|plan SCENE\n"
-      "       coordinator run SCENE --run-dir DIR --run-id ID [--lcm-url URL] [--resume FILE]";
-  if (argc < 3) throw ConfigError("missing command or scene file\n" + usage);
+cli::Parser commandLine() {
+  cli::Parser parser("coordinator",
+                     "coordinator check|plan SCENE\n"
+                     "       coordinator run SCENE --run-dir DIR --run-id ID [--lcm-url URL] [--resume FILE]");
+  parser.command("check", {"SCENE"}).command("plan", {"SCENE"}).command("run", {"SCENE"});
+  parser.text("--run-dir", "DIR", ".", "where history, controls and the resolved scene go").onlyFor({"run"});
+  parser.text("--run-id", "ID", "run", "the run's id (channels are namespaced by it)").onlyFor({"run"});
+  parser.text("--lcm-url", "URL", "", "the bus (default: the private bus, ttl=0)").onlyFor({"run"});
+  parser.text("--resume", "FILE", "", "continue from a checkpoint").onlyFor({"run"});
+  return parser;
+}
+
+Options options(const cli::Parsed& parsed) {
   Options o;
-  o.command = argv[1];
-  o.scene = argv[2];
-  if (o.command != "check" && o.command != "plan" && o.command != "run")
-    throw ConfigError("unknown command '" + o.command + "'\n" + usage);
-  for (int i = 3; i < argc; i += 2) {
-    std::string flag = argv[i];
-    if (i + 1 >= argc) throw ConfigError(flag + " needs a value\n" + usage);
-    std::string value = argv[i + 1];
-    if (flag == "--run-dir") o.run_dir = value;
-    else if (flag == "--run-id") o.run_id = value;
-    else if (flag == "--lcm-url") o.lcm_url = value;
-    else if (flag == "--resume") o.resume = value;
-    else throw ConfigError("unknown option '" + flag + "'\n" + usage);
+  o.command = parsed.command();
+  o.scene = parsed.positional(0);
+  if (o.command == "run") {
+    o.run_dir = parsed.text("--run-dir");
+    o.run_id = parsed.text("--run-id");
+    o.lcm_url = parsed.text("--lcm-url");
+    o.resume = parsed.text("--resume");
   }
   return o;
 }
@@ -162,7 +164,13 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
 
 int main(int argc, char** argv) {
   try {
-    Options o = parseCommandLine(argc, argv);
+    const cli::Parser parser = commandLine();
+    const cli::Parsed parsed = parser.parse(argc, argv);
+    if (parsed.helpRequested()) {
+      std::cout << parser.usage() << std::endl;
+      return 0;
+    }
+    const Options o = options(parsed);
     scene::Scene scene = scene::Scene::load(o.scene);
     Settings settings = Settings::read(scene);
     if (o.command == "check") {

@@ -20,6 +20,7 @@
 #include <cstring>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include "obm/errors.hpp"
 #include "obm/fe/participant.hpp"
@@ -72,6 +73,7 @@ int standalone(int argc, char** argv, obm::fe::FeRole role) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  std::vector<char*> sdk_args(argv, argv + argc);  // the SDK reads --role itself
   obm::fe::FeRole role = obm::fe::FeRole::kLocal;
   try {
     role = takeRole(argc, argv);
@@ -80,11 +82,8 @@ int main(int argc, char** argv) {
     return static_cast<int>(obm::ExitCode::kConfig);
   }
   if (argc >= 2 && std::string(argv[1]) == "standalone") return standalone(argc, argv, role);
-  // The two sides of a swap scene share a run folder: distinct program names
-  // keep the SDK's resolved_<program>.toml apart.
-  const bool nonlocal = role == obm::fe::FeRole::kNonlocal;
   return obm::sdk::participantMain(
-      argc, argv, nonlocal ? "fe_solver_nonlocal" : "fe_solver",
+      int(sdk_args.size()), sdk_args.data(), "fe_solver",
       [role](obm::scene::Scene& scene, const obm::sdk::RunContext& context)
           -> std::unique_ptr<obm::sdk::Participant> {
         auto participant = std::make_unique<obm::fe::FeParticipant>(scene, context, role);

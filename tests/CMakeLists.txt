@@ -1,5 +1,5 @@
 include(GoogleTest)
-add_executable(common_tests unit/scene_test.cpp unit/condition_test.cpp)
+add_executable(common_tests unit/scene_test.cpp unit/condition_test.cpp unit/cli_test.cpp)
 target_link_libraries(common_tests PRIVATE obm_common obm_suitesparse Eigen3::Eigen GTest::gtest_main)
 gtest_discover_tests(common_tests)
 

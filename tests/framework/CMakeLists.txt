@@ -15,3 +15,12 @@ target_link_libraries(wire_tests PRIVATE obm_protocol GTest::gtest_main)
 target_include_directories(wire_tests PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src
                            ${PROJECT_BINARY_DIR}/protocol/lcmtypes)
 gtest_discover_tests(wire_tests)
+target_compile_definitions(wire_tests PRIVATE OBM_LCM_SCHEMA="${PROJECT_SOURCE_DIR}/protocol/lcm/obm_messages.lcm")
+
+# The participant's server and the coordinator's link against each other on
+# an in-memory bus: no network.
+add_executable(protocol_link_tests protocol_link_test.cpp)
+target_link_libraries(protocol_link_tests PRIVATE obm_protocol GTest::gtest_main)
+target_include_directories(protocol_link_tests PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src
+                           ${PROJECT_BINARY_DIR}/protocol/lcmtypes)
+gtest_discover_tests(protocol_link_tests)

@@ -4,6 +4,9 @@
 
 #include <chrono>
 #include <random>
+#include <fstream>
+#include <map>
+#include <regex>
 #include <set>
 
 #include "obm/errors.hpp"
@@ -15,7 +18,7 @@ namespace {
 
 // Every kind of the protocol's one table, so a new message is covered here too.
 constexpr MessageKind kKinds[] = {
-#define OBM_KIND(kind, type, name) MessageKind::kind,
+#define OBM_KIND(kind, type, name, fields) MessageKind::kind,
     OBM_MESSAGE_TYPES(OBM_KIND)
 #undef OBM_KIND
 };
@@ -33,6 +36,7 @@ std::vector<uint8_t> sample(MessageKind kind) {
       m.coordinates = {1, 2, 3, 4, 5, 6}; m.weights = {0.5, 0.25};
       m.control_site_count = 1; m.control_coordinate_count = 3;
       m.control_coordinates = {0.5, 0.5, 0.5}; m.control_measures = {0.125}; m.can_evaluate = 1;
+      m.instance_id = 0x1234567890abcdefLL; m.program = "pd_solver"; m.host = "node1"; m.pid = 4711;
       return encode(m);
     }
     case MessageKind::kSetupRequest: {
@@ -116,7 +120,7 @@ TEST(Wire, FingerprintsAreDistinct) {
 TEST(Wire, ValidMessagesPassTheLayoutCheckAndRoundTrip) {
   for (MessageKind kind : kKinds) EXPECT_TRUE(accepts(kind, sample(kind))) << kindName(kind);
   auto bytes = sample(MessageKind::kForwardReply);
-  auto m = decode<obm_lcm::forward_reply_t>(MessageKind::kForwardReply, bytes.data(), bytes.size());
+  auto m = decode<obm_lcm::forward_reply_t>(bytes.data(), bytes.size());
   EXPECT_EQ(m.header.run_id, "run42");
   EXPECT_EQ(m.values, (std::vector<double>{1, 2, 3}));
   EXPECT_EQ(m.diagnostic_names[0], "error_l2");
@@ -128,8 +132,7 @@ TEST(Wire, EveryTruncationIsRejected) {
     for (size_t n = 0; n < bytes.size(); ++n) {
       std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + long(n));
       EXPECT_FALSE(accepts(kind, cut)) << kindName(kind) << " truncated to " << n;
-      EXPECT_THROW(decode<obm_lcm::heartbeat_t>(MessageKind::kHeartbeat, cut.data(), cut.size()),
-                   obm::ProtocolError);
+      EXPECT_THROW(decode<obm_lcm::heartbeat_t>(cut.data(), cut.size()), MalformedMessage);
     }
   }
 }
@@ -170,15 +173,15 @@ TEST(Wire, FuzzRandomAndMutatedBytesNeverCrashTheDecoder) {
       ++tried;
       try {
         if (kind == MessageKind::kForwardReply)
-          decode<obm_lcm::forward_reply_t>(kind, bytes.data(), bytes.size());
+          decode<obm_lcm::forward_reply_t>(bytes.data(), bytes.size());
         else if (kind == MessageKind::kHello)
-          decode<obm_lcm::hello_t>(kind, bytes.data(), bytes.size());
+          decode<obm_lcm::hello_t>(bytes.data(), bytes.size());
         else if (kind == MessageKind::kSetupRequest)
-          decode<obm_lcm::setup_request_t>(kind, bytes.data(), bytes.size());
+          decode<obm_lcm::setup_request_t>(bytes.data(), bytes.size());
         else if (kind == MessageKind::kEvaluateRequest)
-          decode<obm_lcm::evaluate_request_t>(kind, bytes.data(), bytes.size());
+          decode<obm_lcm::evaluate_request_t>(bytes.data(), bytes.size());
         else if (kind == MessageKind::kEvaluateReply)
-          decode<obm_lcm::evaluate_reply_t>(kind, bytes.data(), bytes.size());
+          decode<obm_lcm::evaluate_reply_t>(bytes.data(), bytes.size());
         else
           (void)checkLayout(kind, bytes.data(), bytes.size());
         ++accepted;
@@ -210,7 +213,7 @@ TEST(Wire, MalformedEvaluateRequestIsRefused) {
   EXPECT_TRUE(accepts(MessageKind::kEvaluateRequest, good));
   std::vector<uint8_t> cut(good.begin(), good.end() - 8);  // one coordinate missing
   EXPECT_FALSE(accepts(MessageKind::kEvaluateRequest, cut));
-  EXPECT_THROW(decode<obm_lcm::evaluate_request_t>(MessageKind::kEvaluateRequest, cut.data(), cut.size()),
+  EXPECT_THROW(decode<obm_lcm::evaluate_request_t>(cut.data(), cut.size()),
                obm::ProtocolError);
   // An acknowledgement is never mistaken for a reply of the same layout.
   auto ack = sample(MessageKind::kAck);
@@ -218,3 +221,52 @@ TEST(Wire, MalformedEvaluateRequestIsRefused) {
   (void)bytes;
 }
 
+
+// The message table of wire.hpp against the schema itself: every struct of
+// obm_messages.lcm but the header is in the table, with the same fields in
+// the same order (the bounds check walks the table, lcm-gen the schema).
+namespace {
+
+std::string normalized(std::string declarations) {
+  std::string out;
+  bool space = false;
+  for (char c : declarations) {
+    if (c == ' ' || c == '\t' || c == '\n') {
+      space = true;
+      continue;
+    }
+    if (space && !out.empty() && out.back() != ';' && c != '[' && c != ']' && c != ';') out += ' ';
+    space = false;
+    out += c;
+  }
+  return out;
+}
+
+std::map<std::string, std::string> schemaStructs() {
+  std::ifstream in(OBM_LCM_SCHEMA);
+  EXPECT_TRUE(in.good()) << OBM_LCM_SCHEMA;
+  std::string text, line;
+  while (std::getline(in, line)) text += line.substr(0, line.find("//")) + "\n";
+  std::map<std::string, std::string> structs;
+  const std::regex block(R"(struct\s+(\w+)\s*\{([^}]*)\})");
+  for (std::sregex_iterator it(text.begin(), text.end(), block), end; it != end; ++it)
+    structs[(*it)[1]] = normalized((*it)[2]);
+  return structs;
+}
+
+}  // namespace
+
+TEST(Wire, TableMatchesTheSchema) {
+  auto structs = schemaStructs();
+  ASSERT_GT(structs.size(), 10u);
+  std::map<std::string, std::string> table;
+#define OBM_TABLE(kind, type, name, fields) table[#type] = normalized(fields);
+  OBM_MESSAGE_TYPES(OBM_TABLE)
+#undef OBM_TABLE
+  structs.erase("header_t");
+  for (const auto& [type, fields] : structs) {
+    ASSERT_TRUE(table.count(type)) << type << " is in the schema but not in wire.hpp's message table";
+    EXPECT_EQ(table[type], fields) << type << ": the table's fields differ from the schema's";
+  }
+  for (const auto& [type, fields] : table) EXPECT_TRUE(structs.count(type)) << type << " is not in the schema";
+}

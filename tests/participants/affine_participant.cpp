@@ -93,19 +93,11 @@ class AffineParticipant : public obm::sdk::Participant {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // The role is ours to parse; everything else belongs to the SDK.
-  Role role = Role::kNonlocal;
-  std::vector<char*> sdk_args;
-  for (int i = 0; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--role") == 0 && i + 1 < argc) {
-      role = std::strcmp(argv[++i], "local") == 0 ? Role::kLocal : Role::kNonlocal;
-      continue;
-    }
-    sdk_args.push_back(argv[i]);
-  }
   static std::unique_ptr<obm::testing::AffineModel> model;
   auto factory = [&](obm::scene::Scene& scene, const obm::sdk::RunContext& context)
       -> std::unique_ptr<obm::sdk::Participant> {
+    // The SDK's --role (required for serve; check reads both sides' keys anyway).
+    const Role role = context.role.value_or(Role::kNonlocal);
     auto table = scene.requireSection("participant");
     auto seed = table.integer("seed", 1);
     auto points = table.positiveInteger("overlap_points", 20);
@@ -127,5 +119,5 @@ int main(int argc, char** argv) {
     model = std::make_unique<obm::testing::AffineModel>(unsigned(seed), int(points), int(n_nonlocal), int(n_local));
     return std::make_unique<AffineParticipant>(role, *model, adjoint, fault, delay);
   };
-  return obm::sdk::participantMain(int(sdk_args.size()), sdk_args.data(), "affine_participant", factory);
+  return obm::sdk::participantMain(argc, argv, "affine_participant", factory);
 }

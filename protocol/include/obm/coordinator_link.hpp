@@ -4,6 +4,7 @@
 // requests with both at once. Retries, timeouts, validation and caching are
 // done here; the coordinator sees plain vectors.
 #include <map>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -22,17 +23,24 @@ struct PeerInfo {
   sdk::OverlapCloud cloud;  // nonlocal only
   sdk::OverlapCloud control_sites;  // one per 3 controls, with measures; may be empty
   bool can_evaluate = false;
+  int64_t instance_id = 0;  // random, chosen by the process at start
+  std::string process;      // "'pd_solver' (pid 4711 on host, instance 3f2a...)", for messages
 };
 
 using PerRole = std::map<sdk::Role, std::vector<double>>;
 
 class CoordinatorLink {
  public:
+  // On the LCM bus of options.lcm_url.
   explicit CoordinatorLink(TransportOptions options);
+  // On any bus (the unit tests use an in-memory one).
+  CoordinatorLink(TransportOptions options, const TransportFactory& transport);
   ~CoordinatorLink();
 
-  // Waits until every role in `roles` has said hello (within setup_timeout);
-  // validates each hello (version, run id, sizes, finite values).
+  // Waits until every role in `roles` has said hello (within setup_timeout),
+  // saying every setup_report_interval whom it still waits for; validates
+  // each hello (version, run id, sizes, finite values). Two processes that
+  // claim one role are a ConfigError naming both.
   std::map<sdk::Role, PeerInfo> awaitParticipants(const std::vector<sdk::Role>& roles);
   // Accepts the participants; the local side gets `cloud`.
   void setup(const std::vector<sdk::Role>& roles, const sdk::OverlapCloud& cloud);

@@ -4,7 +4,8 @@
 //
 // Call order (the SDK guarantees it; a solver never sees messages):
 //   1. the factory builds the participant from the scene (set-up: read the
-//      scene, build the discretization, factorize). Heartbeats already flow.
+//      scene, build the discretization, factorize). Heartbeats already flow
+//      (serve starts them first), so a set-up of minutes does not look dead.
 //   2. describe()                 once, announces role, sizes, capabilities.
 //   3. receiveOverlapCloud(cloud) once, local role only: the points where
 //      forward() must return values.
@@ -16,6 +17,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -87,15 +89,22 @@ struct RunContext {
   std::filesystem::path run_dir;  // outputs go here; created by the SDK
   std::string run_id;
   bool check_only = false;  // validate the scene and return nullptr; allocate nothing big
+  // --role: always set for serve (describe() must announce the same role);
+  // for check only when given.
+  std::optional<Role> role;
 };
 
 using ParticipantFactory =
     std::function<std::unique_ptr<Participant>(scene::Scene& scene, const RunContext& context)>;
 
-// Command line shared by all participants:
-//   <program> check SCENE
-//   <program> serve SCENE [--run-dir DIR] [--run-id ID] [--lcm-url URL]
-//                         [--heartbeat-timeout S] [--drop-probability P]
+// Command line shared by all participants (obm/cli.hpp; --help lists it):
+//   <program> check SCENE [--role nonlocal|local] [--run-dir DIR]
+//   <program> serve SCENE --role nonlocal|local [--run-dir DIR] [--run-id ID]
+//                   [--lcm-url URL] [--heartbeat-timeout S] [--retry-interval S]
+//                   [--drop-probability P]
+// --role is required for serve: it names the side this process plays, and
+// the SDK refuses a participant whose describe() announces the other one.
+// The resolved scene goes to RUN_DIR/resolved_<program>_<role>.toml.
 // Returns the process exit code; never throws.
 int participantMain(int argc, char** argv, const std::string& program_name,
                     const ParticipantFactory& factory);

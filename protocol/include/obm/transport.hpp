@@ -12,6 +12,7 @@ struct TransportOptions {
   double first_retry = 0.02;        // s before an unacknowledged request is first sent again; doubles per retry
   double request_timeout = 600.0;   // s a single request may take, retries included
   double setup_timeout = 600.0;     // s the coordinator waits for every hello
+  double setup_report_interval = 10.0;  // s between its "still waiting for ..." lines
   double drop_probability = 0.0;    // fault injection: fraction of published messages lost
 };
 
@@ -30,5 +31,47 @@ struct TransportStats {
   double retry_wait_seconds = 0;
   double exchange_seconds = 0;  // wall time of all exchanges
 };
+
+}  // namespace obm::protocol
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <vector>
+
+namespace obm::protocol {
+
+// What the protocol needs from a message bus: byte strings published on named
+// channels, delivered to every subscriber of that channel. The coupled
+// programs use LCM (a private multicast bus); the unit tests of the protocol
+// use an in-memory bus with the same semantics, so that the participant's
+// server and the coordinator's link run against each other without a network.
+class Transport {
+ public:
+  using Handler = std::function<void(const std::string& channel, const uint8_t* data, size_t size)>;
+  virtual ~Transport() = default;
+  // Subscribe before the first poll(). `channel` is an exact channel name.
+  virtual void subscribe(const std::string& channel, Handler handler) = 0;
+  virtual void publish(const std::string& channel, const std::vector<uint8_t>& bytes) = 0;
+  // Handles at most one message, waiting up to `seconds`. Returns whether one came.
+  virtual bool poll(double seconds) = 0;
+  // Messages lost to fault injection (drop_probability).
+  virtual long dropped() const = 0;
+  // When the message being handled reached this process, not when poll() got
+  // to it: a peer heard long ago must not look fresh because its message
+  // waited in the queue.
+  virtual std::chrono::steady_clock::time_point arrivalOfCurrentMessage() const = 0;
+};
+
+// Opens one more connection to the same bus (the heartbeat thread has its
+// own, so that a long computation does not delay it). `seed` seeds the fault
+// injection of that connection.
+using TransportFactory = std::function<std::unique_ptr<Transport>(uint64_t seed)>;
+
+// The LCM bus at options.lcm_url (the private-bus default when empty), with
+// options.drop_probability of fault injection. Throws ProtocolError when LCM
+// cannot start there or the URL could leave this host.
+TransportFactory lcmTransport(const TransportOptions& options);
 
 }  // namespace obm::protocol

@@ -13,6 +13,14 @@ std::string defaultLcmUrl() {
   return "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=16777216";
 }
 
+TransportFactory lcmTransport(const TransportOptions& options) {
+  const std::string url = options.lcm_url.empty() ? defaultLcmUrl() : options.lcm_url;
+  const double drop_probability = options.drop_probability;
+  return [url, drop_probability](uint64_t seed) -> std::unique_ptr<Transport> {
+    return std::make_unique<Bus>(url, drop_probability, seed);
+  };
+}
+
 Bus::Bus(const std::string& url, double drop_probability, uint64_t seed)
     : lcm_(url), drop_probability_(drop_probability), random_(seed) {
   if (url.rfind("udpm", 0) == 0 && url.find("ttl=0") == std::string::npos)

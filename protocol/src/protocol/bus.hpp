@@ -24,29 +24,24 @@
 #include <thread>
 #include <vector>
 
+#include "obm/transport.hpp"
+
 namespace obm::protocol {
 
-class Bus {
+class Bus : public Transport {
  public:
-  using Handler = std::function<void(const std::string& channel, const uint8_t* data, size_t size)>;
-
   // Throws ProtocolError when LCM cannot start on `url`.
   Bus(const std::string& url, double drop_probability, uint64_t seed);
-  ~Bus();
+  ~Bus() override;
   Bus(const Bus&) = delete;
   Bus& operator=(const Bus&) = delete;
 
-  // Subscribe before the first poll(). `channel` is an exact channel name.
-  void subscribe(const std::string& channel, Handler handler);
-  void publish(const std::string& channel, const std::vector<uint8_t>& bytes);
-  // Handles at most one message, waiting up to `seconds`. Returns whether one came.
-  bool poll(double seconds);
-
-  long dropped() const { return dropped_; }
-  // When the message being handled reached this process (its receiver
-  // thread), not when poll() got to it: a peer heard long ago must not look
-  // fresh because its message waited in the queue.
-  std::chrono::steady_clock::time_point arrivalOfCurrentMessage() const { return current_arrival_; }
+  void subscribe(const std::string& channel, Handler handler) override;
+  void publish(const std::string& channel, const std::vector<uint8_t>& bytes) override;
+  bool poll(double seconds) override;
+  long dropped() const override { return dropped_; }
+  // The time its receiver thread took the message from LCM.
+  std::chrono::steady_clock::time_point arrivalOfCurrentMessage() const override { return current_arrival_; }
 
  private:
   struct Message {

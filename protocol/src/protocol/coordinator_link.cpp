@@ -7,6 +7,7 @@
 #include <optional>
 #include <tuple>
 #include <iomanip>
+#include <sstream>
 
 #include "obm/errors.hpp"
 #include "protocol/bus.hpp"
@@ -29,6 +30,12 @@ std::optional<Role> roleFromName(const std::string& name) {
   return std::nullopt;
 }
 
+bool isRequest(MessageKind kind) {
+  return kind == MessageKind::kSetupRequest || kind == MessageKind::kForwardRequest ||
+         kind == MessageKind::kAdjointRequest || kind == MessageKind::kEvaluateRequest ||
+         kind == MessageKind::kFinalizeRequest;
+}
+
 // A peer's error message becomes the same kind of exception here.
 [[noreturn]] void rethrowPeerError(const std::string& who, const obm_lcm::error_t& error) {
   std::string text = who + " failed: " + error.message;
@@ -48,12 +55,17 @@ std::string CoordinatorLink::roleName(Role role) {
 struct CoordinatorLink::Impl {
   TransportOptions options;
   Channels channels;
-  Bus bus;
+  std::unique_ptr<Transport> transport;
+  Transport& bus;
   HeartbeatThread heartbeat;
   TransportStats stats;
   int64_t seq = 0;
 
   std::map<Role, PeerInfo> peers;
+  // Hellos from another process than the accepted one, per role: how often
+  // each was heard. One sighting may be a corrupted copy on a noisy bus; a
+  // second process repeats its hello like the first.
+  std::map<Role, std::map<std::string, int>> rivals;
   std::map<Role, Clock::time_point> last_heard;
   std::map<Role, std::string> last_rejection;
   // Seconds from the first send to the reply, per role, reply kind and
@@ -80,13 +92,12 @@ struct CoordinatorLink::Impl {
   bool handshake_done = false;  // every wanted participant said hello
   const bool trace = std::getenv("OBM_TRACE") != nullptr;  // one line per exchange
 
-  explicit Impl(TransportOptions o)
+  Impl(TransportOptions o, const TransportFactory& factory)
       : options(std::move(o)),
         channels{options.run_id},
-        bus(options.lcm_url, options.drop_probability,
-            std::hash<std::string>{}("coordinator" + options.run_id)),
-        heartbeat(options.lcm_url, channels.coordinator(), options.run_id, "coordinator",
-                  options.heartbeat_timeout / 10, options.drop_probability) {}
+        transport(factory(std::hash<std::string>{}("coordinator" + options.run_id))),
+        bus(*transport),
+        heartbeat(factory, channels.coordinator(), options.run_id, "coordinator", options.heartbeat_timeout / 10) {}
 
   std::string who(Role role) const {
     auto it = peers.find(role);
@@ -136,13 +147,21 @@ struct CoordinatorLink::Impl {
         throw ProtocolError(who + ": " + what + ": weight " + std::to_string(i) + " is not positive");
   }
 
+  // "'fe_solver' (pid 4711 on host, instance 3f2a...)": enough to find the process.
+  static std::string processOf(const std::string& program, int64_t pid, const std::string& host, int64_t instance) {
+    std::ostringstream text;
+    text << "'" << program << "' (pid " << pid << " on " << host << ", instance " << std::hex
+         << static_cast<uint64_t>(instance) << ")";
+    return text.str();
+  }
+
   void onHello(const uint8_t* data, size_t size, const std::vector<Role>& wanted) {
     auto kind = kindOf(data, size);
     if (kind == MessageKind::kError) {
       obm_lcm::error_t error;
       try {
-        error = decode<obm_lcm::error_t>(*kind, data, size);
-      } catch (const ProtocolError& e) {
+        error = decode<obm_lcm::error_t>(data, size);
+      } catch (const MalformedMessage& e) {
         return reject(std::nullopt, e.what());
       }
       if (!acceptHeader(std::nullopt, error.header, "error")) return;
@@ -151,15 +170,24 @@ struct CoordinatorLink::Impl {
     if (kind != MessageKind::kHello) return reject(std::nullopt, "unknown message on the hello channel");
     obm_lcm::hello_t hello;
     try {
-      hello = decode<obm_lcm::hello_t>(*kind, data, size);
-    } catch (const ProtocolError& e) {
+      hello = decode<obm_lcm::hello_t>(data, size);
+    } catch (const MalformedMessage& e) {
       return reject(std::nullopt, e.what());
     }
     auto role = roleFromName(hello.role);
     if (!role) return reject(std::nullopt, "hello with unknown role '" + hello.role + "'");
     if (!acceptHeader(role, hello.header, "hello")) return;
+    if (auto accepted = peers.find(*role); accepted != peers.end()) {
+      const PeerInfo& first = accepted->second;
+      if (hello.instance_id == first.instance_id) return;  // a repeated hello
+      const std::string second = processOf(hello.program, hello.pid, hello.host, hello.instance_id);
+      if (handshake_done) return reject(role, "a hello from " + second + " as the " + hello.role + " participant, after the set-up");
+      if (++rivals[*role][second] < 2) return reject(role, "a hello from " + second + " for the " + hello.role + " role, which " + first.process + " holds");
+      throw ConfigError("two participants claim the " + hello.role + " role: " + first.process + " and " + second +
+                        "; start one process per role, with --role nonlocal and --role local");
+    }
     // A hello after the handshake (a late repeat, or a corrupt copy) changes nothing.
-    if (handshake_done || peers.count(*role)) return;
+    if (handshake_done) return;
     bool is_wanted = false;
     for (Role r : wanted) is_wanted = is_wanted || r == *role;
     if (!is_wanted)
@@ -184,7 +212,6 @@ struct CoordinatorLink::Impl {
     } else if (hello.control_coordinate_count != 0) {
       throw ProtocolError(name + " sends control site coordinates but announces no control sites");
     }
-    if (peers.count(*role)) return;  // repeated hello
     PeerInfo info{*role,
                   hello.name,
                   hello.version,
@@ -192,9 +219,11 @@ struct CoordinatorLink::Impl {
                   hello.has_adjoint != 0,
                   {hello.coordinates, hello.weights},
                   {hello.control_coordinates, hello.control_measures},
-                  hello.can_evaluate != 0 && hello.control_site_count > 0};
+                  hello.can_evaluate != 0 && hello.control_site_count > 0,
+                  hello.instance_id,
+                  processOf(hello.program, hello.pid, hello.host, hello.instance_id)};
     peers[*role] = info;
-    std::cout << "coordinator: " << name << " (version " << hello.version << ") joined with "
+    std::cout << "coordinator: " << name << " (version " << hello.version << ", " << info.process << ") joined with "
               << hello.control_count << " controls"
               << (hello.has_adjoint ? "" : ", without adjoint")
               << (info.can_evaluate ? ", evaluates its field at points" : "")
@@ -207,10 +236,9 @@ struct CoordinatorLink::Impl {
     if (!kind) return reject(role, "a message of unknown type from " + who(role));
     if (*kind == MessageKind::kHeartbeat) {
       try {
-        auto beat = decode<obm_lcm::heartbeat_t>(*kind, data, size);
+        auto beat = decode<obm_lcm::heartbeat_t>(data, size);
         if (acceptHeader(role, beat.header, "heartbeat")) peer_state[role] = beat.state;
-      } catch (const ProtocolError& e) {
-        if (std::string(e.what()).rfind("malformed", 0) != 0) throw;
+      } catch (const MalformedMessage& e) {
         reject(role, e.what());
       }
       return;
@@ -218,8 +246,8 @@ struct CoordinatorLink::Impl {
     if (*kind == MessageKind::kError) {
       obm_lcm::error_t error;
       try {
-        error = decode<obm_lcm::error_t>(*kind, data, size);
-      } catch (const ProtocolError& e) {
+        error = decode<obm_lcm::error_t>(data, size);
+      } catch (const MalformedMessage& e) {
         return reject(role, e.what());
       }
       if (acceptHeader(role, error.header, "error")) rethrowPeerError(who(role), error);
@@ -229,8 +257,8 @@ struct CoordinatorLink::Impl {
     if (*kind == MessageKind::kAck) {
       obm_lcm::ack_t ack;
       try {
-        ack = decode<obm_lcm::ack_t>(*kind, data, size);
-      } catch (const ProtocolError& e) {
+        ack = decode<obm_lcm::ack_t>(data, size);
+      } catch (const MalformedMessage& e) {
         return reject(role, e.what());
       }
       if (!acceptHeader(role, ack.header, "acknowledgement")) return;
@@ -245,18 +273,16 @@ struct CoordinatorLink::Impl {
       }
       return;
     }
-    std::string layout = checkLayout(*kind, data, size);
-    if (!layout.empty()) return reject(role, std::string("malformed ") + kindName(*kind) + " from " + who(role) + ": " + layout);
-    // The header sits right after the fingerprint in every message type.
-    obm_lcm::header_t header;
-    if (header._decodeNoHash(data, 8, static_cast<int>(size) - 8) < 0)
-      return reject(role, "undecodable header from " + who(role));
-    if (!acceptHeader(role, header, kindName(*kind))) return;
-    int64_t request_seq = 0;
-    obm_lcm::header_t skip;
-    int header_size = skip._decodeNoHash(data, 8, static_cast<int>(size) - 8);
-    __int64_t_decode_array(data, 8 + header_size, static_cast<int>(size) - 8 - header_size,
-                           &request_seq, 1);
+    if (*kind == MessageKind::kHello || *kind == MessageKind::kHeartbeat || isRequest(*kind))
+      return reject(role, std::string("a ") + kindName(*kind) + " on the reply channel of " + who(role));
+    ReplyHead head;
+    try {
+      head = decodeReplyHead(*kind, data, size);
+    } catch (const MalformedMessage& e) {
+      return reject(role, std::string(e.what()) + " from " + who(role));
+    }
+    if (!acceptHeader(role, head.header, kindName(*kind))) return;
+    const int64_t request_seq = head.request_seq;
     if (it == pending.end() || it->second.reply_kind != *kind || it->second.seq != request_seq ||
         it->second.reply) {
       ++stats.duplicate_replies;  // a late answer to a retried request
@@ -404,7 +430,7 @@ struct CoordinatorLink::Impl {
     }
     std::map<Role, obm_lcm::forward_reply_t> replies;
     for (auto& [role, bytes] : exchange(requests, seqs)) {
-      auto reply = decode<obm_lcm::forward_reply_t>(MessageKind::kForwardReply, bytes.data(), bytes.size());
+      auto reply = decode<obm_lcm::forward_reply_t>(bytes.data(), bytes.size());
       const size_t vectors = batch.at(role).size();
       const size_t expected = 3 * peers.at(Role::kNonlocal).cloud.size();
       if (reply.vector_count != static_cast<int32_t>(vectors) || reply.values.size() != vectors * expected)
@@ -421,8 +447,12 @@ struct CoordinatorLink::Impl {
 
 CoordinatorLink::CoordinatorLink(TransportOptions options) {
   if (options.lcm_url.empty()) options.lcm_url = defaultLcmUrl();
-  impl_ = std::make_unique<Impl>(std::move(options));
+  const TransportFactory factory = lcmTransport(options);
+  impl_ = std::make_unique<Impl>(std::move(options), factory);
 }
+
+CoordinatorLink::CoordinatorLink(TransportOptions options, const TransportFactory& transport)
+    : impl_(std::make_unique<Impl>(std::move(options), transport)) {}
 
 CoordinatorLink::~CoordinatorLink() = default;
 
@@ -430,8 +460,24 @@ std::map<Role, PeerInfo> CoordinatorLink::awaitParticipants(const std::vector<Ro
   Impl& s = *impl_;
   s.subscribeAll(roles);
   auto started = Clock::now();
+  auto last_report = started;
   while (s.peers.size() < roles.size()) {
     s.bus.poll(0.05);
+    if (secondsSince(last_report) > s.options.setup_report_interval) {
+      // Say whom we still wait for: a missing or misconfigured participant
+      // is visible long before the set-up timeout.
+      last_report = Clock::now();
+      for (Role r : roles) {
+        if (s.peers.count(r)) continue;
+        auto state = s.peer_state.find(r);
+        std::cout << "coordinator: still waiting for the " << roleName(r) << " participant after "
+                  << static_cast<long>(secondsSince(started)) << " s of the " << s.options.setup_timeout
+                  << " s set-up timeout ("
+                  << (state == s.peer_state.end() ? "nothing heard from it yet"
+                                                  : "its heartbeats say '" + state->second + "', no hello yet")
+                  << ")" << std::endl;
+      }
+    }
     if (secondsSince(started) > s.options.setup_timeout) {
       std::string missing;
       for (Role r : roles)
@@ -508,7 +554,7 @@ PerRole CoordinatorLink::evaluate(const PerRole& points) {
       });
   PerRole fields;
   for (auto& [role, bytes] : replies) {
-    auto reply = decode<obm_lcm::evaluate_reply_t>(MessageKind::kEvaluateReply, bytes.data(), bytes.size());
+    auto reply = decode<obm_lcm::evaluate_reply_t>(bytes.data(), bytes.size());
     if (reply.field_values.size() != points.at(role).size())
       throw ProtocolError(s.who(role) + " returned " + std::to_string(reply.field_values.size()) +
                           " field values for " + std::to_string(points.at(role).size() / 3) + " points");
@@ -529,7 +575,7 @@ PerRole CoordinatorLink::adjoint(const PerRole& seeds) {
       });
   PerRole gradients;
   for (auto& [role, bytes] : replies) {
-    auto reply = decode<obm_lcm::adjoint_reply_t>(MessageKind::kAdjointReply, bytes.data(), bytes.size());
+    auto reply = decode<obm_lcm::adjoint_reply_t>(bytes.data(), bytes.size());
     if (reply.vector_count != 1 || reply.gradient.size() != s.peers.at(role).control_count)
       throw ProtocolError(s.who(role) + " returned a gradient of " +
                           std::to_string(reply.gradient.size()) + " entries but announced " +
@@ -549,7 +595,7 @@ void CoordinatorLink::finalize(const PerRole& controls) {
         request.optimal_control_count = static_cast<int32_t>(values.size());
       });
   for (auto& [role, bytes] : replies) {
-    auto reply = decode<obm_lcm::finalize_reply_t>(MessageKind::kFinalizeReply, bytes.data(), bytes.size());
+    auto reply = decode<obm_lcm::finalize_reply_t>(bytes.data(), bytes.size());
     std::cout << "coordinator: " << s.who(role) << " wrote its outputs to " << reply.outputs << std::endl;
   }
 }

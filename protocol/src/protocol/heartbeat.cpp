@@ -3,19 +3,17 @@
 #include <chrono>
 #include <iostream>
 
-#include "protocol/bus.hpp"
 #include "protocol/wire.hpp"
 
 namespace obm::protocol {
 
-HeartbeatThread::HeartbeatThread(std::string url, std::string channel, std::string run_id,
-                                 std::string sender, double interval, double drop_probability)
-    : url_(std::move(url)),
+HeartbeatThread::HeartbeatThread(TransportFactory transport, std::string channel, std::string run_id,
+                                 std::string sender, double interval)
+    : transport_(std::move(transport)),
       channel_(std::move(channel)),
       run_id_(std::move(run_id)),
       sender_(std::move(sender)),
       interval_(interval),
-      drop_probability_(drop_probability),
       thread_([this] { run(); }) {}
 
 HeartbeatThread::~HeartbeatThread() {
@@ -37,7 +35,7 @@ void HeartbeatThread::setState(const std::string& state) {
 
 void HeartbeatThread::run() {
   try {
-    Bus bus(url_, drop_probability_, std::hash<std::string>{}(sender_ + run_id_) ^ 0x5eed);
+    std::unique_ptr<Transport> bus = transport_(std::hash<std::string>{}(sender_ + run_id_) ^ 0x5eed);
     int64_t seq = 0;
     std::unique_lock lock(mutex_);
     while (!stop_) {
@@ -45,7 +43,7 @@ void HeartbeatThread::run() {
       beat.header = makeHeader(run_id_, ++seq, sender_);
       beat.state = state_;
       lock.unlock();
-      bus.publish(channel_, encode(beat));
+      bus->publish(channel_, encode(beat));
       lock.lock();
       wake_.wait_for(lock, std::chrono::duration<double>(interval_));
     }

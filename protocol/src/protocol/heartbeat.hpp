@@ -1,5 +1,5 @@
 #pragma once
-// A thread that publishes "I am alive" on its own LCM instance, so that a
+// A thread that publishes "I am alive" on a connection of its own, so that a
 // long factorization or solve does not make its process look dead.
 #include <atomic>
 #include <condition_variable>
@@ -7,20 +7,22 @@
 #include <string>
 #include <thread>
 
+#include "obm/transport.hpp"
+
 namespace obm::protocol {
 
 class HeartbeatThread {
  public:
-  HeartbeatThread(std::string url, std::string channel, std::string run_id, std::string sender,
-                  double interval, double drop_probability);
+  HeartbeatThread(TransportFactory transport, std::string channel, std::string run_id, std::string sender,
+                  double interval);
   ~HeartbeatThread();
   void setState(const std::string& state);
 
  private:
   void run();
-  std::string url_, channel_, run_id_, sender_;
+  TransportFactory transport_;
+  std::string channel_, run_id_, sender_;
   double interval_;
-  double drop_probability_;
   std::mutex mutex_;
   std::condition_variable wake_;
   std::string state_ = "setup";

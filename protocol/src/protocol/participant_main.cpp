@@ -1,20 +1,22 @@
-// The participant side of the protocol: participantMain() and the serve loop.
+// The participant side of the protocol: participantMain() (the command line
+// every participant shares) and the server that answers the coordinator.
 // A solver implements obm::sdk::Participant; everything here is messages.
-#include <sys/stat.h>
+#include <unistd.h>
 
 #include <chrono>
-#include <cstring>
-#include <deque>
+#include <cmath>
+#include <cstdlib>
 #include <iostream>
 #include <map>
 #include <optional>
 #include <random>
 
+#include "obm/cli.hpp"
 #include "obm/errors.hpp"
 #include "obm/participant.hpp"
 #include "obm/transport.hpp"
-#include "protocol/bus.hpp"
 #include "protocol/heartbeat.hpp"
+#include "protocol/participant_server.hpp"
 #include "protocol/wire.hpp"
 
 namespace obm::sdk {
@@ -54,8 +56,6 @@ double secondsSince(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
-const char* roleName(Role role) { return role == Role::kNonlocal ? "nonlocal" : "local"; }
-
 std::string errorKind(const std::exception& e) {
   if (dynamic_cast<const ConfigError*>(&e)) return "config";
   if (dynamic_cast<const ProtocolError*>(&e)) return "protocol";
@@ -64,398 +64,397 @@ std::string errorKind(const std::exception& e) {
   return "other";
 }
 
+}  // namespace
+
+const char* roleName(Role role) { return role == Role::kNonlocal ? "nonlocal" : "local"; }
+
+Identity Identity::ofThisProcess(const std::string& program) {
+  Identity identity;
+  identity.program = program;
+  std::random_device entropy;
+  identity.instance_id = static_cast<int64_t>((static_cast<uint64_t>(entropy()) << 32) ^ entropy());
+  char host[256] = {};
+  identity.host = gethostname(host, sizeof host - 1) == 0 ? host : "unknown host";
+  identity.pid = static_cast<int64_t>(getpid());
+  return identity;
+}
+
+Server::Server(Participant& participant, const Description& description, const ServeSettings& settings,
+               protocol::Transport& bus, protocol::HeartbeatThread& heartbeat)
+    : participant_(participant),
+      description_(description),
+      settings_(settings),
+      bus_(bus),
+      heartbeat_(heartbeat),
+      channels_{settings.transport.run_id},
+      role_(roleName(description.role)),
+      trace_(std::getenv("OBM_TRACE") != nullptr) {
+  bus_.subscribe(channels_.toPeer(role_),
+                 [this](const std::string&, const uint8_t* d, size_t n) { onRequest(d, n); });
+  bus_.subscribe(channels_.coordinator(),
+                 [this](const std::string&, const uint8_t* d, size_t n) { onCoordinator(d, n); });
+}
+
+int Server::run() {
+  heartbeat_.setState("ready");
+  const auto& transport = settings_.transport;
+  auto started = Clock::now();
+  auto last_hello = Clock::time_point{};
+  last_coordinator_ = Clock::now();
+  while (!done_) {
+    if (!accepted_ && secondsSince(last_hello) > transport.retry_interval) {
+      sendHello();
+      last_hello = Clock::now();
+    }
+    bus_.poll(0.05);
+    const double silent = secondsSince(last_coordinator_);
+    if (silent > transport.heartbeat_timeout)
+      throw TimeoutError("the coordinator has been silent for " + std::to_string(silent) +
+                         " s (heartbeat timeout " + std::to_string(transport.heartbeat_timeout) + " s): exiting");
+    if (!accepted_ && secondsSince(started) > transport.setup_timeout)
+      throw TimeoutError("no coordinator accepted this participant");
+  }
+  heartbeat_.setState("done");
+  return 0;
+}
+
+// Every outgoing header; the fault switches exist for the failure tests.
+obm_lcm::header_t Server::header() {
+  auto h = protocol::makeHeader(settings_.transport.run_id, ++seq_, role_);
+  if (settings_.fault_protocol_version) h.protocol_version = settings_.fault_protocol_version;
+  if (!settings_.fault_run_id.empty()) h.run_id = settings_.fault_run_id;
+  return h;
+}
+
+void Server::log(const std::string& text) { std::cout << description_.name << ": " << text << std::endl; }
+
+void Server::reject(const std::string& reason) {
+  ++stats_.rejected;
+  log("rejected: " + reason);
+}
+
+void Server::sendHello() {
+  obm_lcm::hello_t hello;
+  hello.header = header();
+  hello.role = role_;
+  hello.name = description_.name;
+  hello.version = description_.version;
+  hello.control_count = static_cast<int32_t>(description_.control_count);
+  hello.has_adjoint = description_.has_adjoint;
+  hello.overlap_count = static_cast<int32_t>(description_.cloud.size());
+  hello.coordinates = description_.cloud.coordinates;
+  hello.coordinate_count = static_cast<int32_t>(hello.coordinates.size());
+  hello.weights = description_.cloud.weights;
+  hello.control_coordinates = description_.control_sites.coordinates;
+  hello.control_coordinate_count = static_cast<int32_t>(hello.control_coordinates.size());
+  hello.control_measures = description_.control_sites.weights;
+  hello.control_site_count = static_cast<int32_t>(hello.control_measures.size());
+  hello.can_evaluate = description_.can_evaluate;
+  hello.instance_id = settings_.identity.instance_id;
+  hello.program = settings_.identity.program;
+  hello.host = settings_.identity.host;
+  hello.pid = settings_.identity.pid;
+  bus_.publish(channels_.hello(), protocol::encode(hello));
+}
+
+// Header checks shared by every incoming message. Returns false to ignore it.
+bool Server::acceptHeader(const obm_lcm::header_t& header, const char* what) {
+  const auto& run_id = settings_.transport.run_id;
+  if (header.run_id != run_id) {
+    reject(std::string("a ") + what + " from run '" + header.run_id + "' (this run is '" + run_id + "')");
+    return false;
+  }
+  if (header.protocol_version != protocol::kProtocolVersion) {
+    std::string text = std::string("the coordinator speaks protocol version ") +
+                       std::to_string(header.protocol_version) + ", this participant " +
+                       std::to_string(protocol::kProtocolVersion);
+    // The version is settled by the handshake; afterwards another version
+    // can only be a corrupt or foreign message: rejected, not fatal.
+    if (!accepted_) throw ProtocolError(text);
+    reject(std::string("a ") + what + ": " + text);
+    return false;
+  }
+  last_coordinator_ = Clock::now();
+  return true;
+}
+
+void Server::onCoordinator(const uint8_t* data, size_t size) {
+  auto kind = protocol::kindOf(data, size);
+  try {
+    if (kind == MessageKind::kHeartbeat) {
+      auto beat = protocol::decode<obm_lcm::heartbeat_t>(data, size);
+      if (acceptHeader(beat.header, "heartbeat") && beat.state == "done" && finalized_) done_ = true;
+    } else if (kind == MessageKind::kError) {
+      auto error = protocol::decode<obm_lcm::error_t>(data, size);
+      if (acceptHeader(error.header, "error")) throw StoppedByPeer("the coordinator stopped the run: " + error.message);
+    } else {
+      reject("a message of unknown type on the coordinator channel");
+    }
+  } catch (const protocol::MalformedMessage& e) {
+    reject(e.what());
+  }
+}
+
+void Server::onRequest(const uint8_t* data, size_t size) {
+  auto kind = protocol::kindOf(data, size);
+  if (trace_)
+    log(std::string("received ") + (kind ? protocol::kindName(*kind) : "unknown") + ", " + std::to_string(size) + " bytes");
+  if (!kind) return reject("a message of unknown type");
+  std::vector<uint8_t> reply;
+  try {
+    reply = answer(*kind, data, size);
+  } catch (const protocol::MalformedMessage& e) {
+    // Dropped with its reason; the coordinator will send the request again.
+    return reject(e.what());
+  } catch (const InvalidRequest& e) {
+    // After the handshake the coordinator checks every size itself: a request
+    // that fails our checks is corrupt or foreign (robust.bus_noise), not the run's.
+    if (accepted_) return reject(e.what());
+    throw;
+  }
+  if (reply.empty()) return;  // ignored, or answered again from the cache
+  remember(seq_of_last_request_, reply);
+  bus_.publish(channels_.fromPeer(role_), reply);
+}
+
+// The encoded reply to one request; empty when there is nothing (more) to send.
+std::vector<uint8_t> Server::answer(MessageKind kind, const uint8_t* data, size_t size) {
+  switch (kind) {
+      case MessageKind::kSetupRequest: {
+        auto request = protocol::decode<obm_lcm::setup_request_t>(data, size);
+        if (!acceptHeader(request.header, "setup request")) return {};
+        if (replayed(request.header.seq)) return {};
+        const auto started = Clock::now();
+        if (request.coordinate_count != 3 * request.overlap_count)
+          throw ProtocolError("setup request: coordinate count is not 3 x overlap count");
+        for (const auto& check : {protocol::checkFinite(request.coordinates, "coordinates"),
+                                  protocol::checkFinite(request.weights, "weights")})
+          if (!check.empty()) throw ProtocolError("setup request: " + check);
+        if (description_.role == Role::kLocal) {
+          OverlapCloud cloud{request.coordinates, request.weights};
+          log("received the overlap cloud: " + std::to_string(cloud.size()) + " points");
+          participant_.receiveOverlapCloud(cloud);
+          overlap_values_ = 3 * cloud.size();
+        } else {
+          overlap_values_ = 3 * description_.cloud.size();
+        }
+        accepted_ = true;
+        obm_lcm::setup_reply_t answer;
+        answer.header = header();
+        answer.request_seq = request.header.seq;
+        answer.compute_seconds = secondsSince(started);
+        ++stats_.computed;
+        return protocol::encode(answer);
+      }
+      case MessageKind::kForwardRequest: {
+        auto request = protocol::decode<obm_lcm::forward_request_t>(data, size);
+        if (!acceptHeader(request.header, "forward request")) return {};
+        if (replayed(request.header.seq)) return {};
+        const auto batch = splitBatch(request.controls, request.vector_count, description_.control_count,
+                                      "forward request", "controls");
+        for (const auto& controls : batch) checkControls(controls, "forward request");
+        const auto started = Clock::now();
+        std::vector<ForwardResult> results = participant_.forwardBatch(batch);
+        if (results.size() != batch.size())
+          throw ProtocolError("forwardBatch() returned " + std::to_string(results.size()) + " results for " +
+                              std::to_string(batch.size()) + " control vectors");
+        obm_lcm::forward_reply_t answer;
+        answer.header = header();
+        answer.request_seq = request.header.seq;
+        answer.vector_count = request.vector_count;
+        for (auto& result : results) {
+          if (result.overlap_values.size() != overlap_values_)
+            throw ProtocolError("forward() returned " + std::to_string(result.overlap_values.size()) +
+                                " values, the overlap needs " + std::to_string(overlap_values_));
+          answer.values.insert(answer.values.end(), result.overlap_values.begin(), result.overlap_values.end());
+        }
+        answer.value_count = static_cast<int32_t>(answer.values.size());
+        for (auto& [name, value] : results.back().diagnostics) {
+          answer.diagnostic_names.push_back(name);
+          answer.diagnostic_values.push_back(value);
+        }
+        answer.diagnostic_count = static_cast<int32_t>(answer.diagnostic_names.size());
+        answer.compute_seconds = secondsSince(started);
+        has_field_ = true;
+        ++stats_.computed;
+        return protocol::encode(answer);
+      }
+      case MessageKind::kAdjointRequest: {
+        auto request = protocol::decode<obm_lcm::adjoint_request_t>(data, size);
+        if (!acceptHeader(request.header, "adjoint request")) return {};
+        if (replayed(request.header.seq)) return {};
+        const auto seeds = splitBatch(request.seed, request.vector_count, overlap_values_, "adjoint request", "seed values");
+        if (auto bad = protocol::checkFinite(request.seed, "seed"); !bad.empty())
+          throw InvalidRequest("adjoint request: " + bad);
+        const auto started = Clock::now();
+        obm_lcm::adjoint_reply_t answer;
+        answer.header = header();
+        answer.request_seq = request.header.seq;
+        answer.vector_count = request.vector_count;
+        for (const auto& gradient : participant_.adjointBatch(seeds)) {
+          if (gradient.size() != description_.control_count)
+            throw ProtocolError("adjoint() returned " + std::to_string(gradient.size()) + " values for " +
+                                std::to_string(description_.control_count) + " controls");
+          answer.gradient.insert(answer.gradient.end(), gradient.begin(), gradient.end());
+        }
+        answer.gradient_count = static_cast<int32_t>(answer.gradient.size());
+        answer.compute_seconds = secondsSince(started);
+        ++stats_.computed;
+        return protocol::encode(answer);
+      }
+      case MessageKind::kEvaluateRequest: {
+        auto request = protocol::decode<obm_lcm::evaluate_request_t>(data, size);
+        if (!acceptHeader(request.header, "evaluate request")) return {};
+        if (replayed(request.header.seq)) return {};
+        if (request.point_count <= 0 || request.point_coordinate_count != 3 * request.point_count)
+          throw InvalidRequest("evaluate request carries " + std::to_string(request.point_coordinate_count) +
+                               " coordinates for " + std::to_string(request.point_count) + " points");
+        if (auto bad = protocol::checkFinite(request.point_coordinates, "point coordinates"); !bad.empty())
+          throw InvalidRequest("evaluate request: " + bad);
+        if (!description_.can_evaluate)
+          throw ProtocolError("an evaluate request came, but this participant announced can_evaluate = false");
+        if (!has_field_) throw ProtocolError("an evaluate request came before any forward request: there is no field yet");
+        const auto started = Clock::now();
+        obm_lcm::evaluate_reply_t answer;
+        answer.header = header();
+        answer.request_seq = request.header.seq;
+        answer.field_values = participant_.evaluate(request.point_coordinates);
+        if (answer.field_values.size() != request.point_coordinates.size())
+          throw ProtocolError("evaluate() returned " + std::to_string(answer.field_values.size()) +
+                              " values for " + std::to_string(request.point_count) + " points");
+        if (auto bad = protocol::checkFinite(answer.field_values, "evaluated field"); !bad.empty())
+          throw NumericalError("evaluate(): " + bad);
+        answer.field_value_count = static_cast<int32_t>(answer.field_values.size());
+        answer.compute_seconds = secondsSince(started);
+        ++stats_.computed;
+        return protocol::encode(answer);
+      }
+      case MessageKind::kFinalizeRequest: {
+        auto request = protocol::decode<obm_lcm::finalize_request_t>(data, size);
+        if (!acceptHeader(request.header, "finalize request")) return {};
+        if (replayed(request.header.seq)) return {};
+        // Outputs are written once: a second finalize is not the run's.
+        if (finalized_) throw InvalidRequest("a second finalize request (seq " + std::to_string(request.header.seq) + ")");
+        checkControls(request.optimal_controls, "finalize request");
+        const auto started = Clock::now();
+        participant_.finalize(request.optimal_controls);
+        finalized_ = true;
+        log("finalized; outputs in " + settings_.run_dir.string());
+        obm_lcm::finalize_reply_t answer;
+        answer.header = header();
+        answer.request_seq = request.header.seq;
+        answer.outputs = settings_.run_dir.string();
+        answer.compute_seconds = secondsSince(started);
+        ++stats_.computed;
+        return protocol::encode(answer);
+      }
+    default:
+      reject(std::string("an unexpected ") + protocol::kindName(kind));
+      return {};
+  }
+}
+
+// A batched request's flat array as its vectors; the counts must agree.
+std::vector<std::vector<double>> Server::splitBatch(const std::vector<double>& flat, int32_t vector_count,
+                                                    size_t per_vector, const std::string& what,
+                                                    const std::string& items) {
+  if (vector_count < 1 || flat.size() != static_cast<size_t>(vector_count) * per_vector)
+    throw InvalidRequest(what + " carries " + std::to_string(flat.size()) + " " + items + " for " +
+                         std::to_string(vector_count) + " vectors; this participant takes " +
+                         std::to_string(per_vector) + " per vector");
+  std::vector<std::vector<double>> batch;
+  for (int32_t v = 0; v < vector_count; ++v)
+    batch.emplace_back(flat.begin() + static_cast<long>(v * per_vector),
+                       flat.begin() + static_cast<long>((v + 1) * per_vector));
+  return batch;
+}
+
+void Server::checkControls(const std::vector<double>& controls, const std::string& what) {
+  if (controls.size() != description_.control_count)
+    throw InvalidRequest(what + " carries " + std::to_string(controls.size()) + " controls, this participant has " +
+                         std::to_string(description_.control_count));
+  if (auto bad = protocol::checkFinite(controls, "controls"); !bad.empty()) throw InvalidRequest(what + ": " + bad);
+}
+
+// Acknowledges the request at once (so that the coordinator stops resending
+// it), then: true when it was answered before and the cached reply has been
+// sent again.
+bool Server::replayed(int64_t request_seq) {
+  obm_lcm::ack_t ack;
+  ack.header = header();
+  ack.received_seq = request_seq;
+  bus_.publish(channels_.fromPeer(role_), protocol::encode(ack));
+  seq_of_last_request_ = request_seq;
+  for (const auto& [seq, bytes] : cache_) {
+    if (seq == request_seq) {
+      bus_.publish(channels_.fromPeer(role_), bytes);
+      ++stats_.replayed;
+      return true;
+    }
+  }
+  return false;
+}
+
+void Server::remember(int64_t request_seq, const std::vector<uint8_t>& reply) {
+  cache_.emplace_back(request_seq, reply);
+  while (cache_.size() > 4) cache_.pop_front();
+}
+
+namespace {
+
 struct CommandLine {
   std::string command;
   std::filesystem::path scene;
+  std::optional<Role> role;  // required for serve
   RunContext context;
-  protocol::TransportOptions transport;
-  // Fault injection for tests, off by default: send a wrong protocol version
-  // or a foreign run id in every header.
-  int fault_protocol_version = 0;
-  std::string fault_run_id;
+  ServeSettings serve;
 };
 
-[[noreturn]] void usage(const std::string& program, const std::string& problem) {
-  throw ConfigError(problem + "\nusage: " + program + " check SCENE\n       " + program +
-                    " serve SCENE [--run-dir DIR] [--run-id ID] [--lcm-url URL]"
-                    " [--heartbeat-timeout S] [--retry-interval S] [--drop-probability P]");
+cli::Parser participantCommandLine(const std::string& program) {
+  cli::Parser parser(program, program + " check SCENE [--role nonlocal|local]\n       " + program +
+                                  " serve SCENE --role nonlocal|local [options]");
+  parser.command("check", {"SCENE"}).command("serve", {"SCENE"});
+  parser.choice("--role", {"nonlocal", "local"}, std::nullopt, "the side of the coupling this process plays")
+      .requiredFor({"serve"});
+  parser.text("--run-dir", "DIR", ".", "where outputs and the resolved scene go");
+  parser.text("--run-id", "ID", "run", "the run's id (channels are namespaced by it)").onlyFor({"serve"});
+  parser.text("--lcm-url", "URL", "", "the bus (default: the private bus, ttl=0)").onlyFor({"serve"});
+  const protocol::TransportOptions defaults;
+  parser.number("--heartbeat-timeout", "S", defaults.heartbeat_timeout, "seconds of silence after which a peer is dead")
+      .range(0, std::nullopt).onlyFor({"serve"});
+  parser.number("--retry-interval", "S", defaults.retry_interval, "seconds between hellos").range(0, std::nullopt)
+      .onlyFor({"serve"});
+  parser.number("--drop-probability", "P", defaults.drop_probability, "fault injection: fraction of messages lost")
+      .range(0, 1).onlyFor({"serve"});
+  // Fault injection for the failure tests (not in the usage text).
+  parser.integer("--fault-protocol-version", "N", 0).range(0, std::nullopt).onlyFor({"serve"});
+  parser.text("--fault-run-id", "ID", "").onlyFor({"serve"});
+  return parser;
 }
 
-double parseNumber(const std::string& program, const std::string& flag, const char* text) {
-  char* end = nullptr;
-  double value = std::strtod(text, &end);
-  if (end == text || *end != 0 || !std::isfinite(value) || value < 0)
-    usage(program, flag + " expects a non-negative number, got '" + text + "'");
-  return value;
-}
-
-CommandLine parse(int argc, char** argv, const std::string& program) {
+CommandLine parse(const cli::Parsed& parsed) {
   CommandLine line;
-  if (argc < 3) usage(program, "missing command or scene file");
-  line.command = argv[1];
-  if (line.command != "check" && line.command != "serve")
-    usage(program, "unknown command '" + line.command + "'");
-  line.scene = argv[2];
+  line.command = parsed.command();
+  line.scene = parsed.positional(0);
+  if (parsed.has("--role")) line.role = parsed.text("--role") == "nonlocal" ? Role::kNonlocal : Role::kLocal;
   line.context.scene_file = line.scene;
-  line.context.run_dir = ".";
+  line.context.run_dir = parsed.text("--run-dir");
   line.context.check_only = line.command == "check";
-  for (int i = 3; i < argc; ++i) {
-    std::string flag = argv[i];
-    if (i + 1 >= argc) usage(program, flag + " needs a value");
-    const char* value = argv[++i];
-    if (flag == "--run-dir") line.context.run_dir = value;
-    else if (flag == "--run-id") line.transport.run_id = value;
-    else if (flag == "--lcm-url") line.transport.lcm_url = value;
-    else if (flag == "--heartbeat-timeout")
-      line.transport.heartbeat_timeout = parseNumber(program, flag, value);
-    else if (flag == "--retry-interval")
-      line.transport.retry_interval = parseNumber(program, flag, value);
-    else if (flag == "--drop-probability")
-      line.transport.drop_probability = parseNumber(program, flag, value);
-    else if (flag == "--fault-protocol-version")
-      line.fault_protocol_version = static_cast<int>(parseNumber(program, flag, value));
-    else if (flag == "--fault-run-id") line.fault_run_id = value;
-    else usage(program, "unknown option '" + flag + "'");
+  line.context.role = line.role;
+  if (line.command == "serve") {
+    auto& transport = line.serve.transport;
+    transport.run_id = parsed.text("--run-id");
+    transport.lcm_url = parsed.text("--lcm-url");
+    transport.heartbeat_timeout = parsed.number("--heartbeat-timeout");
+    transport.retry_interval = parsed.number("--retry-interval");
+    transport.drop_probability = parsed.number("--drop-probability");
+    line.serve.fault_protocol_version = static_cast<int>(parsed.integer("--fault-protocol-version"));
+    line.serve.fault_run_id = parsed.text("--fault-run-id");
+    line.context.run_id = transport.run_id;
   }
-  if (line.transport.lcm_url.empty()) line.transport.lcm_url = protocol::defaultLcmUrl();
-  line.context.run_id = line.transport.run_id;
+  line.serve.run_dir = line.context.run_dir;
   return line;
 }
-
-// Answers requests until finalize. Replies are cached by request sequence
-// number: a retried request is answered again without recomputing.
-class Server {
- public:
-  Server(Participant& participant, const Description& description, const CommandLine& line,
-         protocol::Bus& bus)
-      : participant_(participant),
-        description_(description),
-        line_(line),
-        bus_(bus),
-        channels_{line.transport.run_id},
-        role_(roleName(description.role)),
-        heartbeat_(line.transport.lcm_url, channels_.fromPeer(role_), line.transport.run_id, role_,
-                   line.transport.heartbeat_timeout / 10, line.transport.drop_probability) {
-    bus_.subscribe(channels_.toPeer(role_),
-                   [this](const std::string&, const uint8_t* d, size_t n) { onRequest(d, n); });
-    bus_.subscribe(channels_.coordinator(),
-                   [this](const std::string&, const uint8_t* d, size_t n) { onCoordinator(d, n); });
-  }
-
-  int run() {
-    heartbeat_.setState("ready");
-    auto started = Clock::now();
-    auto last_hello = Clock::time_point{};
-    last_coordinator_ = Clock::now();
-    while (!done_) {
-      if (!accepted_ && secondsSince(last_hello) > line_.transport.retry_interval) {
-        sendHello();
-        last_hello = Clock::now();
-      }
-      bus_.poll(0.05);
-      const double silent = secondsSince(last_coordinator_);
-      if (silent > line_.transport.heartbeat_timeout)
-        throw TimeoutError("the coordinator has been silent for " + std::to_string(silent) +
-                           " s (heartbeat timeout " +
-                           std::to_string(line_.transport.heartbeat_timeout) + " s): exiting");
-      if (!accepted_ && secondsSince(started) > line_.transport.setup_timeout)
-        throw TimeoutError("no coordinator accepted this participant");
-    }
-    heartbeat_.setState("done");
-    return 0;
-  }
-
- private:
-  // Every outgoing header; the fault switches exist for the failure tests.
-  obm_lcm::header_t header() {
-    auto h = protocol::makeHeader(line_.transport.run_id, ++seq_, role_);
-    if (line_.fault_protocol_version) h.protocol_version = line_.fault_protocol_version;
-    if (!line_.fault_run_id.empty()) h.run_id = line_.fault_run_id;
-    return h;
-  }
-
-  void log(const std::string& text) { std::cout << description_.name << ": " << text << std::endl; }
-
-  void sendHello() {
-    obm_lcm::hello_t hello;
-    hello.header = header();
-    hello.role = role_;
-    hello.name = description_.name;
-    hello.version = description_.version;
-    hello.control_count = static_cast<int32_t>(description_.control_count);
-    hello.has_adjoint = description_.has_adjoint;
-    hello.overlap_count = static_cast<int32_t>(description_.cloud.size());
-    hello.coordinates = description_.cloud.coordinates;
-    hello.coordinate_count = static_cast<int32_t>(hello.coordinates.size());
-    hello.weights = description_.cloud.weights;
-    hello.control_coordinates = description_.control_sites.coordinates;
-    hello.control_coordinate_count = static_cast<int32_t>(hello.control_coordinates.size());
-    hello.control_measures = description_.control_sites.weights;
-    hello.control_site_count = static_cast<int32_t>(hello.control_measures.size());
-    hello.can_evaluate = description_.can_evaluate;
-    bus_.publish(channels_.hello(), protocol::encode(hello));
-  }
-
-  // Header checks shared by every incoming message. Returns false to ignore it.
-  bool acceptHeader(const obm_lcm::header_t& header, const char* what) {
-    if (header.run_id != line_.transport.run_id) {
-      log(std::string("rejected a ") + what + " from run '" + header.run_id +
-          "' (this run is '" + line_.transport.run_id + "')");
-      return false;
-    }
-    if (header.protocol_version != protocol::kProtocolVersion) {
-      std::string text = std::string("the coordinator speaks protocol version ") +
-                         std::to_string(header.protocol_version) + ", this participant " +
-                         std::to_string(protocol::kProtocolVersion);
-      // The version is settled by the handshake; afterwards another version
-      // can only be a corrupt or foreign message: rejected, not fatal.
-      if (!accepted_) throw ProtocolError(text);
-      log(std::string("rejected a ") + what + ": " + text);
-      return false;
-    }
-    last_coordinator_ = Clock::now();
-    return true;
-  }
-
-  void onCoordinator(const uint8_t* data, size_t size) {
-    auto kind = protocol::kindOf(data, size);
-    try {
-      if (kind == MessageKind::kHeartbeat) {
-        auto beat = protocol::decode<obm_lcm::heartbeat_t>(*kind, data, size);
-        if (acceptHeader(beat.header, "heartbeat") && beat.state == "done" && finalized_)
-          done_ = true;
-      } else if (kind == MessageKind::kError) {
-        auto error = protocol::decode<obm_lcm::error_t>(*kind, data, size);
-        if (acceptHeader(error.header, "error"))
-          throw StoppedByPeer("the coordinator stopped the run: " + error.message);
-      } else {
-        log("rejected a message of unknown type on the coordinator channel");
-      }
-    } catch (const ProtocolError& e) {
-      if (std::string(e.what()).rfind("malformed", 0) == 0) return log(std::string("rejected: ") + e.what());
-      throw;
-    }
-  }
-
-  void onRequest(const uint8_t* data, size_t size) {
-    auto kind = protocol::kindOf(data, size);
-    if (trace_) log(std::string("received ") + (kind ? protocol::kindName(*kind) : "unknown") + ", " + std::to_string(size) + " bytes");
-    if (!kind) return log("rejected a message of unknown type");
-    std::vector<uint8_t> reply;
-    try {
-      switch (*kind) {
-        case MessageKind::kSetupRequest: {
-          auto request = protocol::decode<obm_lcm::setup_request_t>(*kind, data, size);
-          if (!acceptHeader(request.header, "setup request")) return;
-          if (replayed(request.header.seq)) return;
-          const auto started = Clock::now();
-          if (request.coordinate_count != 3 * request.overlap_count)
-            throw ProtocolError("setup request: coordinate count is not 3 x overlap count");
-          for (const auto& check : {protocol::checkFinite(request.coordinates, "coordinates"),
-                                    protocol::checkFinite(request.weights, "weights")})
-            if (!check.empty()) throw ProtocolError("setup request: " + check);
-          if (description_.role == Role::kLocal) {
-            OverlapCloud cloud{request.coordinates, request.weights};
-            log("received the overlap cloud: " + std::to_string(cloud.size()) + " points");
-            participant_.receiveOverlapCloud(cloud);
-            overlap_values_ = 3 * cloud.size();
-          } else {
-            overlap_values_ = 3 * description_.cloud.size();
-          }
-          accepted_ = true;
-          obm_lcm::setup_reply_t answer;
-          answer.header = header();
-          answer.request_seq = request.header.seq;
-          answer.compute_seconds = secondsSince(started);
-          reply = protocol::encode(answer);
-          break;
-        }
-        case MessageKind::kForwardRequest: {
-          auto request = protocol::decode<obm_lcm::forward_request_t>(*kind, data, size);
-          if (!acceptHeader(request.header, "forward request")) return;
-          if (replayed(request.header.seq)) return;
-          const auto batch = splitBatch(request.controls, request.vector_count, description_.control_count,
-                                        "forward request", "controls");
-          for (const auto& controls : batch) checkControls(controls, "forward request");
-          const auto started = Clock::now();
-          std::vector<ForwardResult> results = participant_.forwardBatch(batch);
-          if (results.size() != batch.size())
-            throw ProtocolError("forwardBatch() returned " + std::to_string(results.size()) + " results for " +
-                                std::to_string(batch.size()) + " control vectors");
-          obm_lcm::forward_reply_t answer;
-          answer.header = header();
-          answer.request_seq = request.header.seq;
-          answer.vector_count = request.vector_count;
-          for (auto& result : results) {
-            if (result.overlap_values.size() != overlap_values_)
-              throw ProtocolError("forward() returned " + std::to_string(result.overlap_values.size()) +
-                                  " values, the overlap needs " + std::to_string(overlap_values_));
-            answer.values.insert(answer.values.end(), result.overlap_values.begin(), result.overlap_values.end());
-          }
-          answer.value_count = static_cast<int32_t>(answer.values.size());
-          for (auto& [name, value] : results.back().diagnostics) {
-            answer.diagnostic_names.push_back(name);
-            answer.diagnostic_values.push_back(value);
-          }
-          answer.diagnostic_count = static_cast<int32_t>(answer.diagnostic_names.size());
-          answer.compute_seconds = secondsSince(started);
-          has_field_ = true;
-          reply = protocol::encode(answer);
-          break;
-        }
-        case MessageKind::kAdjointRequest: {
-          auto request = protocol::decode<obm_lcm::adjoint_request_t>(*kind, data, size);
-          if (!acceptHeader(request.header, "adjoint request")) return;
-          if (replayed(request.header.seq)) return;
-          const auto seeds = splitBatch(request.seed, request.vector_count, overlap_values_, "adjoint request", "seed values");
-          if (auto bad = protocol::checkFinite(request.seed, "seed"); !bad.empty())
-            throw InvalidRequest("adjoint request: " + bad);
-          const auto started = Clock::now();
-          obm_lcm::adjoint_reply_t answer;
-          answer.header = header();
-          answer.request_seq = request.header.seq;
-          answer.vector_count = request.vector_count;
-          for (const auto& gradient : participant_.adjointBatch(seeds)) {
-            if (gradient.size() != description_.control_count)
-              throw ProtocolError("adjoint() returned " + std::to_string(gradient.size()) + " values for " +
-                                  std::to_string(description_.control_count) + " controls");
-            answer.gradient.insert(answer.gradient.end(), gradient.begin(), gradient.end());
-          }
-          answer.gradient_count = static_cast<int32_t>(answer.gradient.size());
-          answer.compute_seconds = secondsSince(started);
-          reply = protocol::encode(answer);
-          break;
-        }
-        case MessageKind::kEvaluateRequest: {
-          auto request = protocol::decode<obm_lcm::evaluate_request_t>(*kind, data, size);
-          if (!acceptHeader(request.header, "evaluate request")) return;
-          if (replayed(request.header.seq)) return;
-          if (request.point_count <= 0 || request.point_coordinate_count != 3 * request.point_count)
-            throw InvalidRequest("evaluate request carries " + std::to_string(request.point_coordinate_count) +
-                                 " coordinates for " + std::to_string(request.point_count) + " points");
-          if (auto bad = protocol::checkFinite(request.point_coordinates, "point coordinates"); !bad.empty())
-            throw InvalidRequest("evaluate request: " + bad);
-          if (!description_.can_evaluate)
-            throw ProtocolError("an evaluate request came, but this participant announced can_evaluate = false");
-          if (!has_field_) throw ProtocolError("an evaluate request came before any forward request: there is no field yet");
-          const auto started = Clock::now();
-          obm_lcm::evaluate_reply_t answer;
-          answer.header = header();
-          answer.request_seq = request.header.seq;
-          answer.field_values = participant_.evaluate(request.point_coordinates);
-          if (answer.field_values.size() != request.point_coordinates.size())
-            throw ProtocolError("evaluate() returned " + std::to_string(answer.field_values.size()) +
-                                " values for " + std::to_string(request.point_count) + " points");
-          if (auto bad = protocol::checkFinite(answer.field_values, "evaluated field"); !bad.empty())
-            throw NumericalError("evaluate(): " + bad);
-          answer.field_value_count = static_cast<int32_t>(answer.field_values.size());
-          answer.compute_seconds = secondsSince(started);
-          reply = protocol::encode(answer);
-          break;
-        }
-        case MessageKind::kFinalizeRequest: {
-          auto request = protocol::decode<obm_lcm::finalize_request_t>(*kind, data, size);
-          if (!acceptHeader(request.header, "finalize request")) return;
-          if (replayed(request.header.seq)) return;
-          // Outputs are written once: a second finalize is not the run's.
-          if (finalized_) throw InvalidRequest("a second finalize request (seq " + std::to_string(request.header.seq) + ")");
-          checkControls(request.optimal_controls, "finalize request");
-          const auto started = Clock::now();
-          participant_.finalize(request.optimal_controls);
-          finalized_ = true;
-          log("finalized; outputs in " + line_.context.run_dir.string());
-          obm_lcm::finalize_reply_t answer;
-          answer.header = header();
-          answer.request_seq = request.header.seq;
-          answer.outputs = line_.context.run_dir.string();
-          answer.compute_seconds = secondsSince(started);
-          reply = protocol::encode(answer);
-          break;
-        }
-        default:
-          return log(std::string("rejected an unexpected ") + protocol::kindName(*kind));
-      }
-    } catch (const InvalidRequest& e) {
-      // After the handshake the coordinator checks every size itself: a request
-      // that fails our checks is corrupt or foreign (robust.bus_noise), not the run's.
-      if (accepted_) return log(std::string("rejected: ") + e.what());
-      throw;
-    } catch (const ProtocolError& e) {
-      // A malformed request is dropped with its reason; the coordinator will retry.
-      if (std::string(e.what()).rfind("malformed", 0) == 0) return log(std::string("rejected: ") + e.what());
-      // After the handshake the coordinator checks every size itself: a request
-      // that fails ours is corrupt or foreign (robust.bus_noise), not the run's.
-      throw;
-    }
-    remember(seq_of_last_request_, reply);
-    bus_.publish(channels_.fromPeer(role_), reply);
-  }
-
-  // A batched request's flat array as its vectors; the counts must agree.
-  static std::vector<std::vector<double>> splitBatch(const std::vector<double>& flat, int32_t vector_count,
-                                                     size_t per_vector, const std::string& what,
-                                                     const std::string& items) {
-    if (vector_count < 1 || flat.size() != static_cast<size_t>(vector_count) * per_vector)
-      throw InvalidRequest(what + " carries " + std::to_string(flat.size()) + " " + items + " for " +
-                           std::to_string(vector_count) + " vectors; this participant takes " +
-                           std::to_string(per_vector) + " per vector");
-    std::vector<std::vector<double>> batch;
-    for (int32_t v = 0; v < vector_count; ++v)
-      batch.emplace_back(flat.begin() + static_cast<long>(v * per_vector),
-                         flat.begin() + static_cast<long>((v + 1) * per_vector));
-    return batch;
-  }
-
-  void checkControls(const std::vector<double>& controls, const std::string& what) {
-    if (controls.size() != description_.control_count)
-      throw InvalidRequest(what + " carries " + std::to_string(controls.size()) +
-                          " controls, this participant has " +
-                          std::to_string(description_.control_count));
-    if (auto bad = protocol::checkFinite(controls, "controls"); !bad.empty())
-      throw InvalidRequest(what + ": " + bad);
-  }
-
-  // Acknowledges the request at once (so that the coordinator stops
-  // resending it), then: true when it was answered before and the cached
-  // reply has been sent again.
-  bool replayed(int64_t request_seq) {
-    obm_lcm::ack_t ack;
-    ack.header = header();
-    ack.received_seq = request_seq;
-    bus_.publish(channels_.fromPeer(role_), protocol::encode(ack));
-    seq_of_last_request_ = request_seq;
-    for (const auto& [seq, bytes] : cache_) {
-      if (seq == request_seq) {
-        bus_.publish(channels_.fromPeer(role_), bytes);
-        return true;
-      }
-    }
-    return false;
-  }
-
-  void remember(int64_t request_seq, const std::vector<uint8_t>& reply) {
-    cache_.emplace_back(request_seq, reply);
-    while (cache_.size() > 4) cache_.pop_front();
-  }
-
-  Participant& participant_;
-  const Description& description_;
-  const CommandLine& line_;
-  protocol::Bus& bus_;
-  protocol::Channels channels_;
-  std::string role_;
-  protocol::HeartbeatThread heartbeat_;
-  std::deque<std::pair<int64_t, std::vector<uint8_t>>> cache_;
-  int64_t seq_ = 0;
-  int64_t seq_of_last_request_ = 0;
-  size_t overlap_values_ = 0;
-  bool accepted_ = false;
-  bool finalized_ = false;
-  bool has_field_ = false;  // a forward() ran: evaluate() has a field to sample
-  bool done_ = false;
-  Clock::time_point last_coordinator_;
-  const bool trace_ = std::getenv("OBM_TRACE") != nullptr;  // log every request received
-};
 
 void checkDescription(const Description& d) {
   if (d.name.empty()) throw ConfigError("describe(): the participant has no name");
@@ -481,13 +480,14 @@ void checkDescription(const Description& d) {
 
 void sendFatalError(const CommandLine& line, const std::string& sender, const std::exception& e) {
   try {
-    protocol::Bus bus(line.transport.lcm_url, 0.0, 1);
+    auto bus = protocol::lcmTransport(line.serve.transport)(1);
+    const auto& run_id = line.serve.transport.run_id;
     obm_lcm::error_t error;
-    error.header = protocol::makeHeader(line.transport.run_id, 0, sender);
+    error.header = protocol::makeHeader(run_id, 0, sender);
     error.kind = errorKind(e);
     error.message = e.what();
     // Sent a few times: the coordinator must hear it even on a lossy bus.
-    for (int i = 0; i < 3; ++i) bus.publish(protocol::Channels{line.transport.run_id}.hello(), protocol::encode(error));
+    for (int i = 0; i < 3; ++i) bus->publish(protocol::Channels{run_id}.hello(), protocol::encode(error));
   } catch (...) {
     // The bus itself failed: the coordinator will time out and name this participant.
   }
@@ -497,9 +497,15 @@ void sendFatalError(const CommandLine& line, const std::string& sender, const st
 
 int participantMain(int argc, char** argv, const std::string& program_name,
                     const ParticipantFactory& factory) {
+  const cli::Parser parser = participantCommandLine(program_name);
   CommandLine line;
   try {
-    line = parse(argc, argv, program_name);
+    const cli::Parsed parsed = parser.parse(argc, argv);
+    if (parsed.helpRequested()) {
+      std::cout << parser.usage() << std::endl;
+      return 0;
+    }
+    line = parse(parsed);
   } catch (const std::exception& e) {
     std::cerr << program_name << ": " << e.what() << "\n";
     return exitCodeFor(e);
@@ -512,21 +518,35 @@ int participantMain(int argc, char** argv, const std::string& program_name,
       std::cout << program_name << ": " << line.scene.string() << ": scene is valid" << std::endl;
       return 0;
     }
+    const Role role = *line.role;
+    const std::string role_name = roleName(role);
     std::filesystem::create_directories(line.context.run_dir);
-    protocol::Bus bus(line.transport.lcm_url, line.transport.drop_probability,
-                      std::hash<std::string>{}(program_name + line.transport.run_id));
+    line.serve.identity = Identity::ofThisProcess(program_name);
+    const protocol::TransportFactory transport = protocol::lcmTransport(line.serve.transport);
+    std::unique_ptr<protocol::Transport> bus = transport(std::hash<std::string>{}(program_name + line.serve.transport.run_id));
+    // Heartbeats flow from before the set-up (a factorization may take
+    // minutes), so that the coordinator knows this process is alive.
+    protocol::HeartbeatThread heartbeat(transport, protocol::Channels{line.serve.transport.run_id}.fromPeer(role_name),
+                                        line.serve.transport.run_id, role_name,
+                                        line.serve.transport.heartbeat_timeout / 10);
     std::unique_ptr<Participant> participant = factory(scene, line.context);
     if (!participant) throw ConfigError("the participant factory returned nothing");
-    scene.writeResolved(line.context.run_dir / ("resolved_" + program_name + ".toml"));
+    // Two processes of one program (fe_solver on both sides) share the run
+    // folder: the role keeps their resolved scenes apart.
+    scene.writeResolved(line.context.run_dir / ("resolved_" + program_name + "_" + role_name + ".toml"));
     Description description = participant->describe();
     checkDescription(description);
-    std::cout << program_name << ": serving run " << line.transport.run_id << " as "
-              << roleName(description.role) << " with " << description.control_count
-              << " controls" << (description.has_adjoint ? "" : ", no adjoint") << std::endl;
-    Server server(*participant, description, line, bus);
+    if (description.role != role)
+      throw ConfigError("started with --role " + role_name + ", but " + program_name + " describes itself as the " +
+                        roleName(description.role) + " participant of this scene");
+    std::cout << program_name << ": serving run " << line.serve.transport.run_id << " as " << role_name << " with "
+              << description.control_count << " controls" << (description.has_adjoint ? "" : ", no adjoint")
+              << " (instance " << std::hex << line.serve.identity.instance_id << std::dec << ", pid "
+              << line.serve.identity.pid << ")" << std::endl;
+    Server server(*participant, description, line.serve, *bus, heartbeat);
     int code = server.run();
-    std::cout << program_name << ": done (" << bus.dropped() << " messages dropped by fault injection)"
-              << std::endl;
+    std::cout << program_name << ": done (" << bus->dropped() << " messages dropped by fault injection, "
+              << server.stats().rejected << " rejected)" << std::endl;
     return code;
   } catch (const std::exception& e) {
     std::cerr << program_name << ": error: " << e.what() << std::endl;

@@ -1,7 +1,10 @@
 #include "protocol/wire.hpp"
 
 #include <cmath>
+#include <algorithm>
 #include <cstring>
+#include <map>
+#include <stdexcept>
 
 #include "obm/errors.hpp"
 
@@ -15,58 +18,74 @@ struct FieldSpec {
   int count_field = -1;  // index of the int32 field that holds the array count
 };
 
-std::vector<FieldSpec> layoutOf(MessageKind kind) {
-  using F = Field;
-  switch (kind) {
-    case MessageKind::kHello:
-      return {{F::kHeader}, {F::kString}, {F::kString}, {F::kString},      {F::kInt32},
-              {F::kBool},   {F::kInt32},  {F::kInt32},  {F::kDoubles, 7},  {F::kDoubles, 6},
-              {F::kInt32},  {F::kInt32},  {F::kDoubles, 11}, {F::kDoubles, 10}, {F::kBool}};
-    case MessageKind::kSetupRequest:
-      return {{F::kHeader}, {F::kInt32}, {F::kInt32}, {F::kDoubles, 2}, {F::kDoubles, 1}};
-    case MessageKind::kSetupReply:
-      return {{F::kHeader}, {F::kInt64}, {F::kDouble}};
-    case MessageKind::kAck:
-      return {{F::kHeader}, {F::kInt64}};
-    case MessageKind::kForwardRequest:
-    case MessageKind::kAdjointRequest:
-      return {{F::kHeader}, {F::kInt32}, {F::kInt32}, {F::kDoubles, 2}};
-    case MessageKind::kFinalizeRequest:
-      return {{F::kHeader}, {F::kInt32}, {F::kDoubles, 1}};
-    case MessageKind::kEvaluateRequest:
-      return {{F::kHeader}, {F::kInt32}, {F::kInt32}, {F::kDoubles, 2}};
-    case MessageKind::kForwardReply:
-      return {{F::kHeader}, {F::kInt64},      {F::kInt32},      {F::kInt32}, {F::kDoubles, 3},
-              {F::kInt32},  {F::kStrings, 5}, {F::kDoubles, 5}, {F::kDouble}};
-    case MessageKind::kAdjointReply:
-      return {{F::kHeader}, {F::kInt64}, {F::kInt32}, {F::kInt32}, {F::kDoubles, 3}, {F::kDouble}};
-    case MessageKind::kEvaluateReply:
-      return {{F::kHeader}, {F::kInt64}, {F::kInt32}, {F::kDoubles, 2}, {F::kDouble}};
-    case MessageKind::kFinalizeReply:
-      return {{F::kHeader}, {F::kInt64}, {F::kString}, {F::kDouble}};
-    case MessageKind::kError:
-      return {{F::kHeader}, {F::kString}, {F::kString}};
-    case MessageKind::kHeartbeat:
-      return {{F::kHeader}, {F::kString}};
+// The table's declarations ("int32_t n; double x[n];") as field specs.
+std::vector<FieldSpec> parseFields(MessageKind kind, const std::string& declarations) {
+  std::vector<FieldSpec> fields;
+  std::vector<std::string> names;
+  size_t pos = 0;
+  auto bad = [&](const std::string& why) {
+    return std::logic_error(std::string("wire table, ") + kindName(kind) + ": " + why);
+  };
+  while (true) {
+    const size_t semicolon = declarations.find(';', pos);
+    if (semicolon == std::string::npos) break;
+    std::string declaration = declarations.substr(pos, semicolon - pos);
+    pos = semicolon + 1;
+    const size_t first = declaration.find_first_not_of(' ');
+    declaration = declaration.substr(first);
+    const size_t space = declaration.find(' ');
+    const std::string type = declaration.substr(0, space);
+    std::string name = declaration.substr(space + 1);
+    std::string count;
+    if (const size_t open = name.find('['); open != std::string::npos) {
+      count = name.substr(open + 1, name.find(']') - open - 1);
+      name = name.substr(0, open);
+    }
+    FieldSpec spec{Field::kInt32};
+    if (!count.empty()) {
+      auto it = std::find(names.begin(), names.end(), count);
+      if (it == names.end()) throw bad("array count '" + count + "' is not an earlier field");
+      spec.count_field = static_cast<int>(it - names.begin());
+      if (type == "double") spec.kind = Field::kDoubles;
+      else if (type == "string") spec.kind = Field::kStrings;
+      else throw bad("arrays of " + type + " are not supported");
+    } else if (type == "int32_t") spec.kind = Field::kInt32;
+    else if (type == "int64_t") spec.kind = Field::kInt64;
+    else if (type == "double") spec.kind = Field::kDouble;
+    else if (type == "boolean") spec.kind = Field::kBool;
+    else if (type == "string") spec.kind = Field::kString;
+    else if (type == "header_t") spec.kind = Field::kHeader;
+    else throw bad("unknown type " + type);
+    fields.push_back(spec);
+    names.push_back(name);
   }
-  return {};
+  return fields;
+}
+
+constexpr MessageKind kAllKinds[] = {
+#define OBM_KIND(kind, type, name, fields) MessageKind::kind,
+    OBM_MESSAGE_TYPES(OBM_KIND)
+#undef OBM_KIND
+};
+
+const std::vector<FieldSpec>& layoutOf(MessageKind kind) {
+  static const auto layouts = [] {
+    std::map<MessageKind, std::vector<FieldSpec>> all;
+    for (MessageKind k : kAllKinds) all[k] = parseFields(k, fieldsOf(k));
+    return all;
+  }();
+  return layouts.at(kind);
 }
 
 int64_t fingerprintOf(MessageKind kind) {
   switch (kind) {
-#define OBM_HASH(kind, type, name) \
+#define OBM_HASH(kind, type, name, fields) \
   case MessageKind::kind: return obm_lcm::type::getHash();
     OBM_MESSAGE_TYPES(OBM_HASH)
 #undef OBM_HASH
   }
   return 0;
 }
-
-constexpr MessageKind kAllKinds[] = {
-#define OBM_KIND(kind, type, name) MessageKind::kind,
-    OBM_MESSAGE_TYPES(OBM_KIND)
-#undef OBM_KIND
-};
 
 // Big-endian reads, as LCM encodes.
 uint64_t readBigEndian(const uint8_t* p, int bytes) {
@@ -154,12 +173,22 @@ class LayoutWalker {
 
 const char* kindName(MessageKind kind) {
   switch (kind) {
-#define OBM_NAME(kind, type, name) \
+#define OBM_NAME(kind, type, name, fields) \
   case MessageKind::kind: return name;
     OBM_MESSAGE_TYPES(OBM_NAME)
 #undef OBM_NAME
   }
   return "unknown";
+}
+
+const char* fieldsOf(MessageKind kind) {
+  switch (kind) {
+#define OBM_FIELDS(kind, type, name, fields) \
+  case MessageKind::kind: return fields;
+    OBM_MESSAGE_TYPES(OBM_FIELDS)
+#undef OBM_FIELDS
+  }
+  return "";
 }
 
 std::optional<MessageKind> kindOf(const void* data, size_t size) {
@@ -178,18 +207,33 @@ std::string checkLayout(MessageKind kind, const void* data, size_t size) {
 }
 
 template <class Message>
-Message decode(MessageKind kind, const void* data, size_t size) {
+Message decode(const void* data, size_t size) {
+  constexpr MessageKind kind = KindOf<Message>::value;
   if (std::string reason = checkLayout(kind, data, size); !reason.empty())
-    throw ProtocolError(std::string("malformed ") + kindName(kind) + ": " + reason);
+    throw MalformedMessage(std::string("malformed ") + kindName(kind) + ": " + reason);
   Message message;
   if (message.decode(data, 0, static_cast<int>(size)) < 0)
-    throw ProtocolError(std::string("malformed ") + kindName(kind) + ": LCM decoding failed");
+    throw MalformedMessage(std::string("malformed ") + kindName(kind) + ": LCM decoding failed");
   return message;
 }
 
-#define OBM_DECODE(kind, type, name) template obm_lcm::type decode(MessageKind, const void*, size_t);
+#define OBM_DECODE(kind, type, name, fields) template obm_lcm::type decode<obm_lcm::type>(const void*, size_t);
 OBM_MESSAGE_TYPES(OBM_DECODE)
 #undef OBM_DECODE
+
+ReplyHead decodeReplyHead(MessageKind kind, const uint8_t* data, size_t size) {
+  if (std::string reason = checkLayout(kind, data, size); !reason.empty())
+    throw MalformedMessage(std::string("malformed ") + kindName(kind) + ": " + reason);
+  const auto& fields = layoutOf(kind);
+  if (fields.size() < 2 || fields[0].kind != Field::kHeader || fields[1].kind != Field::kInt64)
+    throw ProtocolError(std::string("a ") + kindName(kind) + " is not a reply (no request_seq after its header)");
+  ReplyHead head;
+  // The header sits right after the fingerprint; its length is what it decoded.
+  const int header_size = head.header._decodeNoHash(data, 8, static_cast<int>(size) - 8);
+  if (header_size < 0) throw MalformedMessage(std::string("malformed ") + kindName(kind) + ": undecodable header");
+  head.request_seq = static_cast<int64_t>(readBigEndian(data + 8 + header_size, 8));
+  return head;
+}
 
 double trailingDouble(const uint8_t* data, size_t size) {
   if (size < 16) return std::nan("");

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "obm/errors.hpp"
 #include "obm_lcm/ack_t.hpp"
 #include "obm_lcm/adjoint_reply_t.hpp"
 #include "obm_lcm/adjoint_request_t.hpp"
@@ -29,34 +30,80 @@
 
 namespace obm::protocol {
 
-inline constexpr int32_t kProtocolVersion = 2;
+inline constexpr int32_t kProtocolVersion = 3;
 
-// Every message type, once: kind, lcm-gen type, name in messages. A new
-// message is this line, its schema in obm_messages.lcm and its layout in
-// wire.cpp (layoutOf), besides the code that sends and answers it.
-#define OBM_MESSAGE_TYPES(X)                                 \
-  X(kHello, hello_t, "hello")                               \
-  X(kSetupRequest, setup_request_t, "setup request")        \
-  X(kSetupReply, setup_reply_t, "setup reply")              \
-  X(kAck, ack_t, "acknowledgement")                         \
-  X(kForwardRequest, forward_request_t, "forward request")  \
-  X(kForwardReply, forward_reply_t, "forward reply")        \
-  X(kAdjointRequest, adjoint_request_t, "adjoint request")  \
-  X(kAdjointReply, adjoint_reply_t, "adjoint reply")        \
-  X(kEvaluateRequest, evaluate_request_t, "evaluate request") \
-  X(kEvaluateReply, evaluate_reply_t, "evaluate reply")     \
-  X(kFinalizeRequest, finalize_request_t, "finalize request") \
-  X(kFinalizeReply, finalize_reply_t, "finalize reply")     \
-  X(kError, error_t, "error")                               \
-  X(kHeartbeat, heartbeat_t, "heartbeat")
+// Every message type, once: its kind, its lcm-gen type, its name in
+// messages, and its fields exactly as obm_messages.lcm declares them (the
+// decoder's bounds check walks these; wire_tests compares them with the
+// schema, so the two cannot drift apart). A new message is its struct in the
+// schema, one line here, and the code that sends and answers it.
+#define OBM_MESSAGE_TYPES(X)                                                                                    \
+  X(kHello, hello_t, "hello",                                                                                   \
+    "header_t header; string role; string name; string version; int32_t control_count; boolean has_adjoint; "  \
+    "int32_t overlap_count; int32_t coordinate_count; double coordinates[coordinate_count]; "                  \
+    "double weights[overlap_count]; int32_t control_site_count; int32_t control_coordinate_count; "            \
+    "double control_coordinates[control_coordinate_count]; double control_measures[control_site_count]; "      \
+    "boolean can_evaluate; int64_t instance_id; string program; string host; int64_t pid;")                     \
+  X(kSetupRequest, setup_request_t, "setup request",                                                            \
+    "header_t header; int32_t overlap_count; int32_t coordinate_count; double coordinates[coordinate_count]; " \
+    "double weights[overlap_count];")                                                                           \
+  X(kSetupReply, setup_reply_t, "setup reply",                                                                  \
+    "header_t header; int64_t request_seq; double compute_seconds;")                                            \
+  X(kAck, ack_t, "acknowledgement", "header_t header; int64_t received_seq;")                                   \
+  X(kForwardRequest, forward_request_t, "forward request",                                                      \
+    "header_t header; int32_t vector_count; int32_t control_count; double controls[control_count];")           \
+  X(kForwardReply, forward_reply_t, "forward reply",                                                            \
+    "header_t header; int64_t request_seq; int32_t vector_count; int32_t value_count; "                         \
+    "double values[value_count]; int32_t diagnostic_count; string diagnostic_names[diagnostic_count]; "        \
+    "double diagnostic_values[diagnostic_count]; double compute_seconds;")                                      \
+  X(kAdjointRequest, adjoint_request_t, "adjoint request",                                                      \
+    "header_t header; int32_t vector_count; int32_t seed_count; double seed[seed_count];")                      \
+  X(kAdjointReply, adjoint_reply_t, "adjoint reply",                                                            \
+    "header_t header; int64_t request_seq; int32_t vector_count; int32_t gradient_count; "                      \
+    "double gradient[gradient_count]; double compute_seconds;")                                                 \
+  X(kEvaluateRequest, evaluate_request_t, "evaluate request",                                                   \
+    "header_t header; int32_t point_count; int32_t point_coordinate_count; "                                    \
+    "double point_coordinates[point_coordinate_count];")                                                        \
+  X(kEvaluateReply, evaluate_reply_t, "evaluate reply",                                                         \
+    "header_t header; int64_t request_seq; int32_t field_value_count; double field_values[field_value_count]; " \
+    "double compute_seconds;")                                                                                  \
+  X(kFinalizeRequest, finalize_request_t, "finalize request",                                                   \
+    "header_t header; int32_t optimal_control_count; double optimal_controls[optimal_control_count];")         \
+  X(kFinalizeReply, finalize_reply_t, "finalize reply",                                                         \
+    "header_t header; int64_t request_seq; string outputs; double compute_seconds;")                            \
+  X(kError, error_t, "error", "header_t header; string kind; string message;")                                  \
+  X(kHeartbeat, heartbeat_t, "heartbeat", "header_t header; string state;")
 
 enum class MessageKind {
-#define OBM_KIND(kind, type, name) kind,
+#define OBM_KIND(kind, type, name, fields) kind,
   OBM_MESSAGE_TYPES(OBM_KIND)
 #undef OBM_KIND
 };
 
+// The kind of an lcm-gen type: KindOf<obm_lcm::ack_t>::value == MessageKind::kAck
+// (a type outside the table does not compile).
+template <class Message>
+struct KindOf;
+#define OBM_KIND_OF(kind_, type, name, fields)                   \
+  template <>                                                    \
+  struct KindOf<obm_lcm::type> {                                 \
+    static constexpr MessageKind value = MessageKind::kind_;     \
+  };
+OBM_MESSAGE_TYPES(OBM_KIND_OF)
+#undef OBM_KIND_OF
+
 const char* kindName(MessageKind kind);
+
+// The table's field declarations of `kind` ("header_t header; string role; ...").
+const char* fieldsOf(MessageKind kind);
+
+// A message that is not a well-formed encoding of what it claims to be
+// (truncated, a count beyond its bytes, an unknown fingerprint): dropped with
+// its reason and counted, never fatal, since the bus may carry noise.
+class MalformedMessage : public ProtocolError {
+ public:
+  using ProtocolError::ProtocolError;
+};
 
 // The kind of an encoded message from its fingerprint, or nullopt.
 std::optional<MessageKind> kindOf(const void* data, size_t size);
@@ -64,9 +111,9 @@ std::optional<MessageKind> kindOf(const void* data, size_t size);
 // Empty when `data` is a well-formed encoding of `kind`, else the reason.
 std::string checkLayout(MessageKind kind, const void* data, size_t size);
 
-// Decodes after checkLayout(); throws ProtocolError with the reason.
+// Decodes after checkLayout(); throws MalformedMessage with the reason.
 template <class Message>
-Message decode(MessageKind kind, const void* data, size_t size);
+Message decode(const void* data, size_t size);
 
 template <class Message>
 std::vector<uint8_t> encode(const Message& message) {
@@ -74,6 +121,14 @@ std::vector<uint8_t> encode(const Message& message) {
   message.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
   return bytes;
 }
+
+// The header and the sequence number a reply answers: every reply starts
+// with them (header_t header; int64_t request_seq;). Throws MalformedMessage.
+struct ReplyHead {
+  obm_lcm::header_t header;
+  int64_t request_seq = 0;
+};
+ReplyHead decodeReplyHead(MessageKind kind, const uint8_t* data, size_t size);
 
 // The big-endian double in the last 8 bytes (every reply ends with the
 // participant's compute time). Not through lcm's __double_decode_array: it
