@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <iomanip>
 #include <iostream>
 #include <numeric>
@@ -307,8 +308,16 @@ double Optimizer::evaluateScaled(const std::vector<double>& x, std::vector<doubl
   std::vector<double> controls(x.size());
   for (size_t k = 0; k < x.size(); ++k) controls[k] = scale_U_ * x[k];
   const bool want_gradient = !grad.empty();
-  Evaluation e = problem_.evaluate(controls, want_gradient);
-  ++evaluations_;
+  // NLopt's first call is at its start, and every restart's at the best
+  // point: both were solved already. Solving them again would cost a solve
+  // and repeat a history row.
+  const bool repeat = sameControls(controls, last_controls_) && (!want_gradient || !last_evaluation_.gradient.empty());
+  Evaluation e = repeat ? last_evaluation_ : problem_.evaluate(controls, want_gradient);
+  if (!repeat) {
+    ++evaluations_;
+    last_controls_ = controls;
+    last_evaluation_ = e;
+  }
   // Tikhonov (coordinator.regularization): f = J + ½ Σ λ ν², ∇f = ∇J + λ ν.
   double f = e.J;
   for (size_t k = 0; k < lambda_.size(); ++k) {
@@ -320,7 +329,7 @@ double Optimizer::evaluateScaled(const std::vector<double>& x, std::vector<doubl
     for (size_t k = 0; k < x.size(); ++k) grad[k] = scale_U_ * e.gradient[k] / J0_;
     grad_norm = norm(grad);  // of the scaled problem, before the NLopt factor
   }
-  writeHistoryRow(e, grad_norm);
+  if (!repeat) writeHistoryRow(e, grad_norm);
   if (f < best_f_) {
     best_f_ = f;
     best_J_ = e.J;
@@ -337,6 +346,15 @@ double Optimizer::evaluateScaled(const std::vector<double>& x, std::vector<doubl
   }
   for (double& g : grad) g *= nlopt_scale_;
   return nlopt_scale_ * f / J0_;
+}
+
+// Equal to round-off: controls scaled to NLopt's variables and back.
+bool Optimizer::sameControls(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size() || a.empty()) return false;
+  for (size_t k = 0; k < a.size(); ++k)
+    if (std::abs(a[k] - b[k]) > 4 * std::numeric_limits<double>::epsilon() * std::max(std::abs(a[k]), std::abs(b[k])))
+      return false;
+  return true;
 }
 
 double Optimizer::scaledGradientNorm(const std::vector<double>& gradient) const {
@@ -370,6 +388,8 @@ Evaluation Optimizer::begin(const std::vector<double>& initial_controls, bool wi
   const double g_first = scaledGradientNorm(first.gradient);
   if (!first.gradient.empty()) g0_ = resume_scales_ && resume_scales_->g0 > 0 ? resume_scales_->g0 : g_first;
   writeHistoryRow(first, g_first);
+  last_controls_ = initial_controls;
+  last_evaluation_ = first;
   return first;
 }
 

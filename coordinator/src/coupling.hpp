@@ -144,6 +144,7 @@ class Optimizer {
   double scaledGradientNorm(const std::vector<double>& gradient) const;  // |g| of the scaled problem
   double objective(const std::vector<double>& x, std::vector<double>& grad);
   double evaluateScaled(const std::vector<double>& x, std::vector<double>& grad);
+  static bool sameControls(const std::vector<double>& a, const std::vector<double>& b);
   void writeHistoryRow(const Evaluation& e, double grad_norm);
   struct SubspaceOutcome {
     std::vector<double> controls;
@@ -170,6 +171,9 @@ class Optimizer {
   double scale_U_ = 1, J0_ = 1, g0_ = 0;
   double nlopt_scale_ = 1;  // factor on f and g as NLopt sees them (see run())
   long evaluations_ = 0;
+  // The last solve and its controls (begin(), then every L-BFGS evaluation).
+  std::vector<double> last_controls_;
+  Evaluation last_evaluation_;
   double best_J_ = 0;
   double best_f_ = 0;            // J + the Tikhonov term at best_controls_
   std::vector<double> lambda_;   // Tikhonov weights per control (zero without regularization), from begin()

@@ -145,14 +145,18 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
       e.diagnostics = measured.diagnostics;  // the change measure keeps using the combination's values
       if (substitute) best.G = toVector(problem_.substitutionControls());
     }
-    ++evaluations_;
     std::vector<double> g;
     const bool gradient_step = every > 0 && iteration % every == 0;
     if (gradient_step && budget_left && !field_settled) {
       const Vector r = w.cwiseProduct(best.d_n - best.d_l);
       g = toStd(toVector(problem_.gradientFor(toStd(best.x), toStd(r))) + lambda.cwiseProduct(best.x));
     }
-    writeHistoryRow(e, g.empty() ? -1 : scaledGradientNorm(g));
+    // With the start as the only point, the best combination is the start
+    // itself: row 0 already holds it.
+    if (k > 0) {
+      ++evaluations_;
+      writeHistoryRow(e, g.empty() ? -1 : scaledGradientNorm(g));
+    }
     best_evaluation = e;
     // The combination minimizes J (+ the Tikhonov term) over a growing span: never worse than before.
     best_J_ = e.J;

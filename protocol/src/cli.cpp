@@ -28,8 +28,15 @@ std::string numberText(double value) {
 }
 
 std::string rangeText(const Option& option) {
-  return "[" + (option.minimum ? numberText(*option.minimum) : std::string("-inf")) + ", " +
-         (option.maximum ? numberText(*option.maximum) : std::string("inf")) + "]";
+  std::ostringstream out;
+  out << "[";
+  if (option.minimum) out << *option.minimum;
+  else out << "-inf";
+  out << ", ";
+  if (option.maximum) out << *option.maximum;
+  else out << "inf";
+  out << "]";
+  return out.str();
 }
 
 }  // namespace

@@ -7,6 +7,17 @@ set -uo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 source "$here/../case_lib.sh" framework
 
+# Row 0 of history.csv is the start; row 1 must be a new point, not the
+# start again (J in column 3 differs).
+check_history_start() {
+  local history=$1/history.csv j0 j1
+  j0=$(sed -n 2p "$history" | cut -d, -f3)
+  j1=$(sed -n 3p "$history" | cut -d, -f3)
+  [[ -n $j0 && -n $j1 ]] || fail "history.csv has fewer than two rows"
+  [[ $j0 != "$j1" ]] || fail "history.csv rows 0 and 1 are the same point (J = $j0)"
+  echo "history: row 0 J = $j0, row 1 J = $j1"
+}
+
 case ${1:-} in
   exact_optimum)
     scene="$here/affine.toml"
@@ -16,6 +27,7 @@ case ${1:-} in
     [[ -s $work/out/history.csv ]] || fail "no history.csv"
     head -1 "$work/out/history.csv" | grep -q "evaluation,wall_time_s,J,J_over_J0,grad_norm_over_initial" || fail "history header"
     check_optimum "$scene" "$work/out" 1e-8
+    check_history_start "$work/out"
     no_orphans exact1
     pass "closed-form optimum reached with exact adjoints" ;;
 
@@ -115,6 +127,7 @@ case ${1:-} in
     run "$scene" "$work/out" --run-id "${1}1" || fail "run failed: $(tail -n 3 "$work/out.console")"
     grep -q "with NLopt LD_LBFGS\|CGLS over" "$work/out/coordinator.log" || fail "method $1 did not run"
     check_optimum "$scene" "$work/out" 1e-8
+    check_history_start "$work/out"
     no_orphans "${1}1"
     pass "$1: the closed-form optimum" ;;
 

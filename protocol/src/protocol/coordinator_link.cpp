@@ -165,7 +165,8 @@ struct CoordinatorLink::Impl {
         return reject(std::nullopt, e.what());
       }
       if (!acceptHeader(std::nullopt, error.header, "error")) return;
-      rethrowPeerError("participant '" + error.header.sender + "'", error);
+      const auto role = roleFromName(error.header.sender);
+      rethrowPeerError(role ? who(*role) : "participant '" + error.header.sender + "'", error);
     }
     if (kind != MessageKind::kHello) return reject(std::nullopt, "unknown message on the hello channel");
     obm_lcm::hello_t hello;

@@ -550,7 +550,9 @@ int participantMain(int argc, char** argv, const std::string& program_name,
     return code;
   } catch (const std::exception& e) {
     std::cerr << program_name << ": error: " << e.what() << std::endl;
-    if (line.command == "serve") sendFatalError(line, program_name, e);
+    // Sent as the role, like every message of this process: the coordinator
+    // names the side that failed.
+    if (line.command == "serve") sendFatalError(line, roleName(*line.role), e);
     return exitCodeFor(e);
   }
 }
