@@ -8,7 +8,7 @@
 # obm::common and obm::protocol (the same names in this tree, as aliases).
 # include/obm/ holds only headers a participant may include; all are installed.
 add_library(obm_common STATIC src/errors.cpp src/scene.cpp src/material.cpp src/expression.cpp
-  src/log.cpp src/timing.cpp)
+  src/cli.cpp src/log.cpp src/timing.cpp)
 add_library(obm::common ALIAS obm_common)
 target_include_directories(obm_common PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
