@@ -9,6 +9,7 @@
 
 #include "obm/errors.hpp"
 #include "obm/expression.hpp"
+#include "obm/pd/family.hpp"
 #include "obm/pd/lattice.hpp"
 #include "obm/pd/mesh_points.hpp"
 #include <filesystem>
@@ -154,14 +155,19 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   if (s.horizon < s.spacing)
     pd.fail("horizon", "must be at least the spacing h = " + std::to_string(s.spacing) +
                            " (found " + std::to_string(s.horizon) + "): families would be empty");
-  const std::string influence =
-      pd.choice("influence", {"smooth", "constant", "inverse_distance"}, "smooth");
-  s.influence = influence == "smooth"     ? InfluenceKind::kSmooth
-                : influence == "constant" ? InfluenceKind::kConstant
-                                          : InfluenceKind::kInverseDistance;
+  const std::string influence = pd.choice(
+      "influence", {"smooth", "constant", "inverse_distance", "parabolic_decay", "gaussian", "expression"},
+      "smooth");
+  s.influence = influence == "smooth"             ? InfluenceKind::kSmooth
+                : influence == "constant"         ? InfluenceKind::kConstant
+                : influence == "inverse_distance" ? InfluenceKind::kInverseDistance
+                : influence == "parabolic_decay"  ? InfluenceKind::kParabolicDecay
+                : influence == "gaussian"         ? InfluenceKind::kGaussian
+                                                  : InfluenceKind::kExpression;
   s.quadrature =
       pd.choice("quadrature", {"full", "partial"}, "full") == "full" ? QuadratureKind::kFull
                                                                      : QuadratureKind::kPartial;
+  readInfluenceExpression(pd, scene.fileName(), s);
   const std::string solver = pd.choice("solver", {"direct", "matrix_free", "lattice_fft"}, "direct");
   s.solver = solver == "direct"        ? SolverKind::kDirect
              : solver == "matrix_free" ? SolverKind::kMatrixFree

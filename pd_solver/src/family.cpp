@@ -3,6 +3,8 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <map>
 #include <sstream>
 
 #include "obm/errors.hpp"
@@ -10,18 +12,96 @@
 
 namespace obm::pd {
 
+InfluenceFunction::InfluenceFunction(const Settings& settings)
+    : kind_(settings.influence), horizon_(settings.horizon), source_(settings.influence_source) {
+  if (kind_ == InfluenceKind::kExpression)
+    expression_ = std::make_shared<const Expression>(
+        settings.influence_expression,
+        std::map<std::string, double>{{"delta", settings.horizon}, {"h", settings.spacing}}, source_,
+        std::vector<std::string>{"r"});
+}
+
+double InfluenceFunction::expressionAt(double r) const {
+  try {
+    return (*expression_)(r, 0, 0);
+  } catch (const NumericalError&) {  // not finite
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+}
+
+std::string InfluenceFunction::defectAt(double r) const {
+  if (kind_ != InfluenceKind::kExpression) return "";
+  const double w = expressionAt(r);
+  if (std::isnan(w)) return "not finite";
+  if (w < 0) {
+    std::ostringstream out;
+    out << "negative (" << w << ")";
+    return out.str();
+  }
+  return "";
+}
+
 double InfluenceFunction::operator()(double r) const {
-  switch (kind) {
+  switch (kind_) {
     case InfluenceKind::kConstant:
       return 1.0;
     case InfluenceKind::kInverseDistance:
       return 1.0 / r;
     case InfluenceKind::kSmooth: {
-      const double q = 1.0 - (r * r) / (horizon * horizon);
+      const double q = 1.0 - (r * r) / (horizon_ * horizon_);
       return q > 0 ? q * q : 0.0;
+    }
+    case InfluenceKind::kParabolicDecay: {
+      // Zero from δ on, as in Peridigm; 4 s (1 − s) > 0 on [1/2, 1).
+      const double s = r / horizon_;
+      if (s >= 1) return 0.0;
+      return s < 0.5 ? 1.0 : -4.0 * s * s + 4.0 * s;
+    }
+    case InfluenceKind::kGaussian: {
+      const double width = 0.4 * horizon_;
+      return std::exp(-(r * r) / (width * width));
+    }
+    case InfluenceKind::kExpression: {
+      const double w = expressionAt(r);
+      if (!(w >= 0)) {
+        std::ostringstream msg;
+        msg << source_ << ": ω = '" << expression_->text() << "' is " << defectAt(r) << " at the bond length r = " << r
+            << " (δ = " << horizon_ << "): an influence function must be non-negative and finite";
+        throw ConfigError(msg.str());
+      }
+      return w;
     }
   }
   return 0;
+}
+
+void readInfluenceExpression(scene::Table& pd, const std::string& file, Settings& s) {
+  const bool wanted = s.influence == InfluenceKind::kExpression;
+  if (pd.has("influence_expression") != wanted)
+    pd.fail(wanted ? "influence" : "influence_expression",
+            wanted ? "influence = \"expression\" needs influence_expression = \"...\" (ω in r, delta, h)"
+                   : "applies to influence = \"expression\" only");
+  if (!wanted) return;
+  s.influence_expression = pd.text("influence_expression");
+  s.influence_source = file + ":" + std::to_string(pd.lineOf("influence_expression")) + ": pd.influence_expression";
+  // A text that does not parse is refused here, naming influence_source.
+  const InfluenceFunction omega(s);
+  const double reach = Quadrature{s.quadrature, s.horizon, s.spacing}.reach();
+  constexpr int kSamples = 4096;
+  bool positive = false;
+  for (int k = 1; k <= kSamples; ++k) {
+    const double r = reach * k / kSamples;
+    if (const std::string defect = omega.defectAt(r); !defect.empty()) {
+      std::ostringstream msg;
+      msg << "ω = '" << s.influence_expression << "' is " << defect << " at r = " << r << " (δ = " << s.horizon
+          << "); an influence function must be non-negative and finite on (0, "
+          << (s.quadrature == QuadratureKind::kPartial ? "δ + h/2], the bond lengths partial volumes reach" : "δ]");
+      pd.fail("influence_expression", msg.str());
+    }
+    positive = positive || omega(r) > 0;
+  }
+  if (!positive)
+    pd.fail("influence_expression", "ω = '" + s.influence_expression + "' vanishes on all of (0, δ]: no bond would carry load");
 }
 
 double Quadrature::reach() const {
@@ -39,7 +119,7 @@ double Quadrature::fraction(double r) const {
 
 Family buildFamilies(const PointCloud& points, const Settings& settings) {
   const size_t n = points.size();
-  const InfluenceFunction influence{settings.influence, settings.horizon};
+  const InfluenceFunction influence(settings);
   const Quadrature quadrature{settings.quadrature, settings.horizon, settings.spacing};
   // A hair of tolerance so that round-off in lattice coordinates does not
   // decide membership; δ = 3.015h keeps lattice distances away from δ anyway.

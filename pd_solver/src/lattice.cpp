@@ -17,7 +17,7 @@ Stencil buildStencil(const Settings& settings) {
     throw ConfigError("pd.horizon: δ/h = " + std::to_string(settings.horizon / settings.spacing) +
                       " gives a lattice stencil of more than 65536 offsets (a cube of side 2·reach/h + 1 = " +
                       std::to_string(2 * stencilRadius(settings) + 1) + "); use a smaller horizon or a larger spacing");
-  const InfluenceFunction influence{settings.influence, settings.horizon};
+  const InfluenceFunction influence(settings);
   const Quadrature quadrature{settings.quadrature, settings.horizon, settings.spacing};
   const double h = settings.spacing;
   const double radius = quadrature.reach() * (1 + 1e-12);

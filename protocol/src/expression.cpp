@@ -16,12 +16,16 @@ struct Expression::Impl {
 
 Expression::Expression(const std::string& text, const std::map<std::string, double>& constants,
                        const std::string& what)
+    : Expression(text, constants, what, {"x", "y", "z"}) {}
+
+Expression::Expression(const std::string& text, const std::map<std::string, double>& constants,
+                       const std::string& what, const std::vector<std::string>& variables)
     : impl_(std::make_unique<Impl>()), text_(text) {
+  if (variables.size() > 3) throw Error(what + ": an expression takes at most three variables");
   impl_->constants = constants;
   try {
-    impl_->parser.DefineVar("x", &impl_->x);
-    impl_->parser.DefineVar("y", &impl_->y);
-    impl_->parser.DefineVar("z", &impl_->z);
+    double* slots[] = {&impl_->x, &impl_->y, &impl_->z};
+    for (size_t k = 0; k < variables.size(); ++k) impl_->parser.DefineVar(variables[k], slots[k]);
     for (auto& [name, value] : impl_->constants) impl_->parser.DefineVar(name, &value);
     impl_->parser.SetExpr(text);
     impl_->parser.Eval();  // parse now, so that errors surface at set-up

@@ -16,6 +16,10 @@ class Expression {
   // or uses an unknown variable.
   Expression(const std::string& text, const std::map<std::string, double>& constants,
              const std::string& what);
+  // The same with other names for the (at most three) variables that
+  // operator() sets, in order: {"r"} for a function of a distance r alone.
+  Expression(const std::string& text, const std::map<std::string, double>& constants,
+             const std::string& what, const std::vector<std::string>& variables);
   ~Expression();
   Expression(Expression&&) noexcept;
   Expression& operator=(Expression&&) noexcept;

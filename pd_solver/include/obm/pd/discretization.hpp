@@ -17,7 +17,8 @@ using Vec3 = Eigen::Vector3d;
 
 // ω (free), η_D (Dirichlet data g), η_c (controls ν_n), paper eq. (8).
 enum class Region : int { kFree = 0, kDirichlet = 1, kControl = 2 };
-enum class InfluenceKind { kConstant, kInverseDistance, kSmooth };
+// ω(r) of pd.influence (family.hpp); kExpression: pd.influence_expression.
+enum class InfluenceKind { kConstant, kInverseDistance, kSmooth, kParabolicDecay, kGaussian, kExpression };
 enum class QuadratureKind { kFull, kPartial };
 // direct: CHOLMOD on assembled K_FF; matrix_free: CG with the bond loop;
 // lattice_fft: CG with the lattice operator by FFT convolution (lattices only).
@@ -57,6 +58,12 @@ struct Settings {
   double spacing = 0;  // h
   double horizon = 0;  // δ
   InfluenceKind influence = InfluenceKind::kSmooth;
+  // influence = "expression": ω as a muParser expression in r, delta and h,
+  // checked non-negative and finite on (0, reach] when the scene is read;
+  // `influence_source` ("file:line: pd.influence_expression") names it in
+  // errors found later, at a bond length the check did not sample.
+  std::string influence_expression;
+  std::string influence_source = "pd.influence_expression";
   QuadratureKind quadrature = QuadratureKind::kFull;
   SolverKind solver = SolverKind::kDirect;
   double cg_tolerance = 1e-12;

@@ -4,20 +4,49 @@
 // quadrature weights as small structs, apart from the loops that use them.
 #include <cstdint>
 #include <iosfwd>
+#include <memory>
+#include <string>
 #include <vector>
 
+#include "obm/expression.hpp"
 #include "obm/pd/discretization.hpp"
 
 namespace obm::pd {
 
-struct InfluenceFunction {
-  InfluenceKind kind = InfluenceKind::kSmooth;
-  double horizon = 1;
-  // ω(r): constant 1, 1/r, or (1 − r²/δ²)², which vanishes at δ (DESIGN §2:
-  // the smooth one converges under refinement at fixed δ; the constant one
-  // with full volumes does not, erratically).
+// ω(r) of pd.influence. Built in: constant 1, 1/r, smooth (1 − r²/δ²)²,
+// which vanishes at δ (DESIGN §2: the smooth one converges under refinement
+// at fixed δ; the constant one with full volumes does not, erratically), and
+// Peridigm's "Parabolic Decay" and "Gaussian" (Peridigm,
+// src/core/Peridigm_InfluenceFunction.hpp): 1 for r < δ/2, then
+// −4 (r/δ)² + 4 (r/δ), 0 from δ on; exp(−r²/(0.4 δ)²). Or the scene's
+// expression in r, delta and h.
+class InfluenceFunction {
+ public:
+  // Compiles settings.influence_expression for InfluenceKind::kExpression
+  // (ConfigError naming settings.influence_source when it does not parse).
+  explicit InfluenceFunction(const Settings& settings);
+  // ConfigError naming the source when the expression is negative or not
+  // finite at r.
   double operator()(double r) const;
+  // Why the expression cannot serve as ω at r ("negative (−0.2)", "not
+  // finite"); empty when it can. Always empty for the built-in kinds.
+  std::string defectAt(double r) const;
+
+ private:
+  double expressionAt(double r) const;  // NaN where it is not finite
+
+  InfluenceKind kind_;
+  double horizon_;
+  std::shared_ptr<const Expression> expression_;
+  std::string source_;
 };
+
+// pd.influence_expression, taken with influence = "expression" only (either
+// without the other is refused): compiled and sampled at 4096 lengths on
+// (0, reach] (reach = δ, or δ + h/2 with partial volumes: every bond length
+// ω is evaluated at), where it must be non-negative, finite and somewhere
+// positive. Fills s.influence_expression and s.influence_source.
+void readInfluenceExpression(scene::Table& pd, const std::string& file, Settings& s);
 
 // Quadrature weight V_ij = V_j · fraction(|ξ|). Depending on |ξ| only keeps
 // V_i·V_ij = V_j·V_ji on a uniform lattice (symmetry of K, DESIGN §2).
