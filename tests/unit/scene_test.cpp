@@ -83,6 +83,72 @@ TEST(Material, DerivesLameFromBulkAndPoisson) {
             std::string::npos);
 }
 
+// Every accepted pair gives the same material as (K, ν).
+TEST(Material, EveryAcceptedPairGivesTheSameMaterial) {
+  const auto ref = obm::Material::fromBulkAndPoisson(140e3, 0.3);
+  const std::vector<std::string> pairs = {
+      "bulk_modulus = 140e3\npoisson_ratio = 0.3\n",
+      "youngs_modulus = " + std::to_string(ref.youngs_modulus) + "\npoisson_ratio = 0.3\n",
+      "bulk_modulus = 140e3\nshear_modulus = " + std::to_string(ref.shear_modulus) + "\n",
+      "shear_modulus = " + std::to_string(ref.shear_modulus) + "\nyoungs_modulus = " +
+          std::to_string(ref.youngs_modulus) + "\n",
+      "lambda = " + std::to_string(ref.lambda) + "\nmu = " + std::to_string(ref.shear_modulus) + "\n"};
+  for (const std::string& pair : pairs) {
+    auto scene = Scene::parse("[material]\n" + pair);
+    auto table = scene.requireSection("material");
+    const auto m = obm::Material::read(table);
+    // std::to_string keeps 6 decimals of moduli near 1e5: 1e-10 relative.
+    EXPECT_NEAR(m.bulk_modulus, ref.bulk_modulus, 1e-9 * ref.bulk_modulus) << pair;
+    EXPECT_NEAR(m.shear_modulus, ref.shear_modulus, 1e-9 * ref.shear_modulus) << pair;
+    EXPECT_NEAR(m.youngs_modulus, ref.youngs_modulus, 1e-9 * ref.youngs_modulus) << pair;
+    EXPECT_NEAR(m.lambda, ref.lambda, 1e-9 * ref.lambda) << pair;
+    EXPECT_NEAR(m.poisson_ratio, 0.3, 1e-9) << pair;
+  }
+  // (K, G) = (5, 3): E = 9KG/(3K + G) = 7.5, ν = (3K − 2G)/(2(3K + G)) = 1/4, λ = K − 2G/3 = 3.
+  const auto kg = obm::Material::fromBulkAndShear(5, 3);
+  EXPECT_DOUBLE_EQ(kg.youngs_modulus, 7.5);
+  EXPECT_DOUBLE_EQ(kg.poisson_ratio, 0.25);
+  EXPECT_DOUBLE_EQ(kg.lambda, 3.0);
+}
+
+TEST(Material, OverOrUnderDeterminedInputNamesThePairsAndTheKeys) {
+  auto message = [](const std::string& body) {
+    auto scene = Scene::parse("[material]\n" + body);
+    auto table = scene.requireSection("material");
+    return messageOf([&] { obm::Material::read(table); });
+  };
+  const std::string pairs =
+      "give exactly one of the pairs (bulk_modulus, poisson_ratio), (youngs_modulus, poisson_ratio), "
+      "(bulk_modulus, shear_modulus), (youngs_modulus, shear_modulus) or (lambda, mu)";
+  std::string m = message("bulk_modulus = 1.0\nshear_modulus = 0.5\npoisson_ratio = 0.3\n");
+  EXPECT_NE(m.find(pairs), std::string::npos) << m;
+  EXPECT_NE(m.find("found bulk_modulus, shear_modulus, poisson_ratio (over-determined"), std::string::npos) << m;
+  m = message("shear_modulus = 0.5\n");
+  EXPECT_NE(m.find(pairs + "; found shear_modulus (under-determined"), std::string::npos) << m;
+  EXPECT_NE(m.find("scene.toml:2: material.shear_modulus"), std::string::npos) << m;
+  m = message("shear_modulus = 0.5\nmu = 0.5\n");
+  EXPECT_NE(m.find("found shear_modulus, mu (not one of the pairs)"), std::string::npos) << m;
+  m = message("poisson_ratio = 0.3\nlambda = 1.0\n");
+  EXPECT_NE(m.find("found poisson_ratio, lambda (not one of the pairs)"), std::string::npos) << m;
+  m = message("density = 1.0\n");
+  EXPECT_NE(m.find(pairs + "; found none of these keys"), std::string::npos) << m;
+}
+
+TEST(Material, UnstableShearPairsAreRefusedNamingTheKey) {
+  auto message = [](const std::string& body) {
+    auto scene = Scene::parse("[material]\n" + body);
+    auto table = scene.requireSection("material");
+    return messageOf([&] { obm::Material::read(table); });
+  };
+  std::string m = message("bulk_modulus = 1.0\nshear_modulus = -0.5\n");
+  EXPECT_NE(m.find("material.shear_modulus: must be positive"), std::string::npos) << m;
+  // E ≥ 3G would mean ν ≥ ½.
+  m = message("youngs_modulus = 3.0\nshear_modulus = 1.0\n");
+  EXPECT_NE(m.find("material.youngs_modulus: with shear_modulus = 1 gives a Poisson ratio E/(2G) - 1 = 0.5"),
+            std::string::npos)
+      << m;
+}
+
 TEST(Expression, EvaluatesWithConstantsAndRejectsUnknownNames) {
   obm::Expression e("-2*(lambda+2*mu) + x*y*z", {{"lambda", 1.0}, {"mu", 2.0}}, "exact.b[0]");
   EXPECT_DOUBLE_EQ(e(1, 2, 3), -10 + 6);
