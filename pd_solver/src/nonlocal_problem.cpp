@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <iostream>
+#include <iomanip>
 #include <sstream>
 
 #include "obm/cholmod_condition.hpp"
@@ -299,7 +300,18 @@ void NonlocalProblem::applyFreeRows(const Eigen::VectorXd& v_free, Eigen::Vector
   for (size_t k = 0; k < free_points_.size(); ++k) out.segment<3>(3 * k) = product_work_.segment<3>(3 * free_points_[k]);
 }
 
-Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::VectorXd* start) {
+void NonlocalProblem::logCg(const char* purpose, double relative_residual, double true_relative_residual) const {
+  // One line per solve (a coupled run makes hundreds): "forward CG: 46
+  // iterations, relative residual 8.1e-13 (true 8.3e-13)", the true residual
+  // only when it was computed (a warm start's answer is checked once).
+  std::ostringstream out;
+  out << purpose << " CG: " << last_iterations_ << " iterations, relative residual " << std::setprecision(2)
+      << relative_residual;
+  if (true_relative_residual >= 0) out << " (true " << true_relative_residual << ")";
+  log(out.str());
+}
+
+Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::VectorXd* start, const char* purpose) {
   if (discretization_.settings.solver == SolverKind::kDirect) {
     if (!cholesky_) throw NumericalError("NonlocalProblem: factorize() has to be called before solve()");
     last_iterations_ = 0;
@@ -311,7 +323,11 @@ Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::Ve
   const double tolerance = discretization_.settings.cg_tolerance;
   const double rhs_norm = rhs.norm();
   last_iterations_ = 0;
-  if (rhs_norm == 0) return Eigen::VectorXd::Zero(rhs.size());
+  last_relative_residual_ = 0;
+  if (rhs_norm == 0) {
+    logCg(purpose, 0, -1);
+    return Eigen::VectorXd::Zero(rhs.size());
+  }
   const bool warm = start && start->size() == rhs.size();
   Eigen::VectorXd x = Eigen::VectorXd::Zero(rhs.size());
   Eigen::VectorXd r = rhs, z, q;
@@ -328,14 +344,19 @@ Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::Ve
     }
   }
   auto converged = [&] { return r.norm() <= tolerance * rhs_norm; };
-  if (converged()) {
+  // The answer, logged; `true_residual`: |rhs − K x| / |rhs| when computed, else −1.
+  auto done = [&](double true_residual) {
+    last_relative_residual_ = r.norm() / rhs_norm;
+    logCg(purpose, last_relative_residual_, true_residual);
     if (start) *start = x;
     return x;
-  }
+  };
+  if (converged()) return done(r.norm() / rhs_norm);  // r is the start's true residual
   precondition(r, z);
   Eigen::VectorXd p = z;
   double rz = r.dot(z);
   bool verified = !warm;  // a warm start's answer is checked against the true residual once
+  double true_residual = -1;
   for (long long it = 1; it <= discretization_.settings.cg_max_iterations; ++it) {
     applyFreeRows(p, q);
     const double pq = p.dot(q);
@@ -350,6 +371,7 @@ Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::Ve
       verified = true;
       applyFreeRows(x, q);
       r = rhs - q;  // restart from the true residual if the updated one drifted
+      true_residual = r.norm() / rhs_norm;
       if (!converged()) {
         precondition(r, z);
         p = z;
@@ -357,10 +379,7 @@ Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::Ve
         continue;
       }
     }
-    if (converged()) {
-      if (start) *start = x;
-      return x;
-    }
+    if (converged()) return done(true_residual);
     precondition(r, z);
     const double rz_new = r.dot(z);
     p = z + (rz_new / rz) * p;
@@ -411,7 +430,7 @@ std::vector<Eigen::VectorXd> NonlocalProblem::solveMany(const std::vector<std::v
 Eigen::VectorXd NonlocalProblem::solve(const std::vector<double>& controls) {
   const Eigen::VectorXd known = knownValues(controls);
   const Eigen::VectorXd rhs = f_free_ - applyRowsF(known);
-  const Eigen::VectorXd u_free = solveFree(rhs, &forward_start_);
+  const Eigen::VectorXd u_free = solveFree(rhs, &forward_start_, "forward");
   Eigen::VectorXd u = known + extendFree(u_free);
   if (!u.allFinite()) throw NumericalError("the PD solution contains NaN or Inf");
   return u;
@@ -442,7 +461,7 @@ std::vector<double> NonlocalProblem::adjoint(const std::vector<double>& seed) {
       if (control_index[i] >= 0) result[size_t(3 * control_index[i] + c)] += seed[3 * o + c];
     }
   }
-  const Eigen::VectorXd lambda = solveFree(s_free, &adjoint_start_);
+  const Eigen::VectorXd lambda = solveFree(s_free, &adjoint_start_, "adjoint");
   const Eigen::VectorXd lambda_full = extendFree(lambda);
   // K_CF λ = (K_FC)ᵀ λ by symmetry: columns of the F rows, or the operator.
   const Eigen::VectorXd k_lambda = discretization_.settings.solver == SolverKind::kDirect

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <iostream>
 #include <random>
+#include <regex>
+#include <sstream>
 
 #include "obm/pd/nonlocal_problem.hpp"
 #include "pd_test_scenes.hpp"
@@ -238,4 +240,46 @@ TEST(PdBondFilter, EdgeCrossingsAreMirrorSymmetric) {
           ++checked;
         }
   EXPECT_EQ(checked, 14400);
+}
+
+// Each CG solve logs one line with its iterations and final relative residual
+// (and the true residual when a warm start's answer was checked); the values
+// are the solve's own.
+TEST(PdSolver, EveryCgSolveLogsItsIterationsAndResidual) {
+  for (const char* solver : {"matrix_free", "lattice_fft"}) {
+    std::ostringstream log;
+    NonlocalProblem problem(pdtest::read(pdtest::coupledScene(solver), RunMode::kCoupled), &log);
+    problem.run();
+    const double tolerance = problem.discretization().settings.cg_tolerance;
+    const std::regex line(R"(pd_solver: (forward|adjoint) CG: (\d+) iterations, relative residual ([0-9.e+-]+)( \(true ([0-9.e+-]+)\))?)");
+    auto lastLine = [&] {
+      const std::string text = log.str();
+      const size_t end = text.find_last_of('\n');
+      const size_t begin = text.find_last_of('\n', end - 1);
+      return text.substr(begin + 1, end - begin - 1);
+    };
+    auto check = [&](const char* purpose, bool expect_true_residual) {
+      const std::string text = lastLine();
+      std::smatch m;
+      ASSERT_TRUE(std::regex_match(text, m, line)) << text;
+      EXPECT_EQ(m[1], purpose) << text;
+      EXPECT_EQ(std::stoul(m[2]), problem.lastIterations()) << text;
+      EXPECT_GT(problem.lastIterations(), 0u) << text;
+      // Printed with 2 significant digits.
+      EXPECT_NEAR(std::stod(m[3]), problem.lastRelativeResidual(), 0.051 * problem.lastRelativeResidual()) << text;
+      EXPECT_LE(problem.lastRelativeResidual(), tolerance) << text;
+      EXPECT_EQ(m[4].matched, expect_true_residual) << text;
+      if (m[5].matched) {
+        EXPECT_LT(std::stod(m[5]), 10 * tolerance) << text;
+      }
+    };
+    const auto nu = randomVector(problem.controlCount(), 1, 1e-2);
+    problem.solve(nu);
+    check("forward", false);  // a cold start
+    problem.adjoint(randomVector(3 * problem.overlapPoints().size(), 2, 1e-2));
+    check("adjoint", false);
+    problem.solve(randomVector(problem.controlCount(), 3, 1e-2));
+    check("forward", true);  // warm: the answer is checked against K_FF once
+    std::cout << solver << ": " << lastLine() << "\n";
+  }
 }

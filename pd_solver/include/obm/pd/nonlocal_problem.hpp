@@ -60,7 +60,7 @@ class NonlocalProblem {
 
   // K_FF x = rhs with the factor (or CG); K_FF itself, lower triangle only
   // (direct path only).
-  Eigen::VectorXd solveFreeSystem(const Eigen::VectorXd& rhs) { return solveFree(rhs); }
+  Eigen::VectorXd solveFreeSystem(const Eigen::VectorXd& rhs) { return solveFree(rhs, nullptr, "solve"); }
   const Eigen::SparseMatrix<double>& stiffnessFF() const { return k_ff_; }
 
   const Discretization& discretization() const { return discretization_; }
@@ -76,15 +76,20 @@ class NonlocalProblem {
   const std::vector<size_t>& controlPoints() const { return control_points_; }
   const std::vector<size_t>& overlapPoints() const { return overlap_points_; }
   size_t controlCount() const { return 3 * control_points_.size(); }
+  // CG of the last solve (0 on the direct path): iterations, and the final
+  // |r|/|rhs| of its recurrence. Each CG solve also logs both in one line.
   size_t lastIterations() const { return last_iterations_; }
+  double lastRelativeResidual() const { return last_relative_residual_; }
   double rcondEstimate() const { return rcond_estimate_; }
   double conditionEstimate() const { return condition_estimate_; }
   double factorizationSeconds() const { return factorization_seconds_; }
 
  private:
   // `start`: the CG starting guess (ignored by the direct path); the answer
-  // replaces it.
-  Eigen::VectorXd solveFree(const Eigen::VectorXd& rhs, Eigen::VectorXd* start = nullptr);
+  // replaces it. `purpose` ("forward", "adjoint") heads CG's log line.
+  Eigen::VectorXd solveFree(const Eigen::VectorXd& rhs, Eigen::VectorXd* start, const char* purpose);
+  // "<purpose> CG: N iterations, relative residual r[ (true t)]"; t < 0: not computed.
+  void logCg(const char* purpose, double relative_residual, double true_relative_residual) const;
   void precondition(const Eigen::VectorXd& r, Eigen::VectorXd& z) const;
   // out = K v restricted to F for v given on F (zero elsewhere), through work
   // vectors that CG reuses (no allocation per iteration).
@@ -118,6 +123,7 @@ class NonlocalProblem {
   mutable Eigen::VectorXd full_work_, product_work_;  // 3N work vectors of CG
   Eigen::VectorXd f_free_;
   size_t last_iterations_ = 0;
+  double last_relative_residual_ = 0;
   double factorization_seconds_ = 0;
   bool set_up_ = false, assembled_ = false;
 };
