@@ -64,6 +64,29 @@ void faceQuadrature(const Mesh& mesh, const BoundaryFace& face,
     }
 }
 
+// Every expression of [fe] compiled before the mesh is built (gmsh may take
+// minutes): a typo is refused at once, with its line. The readers compile
+// them again where they read them, after the mesh.
+void checkExpressionsBeforeMeshing(const scene::Table& fe, const ExpressionConstants& constants) {
+  fe.checkExpressions("body_force", constants);
+  auto checkWhere = [](const scene::Table& entry) {
+    if (auto where = entry.peekSubtable("where")) where->checkExpressions("condition", {});
+  };
+  for (const scene::Table& t : fe.peekTables("dirichlet")) {
+    t.checkExpressions("value", constants);
+    checkWhere(t);
+  }
+  for (const scene::Table& t : fe.peekTables("traction")) {
+    t.checkExpressions("value", constants);
+    checkWhere(t);
+  }
+  if (auto control = fe.peekSubtable("control")) {
+    control->checkExpressions("value", constants);
+    checkWhere(*control);
+  }
+  if (auto overlap = fe.peekSubtable("overlap")) checkWhere(*overlap);
+}
+
 }  // namespace
 
 void log(const std::string& message) {
@@ -78,15 +101,16 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
   material_ = Material::read(material_table);
   const auto constants = material_.constants();
   if (auto exact = scene.section("exact")) {
-    // [exact] is shared with the other programs: read what FE needs, no finish().
-    if (exact->has("u")) exact_u_.emplace(exact->texts("u", 3), constants, "exact.u");
-    if (exact->has("body_force"))
-      body_force_.emplace(exact->texts("body_force", 3), constants, "exact.body_force");
+    // [exact] is shared with the other programs: read what FE needs; its keys
+    // are checked by Scene::checkTopLevel.
+    if (exact->has("u")) exact_u_.emplace(exact->vectorExpression("u", constants));
+    if (exact->has("body_force")) body_force_.emplace(exact->vectorExpression("body_force", constants));
   }
   // The local side reads [fe]; the nonlocal side reads [participant], the
   // section of a program swapped in for pd_solver (the coordinator accepts it
   // in place of [pd]), with the same keys as [fe] plus overlap.
   scene::Table fe = scene.requireSection(role == FeRole::kNonlocal ? "participant" : "fe");
+  checkExpressionsBeforeMeshing(fe, constants);
   scene::Table mesh_table = fe.requireSubtable("mesh");
   mesh_ = readMesh(mesh_table, scene_dir);
   {

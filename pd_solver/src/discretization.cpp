@@ -39,8 +39,7 @@ class Selector {
     const bool has_box = table.has("min") || table.has("max");
     if (has_where == has_box) table.fail("where", "give either `where` or a box `min`/`max`");
     if (has_where) {
-      expression_ = std::make_unique<Expression>(table.text("where"), constants,
-                                                 table.path() + ".where");
+      expression_ = std::make_unique<Expression>(table.expression("where", constants));
     } else {
       box_ = readBox(table);
     }
@@ -141,12 +140,9 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
     auto material = scene.requireSection("material");
     s.material = Material::read(material);
   }
-  std::optional<std::vector<std::string>> exact_u, exact_b;
-  if (auto exact = scene.section("exact")) {
-    // [exact] is shared with the FE side: read what PD needs, leave the rest.
-    if (exact->has("u")) exact_u = exact->texts("u", 3);
-    if (exact->has("body_force")) exact_b = exact->texts("body_force", 3);
-  }
+  // [exact] is shared with the FE side: PD reads what it needs once its
+  // constants (h, delta) are known; its keys are checked by Scene::checkTopLevel.
+  std::optional<scene::Table> exact_table = scene.section("exact");
 
   auto pd = scene.requireSection("pd");
   s.spacing = pd.positiveNumber("spacing");
@@ -187,6 +183,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   std::map<std::string, double> constants = s.material.constants();
   constants["h"] = s.spacing;
   constants["delta"] = s.horizon;
+  pd.checkExpressions("force_where", constants);  // evaluated only after the solve (output.cpp)
 
   auto box_tables = pd.tables("boxes");
   const std::string mesh_file = pd.text("mesh", "");
@@ -294,12 +291,11 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
 
   // Body force: [pd] body_force, else [exact] body_force, else zero.
   std::optional<VectorExpression> body_force;
-  if (pd.has("body_force"))
-    body_force.emplace(pd.texts("body_force", 3), constants, "pd.body_force");
-  else if (exact_b)
-    body_force.emplace(*exact_b, constants, "exact.body_force");
+  if (exact_table && exact_table->has("body_force"))
+    body_force.emplace(exact_table->vectorExpression("body_force", constants));
+  if (pd.has("body_force")) body_force.emplace(pd.vectorExpression("body_force", constants));
   std::optional<VectorExpression> exact;
-  if (exact_u) exact.emplace(*exact_u, constants, "exact.u");
+  if (exact_table && exact_table->has("u")) exact.emplace(exact_table->vectorExpression("u", constants));
 
   struct RegionEntry {
     Region region;
@@ -316,7 +312,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
     std::optional<VectorExpression> values;
     if (t.has("u")) {
       if (region != Region::kDirichlet) t.fail("u", "only a dirichlet region takes values u");
-      values.emplace(t.texts("u", 3), constants, t.path() + ".u");
+      values.emplace(t.vectorExpression("u", constants));
     } else if (region == Region::kDirichlet && !exact) {
       t.fail("u", "a dirichlet region needs values u = [..] or an [exact] u");
     }

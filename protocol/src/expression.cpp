@@ -2,32 +2,72 @@
 
 #include <muParser.h>
 
+#include <algorithm>
 #include <cmath>
+#include <regex>
 
 #include "obm/errors.hpp"
 
 namespace obm {
+namespace {
+
+// muParser says "... found at position 4." with a 0-based position; the
+// callers give the place themselves (a scene file's line and column).
+std::string withoutPosition(const std::string& message) {
+  static const std::regex position(R"(( found)? at position -?\d+\.?$)");
+  return std::regex_replace(message, position, "");
+}
+
+std::string knownNames(const ExpressionConstants& constants) {
+  std::string names = "x, y, z";
+  for (const auto& [name, value] : constants) names += ", " + name;
+  return names;
+}
+
+}  // namespace
 
 struct Expression::Impl {
   mutable double x = 0, y = 0, z = 0;
-  std::map<std::string, double> constants;
+  ExpressionConstants constants;
   mu::Parser parser;
 };
 
-Expression::Expression(const std::string& text, const std::map<std::string, double>& constants,
+std::optional<ExpressionProblem> Expression::problemWith(const std::string& text,
+                                                         const ExpressionConstants& constants) {
+  double x = 0, y = 0, z = 0;
+  ExpressionConstants values = constants;
+  mu::Parser parser;
+  try {
+    parser.DefineVar("x", &x);
+    parser.DefineVar("y", &y);
+    parser.DefineVar("z", &z);
+    for (auto& [name, value] : values) parser.DefineVar(name, &value);
+    parser.SetExpr(text);
+    parser.Eval();  // muParser compiles on the first evaluation
+  } catch (const mu::Parser::exception_type& e) {
+    ExpressionProblem problem;
+    problem.position = e.GetPos() < 0 ? -1 : std::min<int>(e.GetPos(), static_cast<int>(text.size()));
+    if (e.GetCode() == mu::ecUNASSIGNABLE_TOKEN)
+      problem.reason = "unknown name '" + e.GetToken() + "' (names: " + knownNames(constants) +
+                       ", and muParser's functions such as sin, exp, sqrt, abs)";
+    else
+      problem.reason = withoutPosition(e.GetMsg());
+    return problem;
+  }
+  return std::nullopt;
+}
+
+Expression::Expression(const std::string& text, const ExpressionConstants& constants,
                        const std::string& what)
     : impl_(std::make_unique<Impl>()), text_(text) {
+  if (auto problem = problemWith(text, constants))
+    throw ConfigError(what + ": '" + text + "' is not a valid expression: " + problem->reason);
   impl_->constants = constants;
-  try {
-    impl_->parser.DefineVar("x", &impl_->x);
-    impl_->parser.DefineVar("y", &impl_->y);
-    impl_->parser.DefineVar("z", &impl_->z);
-    for (auto& [name, value] : impl_->constants) impl_->parser.DefineVar(name, &value);
-    impl_->parser.SetExpr(text);
-    impl_->parser.Eval();  // parse now, so that errors surface at set-up
-  } catch (const mu::Parser::exception_type& e) {
-    throw ConfigError(what + ": cannot evaluate '" + text + "': " + e.GetMsg());
-  }
+  impl_->parser.DefineVar("x", &impl_->x);
+  impl_->parser.DefineVar("y", &impl_->y);
+  impl_->parser.DefineVar("z", &impl_->z);
+  for (auto& [name, value] : impl_->constants) impl_->parser.DefineVar(name, &value);
+  impl_->parser.SetExpr(text);
 }
 
 Expression::~Expression() = default;
@@ -46,12 +86,18 @@ double Expression::operator()(double x, double y, double z) const {
 }
 
 VectorExpression::VectorExpression(const std::vector<std::string>& texts,
-                                   const std::map<std::string, double>& constants,
-                                   const std::string& what) {
+                                   const ExpressionConstants& constants, const std::string& what) {
   if (texts.size() != 3)
     throw ConfigError(what + ": expected 3 expressions, found " + std::to_string(texts.size()));
   for (size_t k = 0; k < 3; ++k)
     components_.emplace_back(texts[k], constants, what + "[" + std::to_string(k) + "]");
+}
+
+VectorExpression::VectorExpression(std::vector<Expression> components)
+    : components_(std::move(components)) {
+  if (components_.size() != 3)
+    throw ConfigError("a vector expression needs 3 components, found " +
+                      std::to_string(components_.size()));
 }
 
 std::array<double, 3> VectorExpression::operator()(double x, double y, double z) const {

@@ -1,5 +1,7 @@
 #include "obm/scene.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -21,7 +23,9 @@ std::string typeName(const toml::node& node) {
   }
 }
 
+// An empty key names the table itself (fail("", ...) about a whole table).
 std::string joinKey(const std::string& path, std::string_view key) {
+  if (key.empty()) return path;
   return path.empty() ? std::string(key) : path + "." + std::string(key);
 }
 
@@ -280,6 +284,79 @@ std::vector<Table> Table::tables(std::string_view key) {
   return result;
 }
 
+std::string Table::whereIn(const toml::node& node, const std::string& name, int offset) const {
+  const toml::source_region& source = node.source();
+  long column = static_cast<long>(source.begin.column);
+  // The character itself when the string is a plain one-line literal, whose
+  // source is the text between two quotes; else the string's opening quote.
+  const std::optional<std::string> text = node.value<std::string>();
+  if (offset >= 0 && text && source.begin.line == source.end.line &&
+      static_cast<size_t>(source.end.column - source.begin.column) == text->size() + 2)
+    column += 1 + offset;
+  std::ostringstream out;
+  out << file_ << ":" << source.begin.line << ":" << column << ": " << name;
+  return out.str();
+}
+
+void Table::requireCompiles(const toml::node& node, const std::string& name,
+                            const ExpressionConstants& constants) const {
+  if (!node.is_string())
+    throw ConfigError(whereIn(node, name, -1) + ": expected an expression (a string), found " + typeName(node));
+  const std::string text = node.value<std::string>().value();
+  if (auto problem = Expression::problemWith(text, constants))
+    throw ConfigError(whereIn(node, name, problem->position) + ": '" + text +
+                      "' is not a valid expression: " + problem->reason);
+}
+
+void Table::checkExpressions(std::string_view key, const ExpressionConstants& constants) const {
+  const toml::node* node = table_ ? table_->get(key) : nullptr;
+  if (!node) return;
+  const std::string name = joinKey(path_, key);
+  if (const toml::array* array = node->as_array()) {
+    for (size_t i = 0; i < array->size(); ++i)
+      requireCompiles(*array->get(i), name + "[" + std::to_string(i) + "]", constants);
+  } else {
+    requireCompiles(*node, name, constants);
+  }
+}
+
+Expression Table::expression(std::string_view key, const ExpressionConstants& constants) {
+  const std::string value = text(key);
+  checkExpressions(key, constants);
+  return Expression(value, constants, where(key));
+}
+
+std::vector<Expression> Table::expressions(std::string_view key, const ExpressionConstants& constants,
+                                           size_t expected_size) {
+  const std::vector<std::string> values = texts(key, expected_size);
+  checkExpressions(key, constants);
+  std::vector<Expression> result;
+  for (size_t i = 0; i < values.size(); ++i)
+    result.emplace_back(values[i], constants, where(key) + "[" + std::to_string(i) + "]");
+  return result;
+}
+
+VectorExpression Table::vectorExpression(std::string_view key, const ExpressionConstants& constants) {
+  return VectorExpression(expressions(key, constants, 3));
+}
+
+std::optional<Table> Table::peekSubtable(std::string_view key) const {
+  const toml::node* node = table_ ? table_->get(key) : nullptr;
+  if (!node || !node->is_table()) return std::nullopt;
+  return Table(file_, joinKey(path_, key), node->as_table(), nullptr);
+}
+
+std::vector<Table> Table::peekTables(std::string_view key) const {
+  const toml::node* node = table_ ? table_->get(key) : nullptr;
+  std::vector<Table> result;
+  const toml::array* array = node ? node->as_array() : nullptr;
+  if (!array || !array->is_array_of_tables()) return result;
+  for (size_t i = 0; i < array->size(); ++i)
+    result.emplace_back(file_, joinKey(path_, key) + "[" + std::to_string(i) + "]",
+                        array->get(i)->as_table(), nullptr);
+  return result;
+}
+
 void Table::finish() const {
   if (!table_) return;
   for (const auto& [key, node] : *table_) {
@@ -321,6 +398,34 @@ const std::vector<std::string>& Scene::knownSections() {
   return sections;
 }
 
+const std::vector<std::string>& Scene::exactKeys() {
+  static const std::vector<std::string> keys = {"u", "body_force"};
+  return keys;
+}
+
+const std::vector<std::string>& Scene::knownUnitSystems() {
+  // Length and stress in each (force = stress × length²), displacements in
+  // the length unit: the systems the shipped scenes are written in.
+  static const std::vector<std::string> systems = {"m, Pa", "mm, MPa", "mm, GPa"};
+  return systems;
+}
+
+namespace {
+
+std::string quotedList(const std::vector<std::string>& items) {
+  std::string list;
+  for (const auto& item : items) list += (list.empty() ? "\"" : ", \"") + item + "\"";
+  return list;
+}
+
+std::string withoutSpaces(std::string text) {
+  text.erase(std::remove_if(text.begin(), text.end(), [](unsigned char c) { return std::isspace(c); }),
+             text.end());
+  return text;
+}
+
+}  // namespace
+
 void Scene::checkTopLevel() const {
   const auto& known = knownSections();
   for (const auto& [key, node] : *root_) {
@@ -336,6 +441,27 @@ void Scene::checkTopLevel() const {
     if (!node.is_table() && !node.is_array_of_tables())
       throw ConfigError(out.str() + std::string(key.str()) + ": expected a section [" +
                         std::string(key.str()) + "]");
+  }
+  if (const toml::table* exact = (*root_)["exact"].as_table()) {
+    for (const auto& [key, node] : *exact) {
+      const auto& known = exactKeys();
+      if (std::find(known.begin(), known.end(), key.str()) != known.end()) continue;
+      std::ostringstream out;
+      out << file_ << ":" << node.source().begin.line << ": exact." << key.str()
+          << ": unknown key (known: " << quotedList(known) << ")";
+      throw ConfigError(out.str());
+    }
+  }
+  if (const toml::node* units = (*root_)["scene"]["units"].node()) {
+    std::ostringstream out;
+    out << file_ << ":" << units->source().begin.line << ": scene.units: ";
+    if (!units->is_string()) throw ConfigError(out.str() + "expected a string, found " + typeName(*units));
+    const std::string value = units->value<std::string>().value();
+    bool known = false;
+    for (const auto& system : knownUnitSystems()) known = known || withoutSpaces(system) == withoutSpaces(value);
+    if (!known)
+      throw ConfigError(out.str() + "'" + value + "' is not a known system of units (known: " +
+                        quotedList(knownUnitSystems()) + ")");
   }
 }
 

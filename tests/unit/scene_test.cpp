@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include "obm/errors.hpp"
 #include "obm/expression.hpp"
 #include "obm/material.hpp"
@@ -88,4 +90,65 @@ TEST(Expression, EvaluatesWithConstantsAndRejectsUnknownNames) {
   EXPECT_DOUBLE_EQ(e(1, 2, 3), -10 + 6);
   EXPECT_NE(messageOf([] { obm::Expression("x + w", {}, "exact.u[0]"); }).find("exact.u[0]"),
             std::string::npos);
+}
+
+TEST(Expression, NamesTheUnknownNameAndTheKnownOnes) {
+  const std::string message = messageOf([] { obm::Expression("x + w", {{"mu", 1.0}}, "exact.u[0]"); });
+  EXPECT_NE(message.find("exact.u[0]: 'x + w' is not a valid expression: unknown name 'w' (names: x, y, z, mu"),
+            std::string::npos)
+      << message;
+}
+
+TEST(Scene, ExpressionErrorsNameFileLineColumnAndKey) {
+  auto scene = Scene::parse("[fe]\nbody_force = [\"0\", \"x +\", \"0\"]\nwhere = \"abs(x) > w\"\n", "bar.toml");
+  auto fe = scene.requireSection("fe");
+  // Column 24 is the closing quote after "x +" (the text ended too soon); column 19 is the w.
+  EXPECT_EQ(messageOf([&] { fe.vectorExpression("body_force", {}); }),
+            "bar.toml:2:24: fe.body_force[1]: 'x +' is not a valid expression: Unexpected end of expression");
+  EXPECT_EQ(messageOf([&] { fe.expression("where", {}); }),
+            "bar.toml:3:19: fe.where: 'abs(x) > w' is not a valid expression: unknown name 'w' "
+            "(names: x, y, z, and muParser's functions such as sin, exp, sqrt, abs)");
+}
+
+TEST(Scene, ExpressionsCompileWithTheirConstants) {
+  auto scene = Scene::parse("[pd]\nu = [\"lambda * x\", \"0\", \"mu\"]\n");
+  auto pd = scene.requireSection("pd");
+  auto u = pd.vectorExpression("u", {{"lambda", 2.0}, {"mu", 3.0}});
+  EXPECT_DOUBLE_EQ(u(1.5, 0, 0)[0], 3.0);
+  EXPECT_DOUBLE_EQ(u(1.5, 0, 0)[2], 3.0);
+  pd.finish();  // u was read
+}
+
+TEST(Scene, CheckExpressionsReadsNothing) {
+  auto scene = Scene::parse("[[fe.dirichlet]]\nwhere = { condition = \"x >\" }\nvalue = [\"0\"]\n");
+  auto fe = scene.requireSection("fe");
+  auto dirichlet = fe.peekTables("dirichlet");
+  ASSERT_EQ(dirichlet.size(), 1u);
+  dirichlet[0].checkExpressions("value", {});
+  EXPECT_NE(messageOf([&] { dirichlet[0].peekSubtable("where")->checkExpressions("condition", {}); })
+                .find("scene.toml:2:"),
+            std::string::npos);
+  // Nothing was marked read: [fe] still refuses the unread dirichlet.
+  EXPECT_NE(messageOf([&] { fe.finish(); }).find("fe.dirichlet: unknown key"), std::string::npos);
+  EXPECT_EQ(scene.resolvedText().find("dirichlet"), std::string::npos);
+}
+
+TEST(Scene, ExactRefusesUnknownKeys) {
+  EXPECT_EQ(messageOf([] { Scene::parse("[exact]\nu = [\"0\", \"0\", \"0\"]\nbodyforce = [\"0\", \"0\", \"0\"]\n")
+                               .checkTopLevel(); }),
+            "scene.toml:3: exact.bodyforce: unknown key (known: \"u\", \"body_force\")");
+  EXPECT_EQ(messageOf([] { Scene::parse("[exact]\nu = [\"0\", \"0\", \"0\"]\nbody_force = [\"0\", \"0\", \"0\"]\n")
+                               .checkTopLevel(); }),
+            "no error");
+}
+
+TEST(Scene, UnitsMustBeAKnownSystem) {
+  EXPECT_EQ(messageOf([] { Scene::parse("[scene]\nname = \"a\"\nunits = \"furlongs, fortnights\"\n").checkTopLevel(); }),
+            "scene.toml:3: scene.units: 'furlongs, fortnights' is not a known system of units "
+            "(known: \"m, Pa\", \"mm, MPa\", \"mm, GPa\")");
+  EXPECT_NE(messageOf([] { Scene::parse("[scene]\nunits = 3\n").checkTopLevel(); }).find("expected a string"),
+            std::string::npos);
+  for (const std::string& units : Scene::knownUnitSystems())
+    EXPECT_EQ(messageOf([&] { Scene::parse("[scene]\nunits = \"" + units + "\"\n").checkTopLevel(); }), "no error");
+  EXPECT_EQ(messageOf([] { Scene::parse("[scene]\nname = \"a\"\n").checkTopLevel(); }), "no error");
 }

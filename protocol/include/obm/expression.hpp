@@ -5,20 +5,33 @@
 #include <array>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace obm {
 
+using ExpressionConstants = std::map<std::string, double>;
+
+// Why a text does not compile, and where: `position` is the 0-based character
+// of the text at which the parser stopped (-1 when it names none).
+struct ExpressionProblem {
+  std::string reason;
+  int position = -1;
+};
+
 class Expression {
  public:
   // Throws ConfigError naming `what` (e.g. "exact.u[0]") when the text does not parse
   // or uses an unknown variable.
-  Expression(const std::string& text, const std::map<std::string, double>& constants,
-             const std::string& what);
+  Expression(const std::string& text, const ExpressionConstants& constants, const std::string& what);
   ~Expression();
   Expression(Expression&&) noexcept;
   Expression& operator=(Expression&&) noexcept;
+
+  // Compiles `text` with x, y, z and `constants`; nothing when it compiles.
+  static std::optional<ExpressionProblem> problemWith(const std::string& text,
+                                                      const ExpressionConstants& constants);
 
   double operator()(double x, double y, double z) const;
   const std::string& text() const { return text_; }
@@ -31,8 +44,10 @@ class Expression {
 
 class VectorExpression {
  public:
-  VectorExpression(const std::vector<std::string>& texts,
-                   const std::map<std::string, double>& constants, const std::string& what);
+  VectorExpression(const std::vector<std::string>& texts, const ExpressionConstants& constants,
+                   const std::string& what);
+  // Three components compiled already (scene::Table::vectorExpression).
+  explicit VectorExpression(std::vector<Expression> components);
   std::array<double, 3> operator()(double x, double y, double z) const;
 
  private:

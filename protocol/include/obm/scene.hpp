@@ -14,6 +14,8 @@
 #include <string_view>
 #include <vector>
 
+#include "obm/expression.hpp"
+
 namespace obm::scene {
 
 class Table {
@@ -52,10 +54,26 @@ class Table {
                      std::string fallback);
   std::string choice(std::string_view key, const std::vector<std::string>& choices);
 
+  // Expressions (obm::Expression) in x, y, z and `constants`, compiled when
+  // read: a text that does not compile is an error naming the file, line,
+  // column and key, before anything is built on it.
+  Expression expression(std::string_view key, const ExpressionConstants& constants);
+  std::vector<Expression> expressions(std::string_view key, const ExpressionConstants& constants,
+                                      size_t expected_size = 0);
+  VectorExpression vectorExpression(std::string_view key, const ExpressionConstants& constants);
+  // Compiles the expression or expressions at `key` (a string or an array of
+  // strings), when present, without reading the key: for a reader that must
+  // build something expensive (a mesh) before it reads the key, and refuses
+  // a typo before building it.
+  void checkExpressions(std::string_view key, const ExpressionConstants& constants) const;
+
   // Sub-tables and arrays of tables.
   std::optional<Table> subtable(std::string_view key);
   Table requireSubtable(std::string_view key);
   std::vector<Table> tables(std::string_view key);
+  // The same, read-only: nothing is marked read or resolved (for checkExpressions).
+  std::optional<Table> peekSubtable(std::string_view key) const;
+  std::vector<Table> peekTables(std::string_view key) const;
 
   // Throws ConfigError naming the first key that nobody read. Call it after a
   // program has read everything it understands in this table.
@@ -70,6 +88,11 @@ class Table {
   const toml::node* lookup(std::string_view key, bool required);
   void record(std::string_view key, toml::node&& value);
   std::string where(std::string_view key) const;
+  // "scene.toml:12:9: fe.dirichlet[0].value[1]", at the character `offset` of
+  // the string `node` when it can be told, else where the string starts.
+  std::string whereIn(const toml::node& node, const std::string& name, int offset) const;
+  void requireCompiles(const toml::node& node, const std::string& name,
+                       const ExpressionConstants& constants) const;
 
   std::string file_;
   std::string path_;
@@ -87,6 +110,15 @@ class Scene {
   // All top-level sections a scene may have. Anything else is an error
   // (a typo in a section name must not silently drop a whole section).
   static const std::vector<std::string>& knownSections();
+  // The keys of [exact], which both solvers read in part, so that neither
+  // can refuse the keys it does not read: checked here, once for all.
+  static const std::vector<std::string>& exactKeys();
+  // The systems of units [scene] units may name. The programs are unit-free
+  // (every tolerance is relative), so units only documents the scene, but
+  // what it says must be a system the scenes are written in.
+  static const std::vector<std::string>& knownUnitSystems();
+  // Checks what belongs to no single program: the section names, the keys
+  // of [exact] and [scene] units. Every program calls it after loading.
   void checkTopLevel() const;
 
   bool hasSection(std::string_view name) const;
