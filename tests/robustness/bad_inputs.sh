@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Runs the corpus of malformed scenes and meshes (bad_inputs/, written by
-# make_bad_inputs.py): each must be refused with its `# expect:` text, exit
-# with a status 1..125 (not a signal, not the timeout), within 30 s and under
+# make_bad_inputs.py): each must be refused with its `# expect:` texts (all on
+# one line of the output; SCENE stands for the scene's path), hold none of its
+# `# absent:` text, exit with a status 1..125 (not a signal, not the timeout),
+# within 30 s (or its `# within:` seconds) and under
 # an address-space limit of 8 GiB (a size that would exhaust memory must be
 # refused before it is allocated). A refused run never touches the folder of
 # a previous run. Usage: bad_inputs.sh WORKDIR
@@ -13,7 +15,10 @@ work=$1
 failures=0 count=0 known_bugs=0
 for scene in "$here"/bad_inputs/*.toml; do
   name=$(basename "$scene" .toml)
-  expect=$(sed -n 's/^# expect: //p' "$scene" | head -1)
+  mapfile -t expects < <(sed -n 's/^# expect: //p' "$scene")
+  absent=$(sed -n 's/^# absent: //p' "$scene" | head -1)
+  within=$(sed -n 's/^# within: //p' "$scene" | head -1)
+  within=${within:-30}
   via=$(sed -n 's/^# via: //p' "$scene" | head -1)
   known=$(sed -n 's/^# known-bug: //p' "$scene" | head -1)
   count=$((count + 1))
@@ -25,14 +30,20 @@ for scene in "$here"/bad_inputs/*.toml; do
   fi
   took=$SECONDS
   out=${out//"$scene"/SCENE}  # the expected text must not match the file's own name
-  line=$(grep -F -- "$expect" <<<"$out" | head -1)
+  line=$out
+  for expect in "${expects[@]}"; do line=$(grep -F -- "$expect" <<<"$line"); done
+  line=$(head -1 <<<"$line")
+  expect=$(printf '%s | ' "${expects[@]}"); expect=${expect% | }
+  (( ${#expects[@]} > 0 )) || line=""
   if [[ -n $known ]]; then
     if (( status > 0 && status <= 125 )) && [[ -n $line ]]; then echo "  ok $name: FIXED, remove its known-bug line: ${line:0:160}"
     else echo "  KNOWN BUG $name (status $status, ${took} s): $known"; known_bugs=$((known_bugs + 1)); fi
   elif (( status == 0 )); then echo "  FAIL $name: accepted"; failures=$((failures + 1))
   elif (( status > 125 )); then echo "  FAIL $name: status $status (crash or timeout): $(tail -n 2 <<<"$out")"; failures=$((failures + 1))
   elif [[ -z $line ]]; then echo "  FAIL $name: expected '$expect', got: $(grep -v '^\s*$' <<<"$out" | tail -n 3)"; failures=$((failures + 1))
-  elif (( took > 30 )); then echo "  FAIL $name: took ${took} s"; failures=$((failures + 1))
+  elif [[ -n $absent ]] && grep -qF -- "$absent" <<<"$out"; then
+    echo "  FAIL $name: the output holds '$absent': $(grep -F -- "$absent" <<<"$out" | head -1)"; failures=$((failures + 1))
+  elif (( took > within )); then echo "  FAIL $name: took ${took} s (limit ${within} s)"; failures=$((failures + 1))
   else echo "  ok $name (status $status, ${took} s): ${line:0:160}"
   fi
 done
