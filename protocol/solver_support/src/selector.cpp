@@ -25,7 +25,7 @@ Selector::Selector(scene::Table& table, std::string_view key,
 
   if (!table.has(key)) table.fail(key, "required key is missing (a condition string or a selector table)");
   if (!table.isTable(key)) {
-    condition_ = std::make_unique<Expression>(table.text(key), constants, location_);
+    condition_ = std::make_unique<Expression>(table.expression(key, constants));
     return;
   }
   scene::Table where = table.requireSubtable(key);
@@ -45,7 +45,7 @@ Selector::Selector(scene::Table& table, std::string_view key,
     any = true;
   }
   if (where.has("condition")) {
-    condition_ = std::make_unique<Expression>(where.text("condition"), constants, where.location("condition"));
+    condition_ = std::make_unique<Expression>(where.expression("condition", constants));
     any = true;
   }
   if (where.has("group")) {
