@@ -23,21 +23,17 @@ struct PointLocator::Index {
 };
 
 PointLocator::PointLocator(const Mesh& mesh) : mesh_(mesh), index_(std::make_unique<Index>()) {
-  const int n = nodesPerElement(mesh.type);
   index_->centroids.resize(mesh.elementCount());
-  for (size_t e = 0; e < mesh.elementCount(); ++e) {
-    std::array<double, 3> c{0, 0, 0};
-    for (int a = 0; a < n; ++a)
-      for (int k = 0; k < 3; ++k) c[k] += mesh.nodes[mesh.element(e)[a]][k] / n;
-    double r2 = 0;
-    for (int a = 0; a < n; ++a) {
-      double d2 = 0;
-      for (int k = 0; k < 3; ++k) d2 += std::pow(mesh.nodes[mesh.element(e)[a]][k] - c[k], 2);
-      r2 = std::max(r2, d2);
+  withElement(mesh.type, [&](auto element) {
+    using E = decltype(element);
+    for (size_t e = 0; e < mesh.elementCount(); ++e) {
+      const Coordinates<E> X = mesh.coordinates<E>(e);
+      const Eigen::Vector3d c = X.rowwise().sum() / E::kNodes;
+      const double radius = (X.colwise() - c).colwise().norm().maxCoeff();
+      search_radius_ = std::max(search_radius_, radius);
+      index_->centroids[e] = {c(0), c(1), c(2)};
     }
-    search_radius_ = std::max(search_radius_, std::sqrt(r2));
-    index_->centroids[e] = c;
-  }
+  });
   // Any element that contains a point has its centroid within its own
   // radius of it, hence within the largest radius (plus a margin for tolerance).
   search_radius_ *= 1.01;
@@ -53,31 +49,33 @@ Eigen::SparseMatrix<double> PointLocator::evaluationOperator(const std::vector<d
   std::vector<Eigen::Triplet<double>> triplets;
   std::vector<size_t> outside;
   std::vector<std::pair<size_t, double>> matches;
-  const int n = nodesPerElement(mesh_.type);
-  for (size_t i = 0; i < count; ++i) {
-    Eigen::Vector3d x(coordinates[3 * i], coordinates[3 * i + 1], coordinates[3 * i + 2]);
-    matches.clear();
-    index_->tree->radiusSearch(x.data(), search_radius_ * search_radius_, matches,
-                               nanoflann::SearchParams(32, 0, false));
-    size_t best = SIZE_MAX;
-    LocalPoint best_point;
-    best_point.outside = 1e300;
-    for (auto [e, d2] : matches) {
-      LocalPoint p = inverseMap(elementCoordinates(mesh_, e), mesh_.type, x);
-      if (p.outside < best_point.outside) {
-        best_point = p;
-        best = e;
+  withElement(mesh_.type, [&](auto element) {
+    using E = decltype(element);
+    for (size_t i = 0; i < count; ++i) {
+      Eigen::Vector3d x(coordinates[3 * i], coordinates[3 * i + 1], coordinates[3 * i + 2]);
+      matches.clear();
+      index_->tree->radiusSearch(x.data(), search_radius_ * search_radius_, matches,
+                                 nanoflann::SearchParams(32, 0, false));
+      size_t best = SIZE_MAX;
+      LocalPoint best_point;
+      best_point.outside = 1e300;
+      for (auto [e, d2] : matches) {
+        LocalPoint p = inverseMap<E>(mesh_.coordinates<E>(e), x);
+        if (p.outside < best_point.outside) {
+          best_point = p;
+          best = e;
+        }
+        if (p.outside <= 0) break;
       }
-      if (p.outside <= 0) break;
+      if (best == SIZE_MAX || best_point.outside > tolerance) {
+        outside.push_back(i);
+        continue;
+      }
+      const typename E::Values N = E::shapeValues(best_point.xi);
+      for (int a = 0; a < E::kNodes; ++a)
+        if (N(a) != 0.0) triplets.emplace_back(static_cast<int>(i), mesh_.element(best)[a], N(a));
     }
-    if (best == SIZE_MAX || best_point.outside > tolerance) {
-      outside.push_back(i);
-      continue;
-    }
-    Eigen::VectorXd N = shapeValues(mesh_.type, best_point.xi);
-    for (int a = 0; a < n; ++a)
-      if (N(a) != 0.0) triplets.emplace_back(static_cast<int>(i), mesh_.element(best)[a], N(a));
-  }
+  });
   if (!outside.empty()) {
     std::ostringstream out;
     out << outside.size() << " of " << count

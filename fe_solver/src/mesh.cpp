@@ -3,9 +3,15 @@
 #include <gmsh.h>
 
 #include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
 #include <cmath>
 #include <iomanip>
 #include <cstdlib>
+#include <optional>
 #include <sstream>
 #include <unordered_map>
 
@@ -129,21 +135,192 @@ void setStructuredHex(const std::vector<BoxSpec>& boxes, double size) {
   for (auto [dim, tag] : volumes) gmsh::model::mesh::setTransfiniteVolume(tag);
 }
 
+// gmsh sizes its arrays from the counts in the $Nodes and $Elements headers
+// before it reads the records, so a short file that claims 10⁹ nodes costs
+// seconds and gigabytes before gmsh finds it truncated. Every record takes at
+// least a few bytes, so a count that cannot fit in the file is refused here,
+// by one pass over the file in fixed-size chunks.
+struct MshFormat {
+  std::string version;  // "4.1", "2.2"
+  int major = 0;        // 2 or 4: the layouts checked
+  bool binary = false;
+  int size_bytes = 8;   // bytes of a size_t in a binary MSH 4 file
+  bool swap = false;    // binary file of the other byte order
+};
+
+// The fewest bytes one record can take in a section (see the MSH format):
+// ASCII "1\n0 0 0\n" or "1 0 0 0\n" per node, "1 1\n" per element; binary
+// three doubles per node and two 4-byte integers per element; an entity
+// block header "0 1 0 1\n" (20 bytes in binary).
+constexpr std::uintmax_t kMinBlockBytes = 8;
+std::uintmax_t minRecordBytes(const MshFormat& format, bool nodes) {
+  if (format.binary) return nodes ? 24 : 8;
+  return nodes ? 8 : 4;
+}
+
+std::string_view lineOf(std::string_view text, size_t& pos) {
+  size_t end = text.find('\n', pos);
+  std::string_view line = text.substr(pos, end == std::string_view::npos ? std::string_view::npos : end - pos);
+  pos = end == std::string_view::npos ? text.size() : end + 1;
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  return line;
+}
+
+std::string printable(std::string_view text) {
+  std::string out;
+  for (char c : text.substr(0, 40)) out += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
+  return out + (text.size() > 40 ? "..." : "");
+}
+
+// Why the file cannot be a mesh whose counts gmsh may trust, if it cannot.
+std::optional<std::string> mshCountProblem(const std::filesystem::path& path) {
+  std::error_code error;
+  const std::uintmax_t file_size = std::filesystem::file_size(path, error);
+  if (error) return "cannot read its size: " + error.message();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::string("cannot be opened for reading");
+
+  constexpr size_t kChunk = 1 << 20;
+  std::string buffer(kChunk, '\0');
+  in.read(buffer.data(), static_cast<std::streamsize>(kChunk));
+  std::string_view head(buffer.data(), static_cast<size_t>(in.gcount()));
+
+  MshFormat format;
+  size_t pos = 0;
+  if (lineOf(head, pos) != "$MeshFormat")
+    return std::string("does not begin with $MeshFormat (not a gmsh MSH file)");
+  const std::string_view format_line = lineOf(head, pos);
+  {
+    std::istringstream fields{std::string(format_line)};
+    int file_type = -1;
+    fields >> format.version >> file_type >> format.size_bytes;
+    if (!fields || (file_type != 0 && file_type != 1))
+      return "$MeshFormat line '" + printable(format_line) + "' is not 'version file-type data-size'";
+    format.binary = file_type == 1;
+    format.major = std::atoi(format.version.c_str());
+  }
+  if (format.major != 2 && format.major != 4)
+    return "MSH version " + format.version + " is not supported (gmsh writes 4.1, or 2.2 with -format msh22)";
+  if (format.binary) {
+    if (format.size_bytes != 4 && format.size_bytes != 8)
+      return "binary $MeshFormat has data-size " + std::to_string(format.size_bytes) + " (expected 8)";
+    std::uint32_t one = 0;
+    if (head.size() < pos + 4) return std::string("binary $MeshFormat is cut before its byte-order check");
+    std::memcpy(&one, head.data() + pos, 4);
+    if (one != 1 && one != 0x01000000u)
+      return std::string("binary $MeshFormat lacks its byte-order check (the integer 1)");
+    format.swap = one != 1;
+  }
+
+  // The first "$Nodes" and "$Elements" lines, each at the start of a line.
+  struct Section {
+    const char* marker;
+    bool nodes;
+    std::optional<std::uintmax_t> offset;  // of the byte after its line
+  };
+  std::array<Section, 2> sections = {{{"$Nodes", true, {}}, {"$Elements", false, {}}}};
+  constexpr size_t kOverlap = 16;  // longer than "\n$Elements\r\n"
+  std::uintmax_t chunk_start = 0;
+  std::string_view chunk = head;
+  for (;;) {
+    for (Section& section : sections) {
+      if (section.offset) continue;
+      const std::string marker = "\n" + std::string(section.marker);
+      for (size_t at = chunk.find(marker); at != std::string_view::npos; at = chunk.find(marker, at + 1)) {
+        size_t after = at + marker.size();
+        if (after < chunk.size() && chunk[after] == '\r') ++after;
+        if (after < chunk.size() && chunk[after] == '\n') {
+          section.offset = chunk_start + after + 1;
+          break;
+        }
+      }
+    }
+    if ((sections[0].offset && sections[1].offset) || !in) break;
+    // Keep the chunk's tail so that a marker across the boundary is found.
+    const size_t keep = std::min(kOverlap, chunk.size());
+    std::memmove(buffer.data(), chunk.data() + chunk.size() - keep, keep);
+    chunk_start += chunk.size() - keep;
+    in.read(buffer.data() + keep, static_cast<std::streamsize>(kChunk - keep));
+    if (in.gcount() == 0) break;
+    chunk = std::string_view(buffer.data(), keep + static_cast<size_t>(in.gcount()));
+  }
+
+  for (const Section& section : sections) {
+    if (!section.offset) continue;
+    std::ifstream header(path, std::ios::binary);
+    header.seekg(static_cast<std::streamoff>(*section.offset));
+    char bytes[128] = {};
+    header.read(bytes, sizeof bytes);
+    const std::string_view text(bytes, static_cast<size_t>(header.gcount()));
+    // MSH 4: numEntityBlocks numRecords [minTag maxTag]; MSH 2: numRecords.
+    std::vector<std::uintmax_t> values;
+    const size_t wanted = format.major == 4 ? 2 : 1;
+    if (format.major == 4 && format.binary) {
+      for (size_t i = 0; i < wanted && (i + 1) * format.size_bytes <= text.size(); ++i) {
+        unsigned char raw[8] = {};
+        std::memcpy(raw, text.data() + i * format.size_bytes, format.size_bytes);
+        if (format.swap) std::reverse(raw, raw + format.size_bytes);
+        std::uintmax_t value = 0;
+        if (format.size_bytes == 8) {
+          std::uint64_t v;
+          std::memcpy(&v, raw, 8);
+          value = v;
+        } else {
+          std::uint32_t v;
+          std::memcpy(&v, raw, 4);
+          value = v;
+        }
+        values.push_back(value);
+      }
+    } else {
+      size_t line_pos = 0;
+      const std::string_view line = lineOf(text, line_pos);
+      const char* p = line.data();
+      const char* end = line.data() + line.size();
+      while (values.size() < wanted) {
+        while (p < end && (*p == ' ' || *p == '\t')) ++p;
+        std::uintmax_t value = 0;
+        auto [next, status] = std::from_chars(p, end, value);
+        if (status != std::errc() || next == p) break;
+        values.push_back(value);
+        p = next;
+      }
+      if (values.size() < wanted)
+        return "the " + std::string(section.marker) + " header '" + printable(line) + "' is not " +
+               (wanted == 2 ? "'numEntityBlocks count ...'" : "a count");
+    }
+    if (values.size() < wanted) return "the file ends inside the " + std::string(section.marker) + " header";
+    const std::uintmax_t count = values.back();
+    const std::uintmax_t per_record = minRecordBytes(format, section.nodes);
+    const char* what = section.nodes ? "nodes" : "elements";
+    std::ostringstream out;
+    if (count > file_size / per_record) {
+      out << section.marker << " claims " << count << " " << what << " (at least " << per_record
+          << " bytes each in " << (format.binary ? "binary" : "ASCII") << " MSH " << format.version
+          << ") but the file has only " << file_size << " bytes: it is corrupt or truncated";
+      return out.str();
+    }
+    if (format.major == 4 && values[0] > file_size / kMinBlockBytes) {
+      out << section.marker << " claims " << values[0] << " entity blocks (at least " << kMinBlockBytes
+          << " bytes each) but the file has only " << file_size << " bytes: it is corrupt or truncated";
+      return out.str();
+    }
+  }
+  return std::nullopt;
+}
+
 // Copies the gmsh mesh of all volumes into `mesh` (node tags → 0-based indices).
 void extractMesh(Mesh& mesh, const std::string& source) {
   std::vector<int> types;
   gmsh::model::mesh::getElementTypes(types, 3);
   if (types.empty()) throw ConfigError(source + ": the mesh has no volume elements");
   if (types.size() > 1)
-    throw ConfigError(source + ": mixed volume element types; use only tetrahedra or only hexahedra");
-  if (types[0] == 4) {
-    mesh.type = ElementType::kTet4;
-  } else if (types[0] == 5) {
-    mesh.type = ElementType::kHex8;
-  } else {
+    throw ConfigError(source + ": mixed volume element types; use one of: " + supportedElementList());
+  std::optional<ElementType> type = elementTypeFromGmsh(types[0]);
+  if (!type)
     throw ConfigError(source + ": gmsh element type " + std::to_string(types[0]) +
-                      " is not supported (only first-order tetrahedra and hexahedra)");
-  }
+                      " is not supported (supported: " + supportedElementList() + ")");
+  mesh.type = *type;
   std::vector<size_t> node_tags;
   std::vector<double> coords, parametric;
   gmsh::model::mesh::getNodes(node_tags, coords, parametric, -1, -1, false, false);
@@ -185,41 +362,63 @@ void extractMesh(Mesh& mesh, const std::string& source) {
 }  // namespace
 
 double Mesh::totalVolume() const {
-  double total = 0;
-  for (size_t e = 0; e < elementCount(); ++e) total += elementVolume(*this, e);
-  return total;
+  return withElement(type, [&](auto element) {
+    using E = decltype(element);
+    const ShapeRule<E> rule(E::kStiffnessOrder);
+    double total = 0;
+    for (size_t e = 0; e < elementCount(); ++e) total += elementVolume<E>(coordinates<E>(e), rule);
+    return total;
+  });
 }
 
 std::vector<double> Mesh::lumpedVolumes() const {
-  std::vector<double> volume(nodeCount(), 0.0);
-  const int n = nodesPerElement(type);
-  for (size_t e = 0; e < elementCount(); ++e) {
-    double share = elementVolume(*this, e) / n;
-    for (int a = 0; a < n; ++a) volume[element(e)[a]] += share;
-  }
-  return volume;
+  return withElement(type, [&](auto traits) {
+    using E = decltype(traits);
+    const ShapeRule<E> rule(E::kStiffnessOrder);
+    std::vector<double> volume(nodeCount(), 0.0);
+    for (size_t e = 0; e < elementCount(); ++e) {
+      const double share = elementVolume<E>(coordinates<E>(e), rule) / E::kNodes;
+      for (int a = 0; a < E::kNodes; ++a) volume[element(e)[a]] += share;
+    }
+    return volume;
+  });
 }
 
 void findBoundaryFaces(Mesh& mesh) {
-  static const std::vector<std::vector<int>> tet_faces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
-  static const std::vector<std::vector<int>> hex_faces = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
-                                                          {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
-  const auto& faces = mesh.type == ElementType::kTet4 ? tet_faces : hex_faces;
-  std::map<std::vector<int>, std::pair<int, BoundaryFace>> seen;
-  for (size_t e = 0; e < mesh.elementCount(); ++e) {
-    for (const auto& local : faces) {
-      BoundaryFace face;
-      face.element = static_cast<int>(e);
-      for (int a : local) face.nodes.push_back(mesh.element(e)[a]);
-      std::vector<int> key = face.nodes;
-      std::sort(key.begin(), key.end());
-      auto [it, inserted] = seen.emplace(key, std::make_pair(0, face));
-      it->second.first++;
+  withElement(mesh.type, [&](auto element) {
+    using E = decltype(element);
+    constexpr int kFaceNodes = E::Face::kNodes;
+    // Every element face once, keyed by its sorted global nodes: a face met
+    // once bounds the mesh. Sorting by key gives a reproducible face order.
+    struct Entry {
+      std::array<int, kFaceNodes> key;
+      int element, face;
+    };
+    std::vector<Entry> entries;
+    entries.reserve(mesh.elementCount() * E::kFaces.size());
+    for (size_t e = 0; e < mesh.elementCount(); ++e)
+      for (size_t f = 0; f < E::kFaces.size(); ++f) {
+        Entry entry{{}, static_cast<int>(e), static_cast<int>(f)};
+        for (int a = 0; a < kFaceNodes; ++a) entry.key[a] = mesh.element(e)[E::kFaces[f][a]];
+        std::sort(entry.key.begin(), entry.key.end());
+        entries.push_back(entry);
+      }
+    std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
+      return a.key != b.key ? a.key < b.key : a.element != b.element ? a.element < b.element : a.face < b.face;
+    });
+    mesh.boundary_faces.clear();
+    for (size_t i = 0; i < entries.size();) {
+      size_t j = i + 1;
+      while (j < entries.size() && entries[j].key == entries[i].key) ++j;
+      if (j == i + 1) {
+        BoundaryFace face;
+        face.element = entries[i].element;
+        for (int a : E::kFaces[entries[i].face]) face.nodes.push_back(mesh.element(face.element)[a]);
+        mesh.boundary_faces.push_back(std::move(face));
+      }
+      i = j;
     }
-  }
-  mesh.boundary_faces.clear();
-  for (auto& [key, entry] : seen)
-    if (entry.first == 1) mesh.boundary_faces.push_back(entry.second);
+  });
 }
 
 Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
@@ -290,6 +489,9 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
       std::string ext = path.extension().string();
       if (ext != ".geo" && ext != ".msh")
         table.fail("file", "expected a .geo or .msh file, found '" + path.string() + "'");
+      if (ext == ".msh")
+        if (std::optional<std::string> problem = mshCountProblem(path))
+          table.fail("file", "'" + path.string() + "': " + *problem);
       for (const auto& [name, value] : parameters) gmsh::onelab::setNumber("Parameters/" + name, {value});
       gmsh::open(path.string());
       if (!parameters.empty() && ext != ".geo")

@@ -40,11 +40,7 @@ void writeSolution(const ElasticProblem& problem, const Eigen::VectorXd& u,
   std::vector<double> strain(6 * ne), stress(6 * ne);
   const Matrix6 D = elasticityMatrix(problem.material());
   for (size_t e = 0; e < ne; ++e) {
-    Eigen::VectorXd ue(3 * per);
-    for (int a = 0; a < per; ++a)
-      for (int k = 0; k < 3; ++k) ue(3 * a + k) = u(3 * mesh.element(e)[a] + k);
-    Eigen::Matrix<double, 6, 1> eps =
-        elementStrain(elementCoordinates(mesh, e), mesh.type, ue, referenceCentroid(mesh.type));
+    Eigen::Matrix<double, 6, 1> eps = centroidStrain(mesh, e, u);
     Eigen::Matrix<double, 6, 1> sig = D * eps;  // eq. 7, Voigt
     // Voigt (xx yy zz yz xz xy, engineering shear) → Tensor6 (xx xy xz yy yz zz).
     const double e6[6] = {eps(0), 0.5 * eps(5), 0.5 * eps(4), eps(1), 0.5 * eps(3), eps(2)};
@@ -81,7 +77,7 @@ void writeSolution(const ElasticProblem& problem, const Eigen::VectorXd& u,
   std::ofstream x(run_dir / (prefix + ".xdmf"));
   if (!x) throw Error("cannot write " + (run_dir / (prefix + ".xdmf")).string());
   x << "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n<Domain>\n<Grid Name=\"fe_mesh\" GridType=\"Uniform\">\n"
-    << "<Topology TopologyType=\"" << (mesh.type == ElementType::kTet4 ? "Tetrahedron" : "Hexahedron")
+    << "<Topology TopologyType=\"" << elementInfo(mesh.type).xdmf_topology
     << "\" NumberOfElements=\"" << ne << "\">" << item("/mesh/topology", ne, per, "Int", 8) << "</Topology>\n"
     << "<Geometry GeometryType=\"XYZ\">" << item("/mesh/coordinates", nn, 3, "Float", 8) << "</Geometry>\n"
     << "<Attribute Name=\"displacement\" AttributeType=\"Vector\" Center=\"Node\">"

@@ -27,43 +27,6 @@ int componentIndex(scene::Table& table, const std::string& name) {
   table.fail("components", "'" + name + "' is not one of x, y, z");
 }
 
-// Quadrature on a boundary face: points (node weights N_a) and weights with dA.
-void faceQuadrature(const Mesh& mesh, const BoundaryFace& face,
-                    std::vector<std::pair<Eigen::Vector3d, Eigen::VectorXd>>& points,
-                    std::vector<double>& weights) {
-  points.clear();
-  weights.clear();
-  auto node = [&](int a) {
-    const auto& p = mesh.nodes[face.nodes[a]];
-    return Eigen::Vector3d(p[0], p[1], p[2]);
-  };
-  if (face.nodes.size() == 3) {
-    // 3-point rule, exact for quadratics on the triangle.
-    double area = 0.5 * (node(1) - node(0)).cross(node(2) - node(0)).norm();
-    const double s[3][2] = {{1.0 / 6, 1.0 / 6}, {2.0 / 3, 1.0 / 6}, {1.0 / 6, 2.0 / 3}};
-    for (auto& q : s) {
-      Eigen::VectorXd N(3);
-      N << 1 - q[0] - q[1], q[0], q[1];
-      points.push_back({N(0) * node(0) + N(1) * node(1) + N(2) * node(2), N});
-      weights.push_back(area / 3);
-    }
-    return;
-  }
-  const double g = 1 / std::sqrt(3.0);
-  for (double s : {-g, g})
-    for (double t : {-g, g}) {
-      Eigen::VectorXd N(4);
-      N << 0.25 * (1 - s) * (1 - t), 0.25 * (1 + s) * (1 - t), 0.25 * (1 + s) * (1 + t),
-          0.25 * (1 - s) * (1 + t);
-      Eigen::Vector3d dxs = 0.25 * (-(1 - t) * node(0) + (1 - t) * node(1) + (1 + t) * node(2) - (1 + t) * node(3));
-      Eigen::Vector3d dxt = 0.25 * (-(1 - s) * node(0) - (1 + s) * node(1) + (1 + s) * node(2) + (1 - s) * node(3));
-      Eigen::Vector3d x = Eigen::Vector3d::Zero();
-      for (int a = 0; a < 4; ++a) x += N(a) * node(a);
-      points.push_back({x, N});
-      weights.push_back(dxs.cross(dxt).norm());
-    }
-}
-
 }  // namespace
 
 void log(const std::string& message) {
@@ -265,57 +228,64 @@ void ElasticProblem::checkRigidModes() const {
 void ElasticProblem::assemble() {
   auto start = std::chrono::steady_clock::now();
   const Matrix6 D = elasticityMatrix(material_);
-  const int per = nodesPerElement(mesh_.type);
-  const int order = mesh_.type == ElementType::kTet4 ? 1 : 2;  // exact for P1; 2×2×2 for Q1
   std::vector<Eigen::Triplet<double>> t_ff, t_fd, t_fc;
-  t_ff.reserve(mesh_.elementCount() * 9 * per * per / 2 + 16);
   Eigen::VectorXd f = Eigen::VectorXd::Zero(3 * static_cast<Eigen::Index>(mesh_.nodeCount()));
-  const QuadratureRule force_rule = volumeRule(mesh_.type, 2);
-  for (size_t e = 0; e < mesh_.elementCount(); ++e) {
-    Eigen::MatrixXd X = elementCoordinates(mesh_, e);
-    ElementMatrix Ke = elementStiffness(X, mesh_.type, D, order);
-    const int* nodes = mesh_.element(e);
-    for (int i = 0; i < 3 * per; ++i) {
-      int gi = 3 * nodes[i / 3] + i % 3;
-      if (kind_[gi] != 0) continue;
-      int fi = block_index_[gi];
-      for (int j = 0; j < 3 * per; ++j) {
-        int gj = 3 * nodes[j / 3] + j % 3;
-        int bj = block_index_[gj];
-        if (kind_[gj] == 0) {
-          if (bj >= fi) t_ff.emplace_back(bj, fi, Ke(i, j));  // lower triangle for CHOLMOD
-        } else if (kind_[gj] == 1) {
-          t_fd.emplace_back(fi, bj, Ke(i, j));
-        } else {
-          t_fc.emplace_back(fi, bj, Ke(i, j));
+  withElement(mesh_.type, [&](auto element) {
+    using E = decltype(element);
+    constexpr int kDofs = 3 * E::kNodes;
+    t_ff.reserve(mesh_.elementCount() * kDofs * kDofs / 2 + 16);
+    // Shape functions at the quadrature points and the element matrices:
+    // evaluated and allocated once, reused by every element.
+    const ShapeRule<E> stiffness_rule(E::kStiffnessOrder), load_rule(E::kLoadOrder);
+    StiffnessMatrix<E> Ke;
+    StrainDisplacement<E> B;
+    for (size_t e = 0; e < mesh_.elementCount(); ++e) {
+      const Coordinates<E> X = mesh_.coordinates<E>(e);
+      elementStiffness<E>(X, stiffness_rule, D, Ke, B);
+      const int* nodes = mesh_.element(e);
+      for (int i = 0; i < kDofs; ++i) {
+        int gi = 3 * nodes[i / 3] + i % 3;
+        if (kind_[gi] != 0) continue;
+        int fi = block_index_[gi];
+        for (int j = 0; j < kDofs; ++j) {
+          int gj = 3 * nodes[j / 3] + j % 3;
+          int bj = block_index_[gj];
+          if (kind_[gj] == 0) {
+            if (bj >= fi) t_ff.emplace_back(bj, fi, Ke(i, j));  // lower triangle for CHOLMOD
+          } else if (kind_[gj] == 1) {
+            t_fd.emplace_back(fi, bj, Ke(i, j));
+          } else {
+            t_fc.emplace_back(fi, bj, Ke(i, j));
+          }
+        }
+      }
+      if (body_force_) {
+        // f_a = ∫ N_a b dV (weak form of eq. 7)
+        for (size_t q = 0; q < load_rule.size(); ++q) {
+          const typename E::Values& N = load_rule.values[q];
+          const double dv = load_rule.weights[q] * (X * load_rule.gradients[q]).determinant();
+          const Eigen::Vector3d x = X * N;
+          auto b = (*body_force_)(x(0), x(1), x(2));
+          for (int a = 0; a < E::kNodes; ++a)
+            for (int k = 0; k < 3; ++k) f(3 * nodes[a] + k) += N(a) * b[k] * dv;
         }
       }
     }
-    if (body_force_) {
-      // f_a = ∫ N_a b dV (weak form of eq. 7)
-      for (size_t q = 0; q < force_rule.points.size(); ++q) {
-        Eigen::VectorXd N = shapeValues(mesh_.type, force_rule.points[q]);
-        double dv = force_rule.weights[q] * (X * shapeGradients(mesh_.type, force_rule.points[q])).determinant();
-        Eigen::Vector3d x = X * N;
-        auto b = (*body_force_)(x(0), x(1), x(2));
-        for (int a = 0; a < per; ++a)
-          for (int k = 0; k < 3; ++k) f(3 * nodes[a] + k) += N(a) * b[k] * dv;
+    // f_a += ∫ N_a t dA over the traction faces.
+    using Face = typename E::Face;
+    Eigen::Matrix<double, 3, Face::kNodes> Xf;
+    for (const Traction& traction : tractions_)
+      for (int fi : traction.faces) {
+        const BoundaryFace& face = mesh_.boundary_faces[fi];
+        for (int a = 0; a < Face::kNodes; ++a)
+          for (int k = 0; k < 3; ++k) Xf(k, a) = mesh_.nodes[face.nodes[a]][k];
+        forEachFacePoint<Face>(Xf, [&](const Eigen::Vector3d& x, const typename Face::Values& N, double w) {
+          auto t = traction.value(x(0), x(1), x(2));
+          for (int a = 0; a < Face::kNodes; ++a)
+            for (int k = 0; k < 3; ++k) f(3 * face.nodes[a] + k) += N(a) * t[k] * w;
+        });
       }
-    }
-  }
-  std::vector<std::pair<Eigen::Vector3d, Eigen::VectorXd>> points;
-  std::vector<double> weights;
-  for (const Traction& traction : tractions_)
-    for (int fi : traction.faces) {
-      const BoundaryFace& face = mesh_.boundary_faces[fi];
-      faceQuadrature(mesh_, face, points, weights);
-      for (size_t q = 0; q < points.size(); ++q) {
-        const Eigen::Vector3d& x = points[q].first;
-        auto t = traction.value(x(0), x(1), x(2));
-        for (size_t a = 0; a < face.nodes.size(); ++a)
-          for (int k = 0; k < 3; ++k) f(3 * face.nodes[a] + k) += points[q].second(a) * t[k] * weights[q];
-      }
-    }
+  });
   const int nf = static_cast<int>(free_dofs_.size());
   k_ff_.resize(nf, nf);
   k_ff_.setFromTriplets(t_ff.begin(), t_ff.end());

@@ -1,22 +1,23 @@
 #pragma once
 // The FE mesh of the local domain Ω_l, built once through the gmsh API from
 // the scene's [fe.mesh] table: a union of boxes meshed at run time, or a
-// .geo/.msh file. Only first-order tetrahedra (P1) or hexahedra (Q1).
+// .geo/.msh file. One element type per mesh, one of ElementTypes (element.hpp).
 #include <array>
 #include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
 
+#include "obm/fe/element.hpp"
 #include "obm/scene.hpp"
 
 namespace obm::fe {
 
-enum class ElementType { kTet4, kHex8 };
-
-inline int nodesPerElement(ElementType type) { return type == ElementType::kTet4 ? 4 : 8; }
+inline int nodesPerElement(ElementType type) {
+  return withElement(type, [](auto element) { return decltype(element)::kNodes; });
+}
 inline const char* elementName(ElementType type) {
-  return type == ElementType::kTet4 ? "P1 tetrahedron" : "Q1 hexahedron";
+  return withElement(type, [](auto element) { return decltype(element)::kName; });
 }
 
 // A boundary face (triangle or quadrangle), with its nodes in the order that
@@ -41,6 +42,25 @@ struct Mesh {
   // Lumped nodal volumes V_a = Σ_e |e| / n_e (for the weighted error, DESIGN §2).
   std::vector<double> lumpedVolumes() const;
   double totalVolume() const;
+
+  // Node coordinates (columns) and nodal values (3 per node) of element e
+  // for element traits E == type.
+  template <class E>
+  Coordinates<E> coordinates(size_t e) const {
+    Coordinates<E> X;
+    const int* local = element(e);
+    for (int a = 0; a < E::kNodes; ++a)
+      for (int k = 0; k < 3; ++k) X(k, a) = nodes[local[a]][k];
+    return X;
+  }
+  template <class E>
+  NodalVector<E> displacements(size_t e, const Eigen::VectorXd& u) const {
+    NodalVector<E> u_e;
+    const int* local = element(e);
+    for (int a = 0; a < E::kNodes; ++a)
+      for (int k = 0; k < 3; ++k) u_e(3 * a + k) = u(3 * local[a] + k);
+    return u_e;
+  }
 };
 
 // Reads [fe.mesh] (relative file names resolve against `scene_dir`) and meshes.
