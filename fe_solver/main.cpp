@@ -80,11 +80,9 @@ int main(int argc, char** argv) {
     return static_cast<int>(obm::ExitCode::kConfig);
   }
   if (argc >= 2 && std::string(argv[1]) == "standalone") return standalone(argc, argv, role);
-  // The two sides of a swap scene share a run folder: distinct program names
-  // keep the SDK's resolved_<program>.toml apart.
-  const bool nonlocal = role == obm::fe::FeRole::kNonlocal;
+  // The SDK writes the resolved scene as resolved_<program>.toml.
   return obm::sdk::participantMain(
-      argc, argv, nonlocal ? "fe_solver_nonlocal" : "fe_solver",
+      argc, argv, obm::fe::programName(role),
       [role](obm::scene::Scene& scene, const obm::sdk::RunContext& context)
           -> std::unique_ptr<obm::sdk::Participant> {
         auto participant = std::make_unique<obm::fe::FeParticipant>(scene, context, role);

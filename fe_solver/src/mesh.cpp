@@ -359,6 +359,30 @@ void extractMesh(Mesh& mesh, const std::string& source) {
   }
 }
 
+// Every element's Jacobian determinant must be positive at the points of its
+// stiffness rule, or assembly would fail on it (gmsh orders nodes so; a
+// hand-written or corrupt .msh may not). Checked with the mesh, so that
+// `check` names the element before anything is assembled.
+void refuseInvertedElements(const Mesh& mesh, const std::string& source) {
+  withElement(mesh.type, [&](auto traits) {
+    using E = decltype(traits);
+    const ShapeRule<E> rule(E::kStiffnessOrder);
+    for (size_t e = 0; e < mesh.elementCount(); ++e) {
+      const Coordinates<E> X = mesh.coordinates<E>(e);
+      for (size_t q = 0; q < rule.size(); ++q) {
+        const double det = (X * rule.gradients[q]).determinant();
+        if (det > 0) continue;
+        const Eigen::Vector3d c = X * E::shapeValues(E::referenceCentroid());
+        std::ostringstream out;
+        out << source << ": " << E::kName << " " << e << " (centre (" << c(0) << ", " << c(1) << ", "
+            << c(2) << ")) has Jacobian determinant " << det
+            << " at a quadrature point: it is inverted (node order) or degenerate";
+        throw ConfigError(out.str());
+      }
+    }
+  });
+}
+
 }  // namespace
 
 double Mesh::totalVolume() const {
@@ -538,6 +562,7 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
     throw ConfigError(where + ": gmsh failed on " + source + ": " + lastGmshError());
   }
   if (mesh.elementCount() == 0) throw ConfigError(where + ": " + source + " produced no elements");
+  refuseInvertedElements(mesh, source);
   findBoundaryFaces(mesh);
   return mesh;
 }

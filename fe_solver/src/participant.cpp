@@ -34,7 +34,6 @@ FeParticipant::FeParticipant(scene::Scene& scene, const sdk::RunContext& context
     : problem_(std::make_unique<ElasticProblem>(scene, sceneDir(context.scene_file), context.check_only, role)),
       run_dir_(context.run_dir),
       role_(role) {
-  resolved_scene_ = scene.resolvedText();
   if (context.check_only) return;
   problem_->assemble();
   problem_->factorize();
@@ -68,6 +67,8 @@ void FeParticipant::buildSelection(const SparseMatrix& S) {
   s3_.setFromTriplets(t.begin(), t.end());
   has_cloud_ = true;
 }
+
+const char* programName(FeRole role) { return role == FeRole::kNonlocal ? "fe_solver_nonlocal" : "fe_solver"; }
 
 std::string FeParticipant::outputPrefix() const { return role_ == FeRole::kNonlocal ? "fe_nonlocal" : "fe"; }
 
@@ -181,7 +182,6 @@ void FeParticipant::finalize(const std::vector<double>& optimal_controls) {
   const std::string prefix = outputPrefix();
   writeSolution(*problem_, u, run_dir_, prefix + "_solution");
   writeControls(*problem_, nu, run_dir_ / (prefix + "_controls.csv"));
-  std::ofstream(run_dir_ / (prefix + "_resolved_scene.toml")) << resolved_scene_;
   for (auto& [name, value] : errorDiagnostics(u)) {
     std::ostringstream out;
     out << name << " = " << value;
@@ -199,6 +199,8 @@ void runStandalone(const std::filesystem::path& scene_file, const std::filesyste
   context.run_dir = run_dir;
   FeParticipant participant(scene, context, role);
   std::filesystem::create_directories(run_dir);
+  // Under the name the participant SDK gives it in a coupled run (serve).
+  scene.writeResolved(run_dir / ("resolved_" + std::string(programName(role)) + ".toml"));
   Eigen::VectorXd nu = participant.problem().sceneControls();
   participant.finalize(std::vector<double>(nu.data(), nu.data() + nu.size()));
 }

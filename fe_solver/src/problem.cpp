@@ -36,7 +36,7 @@ void log(const std::string& message) {
 
 ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path& scene_dir,
                                bool check_only, FeRole role)
-    : role_(role) {
+    : role_(role), check_only_(check_only) {
   scene::Table material_table = scene.requireSection("material");
   material_ = Material::read(material_table);
   const auto constants = material_.constants();
@@ -158,7 +158,6 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
   log("dofs: " + std::to_string(free_dofs_.size()) + " free, " + std::to_string(data_dofs_.size()) +
       " Dirichlet, " + std::to_string(control_dofs_.size()) + " control");
   checkRigidModes();
-  (void)check_only;
 }
 
 ElasticProblem::~ElasticProblem() = default;
@@ -226,6 +225,7 @@ void ElasticProblem::checkRigidModes() const {
 }
 
 void ElasticProblem::assemble() {
+  if (check_only_) throw std::logic_error("ElasticProblem::assemble() on a problem built to be checked only");
   auto start = std::chrono::steady_clock::now();
   const Matrix6 D = elasticityMatrix(material_);
   std::vector<Eigen::Triplet<double>> t_ff, t_fd, t_fc;
@@ -303,6 +303,7 @@ void ElasticProblem::assemble() {
 }
 
 void ElasticProblem::factorize() {
+  if (check_only_) throw std::logic_error("ElasticProblem::factorize() on a problem built to be checked only");
   auto start = std::chrono::steady_clock::now();
   factor_ = std::make_unique<Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower>>();
   factor_->setMode(supernodal_ ? Eigen::CholmodSupernodalLLt : Eigen::CholmodSimplicialLLt);

@@ -155,3 +155,15 @@ TEST(FeInput, ControlNodesOnDirichletBoundaryKeepTheirData) {
   for (int node : participant.problem().controlNodes())
     EXPECT_GT(participant.problem().mesh().nodes[node][0], 0.0);
 }
+
+TEST(FeInput, CheckOnlyValidatesWithoutAssembling) {
+  auto scene = sceneFrom(std::string(kMaterial) + kBox + kClamp);
+  obm::sdk::RunContext context;
+  context.scene_file = "test.toml";
+  context.check_only = true;
+  FeParticipant participant(scene, context);
+  EXPECT_GT(participant.problem().freeDofCount(), 0u);
+  // Nothing was factorized, and the problem refuses to assemble.
+  EXPECT_THROW(participant.problem().solve(participant.problem().sceneControls()), obm::NumericalError);
+  EXPECT_THROW(participant.problem().assemble(), std::logic_error);
+}

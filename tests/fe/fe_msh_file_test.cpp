@@ -153,3 +153,19 @@ TEST(FeMshFile, MeshesWrittenByGmshLoadInEveryFormat) {
   }
   EXPECT_GT(elements, 20u);
 }
+
+TEST(FeMshFile, InvertedElementIsNamedWithoutAssembling) {
+  // One hexahedron [0,1]³ with its bottom and top faces swapped: the node
+  // order of a mirrored element, det J < 0 everywhere.
+  auto dir = tempDir("msh_inverted");
+  std::ofstream msh(dir / "inverted.msh");
+  msh << "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n8\n"
+      << "1 0 0 1\n2 1 0 1\n3 1 1 1\n4 0 1 1\n5 0 0 0\n6 1 0 0\n7 1 1 0\n8 0 1 0\n$EndNodes\n"
+      << "$Elements\n1\n1 5 2 1 1 1 2 3 4 5 6 7 8\n$EndElements\n";
+  msh.close();
+  double seconds = 0;
+  std::string message = refusalOf(dir, "inverted.msh", seconds);
+  expectContains(message, "inverted.msh");
+  expectContains(message, "Q1 hexahedron 0 (centre (0.5, 0.5, 0.5))");
+  expectContains(message, "inverted");
+}

@@ -50,12 +50,16 @@ class FeParticipant : public sdk::Participant {
   bool has_cloud_ = false;
   std::vector<double> volumes_;
   Eigen::VectorXd exact_nodal_;  // [exact] u at the nodes, when given
-  std::string resolved_scene_;  // written next to the results (reproducible runs)
   FeRole role_ = FeRole::kLocal;
   sdk::OverlapCloud own_cloud_;  // nonlocal role: the cloud it announces
 };
 
-// `fe_solver standalone`: solves with the controls the scene gives, writes outputs.
+// The program's name in messages and in the run folder's resolved_<name>.toml:
+// the two sides of a swap scene (fe_solver twice) share a run folder.
+const char* programName(FeRole role);
+
+// `fe_solver standalone`: solves with the controls the scene gives, writes
+// outputs and the resolved scene.
 void runStandalone(const std::filesystem::path& scene_file, const std::filesystem::path& run_dir,
                    FeRole role = FeRole::kLocal);
 

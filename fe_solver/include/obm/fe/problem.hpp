@@ -34,8 +34,10 @@ enum class FeRole { kLocal, kNonlocal };
 
 class ElasticProblem {
  public:
-  // Reads [material], [fe] and [exact] (u, body_force) of the scene. With
-  // check_only the scene and mesh are validated but nothing is assembled.
+  // Reads [material], [fe] and [exact] (u, body_force) of the scene, meshes
+  // and validates everything a solve needs (keys, expressions, mesh, regions,
+  // rigid motions). With check_only that is all it is for: assemble() and
+  // factorize() refuse to run.
   ElasticProblem(scene::Scene& scene, const std::filesystem::path& scene_dir, bool check_only = false,
                  FeRole role = FeRole::kLocal);
   ~ElasticProblem();
@@ -86,6 +88,7 @@ class ElasticProblem {
   std::vector<int> control_nodes_;
   std::vector<int> overlap_nodes_;
   FeRole role_ = FeRole::kLocal;
+  bool check_only_ = false;
   Eigen::VectorXd data_values_;
   double locate_tolerance_ = 1e-6;
 
