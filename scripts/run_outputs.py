@@ -41,7 +41,6 @@ DESCRIPTIONS = [
     ("fe_controls.csv", "the FE Dirichlet controls on Gamma_c: node, position, displacement"),
     ("fe_nonlocal_solution.h5", "the nonlocal side's FE mesh and displacements (HDF5)"),
     ("fe_nonlocal_solution.xdmf", "ParaView view of fe_nonlocal_solution.h5 (XDMF)"),
-    ("*_resolved_scene.toml", "the scene as the FE solver resolved it (defaults filled in)"),
     ("resolved_*.toml", "the scene as this program resolved it (defaults filled in)"),
     ("deformed.png", "plot: deformed shape, displacements magnified (XY projection)"),
     ("history.png", "plot: J/J0 and the errors against wall time"),
