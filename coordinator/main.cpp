@@ -1,5 +1,5 @@
 // coordinator: the optimizer of the optimization-based PD–FE coupling
-// (paper §3–4, DESIGN §2). It owns no geometry and no matrix: it sends
+// (paper §3–4, docs/design.md §2). It owns no geometry and no matrix: it sends
 // controls to the two participants, gets their overlap displacements, forms
 // J = ½ (d_n − d_l)ᵀ W (d_n − d_l), sends adjoint seeds, gets gradients, and
 // lets NLopt L-BFGS drive the controls to the optimum.

@@ -14,6 +14,7 @@
 #include <string>
 #include <thread>
 
+#include "obm/cli.hpp"
 #include "obm/fe/problem.hpp"
 #include "obm/timing.hpp"
 
@@ -47,22 +48,28 @@ std::string scene(const std::string& element, double size) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  double max_seconds = 60;  // stop a series once one case takes longer than this
+  obm::cli::Parser parser("fe_benchmark",
+                          "fe_benchmark [--max-seconds S] [--factorization supernodal|simplicial] "
+                          "[--only tet|hex] [--output FILE]");
+  parser.number("--max-seconds", "S", 60.0, "stop a series once one case takes longer than this").range(0, std::nullopt);
+  parser.choice("--factorization", {"supernodal", "simplicial"}, "supernodal");
+  parser.choice("--only", {"tet", "hex", "both"}, "both");
+  parser.text("--output", "FILE", "", "also write the table there");
+  double max_seconds = 0;
   std::string output, only;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--max-seconds") && i + 1 < argc) {
-      max_seconds = std::atof(argv[++i]);
-    } else if (!std::strcmp(argv[i], "--factorization") && i + 1 < argc) {
-      factorization = argv[++i];
-    } else if (!std::strcmp(argv[i], "--only") && i + 1 < argc) {
-      only = argv[++i];
-    } else if (!std::strcmp(argv[i], "--output") && i + 1 < argc) {
-      output = argv[++i];
-    } else {
-      std::cerr << "usage: fe_benchmark [--max-seconds S] [--factorization supernodal|simplicial]\n"
-                   "                    [--only tet|hex] [--output FILE]\n";
-      return 2;
+  try {
+    const obm::cli::Parsed options = parser.parse(argc, argv);
+    if (options.helpRequested()) {
+      std::cout << parser.usage() << std::endl;
+      return 0;
     }
+    max_seconds = options.number("--max-seconds");
+    factorization = options.text("--factorization");
+    only = options.text("--only") == "both" ? "" : options.text("--only");
+    output = options.text("--output");
+  } catch (const std::exception& e) {
+    std::cerr << "fe_benchmark: " << e.what() << "\n";
+    return 2;
   }
   setenv("OBM_FE_QUIET", "1", 1);
   std::ostringstream table;

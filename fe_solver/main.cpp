@@ -10,62 +10,46 @@
 //   fe_solver check SCENE                        validate the scene only
 //   fe_solver serve SCENE [--run-dir DIR] ...    take part in a coupled run
 //
-// Any command takes --role local|nonlocal (default local). With --role
-// nonlocal, fe_solver reads [participant] instead of [fe] and plays the
-// nonlocal side (it announces the overlap cloud: the nodes selected by
-// [participant.overlap] where): an FE model swapped in for pd_solver. A swap
-// scene sets [launcher] nonlocal = "fe_solver", nonlocal_args = ["--role", "nonlocal"].
+// --role local|nonlocal (required for serve; default local for check and
+// standalone). With --role nonlocal, fe_solver reads [participant] instead of
+// [fe] and plays the nonlocal side (it announces the overlap cloud: the nodes
+// selected by [participant.overlap] where): an FE model swapped in for
+// pd_solver. The launcher passes --role to each participant.
 //
 // Scene keys: [material], [exact] (u, body_force) and [fe] (see configs/fe_*.toml).
-#include <cstring>
 #include <iostream>
 #include <string>
 #include <vector>
 
+#include "obm/cli.hpp"
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
 #include "obm/fe/participant.hpp"
 #include "obm/participant.hpp"
 
 namespace {
 
-// Removes "--role R" from argv (participantMain refuses options it does not know).
-obm::fe::FeRole takeRole(int& argc, char** argv) {
-  obm::fe::FeRole role = obm::fe::FeRole::kLocal;
-  int out = 0;
-  for (int i = 0; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--role") == 0 && i + 1 < argc) {
-      std::string value = argv[++i];
-      if (value == "nonlocal") role = obm::fe::FeRole::kNonlocal;
-      else if (value == "local") role = obm::fe::FeRole::kLocal;
-      else throw obm::ConfigError("--role expects local or nonlocal, got '" + value + "'");
-      continue;
-    }
-    argv[out++] = argv[i];
-  }
-  argc = out;
-  return role;
+obm::cli::Parser standaloneCommandLine() {
+  obm::cli::Parser parser("fe_solver", "fe_solver standalone SCENE [--run-dir DIR] [--role local|nonlocal]");
+  parser.command("standalone", {"SCENE"});
+  parser.text("--run-dir", "DIR", "fe_run", "where the outputs go");
+  parser.choice("--role", {"local", "nonlocal"}, "local", "which section of the scene to solve: [fe] or [participant]");
+  return parser;
 }
 
-int standalone(int argc, char** argv, obm::fe::FeRole role) {
-  if (argc < 3) {
-    std::cerr << "usage: fe_solver standalone SCENE [--run-dir DIR]\n";
-    return static_cast<int>(obm::ExitCode::kConfig);
-  }
-  std::filesystem::path scene_file = argv[2];
-  std::filesystem::path run_dir = "fe_run";
-  for (int i = 3; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--run-dir") == 0 && i + 1 < argc) {
-      run_dir = argv[++i];
-    } else {
-      std::cerr << "fe_solver: unknown argument '" << argv[i] << "'\n";
-      return static_cast<int>(obm::ExitCode::kConfig);
-    }
-  }
+int standalone(int argc, char** argv) {
   try {
-    obm::fe::runStandalone(scene_file, run_dir, role);
+    const obm::cli::Parser parser = standaloneCommandLine();
+    const obm::cli::Parsed options = parser.parse(argc, argv);
+    if (options.helpRequested()) {
+      std::cout << parser.usage() << std::endl;
+      return 0;
+    }
+    const auto role = options.text("--role") == "nonlocal" ? obm::fe::FeRole::kNonlocal : obm::fe::FeRole::kLocal;
+    obm::fe::runStandalone(options.positional(0), options.text("--run-dir"), role);
     return 0;
   } catch (const std::exception& e) {
-    std::cerr << "fe_solver: error: " << e.what() << "\n";
+    obm::log::error() << e.what();
     return obm::exitCodeFor(e);
   }
 }
@@ -73,19 +57,14 @@ int standalone(int argc, char** argv, obm::fe::FeRole role) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<char*> sdk_args(argv, argv + argc);  // the SDK reads --role itself
-  obm::fe::FeRole role = obm::fe::FeRole::kLocal;
-  try {
-    role = takeRole(argc, argv);
-  } catch (const std::exception& e) {
-    std::cerr << "fe_solver: " << e.what() << "\n";
-    return static_cast<int>(obm::ExitCode::kConfig);
-  }
-  if (argc >= 2 && std::string(argv[1]) == "standalone") return standalone(argc, argv, role);
+  obm::log::setProgram("fe_solver");
+  if (argc >= 2 && std::string(argv[1]) == "standalone") return standalone(argc, argv);
   return obm::sdk::participantMain(
-      int(sdk_args.size()), sdk_args.data(), "fe_solver",
-      [role](obm::scene::Scene& scene, const obm::sdk::RunContext& context)
-          -> std::unique_ptr<obm::sdk::Participant> {
+      argc, argv, "fe_solver",
+      [](obm::scene::Scene& scene, const obm::sdk::RunContext& context) -> std::unique_ptr<obm::sdk::Participant> {
+        // check without --role validates the local side.
+        const bool nonlocal = context.role && *context.role == obm::sdk::Role::kNonlocal;
+        const auto role = nonlocal ? obm::fe::FeRole::kNonlocal : obm::fe::FeRole::kLocal;
         auto participant = std::make_unique<obm::fe::FeParticipant>(scene, context, role);
         if (context.check_only) return nullptr;
         return participant;

@@ -1,4 +1,4 @@
-// pd_solver: the peridynamic (linearized LPS, paper eq. 2–5, DESIGN §2) side of
+// pd_solver: the peridynamic (linearized LPS, paper eq. 2–5, docs/design.md §2) side of
 // the optimization-based PD–FEM coupling. It solves
 //   −L_LPS[u](x) = b(x) in ω,   u = g in η_D,   u = ν_n in η_c      (paper eq. 8)
 // on material points of a regular lattice, with families within the horizon δ,
@@ -13,12 +13,14 @@
 //   pd_solver check SCENE            validate the scene, allocate nothing big
 //   pd_solver serve SCENE [...]      take part in a coupled run (participant SDK)
 // Outputs (run dir): pd_solution.h5 + pd_solution.xdmf (ParaView), pd_constraints.csv.
-#include <chrono>
 #include <filesystem>
 #include <iostream>
 #include <string>
 
+#include "obm/cli.hpp"
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
+#include "obm/timing.hpp"
 #include "obm/participant.hpp"
 #include "obm/pd/nonlocal_problem.hpp"
 #include "obm/pd/output.hpp"
@@ -26,23 +28,31 @@
 
 namespace {
 
+obm::cli::Parser standaloneCommandLine() {
+  obm::cli::Parser parser("pd_solver",
+                          "pd_solver standalone SCENE [--run-dir DIR] [--constraints FILE] "
+                          "[--constraint-mode displacement|force]");
+  parser.command("standalone", {"SCENE"});
+  parser.text("--run-dir", "DIR", ".", "where the outputs go");
+  parser.text("--constraints", "FILE", "", "volume constraints of η_c (a pd_constraints.csv); default pd.constraints_file");
+  parser.choice("--constraint-mode", {"displacement", "force"}, std::nullopt,
+                "how FILE is applied; default pd.constraint_mode");
+  return parser;
+}
+
 int standalone(int argc, char** argv) {
   // 1. Options.
-  if (argc < 3) throw obm::ConfigError("usage: pd_solver standalone SCENE [--run-dir D] "
-                                       "[--constraints FILE] [--constraint-mode displacement|force]");
-  const std::filesystem::path scene_file = argv[2];
-  std::filesystem::path run_dir = ".";
-  std::string constraints_file, constraint_mode;
-  for (int k = 3; k < argc; ++k) {
-    const std::string flag = argv[k];
-    if (k + 1 >= argc) throw obm::ConfigError("option " + flag + " needs a value");
-    const std::string value = argv[++k];
-    if (flag == "--run-dir") run_dir = value;
-    else if (flag == "--constraints") constraints_file = value;
-    else if (flag == "--constraint-mode") constraint_mode = value;
-    else throw obm::ConfigError("unknown option " + flag);
+  const obm::cli::Parser parser = standaloneCommandLine();
+  const obm::cli::Parsed options = parser.parse(argc, argv);
+  if (options.helpRequested()) {
+    std::cout << parser.usage() << std::endl;
+    return 0;
   }
-  const auto start = std::chrono::steady_clock::now();
+  const std::filesystem::path scene_file = options.positional(0);
+  const std::filesystem::path run_dir = options.text("--run-dir");
+  std::string constraints_file = options.text("--constraints");
+  const std::string constraint_mode = options.given("--constraint-mode") ? options.text("--constraint-mode") : "";
+  const obm::Stopwatch wall;
   // 2. Scene and discretization.
   auto scene = obm::scene::Scene::load(scene_file);
   scene.checkTopLevel();
@@ -50,8 +60,6 @@ int standalone(int argc, char** argv) {
   if (constraints_file.empty()) constraints_file = discretization.settings.constraints_file;
   auto mode = discretization.settings.constraint_mode;
   if (!constraint_mode.empty()) {
-    if (constraint_mode != "displacement" && constraint_mode != "force")
-      throw obm::ConfigError("--constraint-mode must be displacement or force, not " + constraint_mode);
     mode = constraint_mode == "force" ? obm::pd::ConstraintMode::kForce
                                       : obm::pd::ConstraintMode::kDisplacement;
   }
@@ -64,12 +72,11 @@ int standalone(int argc, char** argv) {
     // Force mode keeps displacements where pd.force_where does not hold.
     nu_from_file = true;
     const bool force = mode == obm::pd::ConstraintMode::kForce;
-    std::cout << "pd_solver: loaded " << constraints.x.size() << " volume constraints from "
+    obm::log::info() << "loaded " << constraints.x.size() << " volume constraints from "
               << constraints_file << ": " << nu.size() / 3 << " points as displacements"
               << (force ? ", the others of η_c as force densities (pd.force_where = " +
                               discretization.settings.force_where + ")"
-                        : std::string())
-              << "\n";
+                        : std::string());
   }
   // Fail before the expensive part when η_c has no values at all.
   if (!nu_from_file && !discretization.points.has_exact &&
@@ -78,7 +85,7 @@ int standalone(int argc, char** argv) {
                            ": pd.regions: the control region η_c needs values in a standalone run: "
                            "give --constraints FILE (or pd.constraints_file) or an [exact] u");
   // 4. Families, assembly, factorization.
-  obm::pd::NonlocalProblem problem(std::move(discretization), &std::cout);
+  obm::pd::NonlocalProblem problem(std::move(discretization), &obm::log::stream(obm::log::Level::kInfo));
   problem.run();
   if (!nu_from_file && problem.controlCount() > 0) nu = problem.exactControls();
   // 5. Solve and write.
@@ -86,9 +93,7 @@ int standalone(int argc, char** argv) {
   std::filesystem::create_directories(run_dir);
   scene.writeResolved(run_dir / "resolved_pd_solver.toml");
   obm::pd::writeOutputs(run_dir, problem, u);
-  std::cout << "pd_solver: standalone run done in "
-            << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()
-            << " s" << std::endl;
+  obm::log::info() << "standalone run done in " << wall.seconds() << " s";
   return 0;
 }
 
@@ -106,7 +111,8 @@ std::unique_ptr<obm::sdk::Participant> makeParticipant(obm::scene::Scene& scene,
   }
   auto discretization = obm::pd::readDiscretization(scene, obm::pd::RunMode::kCoupled);
   if (context.check_only) return nullptr;
-  auto problem = std::make_unique<obm::pd::NonlocalProblem>(std::move(discretization), &std::cout);
+  auto problem = std::make_unique<obm::pd::NonlocalProblem>(std::move(discretization),
+                                                            &obm::log::stream(obm::log::Level::kInfo));
   problem->run();
   return std::make_unique<obm::pd::PdParticipant>(std::move(problem), context.run_dir);
 }
@@ -115,10 +121,11 @@ std::unique_ptr<obm::sdk::Participant> makeParticipant(obm::scene::Scene& scene,
 
 int main(int argc, char** argv) {
   if (argc >= 2 && std::string(argv[1]) == "standalone") {
+    obm::log::setProgram("pd_solver");
     try {
       return standalone(argc, argv);
     } catch (const std::exception& e) {
-      std::cerr << "pd_solver: " << e.what() << std::endl;
+      obm::log::error() << e.what();
       return obm::exitCodeFor(e);
     }
   }

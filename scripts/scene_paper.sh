@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Run a scene of the paper (DESIGN §5) at the paper's size, then post-process:
+# Run a scene of the paper (docs/design.md §5) at the paper's size, then post-process:
 #   scripts/scene_paper.sh linear_patch|quadratic_convergence|prenotched_bar|compact_tension|traction_conversion [OUT]
 # The scene files in configs/ are at test size; this script makes a copy with
 # the paper-size settings (smaller h, more evaluations), runs it with

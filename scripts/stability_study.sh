@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Stability study (issue 6, item 1): the coupled prenotched bar (h = 0.5 mm,
+# Stability study: the coupled prenotched bar (h = 0.5 mm,
 # tests/robustness/bar_mm.toml) under stiff and extreme parameters, one run
 # per row through scripts/obm (private bus), then a markdown table
 # (scripts/stability_table.py) for docs/stability.md. Opt-in, not in the suite:

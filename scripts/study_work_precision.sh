@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Work–precision study (DESIGN §6, issue 5): coupled vs pure PD vs pure FE,
+# Work–precision study (docs/design.md §6): coupled vs pure PD vs pure FE,
 # accuracy and wall time side by side, for
 #   bar  — the prenotched bar (configs/prenotched_bar.toml), δ = 1 fixed,
 #          h = 0.5 and 0.4 (δ/h = 2, 2.5; δ/h = 1 has no bonds), FE size = h; reference = a pure-PD run of the whole

@@ -1,6 +1,6 @@
 #pragma once
 #include <optional>
-// The optimization problem of DESIGN §2 (paper eq. 9, 12) seen from the
+// The optimization problem of docs/design.md §2 (paper eq. 9, 12) seen from the
 // coordinator: J(ν) = ½ (d_n − d_l)ᵀ W (d_n − d_l) with d_n, d_l answered by
 // the two black-box participants, and its gradient [adjoint_n(r); −adjoint_l(r)]
 // with r = W (d_n − d_l).

@@ -42,7 +42,7 @@ FeParticipant::FeParticipant(scene::Scene& scene, const sdk::RunContext& context
   if (problem_->hasExact()) exact_nodal_ = problem_->exactNodal();
   if (role_ == FeRole::kNonlocal) {
     // S_n selects the overlap nodes; the cloud is their coordinates with the
-    // lumped nodal volumes as the weights Ṽ_i of J (DESIGN §2).
+    // lumped nodal volumes as the weights Ṽ_i of J (docs/design.md §2).
     const std::vector<int>& nodes = problem_->overlapNodes();
     std::vector<Eigen::Triplet<double>> t;
     for (size_t i = 0; i < nodes.size(); ++i) {

@@ -3,10 +3,10 @@
 // uniform body force; times to build families, assemble (direct) or set up the
 // preconditioner (matrix-free), factorize, solve, and peak memory (VmHWM).
 //
-// Usage: pd_benchmark                      run the default series, one process per case
-//        pd_benchmark N direct|matrix_free|lattice_fft   run one case, print one row
+// Usage: pd_benchmark [series]             run the default series, one process per case
+//        pd_benchmark case N direct|matrix_free|lattice_fft   run one case, print one row
 //                                          (200 lattice_fft: 8 M points, ≈ 8 GiB)
-//        pd_benchmark N products           time y = K u by the bond loop and by the
+//        pd_benchmark products N           time y = K u by the bond loop and by the
 //                                          lattice FFT (and the circulant preconditioner)
 //                                          on 1 and 2 threads, side by side
 #include <algorithm>
@@ -15,8 +15,12 @@
 #include <cstdlib>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include <omp.h>
+
+#include "obm/cli.hpp"
+#include "obm/errors.hpp"
 
 #include <random>
 
@@ -122,17 +126,37 @@ int runCase(int n, const std::string& solver) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  obm::cli::Parser parser("pd_benchmark",
+                          "pd_benchmark [series]\n       pd_benchmark case N direct|matrix_free|lattice_fft\n"
+                          "       pd_benchmark products N");
+  parser.command("series", {}).command("case", {"N", "PATH"}).command("products", {"N"});
   try {
-    if (argc >= 3 && std::string(argv[2]) == "products") return runProducts(std::atoi(argv[1]));
-    if (argc >= 3) return runCase(std::atoi(argv[1]), argv[2]);
+    const std::vector<std::string> words(argv + 1, argv + argc);
+    const obm::cli::Parsed options = parser.parse(words.empty() ? std::vector<std::string>{"series"} : words);
+    if (options.helpRequested()) {
+      std::cout << parser.usage() << std::endl;
+      return 0;
+    }
+    auto lattice = [&] {
+      const long n = std::strtol(options.positional(0).c_str(), nullptr, 10);
+      if (n < 1) throw obm::ConfigError("N must be a positive lattice size, not '" + options.positional(0) + "'");
+      return int(n);
+    };
+    if (options.command() == "products") return runProducts(lattice());
+    if (options.command() == "case") {
+      const std::string path = options.positional(1);
+      if (path != "direct" && path != "matrix_free" && path != "lattice_fft")
+        throw obm::ConfigError("PATH must be direct, matrix_free or lattice_fft, not '" + path + "'");
+      return runCase(lattice(), path);
+    }
     std::printf("| path | lattice | points | free dofs | directed bonds | families s | assemble s | "
                 "factorize s | solve s | CG its | peak MiB | peak B/point | peak B/bond |\n"
                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     std::fflush(stdout);
     const std::string self = argv[0];
-    for (int n : {10, 12, 14, 16, 18}) std::system((self + " " + std::to_string(n) + " direct").c_str());
-    for (int n : {10, 14, 18, 22, 26, 30}) std::system((self + " " + std::to_string(n) + " matrix_free").c_str());
-    for (int n : {10, 20, 30, 50, 70, 100}) std::system((self + " " + std::to_string(n) + " lattice_fft").c_str());
+    for (int n : {10, 12, 14, 16, 18}) std::system((self + " case " + std::to_string(n) + " direct").c_str());
+    for (int n : {10, 14, 18, 22, 26, 30}) std::system((self + " case " + std::to_string(n) + " matrix_free").c_str());
+    for (int n : {10, 20, 30, 50, 70, 100}) std::system((self + " case " + std::to_string(n) + " lattice_fft").c_str());
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "pd_benchmark: " << e.what() << std::endl;

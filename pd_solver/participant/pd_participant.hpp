@@ -1,5 +1,5 @@
 #pragma once
-// The PD solver as a coupling participant (role kNonlocal, DESIGN §2–3): it
+// The PD solver as a coupling participant (role kNonlocal, docs/design.md §2–3): it
 // owns η_c's controls ν_n and announces the overlap cloud with Ṽ_i = V_i.
 #include <filesystem>
 #include <memory>

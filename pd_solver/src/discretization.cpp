@@ -101,7 +101,7 @@ double estimateMemoryBytes(double point_count, const Settings& settings, size_t 
   // the dilatation (3 coefficients + index per bond).
   double bytes = point_count * bonds_per_point * (4 + 8 + 3 * 8 + 8);
   if (settings.solver == SolverKind::kDirect) {
-    // Rows of K hold ≈ (4/3)π(2δ/h)³ blocks (DESIGN §2); 9 values + indices per
+    // Rows of K hold ≈ (4/3)π(2δ/h)³ blocks (docs/design.md §2); 9 values + indices per
     // block, twice for the assembly temporaries, and a Cholesky factor
     // assumed three times the matrix.
     const double blocks = 4.0 / 3.0 * kPi * std::pow(2 * reach, 3);

@@ -158,7 +158,7 @@ Family buildFamilies(const PointCloud& points, const Settings& settings) {
       const double w = influence(r) * points.volume[j] * quadrature.fraction(r);
       family.neighbours.push_back(j);
       family.weight.push_back(w);
-      family.m[i] += w * r * r;  // m_i, DESIGN §2
+      family.m[i] += w * r * r;  // m_i, docs/design.md §2
     }
     family.offsets[i + 1] = int64_t(family.neighbours.size());
   }
@@ -168,7 +168,7 @@ Family buildFamilies(const PointCloud& points, const Settings& settings) {
                         ": the bond filter cuts no bond: it lies outside the body "
                         "(check origin, edge_a, edge_b against pd.boxes)");
 
-  // j ∈ F_i ⇔ i ∈ F_j (DESIGN §2); a violation would make K unsymmetric.
+  // j ∈ F_i ⇔ i ∈ F_j (docs/design.md §2); a violation would make K unsymmetric.
   for (size_t i = 0; i < n; ++i)
     for (int64_t b = family.begin(i); b < family.end(i); ++b) {
       const size_t j = size_t(family.neighbours[b]);

@@ -29,7 +29,7 @@ LpsOperator::LpsOperator(const PointCloud& points, const Family& family, const M
       const Vec3 xi = points.x[j] - points.x[i];
       bond_unit_[b] = xi.normalized();
       // E_bond = Σ_i V_i (15G/(2 m_i)) Σ_j ω e² V_ij; pairing (i,j) with (j,i)
-      // through V_i V_ij = V_j V_ji gives this pair stiffness (DESIGN §2).
+      // through V_i V_ij = V_j V_ji gives this pair stiffness (docs/design.md §2).
       bond_stiffness_[b] =
           15 * G * points.volume[i] * family.weight[b] * (inverse_m_[i] + inverse_m_[j]);
       theta_coefficient_[b] = 3.0 * inverse_m_[i] * family.weight[b] * xi;

@@ -1,4 +1,4 @@
-// fe_solver in the nonlocal role ("swap the binary", DESIGN §1): it reads
+// fe_solver in the nonlocal role ("swap the binary", docs/design.md §1): it reads
 // [participant], announces the overlap cloud (nodes of its mesh in Ω_o with
 // lumped nodal volumes as weights), forward() returns its nodal displacements
 // there, the adjoint matches central differences, and with the controls set to

@@ -1,5 +1,5 @@
 // LPS operator: patch test, assembled K against a loop over bonds, symmetry,
-// and the quadratic consistency study of DESIGN §2.
+// and the quadratic consistency study of docs/design.md §2.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -86,7 +86,7 @@ TEST(LpsOperator, AssembledMatchesBondLoopAndIsSymmetric) {
   }
 }
 
-// u = (x², 0, 0): L = 2(λ + 2μ) e_x (paper eq. 6, DESIGN §2). δ fixed, h → 0.
+// u = (x², 0, 0): L = 2(λ + 2μ) e_x (paper eq. 6, docs/design.md §2). δ fixed, h → 0.
 TEST(LpsConsistency, QuadraticFieldConvergesForDefaultQuadrature) {
   const double delta = 1.0;
   const double lambda = 109.62, mu = 73.08;

@@ -162,7 +162,7 @@ TEST(PdBondFilter, NoBondCrossesPrenotchAndBondsBesideItAreKept) {
 #include "obm/pd/output.hpp"
 
 // The volume constraints written by one run, loaded back as displacements or
-// as force densities, reproduce that run's solution (DESIGN §6).
+// as force densities, reproduce that run's solution (docs/design.md §6).
 TEST(PdConstraints, RoundTripDisplacementAndForceModes) {
   const std::string text =
       "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.3\n"

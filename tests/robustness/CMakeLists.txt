@@ -1,4 +1,4 @@
-# Robustness tests (issue 6): faults of the participants and of the bus,
+# Robustness tests: faults of the participants and of the bus,
 # unit invariance of the coupled prenotched bar, a corpus of malformed scenes
 # and meshes, and a hostile process on the bus of a live run.
 add_executable(bus_noise bus_noise.cpp)

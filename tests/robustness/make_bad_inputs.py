@@ -1,7 +1,6 @@
 #!/usr/bin/env python3
-"""Writes the corpus of malformed scenes and meshes in bad_inputs/ (issue 6,
-item 4), each a mutation of bar_mm.toml (or a mesh file). The first line of
-every scene says what it tests; `# expect:` the text its error must contain;
+"""Writes the corpus of malformed scenes and meshes in bad_inputs/, each a
+mutation of bar_mm.toml (or a mesh file). The first line of every scene says what it tests; `# expect:` the text its error must contain;
 `# via: run` when the error can only show at set-up (checked by `obm run`).
 Re-run after editing; bad_inputs.sh runs the corpus. Expected texts are the
 messages measured on this build, each read and judged to name the cause."""

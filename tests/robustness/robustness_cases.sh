@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Robustness tests (issue 6): the real programs on a private bus (scripts/obm)
+# Robustness tests: the real programs on a private bus (scripts/obm)
 # under faults, hostile bus traffic and malformed input, and the coupled
 # prenotched bar in two systems of units. Usage: robustness_cases.sh CASE.
 # Each case prints what it measured and exits non-zero on failure.

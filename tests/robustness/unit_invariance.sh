@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Unit invariance (issue 6, item 2): the coupled prenotched bar in mm–MPa
+# Unit invariance: the coupled prenotched bar in mm–MPa
 # (bar_mm.toml) and in m–Pa (bar_m.toml) must build the same discretization,
 # stop by the same relative criterion after the same number of evaluations,
 # and give the same controls up to the unit factor (1e-3), to 1e-8 relative.

@@ -1,4 +1,4 @@
-# Scene tests (issue 5): the paper's experiments at test size, run as separate
+# Scene tests: the paper's experiments at test size, run as separate
 # processes by scripts/obm over a private bus; each asserts measured numbers.
 set(OBM_SCENE_CASES linear_patch traction_conversion prenotched_bar compact_tension
     quadratic_convergence swap_fe_fe prenotched_bar_optimum prenotched_bar_default linear_patch_lattice_fft

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Integration tests of the paper's scenes (DESIGN §5) at test size: the real
+# Integration tests of the paper's scenes (docs/design.md §5) at test size: the real
 # programs over a private bus, started by scripts/obm. Usage:
 # scene_cases.sh CASE. Each case prints what it measured and exits non-zero
-# when a number misses its acceptance threshold (issue 5). Test-size edits of
+# when a number misses its acceptance threshold. Test-size edits of
 # a scene (coarser settings, fewer evaluations) are made on a copy, printed.
 set -uo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)

@@ -29,7 +29,7 @@ namespace obm::sdk {
 enum class Role { kNonlocal, kLocal };
 
 // Points of the overlap Ω_o where both models are compared, with the
-// weights Ṽ_i of the objective (DESIGN §2). Coordinates are interleaved
+// weights Ṽ_i of the objective (docs/design.md §2). Coordinates are interleaved
 // x0 y0 z0 x1 y1 z1 ...; values sent over the bus use the same layout.
 struct OverlapCloud {
   std::vector<double> coordinates;  // 3 N

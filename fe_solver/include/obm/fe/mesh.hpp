@@ -39,7 +39,7 @@ struct Mesh {
   size_t nodeCount() const { return nodes.size(); }
   size_t elementCount() const { return connectivity.size() / nodesPerElement(type); }
   const int* element(size_t e) const { return connectivity.data() + e * nodesPerElement(type); }
-  // Lumped nodal volumes V_a = Σ_e |e| / n_e (for the weighted error, DESIGN §2).
+  // Lumped nodal volumes V_a = Σ_e |e| / n_e (for the weighted error, docs/design.md §2).
   std::vector<double> lumpedVolumes() const;
   double totalVolume() const;
 

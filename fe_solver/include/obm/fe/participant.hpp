@@ -3,7 +3,7 @@
 // controls ν_l are the three displacement components at the nodes of Γ_c;
 // d_l = S_l u_l(ν_l) at the overlap cloud it receives (paper eq. 12).
 // Role kNonlocal (reads [participant], `fe_solver serve SCENE --role nonlocal`):
-// an FE model in the place of the PD solver ("swap the binary", DESIGN §1). It
+// an FE model in the place of the PD solver ("swap the binary", docs/design.md §1). It
 // announces the overlap cloud = the nodes of its mesh selected by
 // [participant.overlap] where, weights = lumped nodal volumes; forward returns
 // its nodal displacements there (S_n is a node selection), the controls are its
@@ -33,7 +33,7 @@ class FeParticipant : public sdk::Participant {
   void finalize(const std::vector<double>& optimal_controls) override;
 
   ElasticProblem& problem() { return *problem_; }
-  // Errors against [exact] u (paper eq. 13 and the volume-weighted norm, DESIGN §2).
+  // Errors against [exact] u (paper eq. 13 and the volume-weighted norm, docs/design.md §2).
   sdk::Diagnostics errorDiagnostics(const Eigen::VectorXd& u) const;
 
  private:

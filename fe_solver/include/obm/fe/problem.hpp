@@ -2,7 +2,7 @@
 // The local problem of the coupling (paper eq. 8, right): Navier–Cauchy (eq. 7)
 // on Ω_l with Dirichlet data on Γ_D, tractions on Neumann faces, body force,
 // and the controls ν_l on the nodes of Γ_c. Dofs split into free F, data D
-// and controls C (DESIGN §2):
+// and controls C (docs/design.md §2):
 //     K_FF u_F = f_F − K_FD g − K_FC ν_l
 // K_FF is factorized once with CHOLMOD and reused by every solve and adjoint.
 #include <Eigen/CholmodSupport>
@@ -26,7 +26,7 @@ using SparseMatrix = Eigen::SparseMatrix<double>;
 
 // Which side of the coupling this FE model plays. The local side reads [fe];
 // the nonlocal side (an FE model standing in for the PD solver, "swap the
-// binary", DESIGN §1) reads [participant] (the section of a swapped-in
+// binary", docs/design.md §1) reads [participant] (the section of a swapped-in
 // program, accepted by the coordinator in place of [pd]): the same keys as
 // [fe] plus [participant.overlap] where = {...}, the nodes of its mesh in Ω_o,
 // announced as the overlap cloud.

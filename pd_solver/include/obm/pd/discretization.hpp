@@ -45,7 +45,7 @@ struct Cylinder {
 };
 
 // A finite rectangle origin + s a + t b, (s, t) ∈ [0,1]²; bonds whose segment
-// crosses it are omitted (prenotch, DESIGN §5).
+// crosses it are omitted (prenotch, docs/design.md §5).
 struct Rectangle {
   Vec3 origin = Vec3::Zero();
   Vec3 edge_a = Vec3::Zero();

@@ -1,5 +1,5 @@
 #pragma once
-// Families F_i (DESIGN §2): neighbours within δ from a KD-tree radius search,
+// Families F_i (docs/design.md §2): neighbours within δ from a KD-tree radius search,
 // stored CSR-style once and reused by every kernel; influence functions and
 // quadrature weights as small structs, apart from the loops that use them.
 #include <cstdint>
@@ -14,7 +14,7 @@
 namespace obm::pd {
 
 // ω(r) of pd.influence. Built in: constant 1, 1/r, smooth (1 − r²/δ²)²,
-// which vanishes at δ (DESIGN §2: the smooth one converges under refinement
+// which vanishes at δ (docs/design.md §2: the smooth one converges under refinement
 // at fixed δ; the constant one with full volumes does not, erratically), and
 // Peridigm's "Parabolic Decay" and "Gaussian" (Peridigm,
 // src/core/Peridigm_InfluenceFunction.hpp): 1 for r < δ/2, then
@@ -49,7 +49,7 @@ class InfluenceFunction {
 void readInfluenceExpression(scene::Table& pd, const std::string& file, Settings& s);
 
 // Quadrature weight V_ij = V_j · fraction(|ξ|). Depending on |ξ| only keeps
-// V_i·V_ij = V_j·V_ji on a uniform lattice (symmetry of K, DESIGN §2).
+// V_i·V_ij = V_j·V_ji on a uniform lattice (symmetry of K, docs/design.md §2).
 struct Quadrature {
   QuadratureKind kind = QuadratureKind::kFull;
   double horizon = 1;

@@ -1,5 +1,5 @@
 #pragma once
-// The linearized LPS stiffness (DESIGN §2): K = ∂²E/∂u² with rows scaled by
+// The linearized LPS stiffness (docs/design.md §2): K = ∂²E/∂u² with rows scaled by
 // V_i (forces), in product form K = Bᵀ W_b B + Dᵀ W_θ D. Applied matrix-free
 // from the families, or assembled (rows of selected points only) for CHOLMOD.
 #include <Eigen/Core>
@@ -22,7 +22,7 @@ class StiffnessOperator {
     applyInto(u, y);
     return y;
   }
-  // θ_i = (3/m_i) Σ ω_ij (ξ·η) V_ij (DESIGN §2).
+  // θ_i = (3/m_i) Σ ω_ij (ξ·η) V_ij (docs/design.md §2).
   virtual Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const = 0;
   // 3×3 diagonal blocks K_ii, for block-Jacobi preconditioning.
   virtual std::vector<Eigen::Matrix3d> diagonalBlocks() const = 0;
@@ -43,7 +43,7 @@ class LpsOperator : public StiffnessOperator {
   // bond gives ∂θ_j/∂u_i), so the loop runs on all OpenMP threads race-free.
   void applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const override;
   Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const override;
-  // L_i from the force formula of DESIGN §2 / paper eq. (5), a direct loop over
+  // L_i from the force formula of docs/design.md §2 / paper eq. (5), a direct loop over
   // bonds, independent of apply(): K u = −V_i L_i. Used to check assembly.
   Eigen::VectorXd forceDensityByBondLoop(const Eigen::VectorXd& u) const;
   // Rows of K for the points with row_mask[i] != 0, all columns (3N × 3N,

@@ -1,6 +1,6 @@
 #pragma once
 // The nonlocal problem of paper eq. (8), PD side:
-//   K_FF u_F = f_F − K_FD g − K_FC ν_n   (f_i = V_i b_i, DESIGN §2)
+//   K_FF u_F = f_F − K_FD g − K_FC ν_n   (f_i = V_i b_i, docs/design.md §2)
 // with F = ω_n, D = η_D, C = η_c. K_FF is factorized once (CHOLMOD), or
 // applied without a matrix in CG: by the bond loop with block-Jacobi, or on a
 // lattice by FFT convolution with a transform preconditioner (reflected or
@@ -46,7 +46,7 @@ class NonlocalProblem {
   std::vector<Eigen::VectorXd> solveMany(const std::vector<std::vector<double>>& controls);
   // S_n u: overlap values, interleaved.
   std::vector<double> overlapValues(const Eigen::VectorXd& u) const;
-  // (∂d/∂ν)ᵀ s = S_Cᵀ s − K_CF K_FF⁻¹ S_Fᵀ s (DESIGN §2), same factor.
+  // (∂d/∂ν)ᵀ s = S_Cᵀ s − K_CF K_FF⁻¹ S_Fᵀ s (docs/design.md §2), same factor.
   std::vector<double> adjoint(const std::vector<double>& seed);
 
   // Force density −L_i = (K u)_i / V_i: equals b_i in ω, holds η_c and η_D.

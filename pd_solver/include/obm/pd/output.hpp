@@ -1,7 +1,7 @@
 #pragma once
 // Outputs of a PD run: HDF5 point data with an XDMF side file (ParaView,
 // Polyvertex topology), and the nonlocal volume constraints in η_c as CSV,
-// which `pd_solver standalone --constraints FILE` loads back (DESIGN §6).
+// which `pd_solver standalone --constraints FILE` loads back (docs/design.md §6).
 #include <filesystem>
 #include <vector>
 
