@@ -35,8 +35,12 @@ obm::cli::Parser standaloneCommandLine() {
   parser.command("standalone", {"SCENE"});
   parser.text("--run-dir", "DIR", ".", "where the outputs go");
   parser.text("--constraints", "FILE", "", "volume constraints of η_c (a pd_constraints.csv); default pd.constraints_file");
-  parser.choice("--constraint-mode", {"displacement", "force"}, std::nullopt,
-                "how FILE is applied; default pd.constraint_mode");
+  obm::cli::Option mode;  // optional, without a default: the scene's pd.constraint_mode then
+  mode.name = "--constraint-mode";
+  mode.placeholder = "displacement|force";
+  mode.choices = {"displacement", "force"};
+  mode.help = "how FILE is applied; default pd.constraint_mode";
+  parser.option(mode);
   return parser;
 }
 

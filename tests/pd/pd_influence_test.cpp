@@ -202,7 +202,7 @@ TEST(PdInfluence, BadExpressionsAreRefusedNamingTheKey) {
   m = configMessage(scene("influence = \"expression\"\ninfluence_expression = \"0*r\"\n"));
   EXPECT_NE(m.find("pd.influence_expression: ω = '0*r' vanishes"), std::string::npos) << m;
   m = configMessage(scene("influence = \"expression\"\ninfluence_expression = \"x + r\"\n"));
-  EXPECT_NE(m.find("scene.toml:8: pd.influence_expression: cannot evaluate"), std::string::npos) << m;
+  EXPECT_NE(m.find("scene.toml:8: pd.influence_expression: 'x + r' is not a valid expression: unknown name 'x' (names: r, delta, h"), std::string::npos) << m;
   m = configMessage(scene("influence = \"expression\"\n"));
   EXPECT_NE(m.find("pd.influence: influence = \"expression\" needs influence_expression"), std::string::npos) << m;
   m = configMessage(scene("influence_expression = \"1\"\n"));

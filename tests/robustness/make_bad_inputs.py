@@ -51,10 +51,10 @@ case("poisson_half", "Poisson ratio 0.5 (incompressible: no bulk/shear pair)", "
 case("pd_box_inverted", "PD box with min > max", "pd.boxes[0].max: must exceed min in every component", sub("max = [5.0, 4.0, 2.0]", "max = [-6.0, 4.0, 2.0]"))
 case("fe_box_inverted", "FE box with min > max", at("max = [-20.0") + ": fe.mesh.box[0].max: every component must exceed min", sub("max = [-2.0, 4.0, 2.0]", "max = [-20.0, 4.0, 2.0]"))
 case("fe_divisions_negative", "negative FE divisions", "fe.mesh.box[0].divisions: divisions must be positive integers", sub("divisions = [32, 16, 8]", "divisions = [32, -16, 8]"))
-case("overlap_empty", "overlap selects no point", "pd.overlap: the overlap selects no point", sub('where = "abs(x) > 2"', 'where = "abs(x) > 100"'))
+case("overlap_empty", "overlap selects no point", ("pd.overlap[0].where", "this overlap selects no point of the body"), sub('where = "abs(x) > 2"', 'where = "abs(x) > 100"'))
 case("overlap_missing", "coupled scene without overlap", "pd.overlap: coupled mode needs an overlap",
      re.sub(r"\[\[pd\.overlap\]\]\nwhere = .*\n", "", base))
-case("control_empty", "empty PD control region", 'pd.regions: coupled mode needs a control region η_c ([[pd.regions]] kind = "control"), but no point was selected', sub('where = "abs(x) >= 3.5"', 'where = "abs(x) >= 100"'))
+case("control_empty", "empty PD control region", ("pd.regions[", "this control region selects no point of the body"), sub('where = "abs(x) >= 3.5"', 'where = "abs(x) >= 100"'))
 case("fe_control_empty", "FE control Gamma_c selects no node", "fe.control.where: selects no mesh nodes", sub("where = { x = [-2.0, 2.0] }", "where = { x = [-2.3, 2.3] }"))
 case("no_bonds", "horizon below the spacing: points without bonds", "pd.horizon: must be at least the spacing h = 0.5", sub("horizon = 1.0075", "horizon = 0.4"))
 case("pd_memory", "spacing 1e-4 mm: ~1e13 points, must be refused before allocating", ("pd.spacing: about", "(limit memory_limit_gib = 16)"), sub("spacing = 0.5", "spacing = 1e-4"))
@@ -69,7 +69,7 @@ case("dirichlet_no_node", "Dirichlet region matches no node", at("where = { x = 
 case("drop_probability", "bus drop probability 0.95", "bus.drop_probability: must be below 0.9", sub("retry_interval = 0.5", "retry_interval = 0.5\ndrop_probability = 0.95"))
 case("fe_mesh_missing", "FE mesh file that does not exist", ("fe.mesh.file: mesh file", "missing_mesh.msh' does not exist"),
      re.sub(r"\[fe\.mesh\]\nelement = \"hex\"\n", '[fe.mesh]\nfile = "missing_mesh.msh"\n', re.sub(r"\[\[fe\.mesh\.box\]\]\n(?:(?!\[).*\n)*", "", base)))
-case("fe_mesh_garbage", "FE .msh file of garbage", ("fe.mesh: gmsh failed on", "garbage.msh', line 1: syntax error"),
+case("fe_mesh_garbage", "FE .msh file of garbage", ("fe.mesh.file:", "garbage.msh': does not begin with $MeshFormat (not a gmsh MSH file)"),
      re.sub(r"\[fe\.mesh\]\nelement = \"hex\"\n", '[fe.mesh]\nfile = "garbage.msh"\n', re.sub(r"\[\[fe\.mesh\.box\]\]\n(?:(?!\[).*\n)*", "", base)))
 case("fe_geo_broken", "FE .geo with a syntax error", ("fe.mesh: gmsh failed on", "broken.geo', line 2: syntax error"),
      re.sub(r"\[fe\.mesh\]\nelement = \"hex\"\n", '[fe.mesh]\nfile = "broken.geo"\n', re.sub(r"\[\[fe\.mesh\.box\]\]\n(?:(?!\[).*\n)*", "", base)))

@@ -19,7 +19,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstring>
 #include <fstream>
 #include <iostream>
 
@@ -182,22 +181,8 @@ int nodeAt(obm::scene::Table& table, const char* key, double x, int cells) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // --role is this program's option; the SDK refuses options it does not know.
-  Role role = Role::kLocal;
-  std::vector<char*> sdk_args;
-  for (int i = 0; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--role") == 0 && i + 1 < argc) {
-      const std::string value = argv[++i];
-      if (value != "local" && value != "nonlocal") {
-        std::cerr << "spring_chain: --role expects local or nonlocal, got '" << value << "'\n";
-        return int(obm::ExitCode::kConfig);
-      }
-      role = value == "nonlocal" ? Role::kNonlocal : Role::kLocal;
-      continue;
-    }
-    sdk_args.push_back(argv[i]);
-  }
-  auto factory = [role](obm::scene::Scene& scene, const obm::sdk::RunContext& context)
+  // The SDK reads --role (required for serve) into context.role.
+  auto factory = [](obm::scene::Scene& scene, const obm::sdk::RunContext& context)
       -> std::unique_ptr<obm::sdk::Participant> {
     auto table = scene.requireSection("participant");
     Bar bar;
@@ -215,7 +200,7 @@ int main(int argc, char** argv) {
     bar.overlap_start_node = nodeAt(table, "overlap", overlap[0], bar.cells);
     bar.overlap_end_node = nodeAt(table, "overlap", overlap[1], bar.cells);
     if (context.check_only) return nullptr;
-    return std::make_unique<SpringChain>(bar, role, context.run_dir);
+    return std::make_unique<SpringChain>(bar, *context.role, context.run_dir);
   };
-  return obm::sdk::participantMain(int(sdk_args.size()), sdk_args.data(), "spring_chain", factory);
+  return obm::sdk::participantMain(argc, argv, "spring_chain", factory);
 }
