@@ -36,7 +36,16 @@ add_custom_command(
   COMMAND ${LCM_GEN} --cpp --cpp-hpath ${OBM_LCM_OUT} ${OBM_LCM_SCHEMA}
   DEPENDS ${OBM_LCM_SCHEMA}
   COMMENT "lcm-gen: generating protocol message types")
-add_custom_target(obm_lcm_types DEPENDS ${OBM_LCM_HEADERS})
+# The wire layer's table of message kinds, read from the same schema.
+set(OBM_MESSAGE_TABLE ${OBM_LCM_OUT}/obm_message_table.hpp)
+add_custom_command(
+  OUTPUT ${OBM_MESSAGE_TABLE}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${OBM_LCM_OUT}
+  COMMAND ${CMAKE_COMMAND} -DSCHEMA=${OBM_LCM_SCHEMA} -DOUTPUT=${OBM_MESSAGE_TABLE}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/message_table.cmake
+  DEPENDS ${OBM_LCM_SCHEMA} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/message_table.cmake
+  COMMENT "the message table from the protocol schema")
+add_custom_target(obm_lcm_types DEPENDS ${OBM_LCM_HEADERS} ${OBM_MESSAGE_TABLE})
 
 add_library(obm_protocol STATIC
   src/protocol/bus.cpp src/protocol/wire.cpp src/protocol/heartbeat.cpp

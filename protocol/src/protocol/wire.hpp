@@ -32,47 +32,12 @@ namespace obm::protocol {
 
 inline constexpr int32_t kProtocolVersion = 3;
 
-// Every message type, once: its kind, its lcm-gen type, its name in
-// messages, and its fields exactly as obm_messages.lcm declares them (the
-// decoder's bounds check walks these; wire_tests compares them with the
-// schema, so the two cannot drift apart). A new message is its struct in the
-// schema, one line here, and the code that sends and answers it.
-#define OBM_MESSAGE_TYPES(X)                                                                                    \
-  X(kHello, hello_t, "hello",                                                                                   \
-    "header_t header; string role; string name; string version; int32_t control_count; boolean has_adjoint; "  \
-    "int32_t overlap_count; int32_t coordinate_count; double coordinates[coordinate_count]; "                  \
-    "double weights[overlap_count]; int32_t control_site_count; int32_t control_coordinate_count; "            \
-    "double control_coordinates[control_coordinate_count]; double control_measures[control_site_count]; "      \
-    "boolean can_evaluate; int64_t instance_id; string program; string host; int64_t pid;")                     \
-  X(kSetupRequest, setup_request_t, "setup request",                                                            \
-    "header_t header; int32_t overlap_count; int32_t coordinate_count; double coordinates[coordinate_count]; " \
-    "double weights[overlap_count];")                                                                           \
-  X(kSetupReply, setup_reply_t, "setup reply",                                                                  \
-    "header_t header; int64_t request_seq; double compute_seconds;")                                            \
-  X(kAck, ack_t, "acknowledgement", "header_t header; int64_t received_seq;")                                   \
-  X(kForwardRequest, forward_request_t, "forward request",                                                      \
-    "header_t header; int32_t vector_count; int32_t control_count; double controls[control_count];")           \
-  X(kForwardReply, forward_reply_t, "forward reply",                                                            \
-    "header_t header; int64_t request_seq; int32_t vector_count; int32_t value_count; "                         \
-    "double values[value_count]; int32_t diagnostic_count; string diagnostic_names[diagnostic_count]; "        \
-    "double diagnostic_values[diagnostic_count]; double compute_seconds;")                                      \
-  X(kAdjointRequest, adjoint_request_t, "adjoint request",                                                      \
-    "header_t header; int32_t vector_count; int32_t seed_count; double seed[seed_count];")                      \
-  X(kAdjointReply, adjoint_reply_t, "adjoint reply",                                                            \
-    "header_t header; int64_t request_seq; int32_t vector_count; int32_t gradient_count; "                      \
-    "double gradient[gradient_count]; double compute_seconds;")                                                 \
-  X(kEvaluateRequest, evaluate_request_t, "evaluate request",                                                   \
-    "header_t header; int32_t point_count; int32_t point_coordinate_count; "                                    \
-    "double point_coordinates[point_coordinate_count];")                                                        \
-  X(kEvaluateReply, evaluate_reply_t, "evaluate reply",                                                         \
-    "header_t header; int64_t request_seq; int32_t field_value_count; double field_values[field_value_count]; " \
-    "double compute_seconds;")                                                                                  \
-  X(kFinalizeRequest, finalize_request_t, "finalize request",                                                   \
-    "header_t header; int32_t optimal_control_count; double optimal_controls[optimal_control_count];")         \
-  X(kFinalizeReply, finalize_reply_t, "finalize reply",                                                         \
-    "header_t header; int64_t request_seq; string outputs; double compute_seconds;")                            \
-  X(kError, error_t, "error", "header_t header; string kind; string message;")                                  \
-  X(kHeartbeat, heartbeat_t, "heartbeat", "header_t header; string state;")
+// Every message type, once, from the schema: OBM_MESSAGE_TYPES(X) lists
+// X(kind, lcm-gen type, name in messages, fields as obm_messages.lcm declares
+// them), generated at build time (protocol/cmake/message_table.cmake). The
+// decoder's bounds check walks the fields. A new message is its struct in
+// the schema and the code that sends and answers it.
+#include "obm_message_table.hpp"
 
 enum class MessageKind {
 #define OBM_KIND(kind, type, name, fields) kind,
