@@ -557,9 +557,10 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
   } catch (const Error&) {
     throw;
   } catch (const std::exception& e) {
-    throw ConfigError(where + ": gmsh failed on " + source + ": " + e.what());
+    throw ConfigError(table.location(table.has("file") ? "file" : "box") + ": gmsh failed on " + source + ": " + e.what());
   } catch (...) {
-    throw ConfigError(where + ": gmsh failed on " + source + ": " + lastGmshError());
+    throw ConfigError(table.location(table.has("file") ? "file" : "box") + ": gmsh failed on " + source + ": " +
+                      lastGmshError());
   }
   if (mesh.elementCount() == 0) throw ConfigError(where + ": " + source + " produced no elements");
   refuseInvertedElements(mesh, source);

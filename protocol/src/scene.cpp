@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include "obm/errors.hpp"
 
@@ -24,6 +25,22 @@ std::string typeName(const toml::node& node) {
 }
 
 // An empty key names the table itself (fail("", ...) about a whole table).
+// Levenshtein distance, for "did you mean" hints on short keys.
+size_t editDistance(std::string_view a, std::string_view b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
 std::string joinKey(const std::string& path, std::string_view key) {
   if (key.empty()) return path;
   return path.empty() ? std::string(key) : path + "." + std::string(key);
@@ -65,7 +82,14 @@ void Table::fail(std::string_view key, const std::string& message) const {
 const toml::node* Table::lookup(std::string_view key, bool required) {
   read_keys_.insert(std::string(key));
   const toml::node* node = table_ ? table_->get(key) : nullptr;
-  if (!node && required) fail(key, "required key is missing");
+  if (!node && required) {
+    // A misspelt key is the usual cause: name the nearest key nobody asked for.
+    std::string near;
+    for (const auto& [other, value] : table_ ? *table_ : toml::table{})
+      if (!read_keys_.count(other.str()) && editDistance(other.str(), key) <= 2) near = std::string(other.str());
+    fail(key, "required key is missing" +
+                  (near.empty() ? std::string() : " (the table has '" + near + "': a misspelling of '" + std::string(key) + "'?)"));
+  }
   return node;
 }
 

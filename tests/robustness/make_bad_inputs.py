@@ -59,7 +59,7 @@ case("fe_control_empty", "FE control Gamma_c selects no node", "fe.control.where
 case("no_bonds", "horizon below the spacing: points without bonds", "pd.horizon: must be at least the spacing h = 0.5", sub("horizon = 1.0075", "horizon = 0.4"))
 case("pd_memory", "spacing 1e-4 mm: ~1e13 points, must be refused before allocating", ("pd.spacing: about", "(limit memory_limit_gib = 16)"), sub("spacing = 0.5", "spacing = 1e-4"))
 case("fe_memory", "1e15 FE cells, must be refused before meshing", ("fe.mesh.box: about", "hex elements would be generated (limit 5.00e+06)"), sub("divisions = [32, 16, 8]", "divisions = [100000, 100000, 100000]", count=2), via="check")
-case("pd_unknown_key", "misspelt PD key", "pd.spacing: required key is missing", sub("spacing = 0.5", "spacng = 0.5"))
+case("pd_unknown_key", "misspelt PD key", ("pd.spacing: required key is missing", "the table has 'spacng': a misspelling of 'spacing'?"), sub("spacing = 0.5", "spacng = 0.5"))
 case("pd_extra_key", "unknown PD key", "pd.smoothing: unknown key", sub("spacing = 0.5", "spacing = 0.5\nsmoothing = 1"))
 case("unknown_section", "misspelt section", at("[materail]") + ": materail: unknown section (known: scene, material,", sub("[material]", "[materail]"))
 case("syntax_error", "TOML syntax error (unterminated string)", at('name = "bar_mm') + ": syntax error: Error while parsing string", sub('name = "bar_mm"', 'name = "bar_mm'))
@@ -71,9 +71,9 @@ case("fe_mesh_missing", "FE mesh file that does not exist", ("fe.mesh.file: mesh
      re.sub(r"\[fe\.mesh\]\nelement = \"hex\"\n", '[fe.mesh]\nfile = "missing_mesh.msh"\n', re.sub(r"\[\[fe\.mesh\.box\]\]\n(?:(?!\[).*\n)*", "", base)))
 case("fe_mesh_garbage", "FE .msh file of garbage", ("fe.mesh.file:", "garbage.msh': does not begin with $MeshFormat (not a gmsh MSH file)"),
      re.sub(r"\[fe\.mesh\]\nelement = \"hex\"\n", '[fe.mesh]\nfile = "garbage.msh"\n', re.sub(r"\[\[fe\.mesh\.box\]\]\n(?:(?!\[).*\n)*", "", base)))
-case("fe_geo_broken", "FE .geo with a syntax error", ("fe.mesh: gmsh failed on", "broken.geo', line 2: syntax error"),
+case("fe_geo_broken", "FE .geo with a syntax error", ("fe.mesh.file: gmsh failed on", "broken.geo', line 2: syntax error"),
      re.sub(r"\[fe\.mesh\]\nelement = \"hex\"\n", '[fe.mesh]\nfile = "broken.geo"\n', re.sub(r"\[\[fe\.mesh\.box\]\]\n(?:(?!\[).*\n)*", "", base)))
-case("fe_mesh_truncated", "FE .msh file cut in the middle", ("fe.mesh: gmsh failed on", "truncated.msh: Error: Could not read nodes"),
+case("fe_mesh_truncated", "FE .msh file cut in the middle", ("fe.mesh.file: gmsh failed on", "truncated.msh: Error: Could not read nodes"),
      re.sub(r"\[fe\.mesh\]\nelement = \"hex\"\n", '[fe.mesh]\nfile = "truncated.msh"\n', re.sub(r"\[\[fe\.mesh\.box\]\]\n(?:(?!\[).*\n)*", "", base)))
 case("overlap_outside_mesh", "PD overlap points outside the FE mesh (FE starts at |x| = 3)", "overlap points lie outside the FE mesh",
      sub("min = [2.0, -4.0, -2.0]", "min = [3.0, -4.0, -2.0]", sub("max = [-2.0, 4.0, 2.0]", "max = [-3.0, 4.0, 2.0]")).replace("where = { x = [-2.0, 2.0] }", "where = { x = [-3.0, 3.0] }"), via="run")

@@ -56,6 +56,18 @@ TEST(Scene, MissingAndNegativeValues) {
             std::string::npos);
 }
 
+TEST(Scene, MissingKeyNamesTheMisspellingBesideIt) {
+  auto scene = Scene::parse("[pd]\nspacng = 0.5\nhorizon = 1.5\n");
+  auto pd = scene.requireSection("pd");
+  pd.number("horizon");
+  const std::string m = messageOf([&] { pd.number("spacing"); });
+  EXPECT_NE(m.find("pd.spacing: required key is missing (the table has 'spacng': a misspelling of 'spacing'?)"),
+            std::string::npos) << m;
+  // A key read already, or far from the name, is no hint.
+  const std::string far = messageOf([&] { pd.number("quadrature_weight"); });
+  EXPECT_EQ(far.find("misspelling"), std::string::npos) << far;
+}
+
 TEST(Scene, UnknownSectionAndSyntaxError) {
   EXPECT_NE(messageOf([] { Scene::parse("[pdd]\nx = 1\n").checkTopLevel(); })
                 .find("pdd: unknown section"),
