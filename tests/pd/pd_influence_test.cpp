@@ -48,16 +48,6 @@ std::string cutBody(const std::string& influence, const std::string& quadrature,
          "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < -0.5\"\nu = [\"0\", \"0\", \"0\"]\n";
 }
 
-Eigen::VectorXd randomField(size_t n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> uniform(-1, 1);
-  Eigen::VectorXd u(Eigen::Index(3 * n));
-  for (auto& v : u) v = uniform(rng);
-  return u;
-}
-
-double relative(const Eigen::VectorXd& a, const Eigen::VectorXd& b) { return (a - b).norm() / b.norm(); }
-
 std::string configMessage(const std::string& text) {
   try {
     NonlocalProblem problem(pdtest::read(text, RunMode::kStandalone), nullptr);
@@ -131,9 +121,9 @@ TEST(PdInfluence, LatticeFftEqualsTheBondLoop) {
       const LpsOperator loop(d.points, family, d.settings.material);
       const LatticeLpsOperator fft(d.points, d.settings);
       ASSERT_GT(fft.fullCount(), 0u);
-      const Eigen::VectorXd u = randomField(d.points.size(), 21);
-      const double apply = relative(fft.apply(u), loop.apply(u));
-      const double theta = relative(fft.dilatation(u), loop.dilatation(u));
+      const Eigen::VectorXd u = pdtest::randomField(d.points.size(), 21);
+      const double apply = pdtest::relative(fft.apply(u), loop.apply(u));
+      const double theta = pdtest::relative(fft.dilatation(u), loop.dilatation(u));
       const auto blocks_fft = fft.diagonalBlocks(), blocks_loop = loop.diagonalBlocks();
       double blocks = 0;
       for (size_t i = 0; i < blocks_loop.size(); ++i)
@@ -171,8 +161,8 @@ TEST(PdInfluence, ExpressionEqualToABuiltInGivesItsOperator) {
       ASSERT_EQ(a.neighbours, b.neighbours) << c.builtin << " " << quadrature;
       double weight = 0;
       for (size_t k = 0; k < a.bondCount(); ++k) weight = std::max(weight, std::abs(a.weight[k] - b.weight[k]) / a.weight[k]);
-      const Eigen::VectorXd u = randomField(builtin.points.size(), 31);
-      const double apply = relative(LpsOperator(spelled.points, b, spelled.settings.material).apply(u),
+      const Eigen::VectorXd u = pdtest::randomField(builtin.points.size(), 31);
+      const double apply = pdtest::relative(LpsOperator(spelled.points, b, spelled.settings.material).apply(u),
                                     LpsOperator(builtin.points, a, builtin.settings.material).apply(u));
       std::cout << c.builtin << " as '" << c.expression << "' (" << quadrature << "): weights " << weight << ", K u "
                 << apply << "\n";

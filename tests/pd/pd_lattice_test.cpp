@@ -30,16 +30,6 @@ std::string cutBody(const std::string& influence, const std::string& quadrature,
          "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < -0.5\"\nu = [\"0\", \"0\", \"0\"]\n";
 }
 
-Eigen::VectorXd randomField(size_t n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> uniform(-1, 1);
-  Eigen::VectorXd u(Eigen::Index(3 * n));
-  for (auto& v : u) v = uniform(rng);
-  return u;
-}
-
-double relative(const Eigen::VectorXd& a, const Eigen::VectorXd& b) { return (a - b).norm() / b.norm(); }
-
 }  // namespace
 
 TEST(LatticeFamilies, EqualTheKdTreeFamilies) {
@@ -69,15 +59,15 @@ TEST(LatticeFft, SameOperatorAsTheBondLoopForEveryInfluenceAndQuadrature) {
       const LpsOperator loop(d.points, family, d.settings.material);
       const LatticeLpsOperator fft(d.points, d.settings);
       ASSERT_GT(fft.fullCount(), 0u);
-      const Eigen::VectorXd u = randomField(d.points.size(), 11);
-      const double apply = relative(fft.apply(u), loop.apply(u));
-      const double theta = relative(fft.dilatation(u), loop.dilatation(u));
+      const Eigen::VectorXd u = pdtest::randomField(d.points.size(), 11);
+      const double apply = pdtest::relative(fft.apply(u), loop.apply(u));
+      const double theta = pdtest::relative(fft.dilatation(u), loop.dilatation(u));
       const auto blocks_fft = fft.diagonalBlocks(), blocks_loop = loop.diagonalBlocks();
       double blocks = 0;
       for (size_t i = 0; i < blocks_loop.size(); ++i)
         blocks = std::max(blocks, (blocks_fft[i] - blocks_loop[i]).norm() / blocks_loop[i].norm());
       // Adjoint identity vᵀ K u = uᵀ K v.
-      const Eigen::VectorXd v = randomField(d.points.size(), 12);
+      const Eigen::VectorXd v = pdtest::randomField(d.points.size(), 12);
       const double vku = v.dot(fft.apply(u)), ukv = u.dot(fft.apply(v));
       const double symmetry = std::abs(vku - ukv) / (fft.apply(u).norm() * v.norm());
       std::cout << influence << "/" << quadrature << ": " << fft.fullCount() << " of " << d.points.size()
@@ -146,8 +136,8 @@ TEST(LatticeFft, SolutionsAndAdjointsAgreeWithTheDirectPath) {
     const Eigen::VectorXd u_direct = direct.solve(controls);
     const Eigen::VectorXd u_fft = fft.solve(controls);
     const std::vector<double> g_direct = direct.adjoint(seed), g_fft = fft.adjoint(seed);
-    const double du = relative(u_fft, u_direct);
-    const double dg = relative(Eigen::Map<const Eigen::VectorXd>(g_fft.data(), Eigen::Index(g_fft.size())),
+    const double du = pdtest::relative(u_fft, u_direct);
+    const double dg = pdtest::relative(Eigen::Map<const Eigen::VectorXd>(g_fft.data(), Eigen::Index(g_fft.size())),
                                Eigen::Map<const Eigen::VectorXd>(g_direct.data(), Eigen::Index(g_direct.size())));
     std::cout << "nu " << nu << ": lattice_fft vs direct: solution " << du << ", adjoint " << dg << "\n";
     // CG stops at |r| ≤ 1e-12 |rhs|; K_FF's condition number here is O(10²).
@@ -162,7 +152,7 @@ TEST(LatticeFft, SolutionsAndAdjointsAgreeWithTheDirectPath) {
       std::vector<double> small(seed.size());
       for (auto& v : small) v = scale * uniform(rng);  // a new direction, much smaller
       const std::vector<double> a = direct.adjoint(small), b = fft.adjoint(small);
-      const double d = relative(Eigen::Map<const Eigen::VectorXd>(b.data(), Eigen::Index(b.size())),
+      const double d = pdtest::relative(Eigen::Map<const Eigen::VectorXd>(b.data(), Eigen::Index(b.size())),
                                 Eigen::Map<const Eigen::VectorXd>(a.data(), Eigen::Index(a.size())));
       std::cout << "  adjoint seed × " << scale << ": lattice_fft vs direct " << d << " ("
                 << fft.lastIterations() << " CG iterations)\n";
@@ -208,7 +198,7 @@ TEST(LatticeFft, WarmStartKeepsItsAccuracyWhenSeedsShrink) {
     NonlocalProblem cold(pdtest::read(text, RunMode::kCoupled), nullptr);
     cold.run();
     const std::vector<double> a = cold.adjoint(seed), b = warm.adjoint(seed);
-    const double d = relative(Eigen::Map<const Eigen::VectorXd>(b.data(), Eigen::Index(b.size())),
+    const double d = pdtest::relative(Eigen::Map<const Eigen::VectorXd>(b.data(), Eigen::Index(b.size())),
                               Eigen::Map<const Eigen::VectorXd>(a.data(), Eigen::Index(a.size())));
     std::cout << "seed × " << scale << ": warm-started against cold-started adjoint " << d << "\n";
     EXPECT_LT(d, 1e-9) << scale;

@@ -1,5 +1,7 @@
 #pragma once
 // Small scenes shared by the PD tests (units: any consistent set; moduli MPa-like).
+#include <Eigen/Dense>
+#include <random>
 #include <string>
 
 #include "obm/pd/discretization.hpp"
@@ -37,5 +39,16 @@ inline obm::pd::Discretization read(const std::string& text, obm::pd::RunMode mo
   auto scene = obm::scene::Scene::parse(text);
   return obm::pd::readDiscretization(scene, mode);
 }
+
+// A reproducible field of values in [-1, 1], 3 per point.
+inline Eigen::VectorXd randomField(size_t n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> uniform(-1, 1);
+  Eigen::VectorXd u(Eigen::Index(3 * n));
+  for (auto& v : u) v = uniform(rng);
+  return u;
+}
+
+inline double relative(const Eigen::VectorXd& a, const Eigen::VectorXd& b) { return (a - b).norm() / b.norm(); }
 
 }  // namespace pdtest

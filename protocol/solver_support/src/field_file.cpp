@@ -92,37 +92,39 @@ void FieldFile::setMesh(const std::vector<double>& xyz, const std::vector<long l
                   dataItem(stem_ + ".h5", "/mesh/topology", cells_, nodes_per_cell, "Int", 8) + "</Topology>\n";
 }
 
-void FieldFile::addField(const std::string& name, const double* values, int components, Center center) {
-  const std::string type = attributeType(components);
-  write("/fields/" + name, long(H5T_NATIVE_DOUBLE), values, rowsOf(center), components);
-  attributes_xml_ += "    <Attribute Name=\"" + name + "\" AttributeType=\"" + type + "\" Center=\"" +
+void FieldFile::addAttribute(const std::string& name, long type, const char* number_type, int precision,
+                             const void* values, int components, Center center) {
+  const std::string attribute_type = attributeType(components);
+  write("/fields/" + name, type, values, rowsOf(center), components);
+  attributes_xml_ += "    <Attribute Name=\"" + name + "\" AttributeType=\"" + attribute_type + "\" Center=\"" +
                      (center == Center::kNode ? "Node" : "Cell") + "\">" +
-                     dataItem(stem_ + ".h5", "/fields/" + name, rowsOf(center), components, "Float", 8) +
+                     dataItem(stem_ + ".h5", "/fields/" + name, rowsOf(center), components, number_type, precision) +
                      "</Attribute>\n";
 }
 
+void FieldFile::addField(const std::string& name, const double* values, int components, Center center) {
+  addAttribute(name, long(H5T_NATIVE_DOUBLE), "Float", 8, values, components, center);
+}
+
 void FieldFile::addField(const std::string& name, const int* values, int components, Center center) {
-  const std::string type = attributeType(components);
-  write("/fields/" + name, long(H5T_NATIVE_INT), values, rowsOf(center), components);
-  attributes_xml_ += "    <Attribute Name=\"" + name + "\" AttributeType=\"" + type + "\" Center=\"" +
-                     (center == Center::kNode ? "Node" : "Cell") + "\">" +
-                     dataItem(stem_ + ".h5", "/fields/" + name, rowsOf(center), components, "Int", 4) +
-                     "</Attribute>\n";
+  addAttribute(name, long(H5T_NATIVE_INT), "Int", 4, values, components, center);
+}
+
+void FieldFile::checkSize(const std::string& name, size_t size, int components, Center center) const {
+  if (size != rowsOf(center) * size_t(components))
+    throw Error("output field " + name + ": " + std::to_string(size) + " values for " +
+                std::to_string(rowsOf(center)) + " × " + std::to_string(components));
 }
 
 void FieldFile::addField(const std::string& name, const std::vector<double>& values, int components,
                          Center center) {
-  if (values.size() != rowsOf(center) * size_t(components))
-    throw Error("output field " + name + ": " + std::to_string(values.size()) + " values for " +
-                std::to_string(rowsOf(center)) + " × " + std::to_string(components));
+  checkSize(name, values.size(), components, center);
   addField(name, values.data(), components, center);
 }
 
 void FieldFile::addField(const std::string& name, const std::vector<int>& values, int components,
                          Center center) {
-  if (values.size() != rowsOf(center) * size_t(components))
-    throw Error("output field " + name + ": " + std::to_string(values.size()) + " values for " +
-                std::to_string(rowsOf(center)) + " × " + std::to_string(components));
+  checkSize(name, values.size(), components, center);
   addField(name, values.data(), components, center);
 }
 

@@ -42,6 +42,9 @@ class FieldFile {
 
  private:
   void write(const std::string& dataset, long type, const void* data, size_t rows, int columns);
+  void addAttribute(const std::string& name, long type, const char* number_type, int precision,
+                    const void* values, int components, Center center);
+  void checkSize(const std::string& name, size_t size, int components, Center center) const;
   size_t rowsOf(Center center) const { return center == Center::kNode ? nodes_ : cells_; }
 
   std::filesystem::path dir_;
