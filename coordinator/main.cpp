@@ -17,6 +17,8 @@
 #include "obm/cli.hpp"
 #include "obm/coordinator_link.hpp"
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
+#include "obm/timing.hpp"
 #include "settings.hpp"
 
 using namespace obm;
@@ -42,6 +44,7 @@ cli::Parser commandLine() {
   parser.text("--run-id", "ID", "run", "the run's id (channels are namespaced by it)").onlyFor({"run"});
   parser.text("--lcm-url", "URL", "", "the bus (default: the private bus, ttl=0)").onlyFor({"run"});
   parser.text("--resume", "FILE", "", "continue from a checkpoint").onlyFor({"run"});
+  cli::addLogLevelOption(parser);
   return parser;
 }
 
@@ -66,10 +69,10 @@ GradientSource chooseGradient(const Settings& s, const protocol::PeerInfo& n, co
     throw ConfigError("coordinator.gradient = 'adjoint', but the " +
                       std::string(n.has_adjoint ? "local" : "nonlocal") + " participant announced no adjoint");
   if (both) return GradientSource::kAdjoint;
-  std::cout << "coordinator: a participant has no adjoint; using "
-            << (s.without_adjoint == "derivative_free" ? "a derivative-free algorithm"
-                                                       : "finite differences for its part of the gradient")
-            << " (coordinator.without_adjoint)" << std::endl;
+  obm::log::info() << "a participant has no adjoint; using "
+                   << (s.without_adjoint == "derivative_free" ? "a derivative-free algorithm"
+                                                              : "finite differences for its part of the gradient")
+                   << " (coordinator.without_adjoint)";
   return s.without_adjoint == "derivative_free" ? GradientSource::kNone : GradientSource::kFiniteDifference;
 }
 
@@ -81,7 +84,7 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
   scene.writeResolved(o.run_dir / "resolved_coordinator.toml");
   settings.transport.run_id = o.run_id;
   settings.transport.lcm_url = o.lcm_url;
-  const auto started = std::chrono::steady_clock::now();
+  const Stopwatch run_time;
   protocol::CoordinatorLink link(settings.transport);
   try {
     const std::vector<sdk::Role> roles = {sdk::Role::kNonlocal, sdk::Role::kLocal};
@@ -101,8 +104,7 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
                         " local): the optimum is not unique and a small J would not mean the models agree; "
                         "widen the overlap (at least a horizon of free points beyond η_c)");
     link.setup(roles, nonlocal.cloud);
-    std::cout << "coordinator: overlap cloud of " << nonlocal.cloud.size()
-              << " points handed to the local participant" << std::endl;
+    obm::log::info() << "overlap cloud of " << nonlocal.cloud.size() << " points handed to the local participant";
 
     CouplingProblem problem(link, nonlocal, local, chooseGradient(settings, nonlocal, local));
     Optimizer optimizer(problem, settings, o.run_dir);
@@ -111,7 +113,7 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
       std::optional<Optimizer::Scales> scales;
       initial = readCheckpoint(o.resume, problem.controlCount(), &scales);
       if (scales) optimizer.resumeWith(*scales);
-      std::cout << "coordinator: resuming from " << o.resume << std::endl;
+      obm::log::info() << "resuming from " << o.resume;
     }
     if (settings.check_gradient) optimizer.checkGradient(initial);
     std::string method = settings.method;
@@ -122,14 +124,13 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
                                 : method == "cgls"        ? optimizer.runCgls(initial)
                                                           : optimizer.run(initial);
     auto stats = link.stats();
-    std::cout << "coordinator: " << result.stop_reason << " after " << result.evaluations
-              << " evaluations (" << problem.forwardSolves() << " forward and " << problem.adjointSolves()
-              << " adjoint solves per side), J/J0 = " << std::scientific << std::setprecision(3)
-              << (result.J0 > 0 ? result.J / result.J0 : 0.0) << ", J = " << result.J << ", "
-              << std::fixed << std::setprecision(2) << result.wall_time << " s; "
-              << stats.requests << " requests, " << stats.retries << " retries, "
-              << stats.rejected << " rejected messages, " << stats.dropped
-              << " dropped by fault injection" << std::endl;
+    obm::log::info() << result.stop_reason << " after " << result.evaluations << " evaluations ("
+                     << problem.forwardSolves() << " forward and " << problem.adjointSolves()
+                     << " adjoint solves per side), J/J0 = " << std::scientific << std::setprecision(3)
+                     << (result.J0 > 0 ? result.J / result.J0 : 0.0) << ", J = " << result.J << ", " << std::fixed
+                     << std::setprecision(2) << result.wall_time << " s; " << stats.requests << " requests, "
+                     << stats.retries << " retries, " << stats.rejected << " rejected messages, " << stats.dropped
+                     << " dropped by fault injection";
     {
       std::ofstream out(o.run_dir / "controls.txt");
       out << "# optimal controls: " << problem.nonlocalControlCount() << " nonlocal, then "
@@ -141,18 +142,18 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
     link.announceDone();
     // The last line: how it ended, and what messaging cost.
     stats = link.stats();
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    const double wall = run_time.seconds();
     std::ostringstream messaging;
     messaging << std::fixed << std::setprecision(2) << "messaging " << stats.messaging_seconds << " s ("
               << std::setprecision(1) << 100 * stats.messaging_seconds / std::max(wall, 1e-9) << " % of "
               << std::setprecision(2) << wall << " s), " << stats.retries << " retries, "
               << stats.retry_wait_seconds << " s in exchanges that needed one";
     if (result.budget_exhausted) {
-      std::cout << "coordinator: NOT CONVERGED: the budget ran out before the coupled field settled ("
-                << result.stop_reason << "); outputs are of the last iterate; " << messaging.str() << std::endl;
+      obm::log::info() << "NOT CONVERGED: the budget ran out before the coupled field settled (" << result.stop_reason
+                       << "); outputs are of the last iterate; " << messaging.str();
       return static_cast<int>(ExitCode::kNotConverged);
     }
-    std::cout << "coordinator: finished (" << result.stop_reason << "); " << messaging.str() << std::endl;
+    obm::log::info() << "finished (" << result.stop_reason << "); " << messaging.str();
     return 0;
   } catch (const std::exception& e) {
     link.abort(e.what());
@@ -163,6 +164,7 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  obm::log::setProgram("coordinator");
   try {
     const cli::Parser parser = commandLine();
     const cli::Parsed parsed = parser.parse(argc, argv);
@@ -170,12 +172,12 @@ int main(int argc, char** argv) {
       std::cout << parser.usage() << std::endl;
       return 0;
     }
+    cli::applyLogLevel(parsed);
     const Options o = options(parsed);
     scene::Scene scene = scene::Scene::load(o.scene);
     Settings settings = Settings::read(scene);
     if (o.command == "check") {
-      std::cout << "coordinator: " << o.scene.string() << ": scene is valid ("
-                << modeName(settings.mode) << ")" << std::endl;
+      obm::log::info() << o.scene.string() << ": scene is valid (" << modeName(settings.mode) << ")";
       return 0;
     }
     if (o.command == "plan") {
@@ -203,7 +205,7 @@ int main(int argc, char** argv) {
     }
     return run(o, settings, scene);
   } catch (const std::exception& e) {
-    std::cerr << "coordinator: error: " << e.what() << std::endl;
+    obm::log::error() << e.what();
     return exitCodeFor(e);
   }
 }

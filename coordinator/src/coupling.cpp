@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
 
 namespace obm::coordinator {
 namespace {
@@ -178,7 +179,7 @@ Optimizer::Optimizer(CouplingProblem& problem, const Settings& settings, std::fi
     : problem_(problem), settings_(settings), run_dir_(std::move(run_dir)) {}
 
 void Optimizer::writeHistoryRow(const Evaluation& e, double grad_norm) {
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  const double wall = run_time_.seconds();
   if (!history_.is_open()) {
     history_.open(run_dir_ / "history.csv");
     if (!history_) throw ConfigError((run_dir_ / "history.csv").string() + ": cannot write");
@@ -209,7 +210,9 @@ void Optimizer::writeHistoryRow(const Evaluation& e, double grad_norm) {
   for (const auto& [name, value] : e.diagnostics)
     if (name.find("error") != std::string::npos && name.find("relative") == std::string::npos)
       line << "  " << name << "=" << value;
-  std::cout << line.str() << std::endl;
+  // A row of the iteration table, without the program's prefix: readers and
+  // scripts look for lines that start with "iter".
+  if (obm::log::enabled(obm::log::Level::kInfo)) std::cout << line.str() << std::endl;
 }
 
 bool Optimizer::settled(const Evaluation& e) {
@@ -364,7 +367,7 @@ double Optimizer::scaledGradientNorm(const std::vector<double>& gradient) const 
 }
 
 Evaluation Optimizer::begin(const std::vector<double>& initial_controls, bool with_gradient) {
-  started_ = std::chrono::steady_clock::now();
+  run_time_.restart();
   if (initial_controls.size() != problem_.controlCount()) throw ConfigError("initial controls have the wrong size");
   // Scales from the data: J0 and the displacement magnitude in the overlap.
   Evaluation first = problem_.evaluate(initial_controls, with_gradient);
@@ -377,8 +380,8 @@ Evaluation Optimizer::begin(const std::vector<double>& initial_controls, bool wi
   if (resume_scales_) {
     J0_ = resume_scales_->J0;
     scale_U_ = resume_scales_->U;
-    std::cout << "coordinator: keeping the scales of the resumed run (J0 = " << J0_ << ", U = " << scale_U_
-              << ")" << std::endl;
+    obm::log::info() << "keeping the scales of the resumed run (J0 = " << J0_ << ", U = " << scale_U_
+                     << ")";
   }
   best_J_ = first.J;
   best_controls_ = initial_controls;
@@ -430,12 +433,12 @@ OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
   opt.set_xtol_rel(settings_.step_tolerance);
   if (!derivative_free) opt.set_vector_storage(static_cast<unsigned>(settings_.lbfgs_memory));
   else opt.set_initial_step(1.0);
-  std::cout << "coordinator: optimizing " << n << " controls with "
-            << (derivative_free ? "NLopt LN_BOBYQA (derivative-free)" : "NLopt LD_LBFGS")
-            << (problem_.gradientSource() == GradientSource::kFiniteDifference
-                    ? ", gradient by central finite differences"
-                    : problem_.gradientSource() == GradientSource::kAdjoint ? ", gradient by adjoints" : "")
-            << "; scales U=" << scale_U_ << ", J0=" << J0_ << std::endl;
+  obm::log::info() << "optimizing " << n << " controls with "
+                   << (derivative_free ? "NLopt LN_BOBYQA (derivative-free)" : "NLopt LD_LBFGS")
+                   << (problem_.gradientSource() == GradientSource::kFiniteDifference
+                           ? ", gradient by central finite differences"
+                           : problem_.gradientSource() == GradientSource::kAdjoint ? ", gradient by adjoints" : "")
+                   << "; scales U=" << scale_U_ << ", J0=" << J0_;
 
   // NLopt's L-BFGS ends on internal tests of its own that know nothing of
   // our relative tolerances; restart it from its best point until ours hold,
@@ -468,7 +471,7 @@ OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
     if (pending_error_) std::rethrow_exception(pending_error_);
     converged = converged_;  // stop_reason_ was set by the callback
     if (!converged && !(best_f_ < f_before)) break;  // no progress: round-off reached
-    if (!converged && restart + 1 < 20) std::cout << "coordinator: restarting NLopt from the best point (" << stop_reason_ << ")" << std::endl;
+    if (!converged && restart + 1 < 20) obm::log::info() << "restarting NLopt from the best point (" << stop_reason_ << ")";
     // A derivative-free restart explores a smaller trust region around the best point.
     if (derivative_free) opt.set_initial_step(1e-3 * std::pow(1e-2, restart));
   }
@@ -477,7 +480,7 @@ OptimizationResult Optimizer::run(std::vector<double> initial_controls) {
   result.evaluations = evaluations_;
   result.stop_reason = stop_reason_;
   result.budget_exhausted = !converged && evaluations_ >= settings_.max_evaluations;
-  result.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  result.wall_time = run_time_.seconds();
   return result;
 }
 
@@ -501,9 +504,9 @@ double Optimizer::checkGradient(const std::vector<double>& controls) {
     double fd = (problem_.evaluate(plus, false).J - problem_.evaluate(minus, false).J) / (2 * step);
     double error = std::abs(fd - directional) / std::max(std::abs(fd), norm(base.gradient) * 1e-12);
     worst = std::max(worst, error);
-    std::cout << "coordinator: gradient check " << trial << ": adjoint " << std::setprecision(12)
-              << directional << ", central difference " << fd << ", relative error "
-              << std::setprecision(3) << error << std::endl;
+    obm::log::info() << "gradient check " << trial << ": adjoint " << std::setprecision(12)
+                     << directional << ", central difference " << fd << ", relative error "
+                     << std::setprecision(3) << error;
   }
   if (worst > 1e-6)
     throw NumericalError("the assembled gradient disagrees with central finite differences (relative error " +

@@ -8,7 +8,6 @@
 // NLopt works on scaled controls x = ν / U and a scaled objective J / J0,
 // where U is a displacement scale taken from the data and J0 = J at the
 // start, so that the same scene in mm–MPa and in m–Pa takes the same steps.
-#include <chrono>
 #include <cmath>
 #include <deque>
 #include <exception>
@@ -20,6 +19,7 @@
 #include <vector>
 
 #include "obm/coordinator_link.hpp"
+#include "obm/timing.hpp"
 #include "settings.hpp"
 
 namespace obm::coordinator {
@@ -167,7 +167,7 @@ class Optimizer {
   std::filesystem::path run_dir_;
   std::ofstream history_;
   std::vector<std::string> diagnostic_names_;
-  std::chrono::steady_clock::time_point started_;
+  Stopwatch run_time_;
   double scale_U_ = 1, J0_ = 1, g0_ = 0;
   double nlopt_scale_ = 1;  // factor on f and g as NLopt sees them (see run())
   long evaluations_ = 0;

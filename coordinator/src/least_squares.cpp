@@ -9,16 +9,16 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <iomanip>
-#include <iostream>
 #include <limits>
 #include <random>
 #include <tuple>
 
 #include "coupling.hpp"
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
+#include "obm/timing.hpp"
 
 // LAPACK (OpenBLAS's when installed). Character arguments carry gfortran's
 // hidden length arguments at the end.
@@ -40,10 +40,6 @@ namespace obm::coordinator {
 namespace {
 
 using sdk::Role;
-
-double seconds(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
 
 struct LeastSquaresSolution {
   Eigen::VectorXd x;
@@ -181,12 +177,12 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
 
   // Columns of A by forward solves at ν0 + s e_k, both sides at once.
   const size_t rounds = std::max(n_n, n_l);
-  std::cout << "coordinator: least squares over " << n << " controls: " << rounds
-            << " forward rounds (both sides at once), then a QR of a " << m << " x " << n << " matrix ("
-            << std::fixed << std::setprecision(2) << gib << " GiB)" << std::defaultfloat
-            << "; max_evaluations and the tolerances do not apply" << std::endl;
+  obm::log::info() << "least squares over " << n << " controls: " << rounds
+                   << " forward rounds (both sides at once), then a QR of a " << m << " x " << n << " matrix ("
+                   << std::fixed << std::setprecision(2) << gib << " GiB)" << std::defaultfloat
+                   << "; max_evaluations and the tolerances do not apply";
   Eigen::MatrixXd A(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(n));
-  const auto columns_started = std::chrono::steady_clock::now();
+  const Stopwatch columns_time;
   const size_t report_every = std::max<size_t>(1, rounds / 10);
   // Batches of columns: one request per side carries `batch` unit steps,
   // solved by the participant as one block of right-hand sides. A batch is
@@ -214,11 +210,11 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
     done = k1;
     if (done >= next_report || done == rounds) {
       next_report += report_every;
-      const double t = seconds(columns_started);
-      std::cout << "coordinator: least squares: " << done << " / " << rounds << " forward rounds (batches of "
-                << batch << "), " << std::fixed << std::setprecision(1) << t << " s, about "
-                << t / static_cast<double>(done) * static_cast<double>(rounds - done) << " s to go"
-                << std::defaultfloat << std::endl;
+      const double t = columns_time.seconds();
+      obm::log::info() << "least squares: " << done << " / " << rounds << " forward rounds (batches of "
+                       << batch << "), " << std::fixed << std::setprecision(1) << t << " s, about "
+                       << t / static_cast<double>(done) * static_cast<double>(rounds - done) << " s to go"
+                       << std::defaultfloat;
     }
   }
 
@@ -230,14 +226,14 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   const Eigen::VectorXd change = A * view(v);
   const Eigen::VectorXd actual = sqrt_w.cwiseProduct(view(measured.d_nonlocal) - view(measured.d_local)) + b;
   const double affine_error = (change - actual).norm() / std::max(change.norm(), 1e-300);
-  std::cout << "coordinator: least squares: affine check, relative misfit " << std::scientific
-            << std::setprecision(2) << affine_error << std::defaultfloat << std::endl;
+  obm::log::info() << "least squares: affine check, relative misfit " << std::scientific
+                   << std::setprecision(2) << affine_error << std::defaultfloat;
   if (!(affine_error <= 1e-6))
     throw NumericalError("coordinator.method = 'least_squares': the participants' overlap values are not affine "
                          "in the controls (a random combination of controls misses the prediction by " +
                          std::to_string(affine_error) + " relative); use method = 'lbfgs'");
 
-  const auto solve_started = std::chrono::steady_clock::now();
+  const Stopwatch qr_time;
   // Directions weaker than the noise in A are not determined by it.
   const double threshold = std::max(settings_.least_squares_rcond, 10 * affine_error);
   // Tikhonov: ½ Σ λ_k (ν0 + δν)_k² as n more rows, √λ δν ≈ −√λ ν0. Every
@@ -254,26 +250,26 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
     rhs.resize(static_cast<Eigen::Index>(m + n));
     rhs.head(static_cast<Eigen::Index>(m)) = b;
     rhs.tail(static_cast<Eigen::Index>(n)) = -sqrt_lambda.cwiseProduct(view(initial));
-    std::cout << "coordinator: least squares with Tikhonov weight " << settings_.regularization << std::endl;
+    obm::log::info() << "least squares with Tikhonov weight " << settings_.regularization;
   }
   LeastSquaresSolution solution = solveLeastSquares(A, rhs, threshold);
-  const double solve_time = seconds(solve_started);
+  const double solve_time = qr_time.seconds();
   A.resize(0, 0);
   std::vector<double> optimum = initial;
   for (size_t k = 0; k < n; ++k) optimum[k] += solution.x[static_cast<Eigen::Index>(k)];
-  std::cout << "coordinator: least squares: QR (LAPACK dgeqrf) in " << std::fixed << std::setprecision(2)
-            << solve_time << " s, numerical rank " << solution.rank << " of " << n << ", condition estimate "
-            << std::scientific << std::setprecision(2) << "kappa_1(R) ~ " << 1.0 / std::max(solution.rcond, 1e-300)
-            << " (R of the column-scaled A)" << std::defaultfloat << std::endl;
+  obm::log::info() << "least squares: QR (LAPACK dgeqrf) in " << std::fixed << std::setprecision(2)
+                   << solve_time << " s, numerical rank " << solution.rank << " of " << n << ", condition estimate "
+                   << std::scientific << std::setprecision(2) << "kappa_1(R) ~ " << 1.0 / std::max(solution.rcond, 1e-300)
+                   << " (R of the column-scaled A)" << std::defaultfloat;
   if (solution.rank < static_cast<int>(n))
-    std::cout << "coordinator: " << n - static_cast<size_t>(solution.rank) << " of " << n
-              << " directions of the controls are weaker than " << threshold
-              << " x the strongest (coordinator.least_squares_rcond, or the noise in A) and were left out "
-                 "(minimum-norm step from the start); if that is many, the overlap does not determine the "
-                 "controls: widen it" << std::endl;
+    obm::log::info() << n - static_cast<size_t>(solution.rank) << " of " << n
+                     << " directions of the controls are weaker than " << threshold
+                     << " x the strongest (coordinator.least_squares_rcond, or the noise in A) and were left out "
+                        "(minimum-norm step from the start); if that is many, the overlap does not determine the "
+                        "controls: widen it";
   else if (affine_error * 1.0 / solution.rcond > 1e-3)
-    std::cout << "coordinator: WARNING: the noise in A (" << affine_error << ") times its condition ("
-              << 1.0 / solution.rcond << ") leaves fewer than three digits in the controls" << std::endl;
+    obm::log::warning() << "the noise in A (" << affine_error << ") times its condition ("
+                        << 1.0 / solution.rcond << ") leaves fewer than three digits in the controls";
   Evaluation last = problem_.evaluate(optimum, with_gradient);
   ++evaluations_;
   // With Tikhonov the optimality condition is ∇J + λ ν = 0: that is the gradient reported.
@@ -282,9 +278,9 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   }
   writeHistoryRow(last, scaledGradientNorm(last.gradient));
   if (solution.residual_sq >= 0)
-    std::cout << "coordinator: least squares: J at the result " << std::scientific << std::setprecision(6)
-              << last.J << (settings_.regularization > 0 ? ", J + Tikhonov term" : "") << " predicted by the QR "
-              << 0.5 * solution.residual_sq << std::defaultfloat << std::endl;
+    obm::log::info() << "least squares: J at the result " << std::scientific << std::setprecision(6)
+                     << last.J << (settings_.regularization > 0 ? ", J + Tikhonov term" : "") << " predicted by the QR "
+                     << 0.5 * solution.residual_sq << std::defaultfloat;
   // A minimizer can buy the last bit of J with controls the overlap barely
   // sees: measured on the bar, a checkerboard of ±3 mm on Γ_c (the FE values
   // are sampled at element centres, where Q1 cannot see it) against 1e-2 mm
@@ -294,14 +290,14 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
     auto sides = problem_.split(optimum);
     for (auto [role, name] : {std::pair{Role::kNonlocal, "nonlocal"}, std::pair{Role::kLocal, "local"}}) {
       const double size = rms(sides[role]);
-      std::cout << "coordinator: " << name << " controls: rms " << size << ", " << size / field_scale
-                << " x the overlap displacements" << std::endl;
+      obm::log::info() << name << " controls: rms " << size << ", " << size / field_scale
+                       << " x the overlap displacements";
       if (size > 10 * field_scale)
-        std::cout << "coordinator: WARNING: the " << name << " controls (rms " << size
-                  << ") are " << size / field_scale << " times the overlap displacements (rms " << field_scale
-                  << "): the minimizer uses directions the overlap barely sees, and the " << name
-                  << " fields next to its controls are not physical; set coordinator.regularization "
-                     "(1e-7 on the prenotched bar) to give them a cost" << std::endl;
+        obm::log::warning() << "the " << name << " controls (rms " << size
+                            << ") are " << size / field_scale << " times the overlap displacements (rms " << field_scale
+                            << "): the minimizer uses directions the overlap barely sees, and the " << name
+                            << " fields next to its controls are not physical; set coordinator.regularization "
+                               "(1e-7 on the prenotched bar) to give them a cost";
     }
   }
   if (!(last.J <= first.J))
@@ -317,7 +313,7 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   result.evaluations = evaluations_;
   result.stop_reason = "least-squares minimizer (" + std::to_string(rounds) + " forward rounds, rank " +
                        std::to_string(solution.rank) + " of " + std::to_string(n) + ")";
-  result.wall_time = seconds(started_);
+  result.wall_time = run_time_.seconds();
   return result;
 }
 

@@ -21,11 +21,11 @@
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
-#include <iostream>
 #include <sstream>
 
 #include "coupling.hpp"
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
 
 namespace obm::coordinator {
 namespace {
@@ -84,10 +84,10 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
                  substitute ? toVector(problem_.substitutionControls()) : Vector()};
   };
   std::vector<Point> points{pointFrom(toVector(start), at_start)};
-  std::cout << "coordinator: subspace iterations: J minimized over the span of every evaluated point; new points by "
-            << (substitute ? "substitution (each model's field at the other's control sites)" : "")
-            << (substitute && every > 0 ? ", every " + std::to_string(every) + "th by " : "")
-            << (every > 0 ? "a gradient step" : "") << "; at most " << forward_budget << " forward solves" << std::endl;
+  obm::log::info() << "subspace iterations: J minimized over the span of every evaluated point; new points by "
+                   << (substitute ? "substitution (each model's field at the other's control sites)" : "")
+                   << (substitute && every > 0 ? ", every " + std::to_string(every) + "th by " : "")
+                   << (every > 0 ? "a gradient step" : "") << "; at most " << forward_budget << " forward solves";
   SubspaceOutcome outcome;
   Point best = points[0];
   Evaluation best_evaluation = at_start;
@@ -232,7 +232,7 @@ OptimizationResult Optimizer::runSubspace(std::vector<double> initial) {
   result.evaluations = evaluations_;
   result.stop_reason = outcome.stop_reason;
   result.budget_exhausted = !outcome.converged;
-  result.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  result.wall_time = run_time_.seconds();
   best_controls_ = result.controls;
   return result;
 }
@@ -256,9 +256,9 @@ OptimizationResult Optimizer::runCgls(std::vector<double> initial) {
   const bool substitute = useSubstitution();
   if (substitute) std::tie(controls, current) = substitutionStart(initial, first);
   recent_.clear();  // the minimizer must settle by itself
-  std::cout << "coordinator: CGLS over " << n << " controls" << (substitute ? " from the substitution start" : "")
-            << (settings_.regularization > 0 ? ", Tikhonov weight " + std::to_string(settings_.regularization) : "")
-            << "; scales U=" << scale_U_ << ", J0=" << J0_ << std::endl;
+  obm::log::info() << "CGLS over " << n << " controls" << (substitute ? " from the substitution start" : "")
+                   << (settings_.regularization > 0 ? ", Tikhonov weight " + std::to_string(settings_.regularization) : "")
+                   << "; scales U=" << scale_U_ << ", J0=" << J0_;
 
   Vector nu = toVector(controls);
   Vector d_n = toVector(current.d_nonlocal), d_l = toVector(current.d_local);
@@ -347,10 +347,10 @@ OptimizationResult Optimizer::runCgls(std::vector<double> initial) {
   result.evaluations = evaluations_;
   result.stop_reason = stop_reason_;
   result.budget_exhausted = !converged;
-  result.wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+  result.wall_time = run_time_.seconds();
   if (settings_.regularization > 0)
-    std::cout << "coordinator: Tikhonov term at the result " << std::scientific << std::setprecision(4)
-              << penalty(nu) << " against J = " << current.J << std::defaultfloat << std::endl;
+    obm::log::info() << "Tikhonov term at the result " << std::scientific << std::setprecision(4)
+                     << penalty(nu) << " against J = " << current.J << std::defaultfloat;
   return result;
 }
 

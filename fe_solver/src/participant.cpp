@@ -7,6 +7,7 @@
 #include "obm/errors.hpp"
 #include "obm/support/norms.hpp"
 #include "obm/fe/output.hpp"
+#include "obm/log.hpp"
 
 namespace obm::fe {
 namespace {
@@ -100,7 +101,7 @@ void FeParticipant::receiveOverlapCloud(const sdk::OverlapCloud& cloud) {
     throw ProtocolError("overlap cloud: " + std::to_string(cloud.coordinates.size()) +
                         " coordinates for " + std::to_string(cloud.size()) + " points");
   buildSelection(locator_->evaluationOperator(cloud.coordinates, problem_->locateTolerance()));
-  log("overlap cloud: " + std::to_string(cloud.size()) + " points located in the mesh");
+  obm::log::info() << "overlap cloud: " + std::to_string(cloud.size()) + " points located in the mesh";
 }
 
 void FeParticipant::requireCloud(const char* call) const {
@@ -173,9 +174,9 @@ void FeParticipant::finalize(const std::vector<double>& optimal_controls) {
   for (auto& [name, value] : errorDiagnostics(u)) {
     std::ostringstream out;
     out << name << " = " << value;
-    log(out.str());
+    obm::log::info() << out.str();
   }
-  log("wrote " + (run_dir_ / (prefix + "_solution.xdmf")).string());
+  obm::log::info() << "wrote " + (run_dir_ / (prefix + "_solution.xdmf")).string();
 }
 
 void runStandalone(const std::filesystem::path& scene_file, const std::filesystem::path& run_dir,

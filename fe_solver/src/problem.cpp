@@ -1,24 +1,20 @@
 #include "obm/fe/problem.hpp"
 
 #include <Eigen/Eigenvalues>
-#include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <iostream>
 #include <numeric>
 #include <sstream>
 
 #include "obm/errors.hpp"
 #include "obm/fe/element.hpp"
 #include "obm/fe/region.hpp"
+#include "obm/log.hpp"
 #include "obm/support/cholmod_condition.hpp"
+#include "obm/timing.hpp"
 
 namespace obm::fe {
 namespace {
-
-double secondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 int componentIndex(scene::Table& table, const std::string& name) {
   if (name == "x") return 0;
@@ -54,11 +50,6 @@ void checkExpressionsBeforeMeshing(const scene::Table& fe, const ExpressionConst
 
 }  // namespace
 
-void log(const std::string& message) {
-  static const bool quiet = std::getenv("OBM_FE_QUIET") != nullptr;
-  if (!quiet) std::cerr << "fe_solver: " << message << "\n";
-}
-
 ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path& scene_dir,
                                bool check_only, FeRole role)
     : role_(role), check_only_(check_only) {
@@ -83,7 +74,7 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
     out << "mesh: " << mesh_.nodeCount() << " nodes, " << mesh_.elementCount() << " "
         << elementName(mesh_.type) << " elements, " << mesh_.boundary_faces.size()
         << " boundary faces, volume " << mesh_.totalVolume();
-    log(out.str());
+    obm::log::info() << out.str();
   }
   if (fe.has("body_force"))  // [fe] overrides [exact]
     body_force_.emplace(fe.texts("body_force", 3), constants, "fe.body_force");
@@ -123,18 +114,18 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
     }
     std::string comp_names;
     for (int c : comps) comp_names += "xyz"[c];
-    log(t.path() + ": " + std::to_string(region.nodes.size()) + " nodes, components " + comp_names);
+    obm::log::info() << t.path() + ": " + std::to_string(region.nodes.size()) + " nodes, components " + comp_names;
   }
   for (scene::Table& t : fe.tables("traction")) {
     Region region = readRegion(t, "where", mesh_, constants);
     if (region.faces.empty()) throw ConfigError(region.name + ": selects nodes but no boundary face for a traction");
     tractions_.push_back({region.faces, VectorExpression(t.texts("value", 3), constants, t.path() + ".value")});
     t.finish();
-    log(t.path() + ": " + std::to_string(region.faces.size()) + " faces, " +
-        std::to_string(region.nodes.size()) + " nodes");
+    obm::log::info() << t.path() + ": " + std::to_string(region.faces.size()) + " faces, " +
+                        std::to_string(region.nodes.size()) + " nodes";
   }
-  if (tractions_.empty()) log("no traction assembled (free surfaces are traction-free)");
-  if (!body_force_) log("no body force");
+  if (tractions_.empty()) obm::log::info() << "no traction assembled (free surfaces are traction-free)";
+  if (!body_force_) obm::log::info() << "no body force";
 
   if (auto control = fe.subtable("control")) {
     Region region = readRegion(*control, "where", mesh_, constants);
@@ -150,19 +141,19 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
       control_nodes_.push_back(a);
       for (int k = 0; k < 3; ++k) kind_[3 * a + k] = 2;
     }
-    log("fe.control: " + std::to_string(control_nodes_.size()) + " control nodes (" +
-        std::to_string(controlCount()) + " controls); " + std::to_string(skipped) +
-        " nodes of Gamma_c also in Gamma_D keep their Dirichlet data and are not controls");
+    obm::log::info() << "fe.control: " + std::to_string(control_nodes_.size()) + " control nodes (" +
+                        std::to_string(controlCount()) + " controls); " + std::to_string(skipped) +
+                        " nodes of Gamma_c also in Gamma_D keep their Dirichlet data and are not controls";
   } else {
-    log("no control boundary Gamma_c");
+    obm::log::info() << "no control boundary Gamma_c";
   }
   if (role == FeRole::kNonlocal) {
     scene::Table overlap = fe.requireSubtable("overlap");
     Region region = readRegion(overlap, "where", mesh_, constants);
     overlap.finish();
     overlap_nodes_ = region.nodes;
-    log(fe.path() + ".overlap: " + std::to_string(overlap_nodes_.size()) +
-        " nodes (the overlap cloud, weights = lumped nodal volumes)");
+    obm::log::info() << fe.path() + ".overlap: " + std::to_string(overlap_nodes_.size()) +
+                        " nodes (the overlap cloud, weights = lumped nodal volumes)";
   } else if (fe.has("overlap")) {
     fe.fail("overlap", "only the nonlocal role announces an overlap cloud: put it under [participant] "
                        "and run fe_solver with --role nonlocal");
@@ -177,8 +168,8 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
   }
   data_values_.resize(static_cast<Eigen::Index>(data_dofs_.size()));
   for (size_t j = 0; j < data_dofs_.size(); ++j) data_values_(j) = full_data[data_dofs_[j]];
-  log("dofs: " + std::to_string(free_dofs_.size()) + " free, " + std::to_string(data_dofs_.size()) +
-      " Dirichlet, " + std::to_string(control_dofs_.size()) + " control");
+  obm::log::info() << "dofs: " + std::to_string(free_dofs_.size()) + " free, " + std::to_string(data_dofs_.size()) +
+                      " Dirichlet, " + std::to_string(control_dofs_.size()) + " control";
   checkRigidModes();
 }
 
@@ -248,7 +239,7 @@ void ElasticProblem::checkRigidModes() const {
 
 void ElasticProblem::assemble() {
   if (check_only_) throw std::logic_error("ElasticProblem::assemble() on a problem built to be checked only");
-  auto start = std::chrono::steady_clock::now();
+  const Stopwatch assembly_time;
   const Matrix6 D = elasticityMatrix(material_);
   std::vector<Eigen::Triplet<double>> t_ff, t_fd, t_fc;
   Eigen::VectorXd f = Eigen::VectorXd::Zero(3 * static_cast<Eigen::Index>(mesh_.nodeCount()));
@@ -320,13 +311,13 @@ void ElasticProblem::assemble() {
   if (data_dofs_.size()) f_free_ -= k_fd_ * data_values_;
   std::ostringstream out;
   out << "assembled K_FF (" << nf << " x " << nf << ", " << k_ff_.nonZeros()
-      << " stored lower entries) in " << secondsSince(start) << " s";
-  log(out.str());
+      << " stored lower entries) in " << assembly_time.seconds() << " s";
+  obm::log::info() << out.str();
 }
 
 void ElasticProblem::factorize() {
   if (check_only_) throw std::logic_error("ElasticProblem::factorize() on a problem built to be checked only");
-  auto start = std::chrono::steady_clock::now();
+  const Stopwatch factorization_time;
   factor_ = std::make_unique<Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower>>();
   factor_->setMode(supernodal_ ? Eigen::CholmodSupernodalLLt : Eigen::CholmodSimplicialLLt);
   factor_->compute(k_ff_);
@@ -337,9 +328,9 @@ void ElasticProblem::factorize() {
   condition_estimate_ = obm::conditionEstimate(k_ff_, *factor_);
   std::ostringstream out;
   out << "CHOLMOD " << (supernodal_ ? "supernodal" : "simplicial") << " Cholesky factorization in "
-      << secondsSince(start) << " s; condition estimates: CHOLMOD rcond " << rcond_estimate_
+      << factorization_time.seconds() << " s; condition estimates: CHOLMOD rcond " << rcond_estimate_
       << ", kappa(K_FF) >= " << condition_estimate_;
-  log(out.str());
+  obm::log::info() << out.str();
 }
 
 Eigen::VectorXd ElasticProblem::solve(const Eigen::VectorXd& controls) const {

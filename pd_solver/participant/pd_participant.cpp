@@ -1,11 +1,11 @@
 #include "pd_participant.hpp"
 
 #include <cmath>
-#include <iostream>
 
 #include "obm/errors.hpp"
-
+#include "obm/log.hpp"
 #include "obm/pd/output.hpp"
+#include "obm/timing.hpp"
 
 namespace obm::pd {
 
@@ -86,13 +86,12 @@ void writeOutputs(const std::filesystem::path& run_dir, const NonlocalProblem& p
                   const Eigen::VectorXd& u) {
   writeSolution(run_dir, "pd_solution", problem, u);
   if (!problem.controlPoints().empty()) writeConstraints(run_dir / "pd_constraints.csv", problem, u);
-  std::cout << "pd_solver: wrote " << (run_dir / "pd_solution.h5").string() << ", pd_solution.xdmf"
-            << (problem.controlPoints().empty() ? "" : ", pd_constraints.csv") << "\n";
-  for (auto& [name, value] : problem.errors(u)) std::cout << "pd_solver: " << name << " = " << value << "\n";
+  obm::log::info() << "wrote " << (run_dir / "pd_solution.h5").string() << ", pd_solution.xdmf"
+                   << (problem.controlPoints().empty() ? "" : ", pd_constraints.csv");
+  for (auto& [name, value] : problem.errors(u)) obm::log::info() << name << " = " << value;
   double max_u = 0;
   for (size_t i = 0; i < problem.points().size(); ++i) max_u = std::max(max_u, u.segment<3>(3 * i).norm());
-  std::cout << "pd_solver: max |u| = " << max_u << ", peak memory "
-            << peakMemoryBytes() / 1048576.0 << " MiB" << std::endl;
+  obm::log::info() << "max |u| = " << max_u << ", peak memory " << peakMemoryBytes() / 1048576.0 << " MiB";
 }
 
 }  // namespace obm::pd

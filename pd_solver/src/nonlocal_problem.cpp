@@ -1,7 +1,6 @@
 #include "obm/pd/nonlocal_problem.hpp"
 
 #include <Eigen/LU>
-#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <iostream>
@@ -9,23 +8,21 @@
 #include <sstream>
 
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
+#include "obm/timing.hpp"
 #include "obm/support/cholmod_condition.hpp"
 #include "obm/support/norms.hpp"
 
 namespace obm::pd {
-namespace {
-
-double secondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-}  // namespace
-
 NonlocalProblem::NonlocalProblem(Discretization discretization, std::ostream* log)
     : discretization_(std::move(discretization)), log_(log) {}
 
 void NonlocalProblem::log(const std::string& line) const {
-  if (log_) *log_ << "pd_solver: " << line << std::endl;
+  if (!log_) return;
+  // The program's console is the logger's, which adds "pd_solver: "; any
+  // other stream (a test's) gets the bare line.
+  if (log_ == &std::cout) obm::log::info() << line;
+  else *log_ << line << '\n';
 }
 
 void NonlocalProblem::run() {
@@ -64,7 +61,7 @@ void NonlocalProblem::setup() {
         << overlap_points_.size() << "), h = " << s.spacing << ", delta = " << s.horizon;
     log(out.str());
   }
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch family_time;
   if (s.solver == SolverKind::kLatticeFft) {
     lattice_ = std::make_unique<LatticeLpsOperator>(p, s);
     operator_ = lattice_.get();
@@ -76,7 +73,7 @@ void NonlocalProblem::setup() {
   {
     std::ostringstream out;
     out << "families: " << bondTotal() << " directed bonds ("
-        << double(bondTotal()) / double(p.size()) << " per point) in " << secondsSince(start) << " s";
+        << double(bondTotal()) / double(p.size()) << " per point) in " << family_time.seconds() << " s";
     if (lattice_) {
       const auto& grid = lattice_->gridSize();
       out << "; lattice FFT operator: " << lattice_->fullCount() << " full-stencil points by convolution on a "
@@ -168,7 +165,7 @@ void NonlocalProblem::checkNoFloatingPiece() const {
 
 void NonlocalProblem::assemble() {
   if (!set_up_) throw NumericalError("NonlocalProblem: setup() has to be called before assemble()");
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch assembly_time;
   const size_t nf = free_points_.size();
   if (discretization_.settings.solver == SolverKind::kDirect) {
     std::vector<char> mask(points().size(), 0);
@@ -192,7 +189,7 @@ void NonlocalProblem::assemble() {
     std::ostringstream out;
     out << "assembled K rows of F: " << k_rows_.nonZeros() << " nonzeros, K_FF " << 3 * nf
         << " x " << 3 * nf << " with " << k_ff_.nonZeros() << " nonzeros in its lower triangle ("
-        << double(k_ff_.nonZeros()) * 12.0 / 1048576.0 << " MiB) in " << secondsSince(start)
+        << double(k_ff_.nonZeros()) * 12.0 / 1048576.0 << " MiB) in " << assembly_time.seconds()
         << " s";
     log(out.str());
   } else if (lattice_) {
@@ -203,7 +200,7 @@ void NonlocalProblem::assemble() {
         << (kind == PreconditionerKind::kReflected
                 ? "reflected preconditioner (per component, cosine/sine transforms with the faces' conditions)"
                 : "circulant preconditioner (periodic bulk operator on a padded grid)")
-        << " in " << secondsSince(start) << " s, peak memory "
+        << " in " << assembly_time.seconds() << " s, peak memory "
         << peakMemoryBytes() / 1048576.0 << " MiB";
     log(out.str());
   } else {
@@ -221,10 +218,10 @@ void NonlocalProblem::assemble() {
 void NonlocalProblem::factorize() {
   if (!assembled_) throw NumericalError("NonlocalProblem: assemble() has to be called before factorize()");
   if (discretization_.settings.solver != SolverKind::kDirect) return;
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch factorization_time;
   cholesky_ = std::make_unique<Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower>>();
   cholesky_->compute(k_ff_);
-  factorization_seconds_ = secondsSince(start);
+  factorization_seconds_ = factorization_time.seconds();
   if (cholesky_->info() != Eigen::Success)
     throw NumericalError(
         "CHOLMOD: K_FF is not positive definite, the factorization failed. Likely causes: "

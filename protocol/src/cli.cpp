@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
 
 namespace obm::cli {
 namespace {
@@ -277,6 +278,19 @@ std::string Parser::usage() const {
     if (!option.required_for.empty()) text += " (required for " + joined(option.required_for, ", ") + ")";
   }
   return text;
+}
+
+void addLogLevelOption(Parser& parser) {
+  Option o;
+  o.name = "--log-level";
+  o.choices = {"error", "warning", "info", "debug"};
+  o.placeholder = "LEVEL";
+  o.help = "error, warning, info or debug: what to log (default: OBM_LOG_LEVEL, else info)";
+  parser.option(std::move(o));
+}
+
+void applyLogLevel(const Parsed& parsed) {
+  if (parsed.given("--log-level")) log::setLevel(log::parseLevel(parsed.text("--log-level"), "--log-level"));
 }
 
 }  // namespace obm::cli

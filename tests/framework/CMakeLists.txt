@@ -23,4 +23,16 @@ add_executable(protocol_link_tests protocol_link_test.cpp)
 target_link_libraries(protocol_link_tests PRIVATE obm_protocol GTest::gtest_main)
 target_include_directories(protocol_link_tests PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src
                            ${PROJECT_BINARY_DIR}/protocol/lcmtypes)
+target_compile_definitions(protocol_link_tests PRIVATE OBM_FRAMEWORK_SCENE="${CMAKE_CURRENT_SOURCE_DIR}/affine.toml")
 gtest_discover_tests(protocol_link_tests)
+
+# The coordinator's --log-level: warning leaves a valid check silent (the exit
+# status is the verdict); an unknown level is refused naming the option.
+add_test(NAME CoordinatorProgram.LogLevelWarningSilencesInfoLines
+         COMMAND sh -c "out=$($<TARGET_FILE:coordinator> check ${CMAKE_CURRENT_SOURCE_DIR}/affine.toml --log-level warning 2>&1); echo \"exit=$? output=[$out]\"")
+set_tests_properties(CoordinatorProgram.LogLevelWarningSilencesInfoLines PROPERTIES
+                     PASS_REGULAR_EXPRESSION "^exit=0 output=\\[\\]")
+add_test(NAME CoordinatorProgram.UnknownLogLevelIsRefusedNamingTheOption
+         COMMAND sh -c "$<TARGET_FILE:coordinator> check ${CMAKE_CURRENT_SOURCE_DIR}/affine.toml --log-level loud 2>&1; echo exit=$?")
+set_tests_properties(CoordinatorProgram.UnknownLogLevelIsRefusedNamingTheOption PROPERTIES
+                     PASS_REGULAR_EXPRESSION "coordinator: error: --log-level must be error or warning or info or debug, got 'loud'.*exit=2")

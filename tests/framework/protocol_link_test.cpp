@@ -13,6 +13,7 @@
 
 #include "obm/coordinator_link.hpp"
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
 #include "obm/participant.hpp"
 #include "protocol/heartbeat.hpp"
 #include "protocol/memory_transport.hpp"
@@ -288,6 +289,62 @@ TEST(ParticipantMain, ServeWithoutRoleIsRefusedNamingIt) {
   const std::string err = testing::internal::GetCapturedStderr();
   EXPECT_EQ(code, static_cast<int>(ExitCode::kConfig));
   EXPECT_NE(err.find("missing --role: give nonlocal or local"), std::string::npos) << err;
+}
+
+// `check SCENE` with a participant that logs one info and one warning line.
+struct CheckOutput {
+  int code;
+  std::string out, err;
+};
+
+CheckOutput check(std::vector<std::string> options) {
+  std::vector<std::string> arguments = {"pd_solver", "check", OBM_FRAMEWORK_SCENE};
+  arguments.insert(arguments.end(), options.begin(), options.end());
+  std::vector<char*> argv;
+  for (auto& a : arguments) argv.push_back(a.data());
+  testing::internal::CaptureStdout();
+  testing::internal::CaptureStderr();
+  const int code = sdk::participantMain(static_cast<int>(argv.size()), argv.data(), "pd_solver",
+                                        [](scene::Scene&, const sdk::RunContext&) {
+                                          obm::log::info() << "read the regions";
+                                          obm::log::warning() << "an overlap point lies on a face";
+                                          return std::unique_ptr<sdk::Participant>();
+                                        });
+  CheckOutput result{code, testing::internal::GetCapturedStdout(), testing::internal::GetCapturedStderr()};
+  obm::log::setLevel(obm::log::Level::kInfo);  // the level is the process's: leave it as the other tests expect
+  return result;
+}
+
+TEST(ParticipantMain, InfoLinesCarryTheProgramName) {
+  const CheckOutput run = check({});
+  EXPECT_EQ(run.code, 0) << run.err;
+  EXPECT_NE(run.out.find("pd_solver: read the regions\n"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find(std::string("pd_solver: ") + OBM_FRAMEWORK_SCENE + ": scene is valid\n"), std::string::npos)
+      << run.out;
+  EXPECT_NE(run.err.find("pd_solver: warning: an overlap point lies on a face\n"), std::string::npos) << run.err;
+}
+
+TEST(ParticipantMain, LogLevelWarningSilencesInfoLines) {
+  const CheckOutput run = check({"--log-level", "warning"});
+  EXPECT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(run.out, "");  // the verdict is the exit status
+  EXPECT_NE(run.err.find("pd_solver: warning: an overlap point lies on a face\n"), std::string::npos) << run.err;
+}
+
+TEST(ParticipantMain, LogLevelErrorSilencesWarnings) {
+  const CheckOutput run = check({"--log-level", "error"});
+  EXPECT_EQ(run.code, 0) << run.err;
+  EXPECT_EQ(run.out, "");
+  EXPECT_EQ(run.err, "");
+}
+
+TEST(ParticipantMain, UnknownLogLevelIsAConfigErrorNamingTheOption) {
+  const CheckOutput run = check({"--log-level", "loud"});
+  EXPECT_EQ(run.code, static_cast<int>(ExitCode::kConfig));
+  EXPECT_EQ(run.out, "");
+  EXPECT_NE(run.err.find("pd_solver: error: --log-level must be error or warning or info or debug, got 'loud'"),
+            std::string::npos)
+      << run.err;
 }
 
 }  // namespace

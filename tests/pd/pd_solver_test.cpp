@@ -251,7 +251,7 @@ TEST(PdSolver, EveryCgSolveLogsItsIterationsAndResidual) {
     NonlocalProblem problem(pdtest::read(pdtest::coupledScene(solver), RunMode::kCoupled), &log);
     problem.run();
     const double tolerance = problem.discretization().settings.cg_tolerance;
-    const std::regex line(R"(pd_solver: (forward|adjoint) CG: (\d+) iterations, relative residual ([0-9.e+-]+)( \(true ([0-9.e+-]+)\))?)");
+    const std::regex line(R"((forward|adjoint) CG: (\d+) iterations, relative residual ([0-9.e+-]+)( \(true ([0-9.e+-]+)\))?)");
     auto lastLine = [&] {
       const std::string text = log.str();
       const size_t end = text.find_last_of('\n');

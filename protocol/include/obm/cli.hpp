@@ -104,4 +104,9 @@ class Parser {
   std::vector<Option> options_;
 };
 
+// --log-level error|warning|info|debug, which every program takes; without it
+// the level stays OBM_LOG_LEVEL's, else info. applyLogLevel() sets it.
+void addLogLevelOption(Parser& parser);
+void applyLogLevel(const Parsed& parsed);
+
 }  // namespace obm::cli

@@ -3,13 +3,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <iostream>
 #include <optional>
 #include <tuple>
 #include <iomanip>
 #include <sstream>
 
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
+#include "obm/timing.hpp"
 #include "protocol/bus.hpp"
 #include "protocol/heartbeat.hpp"
 #include "protocol/wire.hpp"
@@ -20,6 +21,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using sdk::Role;
 
+// Deadlines and retry intervals are measured from these.
 double secondsSince(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
@@ -107,7 +109,7 @@ struct CoordinatorLink::Impl {
 
   void reject(std::optional<Role> role, const std::string& reason) {
     ++stats.rejected;
-    std::cout << "coordinator: rejected a message: " << reason << std::endl;
+    obm::log::info() << "rejected a message: " << reason;
     if (role) last_rejection[*role] = reason;
   }
 
@@ -224,12 +226,10 @@ struct CoordinatorLink::Impl {
                   hello.instance_id,
                   processOf(hello.program, hello.pid, hello.host, hello.instance_id)};
     peers[*role] = info;
-    std::cout << "coordinator: " << name << " (version " << hello.version << ", " << info.process << ") joined with "
-              << hello.control_count << " controls"
-              << (hello.has_adjoint ? "" : ", without adjoint")
-              << (info.can_evaluate ? ", evaluates its field at points" : "")
-              << (*role == Role::kNonlocal ? ", " + std::to_string(hello.overlap_count) + " overlap points" : "")
-              << std::endl;
+    obm::log::info() << name << " (version " << hello.version << ", " << info.process << ") joined with "
+                     << hello.control_count << " controls" << (hello.has_adjoint ? "" : ", without adjoint")
+                     << (info.can_evaluate ? ", evaluates its field at points" : "")
+                     << (*role == Role::kNonlocal ? ", " + std::to_string(hello.overlap_count) + " overlap points" : "");
   }
 
   void onReply(Role role, const uint8_t* data, size_t size) {
@@ -345,7 +345,7 @@ struct CoordinatorLink::Impl {
     // before judging anyone silent.
     while (bus.poll(0)) {
     }
-    const auto started = Clock::now();
+    const Stopwatch exchange_time;
     for (const auto& [role, request] : requests) {
       Pending p{request.first, seqs.at(role), request.second, Clock::now(), Clock::now(),
                 options.first_retry};
@@ -373,19 +373,20 @@ struct CoordinatorLink::Impl {
       if (all_answered) break;
       bus.poll(0.002);
     }
-    const double wall = secondsSince(started);
+    const double wall = exchange_time.seconds();
     double compute = 0;
     bool resent = false;
     for (const auto& [role, p] : pending) {
       compute = std::max(compute, p.compute_seconds);
       resent = resent || p.resends > 0;
     }
-    if (trace)
-      for (const auto& [role, p] : pending)
-        std::cout << "coordinator: trace: " << kindName(p.reply_kind) << " from the " << roleName(role) << " side: "
-                  << p.bytes.size() << " bytes out, exchange " << std::fixed << std::setprecision(2) << wall * 1e3
-                  << " ms, compute " << p.compute_seconds * 1e3 << " ms, acknowledged after " << p.acked_after * 1e3
-                  << " ms, " << p.resends << " resends" << std::defaultfloat << std::endl;
+    // One line per exchange: debugging detail, or asked for with OBM_TRACE.
+    for (const auto& [role, p] : pending)
+      obm::log::Line(trace ? obm::log::Level::kInfo : obm::log::Level::kDebug)
+          << "trace: " << kindName(p.reply_kind) << " from the " << roleName(role) << " side: " << p.bytes.size()
+          << " bytes out, exchange " << std::fixed << std::setprecision(2) << wall * 1e3 << " ms, compute "
+          << p.compute_seconds * 1e3 << " ms, acknowledged after " << p.acked_after * 1e3 << " ms, " << p.resends
+          << " resends";
     stats.exchange_seconds += wall;
     stats.messaging_seconds += std::max(0.0, wall - compute);
     if (resent) stats.retry_wait_seconds += std::max(0.0, wall - compute);
@@ -471,12 +472,12 @@ std::map<Role, PeerInfo> CoordinatorLink::awaitParticipants(const std::vector<Ro
       for (Role r : roles) {
         if (s.peers.count(r)) continue;
         auto state = s.peer_state.find(r);
-        std::cout << "coordinator: still waiting for the " << roleName(r) << " participant after "
-                  << static_cast<long>(secondsSince(started)) << " s of the " << s.options.setup_timeout
-                  << " s set-up timeout ("
-                  << (state == s.peer_state.end() ? "nothing heard from it yet"
-                                                  : "its heartbeats say '" + state->second + "', no hello yet")
-                  << ")" << std::endl;
+        obm::log::info() << "still waiting for the " << roleName(r) << " participant after "
+                         << static_cast<long>(secondsSince(started)) << " s of the " << s.options.setup_timeout
+                         << " s set-up timeout ("
+                         << (state == s.peer_state.end() ? "nothing heard from it yet"
+                                                         : "its heartbeats say '" + state->second + "', no hello yet")
+                         << ")";
       }
     }
     if (secondsSince(started) > s.options.setup_timeout) {
@@ -597,7 +598,7 @@ void CoordinatorLink::finalize(const PerRole& controls) {
       });
   for (auto& [role, bytes] : replies) {
     auto reply = decode<obm_lcm::finalize_reply_t>(bytes.data(), bytes.size());
-    std::cout << "coordinator: " << s.who(role) << " wrote its outputs to " << reply.outputs << std::endl;
+    obm::log::info() << s.who(role) << " wrote its outputs to " << reply.outputs;
   }
 }
 

@@ -1,8 +1,8 @@
 #include "protocol/heartbeat.hpp"
 
 #include <chrono>
-#include <iostream>
 
+#include "obm/log.hpp"
 #include "protocol/wire.hpp"
 
 namespace obm::protocol {
@@ -49,7 +49,7 @@ void HeartbeatThread::run() {
     }
   } catch (const std::exception& e) {
     // Without heartbeats the peers will time out and name this process.
-    std::cerr << sender_ << ": heartbeat stopped: " << e.what() << "\n";
+    obm::log::error() << "the " << sender_ << " heartbeat stopped: " << e.what();
   }
 }
 

@@ -13,7 +13,9 @@
 
 #include "obm/cli.hpp"
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
 #include "obm/participant.hpp"
+#include "obm/timing.hpp"
 #include "obm/transport.hpp"
 #include "protocol/heartbeat.hpp"
 #include "protocol/participant_server.hpp"
@@ -52,6 +54,7 @@ struct InvalidRequest : ProtocolError {
 using protocol::MessageKind;
 using Clock = std::chrono::steady_clock;
 
+// Deadlines (hellos, heartbeat and set-up timeouts) are measured from these.
 double secondsSince(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
@@ -126,7 +129,7 @@ obm_lcm::header_t Server::header() {
   return h;
 }
 
-void Server::log(const std::string& text) { std::cout << description_.name << ": " << text << std::endl; }
+void Server::log(const std::string& text) { obm::log::info() << text; }
 
 void Server::reject(const std::string& reason) {
   ++stats_.rejected;
@@ -197,8 +200,9 @@ void Server::onCoordinator(const uint8_t* data, size_t size) {
 
 void Server::onRequest(const uint8_t* data, size_t size) {
   auto kind = protocol::kindOf(data, size);
-  if (trace_)
-    log(std::string("received ") + (kind ? protocol::kindName(*kind) : "unknown") + ", " + std::to_string(size) + " bytes");
+  // One line per request: debugging detail, or asked for with OBM_TRACE.
+  obm::log::Line(trace_ ? obm::log::Level::kInfo : obm::log::Level::kDebug)
+      << "received " << (kind ? protocol::kindName(*kind) : "unknown") << ", " << size << " bytes";
   if (!kind) return reject("a message of unknown type");
   std::vector<uint8_t> reply;
   try {
@@ -224,7 +228,7 @@ std::vector<uint8_t> Server::answer(MessageKind kind, const uint8_t* data, size_
         auto request = protocol::decode<obm_lcm::setup_request_t>(data, size);
         if (!acceptHeader(request.header, "setup request")) return {};
         if (replayed(request.header.seq)) return {};
-        const auto started = Clock::now();
+        const Stopwatch compute;
         if (request.coordinate_count != 3 * request.overlap_count)
           throw ProtocolError("setup request: coordinate count is not 3 x overlap count");
         for (const auto& check : {protocol::checkFinite(request.coordinates, "coordinates"),
@@ -242,7 +246,7 @@ std::vector<uint8_t> Server::answer(MessageKind kind, const uint8_t* data, size_
         obm_lcm::setup_reply_t answer;
         answer.header = header();
         answer.request_seq = request.header.seq;
-        answer.compute_seconds = secondsSince(started);
+        answer.compute_seconds = compute.seconds();
         ++stats_.computed;
         return protocol::encode(answer);
       }
@@ -253,7 +257,7 @@ std::vector<uint8_t> Server::answer(MessageKind kind, const uint8_t* data, size_
         const auto batch = splitBatch(request.controls, request.vector_count, description_.control_count,
                                       "forward request", "controls");
         for (const auto& controls : batch) checkControls(controls, "forward request");
-        const auto started = Clock::now();
+        const Stopwatch compute;
         std::vector<ForwardResult> results = participant_.forwardBatch(batch);
         if (results.size() != batch.size())
           throw ProtocolError("forwardBatch() returned " + std::to_string(results.size()) + " results for " +
@@ -274,7 +278,7 @@ std::vector<uint8_t> Server::answer(MessageKind kind, const uint8_t* data, size_
           answer.diagnostic_values.push_back(value);
         }
         answer.diagnostic_count = static_cast<int32_t>(answer.diagnostic_names.size());
-        answer.compute_seconds = secondsSince(started);
+        answer.compute_seconds = compute.seconds();
         has_field_ = true;
         ++stats_.computed;
         return protocol::encode(answer);
@@ -286,7 +290,7 @@ std::vector<uint8_t> Server::answer(MessageKind kind, const uint8_t* data, size_
         const auto seeds = splitBatch(request.seed, request.vector_count, overlap_values_, "adjoint request", "seed values");
         if (auto bad = protocol::checkFinite(request.seed, "seed"); !bad.empty())
           throw InvalidRequest("adjoint request: " + bad);
-        const auto started = Clock::now();
+        const Stopwatch compute;
         obm_lcm::adjoint_reply_t answer;
         answer.header = header();
         answer.request_seq = request.header.seq;
@@ -298,7 +302,7 @@ std::vector<uint8_t> Server::answer(MessageKind kind, const uint8_t* data, size_
           answer.gradient.insert(answer.gradient.end(), gradient.begin(), gradient.end());
         }
         answer.gradient_count = static_cast<int32_t>(answer.gradient.size());
-        answer.compute_seconds = secondsSince(started);
+        answer.compute_seconds = compute.seconds();
         ++stats_.computed;
         return protocol::encode(answer);
       }
@@ -314,7 +318,7 @@ std::vector<uint8_t> Server::answer(MessageKind kind, const uint8_t* data, size_
         if (!description_.can_evaluate)
           throw ProtocolError("an evaluate request came, but this participant announced can_evaluate = false");
         if (!has_field_) throw ProtocolError("an evaluate request came before any forward request: there is no field yet");
-        const auto started = Clock::now();
+        const Stopwatch compute;
         obm_lcm::evaluate_reply_t answer;
         answer.header = header();
         answer.request_seq = request.header.seq;
@@ -325,7 +329,7 @@ std::vector<uint8_t> Server::answer(MessageKind kind, const uint8_t* data, size_
         if (auto bad = protocol::checkFinite(answer.field_values, "evaluated field"); !bad.empty())
           throw NumericalError("evaluate(): " + bad);
         answer.field_value_count = static_cast<int32_t>(answer.field_values.size());
-        answer.compute_seconds = secondsSince(started);
+        answer.compute_seconds = compute.seconds();
         ++stats_.computed;
         return protocol::encode(answer);
       }
@@ -336,7 +340,7 @@ std::vector<uint8_t> Server::answer(MessageKind kind, const uint8_t* data, size_
         // Outputs are written once: a second finalize is not the run's.
         if (finalized_) throw InvalidRequest("a second finalize request (seq " + std::to_string(request.header.seq) + ")");
         checkControls(request.optimal_controls, "finalize request");
-        const auto started = Clock::now();
+        const Stopwatch compute;
         participant_.finalize(request.optimal_controls);
         finalized_ = true;
         log("finalized; outputs in " + settings_.run_dir.string());
@@ -344,7 +348,7 @@ std::vector<uint8_t> Server::answer(MessageKind kind, const uint8_t* data, size_
         answer.header = header();
         answer.request_seq = request.header.seq;
         answer.outputs = settings_.run_dir.string();
-        answer.compute_seconds = secondsSince(started);
+        answer.compute_seconds = compute.seconds();
         ++stats_.computed;
         return protocol::encode(answer);
       }
@@ -417,6 +421,7 @@ cli::Parser participantCommandLine(const std::string& program) {
   parser.choice("--role", {"nonlocal", "local"}, std::nullopt, "the side of the coupling this process plays")
       .requiredFor({"serve"});
   parser.text("--run-dir", "DIR", ".", "where outputs and the resolved scene go");
+  cli::addLogLevelOption(parser);
   parser.text("--run-id", "ID", "run", "the run's id (channels are namespaced by it)").onlyFor({"serve"});
   parser.text("--lcm-url", "URL", "", "the bus (default: the private bus, ttl=0)").onlyFor({"serve"});
   const protocol::TransportOptions defaults;
@@ -441,6 +446,7 @@ CommandLine parse(const cli::Parsed& parsed) {
   line.context.run_dir = parsed.text("--run-dir");
   line.context.check_only = line.command == "check";
   line.context.role = line.role;
+  cli::applyLogLevel(parsed);
   if (line.command == "serve") {
     auto& transport = line.serve.transport;
     transport.run_id = parsed.text("--run-id");
@@ -497,6 +503,7 @@ void sendFatalError(const CommandLine& line, const std::string& sender, const st
 
 int participantMain(int argc, char** argv, const std::string& program_name,
                     const ParticipantFactory& factory) {
+  obm::log::setProgram(program_name);
   const cli::Parser parser = participantCommandLine(program_name);
   CommandLine line;
   try {
@@ -507,7 +514,7 @@ int participantMain(int argc, char** argv, const std::string& program_name,
     }
     line = parse(parsed);
   } catch (const std::exception& e) {
-    std::cerr << program_name << ": " << e.what() << "\n";
+    obm::log::error() << e.what();
     return exitCodeFor(e);
   }
   try {
@@ -515,7 +522,7 @@ int participantMain(int argc, char** argv, const std::string& program_name,
     scene.checkTopLevel();
     if (line.command == "check") {
       factory(scene, line.context);
-      std::cout << program_name << ": " << line.scene.string() << ": scene is valid" << std::endl;
+      obm::log::info() << line.scene.string() << ": scene is valid";
       return 0;
     }
     const Role role = *line.role;
@@ -539,17 +546,17 @@ int participantMain(int argc, char** argv, const std::string& program_name,
     if (description.role != role)
       throw ConfigError("started with --role " + role_name + ", but " + program_name + " describes itself as the " +
                         roleName(description.role) + " participant of this scene");
-    std::cout << program_name << ": serving run " << line.serve.transport.run_id << " as " << role_name << " with "
-              << description.control_count << " controls" << (description.has_adjoint ? "" : ", no adjoint")
-              << " (instance " << std::hex << line.serve.identity.instance_id << std::dec << ", pid "
-              << line.serve.identity.pid << ")" << std::endl;
+    obm::log::info() << "serving run " << line.serve.transport.run_id << " as " << role_name << " with "
+                     << description.control_count << " controls" << (description.has_adjoint ? "" : ", no adjoint")
+                     << " (instance " << std::hex << line.serve.identity.instance_id << std::dec << ", pid "
+                     << line.serve.identity.pid << ")";
     Server server(*participant, description, line.serve, *bus, heartbeat);
     int code = server.run();
-    std::cout << program_name << ": done (" << bus->dropped() << " messages dropped by fault injection, "
-              << server.stats().rejected << " rejected)" << std::endl;
+    obm::log::info() << "done (" << bus->dropped() << " messages dropped by fault injection, "
+                     << server.stats().rejected << " rejected)";
     return code;
   } catch (const std::exception& e) {
-    std::cerr << program_name << ": error: " << e.what() << std::endl;
+    obm::log::error() << e.what();
     // Sent as the role, like every message of this process: the coordinator
     // names the side that failed.
     if (line.command == "serve") sendFatalError(line, roleName(*line.role), e);

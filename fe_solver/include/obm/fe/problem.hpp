@@ -20,8 +20,6 @@
 
 namespace obm::fe {
 
-void log(const std::string& message);
-
 using SparseMatrix = Eigen::SparseMatrix<double>;
 
 // Which side of the coupling this FE model plays. The local side reads [fe];

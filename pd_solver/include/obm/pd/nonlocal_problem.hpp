@@ -27,7 +27,8 @@ using NamedValues = std::vector<std::pair<std::string, double>>;
 
 class NonlocalProblem {
  public:
-  // `log` may be null (silent).
+  // Progress lines go to `log`: null is silent; std::cout or
+  // obm::log::stream(obm::log::Level::kInfo) is the program's log.
   NonlocalProblem(Discretization discretization, std::ostream* log);
 
   // Families, filters and the load-carrying check (before any factorization).
