@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "obm/cli.hpp"
+#include "obm/log.hpp"
 #include "obm/fe/problem.hpp"
 #include "obm/timing.hpp"
 
@@ -71,7 +72,7 @@ int main(int argc, char** argv) {
     std::cerr << "fe_benchmark: " << e.what() << "\n";
     return 2;
   }
-  setenv("OBM_FE_QUIET", "1", 1);
+  obm::log::setLevel(obm::log::Level::kWarning);  // the table, not the solver's progress
   std::ostringstream table;
   table << "| element | nodes | elements | free dofs | mesh s | assembly s | factorization s | solve s | peak RSS MiB |\n"
         << "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";

@@ -34,6 +34,7 @@ obm::cli::Parser standaloneCommandLine() {
   parser.command("standalone", {"SCENE"});
   parser.text("--run-dir", "DIR", "fe_run", "where the outputs go");
   parser.choice("--role", {"local", "nonlocal"}, "local", "which section of the scene to solve: [fe] or [participant]");
+  obm::cli::addLogLevelOption(parser);
   return parser;
 }
 
@@ -45,6 +46,7 @@ int standalone(int argc, char** argv) {
       std::cout << parser.usage() << std::endl;
       return 0;
     }
+    obm::cli::applyLogLevel(options);
     const auto role = options.text("--role") == "nonlocal" ? obm::fe::FeRole::kNonlocal : obm::fe::FeRole::kLocal;
     obm::fe::runStandalone(options.positional(0), options.text("--run-dir"), role);
     return 0;

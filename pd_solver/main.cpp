@@ -41,6 +41,7 @@ obm::cli::Parser standaloneCommandLine() {
   mode.choices = {"displacement", "force"};
   mode.help = "how FILE is applied; default pd.constraint_mode";
   parser.option(mode);
+  obm::cli::addLogLevelOption(parser);
   return parser;
 }
 
@@ -52,6 +53,7 @@ int standalone(int argc, char** argv) {
     std::cout << parser.usage() << std::endl;
     return 0;
   }
+  obm::cli::applyLogLevel(options);
   const std::filesystem::path scene_file = options.positional(0);
   const std::filesystem::path run_dir = options.text("--run-dir");
   std::string constraints_file = options.text("--constraints");
@@ -95,7 +97,7 @@ int standalone(int argc, char** argv) {
   // 5. Solve and write.
   const Eigen::VectorXd u = problem.solve(nu);
   std::filesystem::create_directories(run_dir);
-  scene.writeResolved(run_dir / "resolved_pd_solver.toml");
+  scene.writeResolved(run_dir / "resolved_pd_solver_nonlocal.toml");  // the SDK's name in a coupled run
   obm::pd::writeOutputs(run_dir, problem, u);
   obm::log::info() << "standalone run done in " << wall.seconds() << " s";
   return 0;

@@ -34,7 +34,7 @@ DESCRIPTIONS = [
     ("controls.txt", "the optimal controls: PD volume constraints in eta_c, FE Dirichlet values on Gamma_c"),
     ("checkpoint.txt", "the coordinator's checkpoint (scripts/obm run SCENE --resume checkpoint.txt)"),
     ("pd_solution.h5", "PD points, volumes and displacements (HDF5)"),
-    ("pd_solution.xmf", "ParaView view of pd_solution.h5 (XDMF)"),
+    ("pd_solution.xdmf", "ParaView view of pd_solution.h5 (XDMF)"),
     ("pd_constraints.csv", "the PD volume constraints in eta_c: position, displacement, force density"),
     ("fe_solution.h5", "FE mesh and nodal displacements (HDF5)"),
     ("fe_solution.xdmf", "ParaView view of fe_solution.h5 (XDMF)"),

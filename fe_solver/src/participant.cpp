@@ -70,7 +70,7 @@ void FeParticipant::buildSelection(const SparseMatrix& S) {
   has_cloud_ = true;
 }
 
-const char* programName(FeRole role) { return role == FeRole::kNonlocal ? "fe_solver_nonlocal" : "fe_solver"; }
+const char* roleName(FeRole role) { return role == FeRole::kNonlocal ? "nonlocal" : "local"; }
 
 std::string FeParticipant::outputPrefix() const { return role_ == FeRole::kNonlocal ? "fe_nonlocal" : "fe"; }
 
@@ -188,8 +188,8 @@ void runStandalone(const std::filesystem::path& scene_file, const std::filesyste
   context.run_dir = run_dir;
   FeParticipant participant(scene, context, role);
   std::filesystem::create_directories(run_dir);
-  // Under the name the participant SDK gives it in a coupled run (serve).
-  scene.writeResolved(run_dir / ("resolved_" + std::string(programName(role)) + ".toml"));
+  // The name the participant SDK gives it in a coupled run: resolved_<program>_<role>.toml.
+  scene.writeResolved(run_dir / ("resolved_fe_solver_" + std::string(roleName(role)) + ".toml"));
   Eigen::VectorXd nu = participant.problem().sceneControls();
   participant.finalize(std::vector<double>(nu.data(), nu.data() + nu.size()));
 }

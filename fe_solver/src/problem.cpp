@@ -77,7 +77,7 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
     obm::log::info() << out.str();
   }
   if (fe.has("body_force"))  // [fe] overrides [exact]
-    body_force_.emplace(fe.texts("body_force", 3), constants, "fe.body_force");
+    body_force_.emplace(fe.texts("body_force", 3), constants, fe.location("body_force"));
   locate_tolerance_ = fe.positiveNumber("locate_tolerance", 1e-6);
   supernodal_ = fe.choice("factorization", {"supernodal", "simplicial"}, "supernodal") == "supernodal";
 
@@ -141,7 +141,7 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
       control_nodes_.push_back(a);
       for (int k = 0; k < 3; ++k) kind_[3 * a + k] = 2;
     }
-    obm::log::info() << "fe.control: " + std::to_string(control_nodes_.size()) + " control nodes (" +
+    obm::log::info() << control->path() + ": " + std::to_string(control_nodes_.size()) + " control nodes (" +
                         std::to_string(controlCount()) + " controls); " + std::to_string(skipped) +
                         " nodes of Gamma_c also in Gamma_D keep their Dirichlet data and are not controls";
   } else {

@@ -18,11 +18,8 @@ NonlocalProblem::NonlocalProblem(Discretization discretization, std::ostream* lo
     : discretization_(std::move(discretization)), log_(log) {}
 
 void NonlocalProblem::log(const std::string& line) const {
-  if (!log_) return;
-  // The program's console is the logger's, which adds "pd_solver: "; any
-  // other stream (a test's) gets the bare line.
-  if (log_ == &std::cout) obm::log::info() << line;
-  else *log_ << line << '\n';
+  // The programs pass the logger's stream (obm::log::stream), tests their own.
+  if (log_) *log_ << line << '\n';
 }
 
 void NonlocalProblem::run() {

@@ -11,8 +11,10 @@ string(REGEX REPLACE "//[^\n]*" "" text "${text}")
 string(REPLACE ";" "@" text "${text}")
 string(REGEX MATCHALL "struct[ \t\r\n]+[A-Za-z0-9_]+[ \t\r\n]*{[^}]*}" structs "${text}")
 set(lines "")
+set(includes "")
 foreach(block IN LISTS structs)
   string(REGEX REPLACE "^struct[ \t\r\n]+([A-Za-z0-9_]+).*" "\\1" type "${block}")
+  string(APPEND includes "#include \"obm_lcm/${type}.hpp\"\n")
   if(type STREQUAL "header_t")
     continue()
   endif()
@@ -52,6 +54,7 @@ endforeach()
 file(WRITE ${OUTPUT}.tmp
   "// Generated from obm_messages.lcm by protocol/cmake/message_table.cmake: do not edit.\n"
   "#pragma once\n"
+  "${includes}\n"
   "#define OBM_MESSAGE_TYPES(X) \\\n${lines}\n")
 file(COPY_FILE ${OUTPUT}.tmp ${OUTPUT} ONLY_IF_DIFFERENT)
 file(REMOVE ${OUTPUT}.tmp)

@@ -259,7 +259,7 @@ TEST(FeStandalone, BarSceneRunsAndWritesOutputs) {
   runStandalone(std::filesystem::path(OBM_CONFIG_DIR) / "fe_standalone_bar.toml", dir);
   EXPECT_TRUE(std::filesystem::exists(dir / "fe_solution.h5"));
   EXPECT_TRUE(std::filesystem::exists(dir / "fe_solution.xdmf"));
-  EXPECT_TRUE(std::filesystem::exists(dir / "resolved_fe_solver.toml"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "resolved_fe_solver_local.toml"));
   // One resolved scene, under the name a coupled run gives it.
   size_t resolved = 0;
   for (const auto& entry : std::filesystem::directory_iterator(dir))

@@ -7,6 +7,7 @@
 #include <tuple>
 #include <iomanip>
 #include <sstream>
+#include <string_view>
 
 #include "obm/errors.hpp"
 #include "obm/log.hpp"
@@ -32,11 +33,9 @@ std::optional<Role> roleFromName(const std::string& name) {
   return std::nullopt;
 }
 
-bool isRequest(MessageKind kind) {
-  return kind == MessageKind::kSetupRequest || kind == MessageKind::kForwardRequest ||
-         kind == MessageKind::kAdjointRequest || kind == MessageKind::kEvaluateRequest ||
-         kind == MessageKind::kFinalizeRequest;
-}
+// A request is what the schema names one ("..._request_t"): the coordinator
+// sends those and expects their replies.
+bool isRequest(MessageKind kind) { return std::string_view(kindName(kind)).ends_with(" request"); }
 
 // A peer's error message becomes the same kind of exception here.
 [[noreturn]] void rethrowPeerError(const std::string& who, const obm_lcm::error_t& error) {

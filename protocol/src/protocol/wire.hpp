@@ -12,21 +12,6 @@
 #include <vector>
 
 #include "obm/errors.hpp"
-#include "obm_lcm/ack_t.hpp"
-#include "obm_lcm/adjoint_reply_t.hpp"
-#include "obm_lcm/adjoint_request_t.hpp"
-#include "obm_lcm/error_t.hpp"
-#include "obm_lcm/evaluate_reply_t.hpp"
-#include "obm_lcm/evaluate_request_t.hpp"
-#include "obm_lcm/finalize_reply_t.hpp"
-#include "obm_lcm/finalize_request_t.hpp"
-#include "obm_lcm/forward_reply_t.hpp"
-#include "obm_lcm/forward_request_t.hpp"
-#include "obm_lcm/header_t.hpp"
-#include "obm_lcm/heartbeat_t.hpp"
-#include "obm_lcm/hello_t.hpp"
-#include "obm_lcm/setup_reply_t.hpp"
-#include "obm_lcm/setup_request_t.hpp"
 
 namespace obm::protocol {
 
@@ -36,7 +21,8 @@ inline constexpr int32_t kProtocolVersion = 3;
 // X(kind, lcm-gen type, name in messages, fields as obm_messages.lcm declares
 // them), generated at build time (protocol/cmake/message_table.cmake). The
 // decoder's bounds check walks the fields. A new message is its struct in
-// the schema and the code that sends and answers it.
+// the schema and the code that sends and answers it. The header also
+// includes every lcm-gen type.
 #include "obm_message_table.hpp"
 
 enum class MessageKind {

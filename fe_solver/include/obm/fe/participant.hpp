@@ -54,9 +54,8 @@ class FeParticipant : public sdk::Participant {
   sdk::OverlapCloud own_cloud_;  // nonlocal role: the cloud it announces
 };
 
-// The program's name in messages and in the run folder's resolved_<name>.toml:
-// the two sides of a swap scene (fe_solver twice) share a run folder.
-const char* programName(FeRole role);
+// "local" or "nonlocal", as in the run folder's resolved_fe_solver_<role>.toml.
+const char* roleName(FeRole role);
 
 // `fe_solver standalone`: solves with the controls the scene gives, writes
 // outputs and the resolved scene.
