@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "obm/errors.hpp"
+#include "obm_message_table.hpp"  // OBM_MESSAGE_TYPES and every lcm-gen type
 
 namespace obm::protocol {
 
@@ -21,9 +22,7 @@ inline constexpr int32_t kProtocolVersion = 3;
 // X(kind, lcm-gen type, name in messages, fields as obm_messages.lcm declares
 // them), generated at build time (protocol/cmake/message_table.cmake). The
 // decoder's bounds check walks the fields. A new message is its struct in
-// the schema and the code that sends and answers it. The header also
-// includes every lcm-gen type.
-#include "obm_message_table.hpp"
+// the schema and the code that sends and answers it.
 
 enum class MessageKind {
 #define OBM_KIND(kind, type, name, fields) kind,
