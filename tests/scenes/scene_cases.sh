@@ -185,6 +185,13 @@ PY
     # conditioning of the coupled problem) gives 1e-8.
     tol=1e-8
     out="$work/swap"
+    # check, too, tells each side its role: without nonlocal_args, fe_solver
+    # must still validate [participant] (a typo there is refused), not [fe].
+    typo=$(test_copy "$root/configs/swap_fe_fe.toml" swap-typo '/^nonlocal_args = /d' 's/^\[participant\]$/&\nbody_forse = ["0", "0", "0"]/')
+    if "$obm" check "$typo" >"$work/typo.console" 2>&1; then fail "obm check accepted participant.body_forse"; fi
+    grep -q "participant.body_forse: unknown key" "$work/typo.console" \
+      || fail "obm check did not name participant.body_forse: $(tail -n 2 "$work/typo.console")"
+    "$obm" check "$root/configs/swap_fe_fe.toml" >/dev/null 2>&1 || fail "obm check refused swap_fe_fe.toml"
     run "$root/configs/swap_fe_fe.toml" "$out"
     run "$root/configs/swap_fe_whole.toml" "$work/whole"
     check_log "$out" "started nonlocal: .*fe_solver serve .* --role nonlocal" "started local: .*fe_solver serve"
