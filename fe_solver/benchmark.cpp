@@ -5,7 +5,6 @@
 //   fe_benchmark [--max-seconds S] [--factorization supernodal|simplicial]
 //                [--only tet|hex] [--output docs/fe_benchmark.md]
 // Not part of the test suite; it prints a Markdown table of measured numbers.
-#include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -21,9 +20,6 @@
 
 namespace {
 
-double now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 
 std::string firstLine(const std::string& file, const std::string& key) {
   std::ifstream in(file);
@@ -88,16 +84,17 @@ int main(int argc, char** argv) {
     if (!only.empty() && only != s.element) continue;
     for (double size : s.sizes) {
       obm::resetPeakMemory();
-      double t0 = now();
+      const obm::Stopwatch clock;
+      const double t0 = clock.seconds();
       obm::scene::Scene sc = obm::scene::Scene::parse(scene(s.element, size), "benchmark.toml");
       obm::fe::ElasticProblem problem(sc, ".");
-      double t1 = now();
+      const double t1 = clock.seconds();
       problem.assemble();
-      double t2 = now();
+      const double t2 = clock.seconds();
       problem.factorize();
-      double t3 = now();
+      const double t3 = clock.seconds();
       Eigen::VectorXd u = problem.solve(problem.sceneControls());
-      double t4 = now();
+      const double t4 = clock.seconds();
       long peak = long(obm::peakMemoryBytes() / 1024);
       std::ostringstream row;
       row.precision(3);

@@ -10,7 +10,6 @@
 //                                          lattice FFT (and the circulant preconditioner)
 //                                          on 1 and 2 threads, side by side
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -21,6 +20,7 @@
 
 #include "obm/cli.hpp"
 #include "obm/errors.hpp"
+#include "obm/timing.hpp"
 
 #include <random>
 
@@ -29,10 +29,6 @@
 #include "obm/pd/nonlocal_problem.hpp"
 
 namespace {
-
-double seconds(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 std::string blockScene(int n, const std::string& solver) {
   const std::string e = std::to_string(n);
@@ -49,9 +45,9 @@ template <class F>
 double medianSeconds(int repeats, F&& f) {
   std::vector<double> t;
   for (int r = 0; r < repeats; ++r) {
-    const auto start = std::chrono::steady_clock::now();
+    const obm::Stopwatch clock;
     f();
-    t.push_back(seconds(start));
+    t.push_back(clock.seconds());
   }
   std::sort(t.begin(), t.end());
   return t[t.size() / 2];
@@ -101,18 +97,18 @@ int runCase(int n, const std::string& solver) {
   auto scene = obm::scene::Scene::parse(blockScene(n, solver), "benchmark.toml");
   obm::pd::NonlocalProblem problem(obm::pd::readDiscretization(scene, obm::pd::RunMode::kStandalone),
                                    nullptr);
-  auto t = std::chrono::steady_clock::now();
+  obm::Stopwatch clock;
   problem.setup();
-  const double t_families = seconds(t);
-  t = std::chrono::steady_clock::now();
+  const double t_families = clock.seconds();
+  clock.restart();
   problem.assemble();
-  const double t_assemble = seconds(t);
-  t = std::chrono::steady_clock::now();
+  const double t_assemble = clock.seconds();
+  clock.restart();
   problem.factorize();
-  const double t_factorize = seconds(t);
-  t = std::chrono::steady_clock::now();
+  const double t_factorize = clock.seconds();
+  clock.restart();
   const Eigen::VectorXd u = problem.solve({});
-  const double t_solve = seconds(t);
+  const double t_solve = clock.seconds();
   const double peak = obm::peakMemoryBytes();
   const double points = double(problem.points().size());
   const double bonds = double(problem.bondTotal());
