@@ -24,28 +24,9 @@ namespace {
 // A positive ω that equals no built-in (it grows as r → 0 like 1/r but decays).
 const std::string kExpression = "exp(-r/delta) / r";
 
-// The [pd] lines selecting an influence: a built-in name, or "expression:TEXT".
-std::string influenceLines(const std::string& influence) {
-  if (influence.rfind("expression:", 0) == 0)
-    return "influence = \"expression\"\ninfluence_expression = \"" + influence.substr(11) + "\"\n";
-  return "influence = \"" + influence + "\"\n";
-}
-
 std::string withPdLines(std::string text, const std::string& lines) {
   text.replace(text.find("[pd]\n"), 5, "[pd]\n" + lines);
   return text;
-}
-
-// As pd_lattice_test's cut body: an off-origin box with a box hole and a
-// prenotch, δ = 2.015h; ν = 0.2 makes 3K − 5G negative.
-std::string cutBody(const std::string& influence, const std::string& quadrature, const std::string& solver) {
-  return "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.2\n"
-         "[pd]\nspacing = 0.5\nhorizon = 1.0075\n" + influenceLines(influence) + "quadrature = \"" + quadrature +
-         "\"\nsolver = \"" + solver + "\"\ncg_tolerance = 1e-13\n"
-         "[[pd.boxes]]\nmin = [-1.5, 2.0, 0.5]\nmax = [5.5, 6.0, 3.5]\n"
-         "[[pd.holes]]\nshape = \"box\"\nmin = [3.6, 2.9, 1.1]\nmax = [4.4, 3.6, 2.4]\n"
-         "[[pd.bond_filters]]\norigin = [1.0, 3.0, 0.5]\nedge_a = [0, 3, 0]\nedge_b = [0, 0, 3]\n"
-         "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < -0.5\"\nu = [\"0\", \"0\", \"0\"]\n";
 }
 
 std::string configMessage(const std::string& text) {
@@ -85,7 +66,7 @@ TEST(PdInfluence, PatchTestOnEverySolverPath) {
       for (const char* solver : {"direct", "matrix_free", "lattice_fft"}) {
         const bool partial = std::string(quadrature) == "partial";
         std::string text = pdtest::patchScene(partial ? 17 : 15, partial ? 7 : 6, partial ? 10 : 9, 0.2, quadrature);
-        text = withPdLines(text, influenceLines(influence) + "solver = \"" + solver + "\"\ncg_tolerance = 1e-13\n");
+        text = withPdLines(text, pdtest::influenceLines(influence) + "solver = \"" + solver + "\"\ncg_tolerance = 1e-13\n");
         NonlocalProblem problem(pdtest::read(text, RunMode::kStandalone), nullptr);
         problem.run();
         ASSERT_EQ(problem.points().count(Region::kFree), 27u);
@@ -116,18 +97,12 @@ TEST(PdInfluence, PatchTestOnEverySolverPath) {
 TEST(PdInfluence, LatticeFftEqualsTheBondLoop) {
   for (const std::string& influence : kNewInfluences)
     for (const char* quadrature : {"full", "partial"}) {
-      auto d = pdtest::read(cutBody(influence, quadrature, "lattice_fft"), RunMode::kStandalone);
+      auto d = pdtest::read(pdtest::cutBody(influence, quadrature, "lattice_fft"), RunMode::kStandalone);
       const Family family = buildFamilies(d.points, d.settings);
       const LpsOperator loop(d.points, family, d.settings.material);
       const LatticeLpsOperator fft(d.points, d.settings);
       ASSERT_GT(fft.fullCount(), 0u);
-      const Eigen::VectorXd u = pdtest::randomField(d.points.size(), 21);
-      const double apply = pdtest::relative(fft.apply(u), loop.apply(u));
-      const double theta = pdtest::relative(fft.dilatation(u), loop.dilatation(u));
-      const auto blocks_fft = fft.diagonalBlocks(), blocks_loop = loop.diagonalBlocks();
-      double blocks = 0;
-      for (size_t i = 0; i < blocks_loop.size(); ++i)
-        blocks = std::max(blocks, (blocks_fft[i] - blocks_loop[i]).norm() / blocks_loop[i].norm());
+      const auto [apply, theta, blocks] = pdtest::fftAgainstLoop(fft, loop, pdtest::randomField(d.points.size(), 21));
       std::cout << influence << "/" << quadrature << ": |K_fft u − K_loop u|/|K u| = " << apply << ", θ " << theta
                 << ", diagonal blocks " << blocks << "\n";
       EXPECT_LT(apply, 1e-13) << influence << " " << quadrature;
@@ -152,8 +127,8 @@ TEST(PdInfluence, ExpressionEqualToABuiltInGivesItsOperator) {
   };
   for (const Case& c : cases)
     for (const char* quadrature : c.quadratures) {
-      auto builtin = pdtest::read(cutBody(c.builtin, quadrature, "matrix_free"), RunMode::kStandalone);
-      auto spelled = pdtest::read(cutBody(std::string("expression:") + c.expression, quadrature, "matrix_free"),
+      auto builtin = pdtest::read(pdtest::cutBody(c.builtin, quadrature, "matrix_free"), RunMode::kStandalone);
+      auto spelled = pdtest::read(pdtest::cutBody(std::string("expression:") + c.expression, quadrature, "matrix_free"),
                                   RunMode::kStandalone);
       ASSERT_EQ(spelled.settings.influence, InfluenceKind::kExpression);
       const Family a = buildFamilies(builtin.points, builtin.settings);

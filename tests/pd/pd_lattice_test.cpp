@@ -16,25 +16,9 @@
 
 using namespace obm::pd;
 
-namespace {
-
-// An off-origin, non-cubic box with a box hole and a prenotch; δ = 2.015h
-// (full) or the partial-volume reach; ν = 0.2 makes 3K − 5G negative.
-std::string cutBody(const std::string& influence, const std::string& quadrature, const std::string& solver) {
-  return "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.2\n"
-         "[pd]\nspacing = 0.5\nhorizon = 1.0075\ninfluence = \"" + influence + "\"\nquadrature = \"" +
-         quadrature + "\"\nsolver = \"" + solver + "\"\ncg_tolerance = 1e-13\n"
-         "[[pd.boxes]]\nmin = [-1.5, 2.0, 0.5]\nmax = [5.5, 6.0, 3.5]\n"
-         "[[pd.holes]]\nshape = \"box\"\nmin = [3.6, 2.9, 1.1]\nmax = [4.4, 3.6, 2.4]\n"
-         "[[pd.bond_filters]]\norigin = [1.0, 3.0, 0.5]\nedge_a = [0, 3, 0]\nedge_b = [0, 0, 3]\n"
-         "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < -0.5\"\nu = [\"0\", \"0\", \"0\"]\n";
-}
-
-}  // namespace
-
 TEST(LatticeFamilies, EqualTheKdTreeFamilies) {
   for (const char* quadrature : {"full", "partial"}) {
-    auto d = pdtest::read(cutBody("smooth", quadrature, "matrix_free"), RunMode::kStandalone);
+    auto d = pdtest::read(pdtest::cutBody("smooth", quadrature, "matrix_free"), RunMode::kStandalone);
     const Family tree = buildFamilies(d.points, d.settings);
     const LatticeFamilies lattice = buildLatticeFamilies(d.points, d.settings, buildStencil(d.settings), LatticeSites(d.points), false);
     ASSERT_EQ(lattice.family.offsets, tree.offsets) << quadrature;
@@ -54,18 +38,13 @@ TEST(LatticeFamilies, EqualTheKdTreeFamilies) {
 TEST(LatticeFft, SameOperatorAsTheBondLoopForEveryInfluenceAndQuadrature) {
   for (const char* influence : {"smooth", "constant", "inverse_distance"})
     for (const char* quadrature : {"full", "partial"}) {
-      auto d = pdtest::read(cutBody(influence, quadrature, "lattice_fft"), RunMode::kStandalone);
+      auto d = pdtest::read(pdtest::cutBody(influence, quadrature, "lattice_fft"), RunMode::kStandalone);
       const Family family = buildFamilies(d.points, d.settings);
       const LpsOperator loop(d.points, family, d.settings.material);
       const LatticeLpsOperator fft(d.points, d.settings);
       ASSERT_GT(fft.fullCount(), 0u);
       const Eigen::VectorXd u = pdtest::randomField(d.points.size(), 11);
-      const double apply = pdtest::relative(fft.apply(u), loop.apply(u));
-      const double theta = pdtest::relative(fft.dilatation(u), loop.dilatation(u));
-      const auto blocks_fft = fft.diagonalBlocks(), blocks_loop = loop.diagonalBlocks();
-      double blocks = 0;
-      for (size_t i = 0; i < blocks_loop.size(); ++i)
-        blocks = std::max(blocks, (blocks_fft[i] - blocks_loop[i]).norm() / blocks_loop[i].norm());
+      const auto [apply, theta, blocks] = pdtest::fftAgainstLoop(fft, loop, u);
       // Adjoint identity vᵀ K u = uᵀ K v.
       const Eigen::VectorXd v = pdtest::randomField(d.points.size(), 12);
       const double vku = v.dot(fft.apply(u)), ukv = u.dot(fft.apply(v));

@@ -1,10 +1,13 @@
 #pragma once
 // Small scenes shared by the PD tests (units: any consistent set; moduli MPa-like).
 #include <Eigen/Dense>
+#include <algorithm>
 #include <random>
 #include <string>
 
 #include "obm/pd/discretization.hpp"
+#include "obm/pd/lattice_operator.hpp"
+#include "obm/pd/lps_operator.hpp"
 #include "obm/scene.hpp"
 
 namespace pdtest {
@@ -50,5 +53,40 @@ inline Eigen::VectorXd randomField(size_t n, unsigned seed) {
 }
 
 inline double relative(const Eigen::VectorXd& a, const Eigen::VectorXd& b) { return (a - b).norm() / b.norm(); }
+
+// The [pd] lines selecting an influence: a built-in name, or "expression:TEXT".
+inline std::string influenceLines(const std::string& influence) {
+  if (influence.rfind("expression:", 0) == 0)
+    return "influence = \"expression\"\ninfluence_expression = \"" + influence.substr(11) + "\"\n";
+  return "influence = \"" + influence + "\"\n";
+}
+
+// An off-origin, non-cubic box with a box hole and a prenotch; δ = 2.015h
+// (full) or the partial-volume reach; ν = 0.2 makes 3K − 5G negative.
+inline std::string cutBody(const std::string& influence, const std::string& quadrature, const std::string& solver) {
+  return "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.2\n"
+         "[pd]\nspacing = 0.5\nhorizon = 1.0075\n" + influenceLines(influence) + "quadrature = \"" + quadrature +
+         "\"\nsolver = \"" + solver + "\"\ncg_tolerance = 1e-13\n"
+         "[[pd.boxes]]\nmin = [-1.5, 2.0, 0.5]\nmax = [5.5, 6.0, 3.5]\n"
+         "[[pd.holes]]\nshape = \"box\"\nmin = [3.6, 2.9, 1.1]\nmax = [4.4, 3.6, 2.4]\n"
+         "[[pd.bond_filters]]\norigin = [1.0, 3.0, 0.5]\nedge_a = [0, 3, 0]\nedge_b = [0, 0, 3]\n"
+         "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < -0.5\"\nu = [\"0\", \"0\", \"0\"]\n";
+}
+
+// The lattice FFT operator against the bond loop on one random field:
+// relative differences of K u, of θ, and the largest of the diagonal blocks'.
+struct FftAgainstLoop {
+  double apply = 0, theta = 0, blocks = 0;
+};
+inline FftAgainstLoop fftAgainstLoop(const obm::pd::LatticeLpsOperator& fft, const obm::pd::LpsOperator& loop,
+                                     const Eigen::VectorXd& u) {
+  FftAgainstLoop d;
+  d.apply = relative(fft.apply(u), loop.apply(u));
+  d.theta = relative(fft.dilatation(u), loop.dilatation(u));
+  const auto blocks_fft = fft.diagonalBlocks(), blocks_loop = loop.diagonalBlocks();
+  for (size_t i = 0; i < blocks_loop.size(); ++i)
+    d.blocks = std::max(d.blocks, (blocks_fft[i] - blocks_loop[i]).norm() / blocks_loop[i].norm());
+  return d;
+}
 
 }  // namespace pdtest

@@ -22,7 +22,6 @@ std::vector<double> readPlanes(scene::Table& where, std::string_view axis) {
 Selector::Selector(scene::Table& table, std::string_view key,
                    const std::map<std::string, double>& constants, Groups groups)
     : location_(table.location(key)) {
-
   if (!table.has(key)) table.fail(key, "required key is missing (a condition string or a selector table)");
   if (!table.isTable(key)) {
     condition_ = std::make_unique<Expression>(table.expression(key, constants));
