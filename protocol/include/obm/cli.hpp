@@ -104,8 +104,9 @@ class Parser {
   std::vector<Option> options_;
 };
 
-// --log-level error|warning|info|debug, which every program takes; without it
-// the level stays OBM_LOG_LEVEL's, else info. applyLogLevel() sets it.
+// --log-level error|warning|info|debug, which the coordinator and the solvers
+// take on every command (the benchmarks log warnings only); without it the
+// level stays OBM_LOG_LEVEL's, else info. applyLogLevel() sets it.
 void addLogLevelOption(Parser& parser);
 void applyLogLevel(const Parsed& parsed);
 
