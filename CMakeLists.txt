@@ -37,6 +37,27 @@ find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
 # obm::lcm and obm::muparser, the same imported targets the installed package defines.
 include(cmake/obmLinkDependencies.cmake)
 
+# The distributed engine: PETSc (Debian's petsc-dev, on Open MPI, with hypre,
+# MUMPS and PT-Scotch). The serial programs do not need it; with it, both
+# solvers also run as MPI programs (docs/parallel.md). obm::petsc carries
+# PETSc and MPI together.
+option(OBM_WITH_PETSC "Build the MPI solvers on PETSc (when PETSc is found)" ON)
+set(OBM_HAVE_PETSC OFF)
+if(OBM_WITH_PETSC)
+  pkg_check_modules(PETSC IMPORTED_TARGET petsc)
+  find_package(MPI COMPONENTS C CXX)
+  if(PETSC_FOUND AND MPI_FOUND)
+    set(OBM_HAVE_PETSC ON)
+    add_library(obm_petsc INTERFACE)
+    target_link_libraries(obm_petsc INTERFACE PkgConfig::PETSC MPI::MPI_CXX)
+    target_compile_definitions(obm_petsc INTERFACE OBM_HAVE_PETSC=1)
+    add_library(obm::petsc ALIAS obm_petsc)
+    message(STATUS "PETSc ${PETSC_VERSION}: building the MPI solvers")
+  else()
+    message(STATUS "PETSc or MPI not found: serial solvers only")
+  endif()
+endif()
+
 add_library(obm_suitesparse INTERFACE)
 target_include_directories(obm_suitesparse INTERFACE ${SUITESPARSE_INCLUDE_DIR})
 target_link_libraries(obm_suitesparse INTERFACE ${CHOLMOD_LIBRARY} ${UMFPACK_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
