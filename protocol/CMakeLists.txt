@@ -48,12 +48,14 @@ add_custom_command(
 add_custom_target(obm_lcm_types DEPENDS ${OBM_LCM_HEADERS} ${OBM_MESSAGE_TABLE})
 
 add_library(obm_protocol STATIC
-  src/protocol/bus.cpp src/protocol/wire.cpp src/protocol/heartbeat.cpp
+  src/protocol/bus.cpp src/protocol/authentication.cpp src/protocol/wire.cpp src/protocol/heartbeat.cpp
   src/protocol/participant_main.cpp src/protocol/coordinator_link.cpp)
 add_library(obm::protocol ALIAS obm_protocol)
 add_dependencies(obm_protocol obm_lcm_types)
 target_include_directories(obm_protocol PRIVATE ${OBM_LCM_OUT} ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(obm_protocol PUBLIC obm_common Threads::Threads PRIVATE obm::lcm)
+# OpenSSL's libcrypto: HMAC-SHA256 of the bus's authenticated envelope.
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+target_link_libraries(obm_protocol PUBLIC obm_common Threads::Threads PRIVATE obm::lcm OpenSSL::Crypto)
 
 add_subdirectory(solver_support)
 

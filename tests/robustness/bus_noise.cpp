@@ -5,10 +5,14 @@
 // vector count of a batched forward or adjoint request) disagrees with their
 // arrays, under a sequence number not yet used, until SIGTERM. A correct run
 // survives it and reaches the same optimum (tests/robustness/robustness_cases.sh).
+// It holds the run's bus key and seals what it sends: a buggy process of the
+// run, whose messages pass the bus's authentication and reach the decoders.
+// (An outsider without the key is bus_attacker.)
 //
 //   bus_noise [--rate MESSAGES_PER_S] [--seed N]     (inside scripts/obm --with)
 //
-// Run id and LCM URL come from OBM_RUN_ID and OBM_LCM_URL (set by obm --with).
+// Run id, LCM URL and bus key come from OBM_RUN_ID, OBM_LCM_URL and
+// OBM_BUS_KEY_FILE (set by obm --with).
 #include <lcm/lcm-cpp.hpp>
 
 #include <atomic>
@@ -17,6 +21,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
+#include <memory>
+#include <memory>
 #include <mutex>
 #include <random>
 #include <string>
@@ -24,6 +30,8 @@
 #include <unordered_set>
 #include <thread>
 #include <vector>
+
+#include "protocol/authentication.hpp"
 
 namespace {
 
@@ -79,6 +87,13 @@ int main(int argc, char** argv) {
   if (!run_id || !url) { std::cerr << "bus_noise: OBM_RUN_ID and OBM_LCM_URL must be set (obm --with)\n"; return 2; }
   std::signal(SIGTERM, onSignal);
   std::signal(SIGINT, onSignal);
+  std::unique_ptr<obm::protocol::Sealer> sealer;
+  try {
+    sealer = std::make_unique<obm::protocol::Sealer>(obm::protocol::readBusKeyFromEnvironment());
+  } catch (const std::exception& e) {
+    std::cerr << "bus_noise: " << e.what() << "\n";
+    return 2;
+  }
 
   lcm::LCM lcm(url);
   if (!lcm.good()) { std::cerr << "bus_noise: LCM cannot start on " << url << "\n"; return 2; }
@@ -93,7 +108,9 @@ int main(int argc, char** argv) {
       std::lock_guard<std::mutex> lock(c->mutex);
       auto* p = static_cast<const uint8_t*>(b->data);
       if (c->ours.count(std::hash<std::string_view>{}(std::string_view((const char*)p, b->data_size)))) return;
-      c->messages[c->next] = {channel, std::vector<uint8_t>(p, p + b->data_size)};
+      // The payload, without the envelope: what the noise is made from.
+      if (b->data_size <= obm::protocol::envelope::kHeaderSize) return;
+      c->messages[c->next] = {channel, std::vector<uint8_t>(p + obm::protocol::envelope::kHeaderSize, p + b->data_size)};
       c->next = (c->next + 1) % c->messages.size();
       ++c->seen;
     }
@@ -141,6 +158,7 @@ int main(int argc, char** argv) {
         if (!recount(bytes)) continue;
       }
     }
+    bytes = sealer->seal(channel, bytes);
     {
       std::lock_guard<std::mutex> lock(captured.mutex);
       if (captured.ours.size() > 100000) captured.ours.clear();

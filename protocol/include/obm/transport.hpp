@@ -23,6 +23,8 @@ struct TransportStats {
   long duplicate_replies = 0;
   long rejected = 0;
   long dropped = 0;
+  long unauthenticated = 0;  // refused by the bus: failed authentication
+  long replayed = 0;         // refused by the bus: a replay of an earlier message
   long acknowledged = 0;
   // Seconds of the exchanges not spent computing (each exchange's wall time
   // minus the longest compute time a participant reported for it), and the
@@ -58,6 +60,11 @@ class Transport {
   virtual bool poll(double seconds) = 0;
   // Messages lost to fault injection (drop_probability).
   virtual long dropped() const = 0;
+  // Messages an authenticating bus refused before any handler saw them: a
+  // MAC that does not verify under the run's key (forged, altered), and a
+  // sequence number not above the last accepted from its sender (replayed).
+  virtual long unauthenticated() const { return 0; }
+  virtual long replayed() const { return 0; }
   // When the message being handled reached this process, not when poll() got
   // to it: a peer heard long ago must not look fresh because its message
   // waited in the queue.
@@ -70,8 +77,10 @@ class Transport {
 using TransportFactory = std::function<std::unique_ptr<Transport>(uint64_t seed)>;
 
 // The LCM bus at options.lcm_url (the private-bus default when empty), with
-// options.drop_probability of fault injection. Throws ProtocolError when LCM
-// cannot start there or the URL could leave this host.
+// options.drop_probability of fault injection, every message authenticated
+// under the run's key (the file OBM_BUS_KEY_FILE names, read here, once).
+// Throws ConfigError when that key is missing or unusable; each connection
+// throws ProtocolError when LCM cannot start there or the URL could leave this host.
 TransportFactory lcmTransport(const TransportOptions& options);
 
 }  // namespace obm::protocol

@@ -5,6 +5,7 @@
 #include <cstdlib>
 
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
 
 namespace obm::protocol {
 
@@ -16,13 +17,15 @@ std::string defaultLcmUrl() {
 TransportFactory lcmTransport(const TransportOptions& options) {
   const std::string url = options.lcm_url.empty() ? defaultLcmUrl() : options.lcm_url;
   const double drop_probability = options.drop_probability;
-  return [url, drop_probability](uint64_t seed) -> std::unique_ptr<Transport> {
-    return std::make_unique<Bus>(url, drop_probability, seed);
+  // Read once, when the program starts: a missing key stops it before it joins the bus.
+  const auto key = std::make_shared<const BusKey>(readBusKeyFromEnvironment());
+  return [url, drop_probability, key](uint64_t seed) -> std::unique_ptr<Transport> {
+    return std::make_unique<Bus>(url, drop_probability, seed, *key);
   };
 }
 
-Bus::Bus(const std::string& url, double drop_probability, uint64_t seed)
-    : lcm_(url), drop_probability_(drop_probability), random_(seed) {
+Bus::Bus(const std::string& url, double drop_probability, uint64_t seed, const BusKey& key)
+    : lcm_(url), drop_probability_(drop_probability), random_(seed), sealer_(key), opener_(key) {
   if (url.rfind("udpm", 0) == 0 && url.find("ttl=0") == std::string::npos)
     throw ProtocolError("LCM URL '" + url + "' lacks ttl=0: multicast must never leave this host");
   if (!lcm_.good())
@@ -38,9 +41,24 @@ Bus::~Bus() {
 
 void Bus::onMessage(const lcm::ReceiveBuffer* buffer, const std::string& channel) {
   const auto* data = static_cast<const uint8_t*>(buffer->data);
+  const auto verdict = opener_.open(channel, data, buffer->data_size);
+  if (verdict != Opener::Verdict::kAccepted) {
+    // The first of each kind is logged; the rest are counted (a hostile
+    // neighbour may send thousands).
+    const bool replay = verdict == Opener::Verdict::kReplayed;
+    if ((replay ? opener_.replayed() : opener_.unauthenticated()) == 1)
+      obm::log::warning() << "dropped a message on " << channel
+                          << (replay ? ": it replays an earlier one (its sequence number is not above the last "
+                                       "accepted from its sender)"
+                                     : ": it failed authentication (not sealed under this run's bus key, or "
+                                       "altered on the way)")
+                          << "; further ones are counted, not logged";
+    return;
+  }
   {
     std::lock_guard lock(mutex_);
-    queue_.push_back({channel, std::vector<uint8_t>(data, data + buffer->data_size), std::chrono::steady_clock::now()});
+    queue_.push_back({channel, std::vector<uint8_t>(data + envelope::kHeaderSize, data + buffer->data_size),
+                      std::chrono::steady_clock::now()});
   }
   arrived_.notify_one();
 }
@@ -65,7 +83,9 @@ void Bus::subscribe(const std::string& channel, Handler handler) {
 
 void Bus::publish(const std::string& channel, const std::vector<uint8_t>& bytes) {
   if (dropThisOne()) return;
-  if (lcm_.publish(channel, bytes.data(), static_cast<unsigned>(bytes.size())) != 0)
+  std::lock_guard lock(publish_mutex_);
+  const std::vector<uint8_t> sealed = sealer_.seal(channel, bytes);
+  if (lcm_.publish(channel, sealed.data(), static_cast<unsigned>(sealed.size())) != 0)
     throw ProtocolError("LCM failed to publish on " + channel);
 }
 

@@ -1,7 +1,10 @@
 #pragma once
-// A thin wrapper over one LCM instance: raw publish/subscribe of byte
-// strings, polling with a timeout, and an optional fault-injection switch
-// that drops a fraction of all published messages (off by default).
+// A thin wrapper over one LCM instance: publish/subscribe of byte strings,
+// polling with a timeout, and an optional fault-injection switch that drops
+// a fraction of all published messages (off by default). Every byte string
+// travels in an authenticated envelope (protocol/authentication.hpp): sealed
+// here on publish, opened here on receipt, so nothing above the bus sees it;
+// what does not verify, or replays an earlier message, is dropped and counted.
 //
 // A receiver thread drains LCM continuously into a queue of our own, and the
 // owner's thread takes messages from that queue in poll(). LCM 1.3's UDP
@@ -25,13 +28,14 @@
 #include <vector>
 
 #include "obm/transport.hpp"
+#include "protocol/authentication.hpp"
 
 namespace obm::protocol {
 
 class Bus : public Transport {
  public:
   // Throws ProtocolError when LCM cannot start on `url`.
-  Bus(const std::string& url, double drop_probability, uint64_t seed);
+  Bus(const std::string& url, double drop_probability, uint64_t seed, const BusKey& key);
   ~Bus() override;
   Bus(const Bus&) = delete;
   Bus& operator=(const Bus&) = delete;
@@ -40,6 +44,8 @@ class Bus : public Transport {
   void publish(const std::string& channel, const std::vector<uint8_t>& bytes) override;
   bool poll(double seconds) override;
   long dropped() const override { return dropped_; }
+  long unauthenticated() const override { return opener_.unauthenticated(); }
+  long replayed() const override { return opener_.replayed(); }
   // The time its receiver thread took the message from LCM.
   std::chrono::steady_clock::time_point arrivalOfCurrentMessage() const override { return current_arrival_; }
 
@@ -58,6 +64,9 @@ class Bus : public Transport {
   double drop_probability_;
   std::mt19937_64 random_;
   long dropped_ = 0;
+  Sealer sealer_;
+  Opener opener_;
+  std::mutex publish_mutex_;  // sequence numbers leave in the order they were given
   std::chrono::steady_clock::time_point current_arrival_;
 
   std::mutex mutex_;

@@ -457,6 +457,19 @@ CoordinatorLink::CoordinatorLink(TransportOptions options, const TransportFactor
 
 CoordinatorLink::~CoordinatorLink() = default;
 
+namespace {
+// What the bus refused so far, for the set-up wait: a participant with
+// another run's key is heard only as messages that fail authentication.
+std::string refusedByTheBus(const Transport& bus) {
+  std::string text;
+  if (bus.unauthenticated() > 0)
+    text += "; " + std::to_string(bus.unauthenticated()) +
+            " messages failed authentication (sent under another bus key than this run's, or altered)";
+  if (bus.replayed() > 0) text += "; " + std::to_string(bus.replayed()) + " replayed messages refused";
+  return text;
+}
+}  // namespace
+
 std::map<Role, PeerInfo> CoordinatorLink::awaitParticipants(const std::vector<Role>& roles) {
   Impl& s = *impl_;
   s.subscribeAll(roles);
@@ -476,7 +489,7 @@ std::map<Role, PeerInfo> CoordinatorLink::awaitParticipants(const std::vector<Ro
                          << " s set-up timeout ("
                          << (state == s.peer_state.end() ? "nothing heard from it yet"
                                                          : "its heartbeats say '" + state->second + "', no hello yet")
-                         << ")";
+                         << ")" << refusedByTheBus(s.bus);
       }
     }
     if (secondsSince(started) > s.options.setup_timeout) {
@@ -487,7 +500,7 @@ std::map<Role, PeerInfo> CoordinatorLink::awaitParticipants(const std::vector<Ro
                          std::to_string(s.options.setup_timeout) + " s (setup timeout)";
       for (Role r : roles)
         if (s.last_rejection.count(r)) text += "; last rejected message: " + s.last_rejection[r];
-      throw TimeoutError(text);
+      throw TimeoutError(text + refusedByTheBus(s.bus));
     }
   }
   s.handshake_done = true;
@@ -633,6 +646,8 @@ void CoordinatorLink::abort(const std::string& reason) {
 TransportStats CoordinatorLink::stats() const {
   TransportStats stats = impl_->stats;
   stats.dropped = impl_->bus.dropped();
+  stats.unauthenticated = impl_->bus.unauthenticated();
+  stats.replayed = impl_->bus.replayed();
   return stats;
 }
 

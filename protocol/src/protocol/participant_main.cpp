@@ -553,7 +553,8 @@ int participantMain(int argc, char** argv, const std::string& program_name,
     Server server(*participant, description, line.serve, *bus, heartbeat);
     int code = server.run();
     obm::log::info() << "done (" << bus->dropped() << " messages dropped by fault injection, "
-                     << server.stats().rejected << " rejected)";
+                     << server.stats().rejected << " rejected; dropped by the bus: " << bus->unauthenticated()
+                     << " unauthenticated, " << bus->replayed() << " replayed)";
     return code;
   } catch (const std::exception& e) {
     obm::log::error() << e.what();
