@@ -1,18 +1,26 @@
 #!/usr/bin/env python3
 """Summarise an LCM event log recorded by `scripts/obm run ... --record`.
 
-    scripts/lcmlog_summary.py RUN_DIR/bus.lcmlog [--events]
+    scripts/lcmlog_summary.py RUN_DIR/bus.lcmlog [--events] [--key KEY_FILE]
 
-Prints, per channel, the number of messages, their total size and the message
-types. A message's type is found from its fingerprint (its first 8 bytes),
-matched against the types of protocol/lcm/*.lcm as lcm-gen --python computes
-them; without lcm-gen, or for a message of no known type, the fingerprint is
-printed in hex. With --events, one line per message in time order.
+Prints, per channel, the number of messages, their total size (envelopes
+included) and the message types. A message's type is found from the
+fingerprint of its payload (the first 8 bytes after the bus's authenticated
+envelope, see docs/design.md), matched against the types of
+protocol/lcm/*.lcm as lcm-gen --python computes them; without lcm-gen, or for
+a message of no known type, the fingerprint is printed in hex. With --events,
+one line per message in time order.
+
+The run's key is gone when the run ends, so envelopes are stripped, not
+checked; with --key KEY_FILE (a copy of the run's key) a message whose MAC does
+not verify is listed as "unauthenticated" instead of by its type.
 
 Exit status 2, with one line naming the file and the cause, when the file is
 missing, unreadable or not an LCM event log.
 """
 import glob
+import hashlib
+import hmac
 import importlib
 import os
 import shutil
@@ -24,6 +32,9 @@ import tempfile
 
 EVENT_MAGIC = 0xEDA1DA01
 EVENT_HEADER = struct.Struct(">IqqII")  # magic, event number, utime, channel length, data length
+# The envelope: magic, sender (16 bytes), sequence (8), HMAC-SHA256 (32), payload.
+ENVELOPE_MAGIC = b"OBM1"
+MAC_AT, PAYLOAD_AT = 28, 60
 SCHEMAS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "protocol", "lcm")
 
 
@@ -80,8 +91,44 @@ def type_names():
     return names
 
 
+def payload_of(channel, data, key):
+    """The payload inside the envelope; None when `key` is given and the MAC
+    does not verify. A message without an envelope (a log recorded before
+    the bus had one) is its own payload."""
+    if len(data) < PAYLOAD_AT or not data.startswith(ENVELOPE_MAGIC):
+        return None if key is not None else data
+    if key is not None:
+        covered = struct.pack(">I", len(channel.encode())) + channel.encode() + data[:MAC_AT] + data[PAYLOAD_AT:]
+        if not hmac.compare_digest(hmac.new(key, covered, hashlib.sha256).digest(), data[MAC_AT:PAYLOAD_AT]):
+            return None
+    return data[PAYLOAD_AT:]
+
+
+def read_key(path):
+    with open(path, "rb") as f:
+        key = f.read()
+    if len(key) != 32:
+        raise ValueError(f"key file {path} holds {len(key)} bytes, not 32")
+    return key
+
+
 def main(argv):
     args = [a for a in argv[1:] if a != "--events"]
+    key = None
+    if "--key" in args:
+        at = args.index("--key")
+        if at + 1 >= len(args):
+            print(__doc__, file=sys.stderr)
+            return 2
+        try:
+            key = read_key(args[at + 1])
+        except OSError as e:
+            print(f"lcmlog_summary: cannot read key file {args[at + 1]}: {e.strerror}", file=sys.stderr)
+            return 2
+        except ValueError as e:
+            print(f"lcmlog_summary: {e}", file=sys.stderr)
+            return 2
+        del args[at:at + 2]
     if len(args) != 1:
         print(__doc__, file=sys.stderr)
         return 2
@@ -90,7 +137,10 @@ def main(argv):
     def kind_of(channel, data):
         if channel == "LCM_SELF_TEST":  # LCM's own loopback check when a process starts
             return "LCM self-test"
-        return names.get(data[:8], data[:8].hex() if len(data) >= 8 else "short message")
+        payload = payload_of(channel, data, key)
+        if payload is None:
+            return "unauthenticated"
+        return names.get(payload[:8], payload[:8].hex() if len(payload) >= 8 else "short message")
 
     per_channel = {}
     first = None

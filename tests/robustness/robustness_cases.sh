@@ -130,6 +130,105 @@ PY
     no_orphans noise1
     pass "random, truncated and mutated messages on every channel of a live run: same optimum" ;;
 
+  bus_attacker)
+    # An outsider without the run's key replays, alters, forges and moves
+    # messages on every channel: all dropped by the bus, counted by kind, and
+    # the run ends at the optimum of a clean run, to round-off.
+    scene=$(make_scene attack 'participant|forward_delay = 0.02')
+    mkdir -p "$work/keys"
+    TMPDIR=$work/keys run "$scene" "$work/clean" --run-id attackclean || fail "clean run failed: $(tail -n 3 "$work/clean.console")"
+    # The attacker's wrapper also records how the launcher handed over the key.
+    {
+      echo '#!/usr/bin/env bash'
+      printf 'stat -c "%%a %%n" "$OBM_BUS_KEY_FILE" "$(dirname "$OBM_BUS_KEY_FILE")" >%q\n' "$work/key_modes"
+      echo 'unset OBM_BUS_KEY_FILE'
+      printf 'exec %q --rate 400 --seed %q\n' "$build/tests/robustness/bus_attacker" "${OBM_NOISE_SEED:-5}"
+    } >"$work/attacker.sh"
+    chmod +x "$work/attacker.sh"
+    TMPDIR=$work/keys run "$scene" "$work/out" --run-id attack1 --with "$work/attacker.sh" \
+      || fail "run failed under attack: $(tail -n 3 "$work/out.console")"
+    cat "$work/out/with.log"
+    grep -q "bus_attacker: [1-9][0-9]* replayed, [1-9][0-9]* altered, [1-9][0-9]* forged, [1-9][0-9]* moved" \
+      "$work/out/with.log" || fail "the attacker did not send every kind"
+    echo "key handed over as: $(tr '\n' ' ' <"$work/key_modes")"
+    read -r key_mode key_file < <(sed -n 1p "$work/key_modes")
+    read -r dir_mode _ < <(sed -n 2p "$work/key_modes")
+    [[ $key_mode == 600 && $dir_mode == 700 ]] || fail "key file mode $key_mode, folder mode $dir_mode (expected 600, 700)"
+    [[ -z $(ls -A "$work/keys") ]] || fail "the launcher left its key behind: $(ls -A "$work/keys")"
+    grep -qF -- "$key_file" "$work/out/launcher.log" && fail "the key file is on a command line"
+    last=$(tail -n 1 "$work/out/coordinator.log")
+    echo "coordinator's last line: $last"
+    [[ $last =~ dropped\ by\ the\ bus:\ ([0-9]+)\ unauthenticated,\ ([0-9]+)\ replayed ]] \
+      || fail "no drop counts on the coordinator's last line"
+    (( BASH_REMATCH[1] > 0 && BASH_REMATCH[2] > 0 )) || fail "a drop count is zero: $last"
+    for role in nonlocal local; do
+      done_line=$(grep "done (" "$work/out/$role.log" | tail -1)
+      echo "$role: $done_line"
+      [[ $done_line =~ dropped\ by\ the\ bus:\ [1-9][0-9]*\ unauthenticated,\ [1-9][0-9]*\ replayed ]] \
+        || fail "$role did not count what it dropped"
+      # Nothing of the attacker's reached the protocol: no message was rejected there.
+      [[ $done_line == *" 0 rejected;"* ]] || fail "$role: a message of the attacker got past the bus"
+    done
+    grep -q " 0 rejected messages" "$work/out/coordinator.log" || fail "coordinator: a message of the attacker got past the bus"
+    python3 - "$work/clean/controls.txt" "$work/out/controls.txt" <<'PY' || fail "the attacked run's optimum differs from the clean run's"
+import sys
+a = [float(l) for l in open(sys.argv[1]).read().split("\n")[2:] if l.strip()]
+b = [float(l) for l in open(sys.argv[2]).read().split("\n")[2:] if l.strip()]
+d = max(abs(x - y) for x, y in zip(a, b)) / max(abs(x) for x in a)
+print(f"{len(a)} controls; max |attacked - clean| / max |clean| = {d:.2e}")
+sys.exit(0 if len(a) == len(b) and d <= 1e-10 else 1)
+PY
+    no_orphans attack1
+    pass "replayed, altered, forged and moved messages all dropped and counted; the clean run's optimum" ;;
+
+  bus_key_missing)
+    # A participant started without the run's key, or with a key file that is
+    # not there: it says why and exits before joining the bus; the run fails
+    # in bounded time with the cause on its last line.
+    scene=$(make_scene nokey)
+    participant="$build/tests/participants/affine_participant"
+    printf '#!/usr/bin/env bash\nunset OBM_BUS_KEY_FILE\nexec %q "$@"\n' "$participant" >"$work/unset.sh"
+    printf '#!/usr/bin/env bash\nOBM_BUS_KEY_FILE=%q exec %q "$@"\n' "$work/absent.key" "$participant" >"$work/absent.sh"
+    chmod +x "$work/unset.sh" "$work/absent.sh"
+    for wrapper in unset absent; do
+      SECONDS=0
+      run "$scene" "$work/$wrapper" --run-id nokey$wrapper --local-bin "$work/$wrapper.sh" && fail "$wrapper: the run succeeded"
+      echo "$wrapper: failed after ${SECONDS} s; last line: $(last_line "$work/$wrapper")"
+      (( SECONDS < 40 )) || fail "$wrapper: took ${SECONDS} s to give up"
+      case $wrapper in
+        unset) cause="no bus key: OBM_BUS_KEY_FILE is not set (scripts/obm creates" ;;
+        absent) cause="bus key file '$work/absent.key': No such file or directory" ;;
+      esac
+      last_line "$work/$wrapper" | grep -qF "FAILED: local (exit status 2): affine_participant: error: $cause" \
+        || fail "$wrapper: the last line does not name the cause"
+      grep -q "serving run" "$work/$wrapper/local.log" && fail "$wrapper: the participant joined the bus"
+      no_orphans nokey$wrapper
+    done
+    pass "no key, or a key file that is not there: named on the last line, exit status 2, in bounded time" ;;
+
+  bus_key_wrong)
+    # A participant with another key than the run's: its messages all fail
+    # authentication, and the coordinator's wait report says so.
+    scene=$(make_scene wrongkey 'bus|setup_timeout = 12')
+    head -c 32 /dev/urandom >"$work/wrong.key" && chmod 600 "$work/wrong.key"
+    printf '#!/usr/bin/env bash\nOBM_BUS_KEY_FILE=%q exec %q "$@"\n' "$work/wrong.key" \
+      "$build/tests/participants/affine_participant" >"$work/wrong.sh"
+    chmod +x "$work/wrong.sh"
+    SECONDS=0
+    run "$scene" "$work/out" --run-id wrongkey1 --local-bin "$work/wrong.sh" && fail "the run succeeded"
+    echo "failed after ${SECONDS} s; last line: $(last_line "$work/out")"
+    (( SECONDS < 60 )) || fail "took ${SECONDS} s to give up"
+    report=$(grep "still waiting for the local participant" "$work/out/coordinator.log" | head -1)
+    echo "wait report: $report"
+    [[ $report =~ \;\ [1-9][0-9]*\ messages\ failed\ authentication ]] || fail "the wait report does not name the failed authentication"
+    # Whichever side gives up first names the cause, not a plain timeout.
+    last_line "$work/out" | grep -q "FAILED: .*(exit status 4).*[1-9][0-9]* messages failed authentication" \
+      || fail "the last line does not name the failed authentication"
+    grep -q "error: the coordinator has been silent .*; [1-9][0-9]* messages failed authentication" "$work/out/local.log" \
+      || fail "the participant with the wrong key did not say that what it hears fails authentication"
+    no_orphans wrongkey1
+    pass "a participant with another key is named as failing authentication, not as a plain timeout" ;;
+
   interrupt_sigint|interrupt_sigterm)
     # A coupled run stopped from outside once it is under way: everything must
     # stop within 5 s, no process blamed, the last line saying why.
@@ -239,6 +338,6 @@ PY
     bash "$here/unit_invariance.sh" "$work" least_squares ;;
 
   *)
-    echo "usage: $0 lossy_bus_30|hang|crash_at_setup|crash_mid_run|coordinator_killed|restart|bus_noise|interrupt_sigint|interrupt_sigterm|record_summary|lcmlog_summary_bad_files|bad_inputs|unit_invariance|unit_invariance_optimum"
+    echo "usage: $0 lossy_bus_30|hang|crash_at_setup|crash_mid_run|coordinator_killed|restart|bus_noise|bus_attacker|bus_key_missing|bus_key_wrong|interrupt_sigint|interrupt_sigterm|record_summary|lcmlog_summary_bad_files|bad_inputs|unit_invariance|unit_invariance_optimum"
     exit 2 ;;
 esac

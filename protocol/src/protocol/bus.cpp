@@ -14,6 +14,15 @@ std::string defaultLcmUrl() {
   return "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=16777216";
 }
 
+std::string refusedByTheBus(const Transport& bus) {
+  std::string text;
+  if (bus.unauthenticated() > 0)
+    text += "; " + std::to_string(bus.unauthenticated()) +
+            " messages failed authentication (sent under another bus key than this run's, or altered)";
+  if (bus.replayed() > 0) text += "; " + std::to_string(bus.replayed()) + " replayed messages refused";
+  return text;
+}
+
 TransportFactory lcmTransport(const TransportOptions& options) {
   const std::string url = options.lcm_url.empty() ? defaultLcmUrl() : options.lcm_url;
   const double drop_probability = options.drop_probability;

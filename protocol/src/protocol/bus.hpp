@@ -77,6 +77,12 @@ class Bus : public Transport {
   std::thread receiver_;
 };
 
+// What `bus` refused so far, as "; N messages failed authentication (...)"
+// and "; N replayed messages refused", or empty: said when a peer stays
+// silent, since a peer with another run's key is heard only as messages
+// that fail authentication.
+std::string refusedByTheBus(const Transport& bus);
+
 // Default URL: multicast on the private bus only (ttl=0 keeps packets on the
 // host; the launcher runs every process in a network namespace of its own).
 std::string defaultLcmUrl();

@@ -328,7 +328,7 @@ struct CoordinatorLink::Impl {
                          " s (heartbeat timeout " + std::to_string(options.heartbeat_timeout) +
                          " s): it died, hangs without heartbeats, or cannot reach the bus";
       if (last_rejection.count(role)) text += "; last rejected message: " + last_rejection[role];
-      throw TimeoutError(text);
+      throw TimeoutError(text + refusedByTheBus(bus));
     }
   }
 
@@ -456,19 +456,6 @@ CoordinatorLink::CoordinatorLink(TransportOptions options, const TransportFactor
     : impl_(std::make_unique<Impl>(std::move(options), transport)) {}
 
 CoordinatorLink::~CoordinatorLink() = default;
-
-namespace {
-// What the bus refused so far, for the set-up wait: a participant with
-// another run's key is heard only as messages that fail authentication.
-std::string refusedByTheBus(const Transport& bus) {
-  std::string text;
-  if (bus.unauthenticated() > 0)
-    text += "; " + std::to_string(bus.unauthenticated()) +
-            " messages failed authentication (sent under another bus key than this run's, or altered)";
-  if (bus.replayed() > 0) text += "; " + std::to_string(bus.replayed()) + " replayed messages refused";
-  return text;
-}
-}  // namespace
 
 std::map<Role, PeerInfo> CoordinatorLink::awaitParticipants(const std::vector<Role>& roles) {
   Impl& s = *impl_;

@@ -17,6 +17,7 @@
 #include "obm/participant.hpp"
 #include "obm/timing.hpp"
 #include "obm/transport.hpp"
+#include "protocol/bus.hpp"
 #include "protocol/heartbeat.hpp"
 #include "protocol/participant_server.hpp"
 #include "protocol/wire.hpp"
@@ -113,7 +114,8 @@ int Server::run() {
     const double silent = secondsSince(last_coordinator_);
     if (silent > transport.heartbeat_timeout)
       throw TimeoutError("the coordinator has been silent for " + std::to_string(silent) +
-                         " s (heartbeat timeout " + std::to_string(transport.heartbeat_timeout) + " s): exiting");
+                         " s (heartbeat timeout " + std::to_string(transport.heartbeat_timeout) + " s): exiting" +
+                         protocol::refusedByTheBus(bus_));
     if (!accepted_ && secondsSince(started) > transport.setup_timeout)
       throw TimeoutError("no coordinator accepted this participant");
   }
