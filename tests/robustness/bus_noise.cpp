@@ -146,9 +146,8 @@ int main(int argc, char** argv) {
     } else if (kind == 1) {
       bytes.assign(real.begin(), real.begin() + long(random() % real.size()));
     } else {
-      // On its own channel: a copy with a few bytes changed. (A valid message
-      // replayed on another channel is a forgery, which an unauthenticated
-      // protocol cannot tell from the real thing; not tested.)
+      // On its own channel: a copy with a few bytes changed. (A message
+      // moved to another channel fails the bus's authentication: bus_attacker.)
       channel = real_channel;
       bytes = real;
       int changes = 1 + int(random() % 4);

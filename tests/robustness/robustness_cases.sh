@@ -234,17 +234,18 @@ PY
     # stop within 5 s, no process blamed, the last line saying why.
     # Slow forwards: the run would take more than 10 s by itself.
     scene=$(make_scene interrupt 'participant|forward_delay = 0.4')
+    mkdir -p "$work/keys"   # where the launcher makes the run's bus key
     if [[ $1 == interrupt_sigint ]]; then
       id=sigint1 expected=130 said="INTERRUPTED by the user (SIGINT)"
       # What Ctrl-C does: SIGINT to the whole foreground process group (tee
       # included). The launcher gets a group of its own (setsid), and SIGINT
       # its default action back, as in a terminal's foreground (a script's
       # background job starts with SIGINT ignored).
-      setsid env --default-signal=INT "$obm" run "$scene" --out "$work/out" --run-id $id --record \
+      setsid env --default-signal=INT TMPDIR="$work/keys" "$obm" run "$scene" --out "$work/out" --run-id $id --record \
         >"$work/out.console" 2>&1 &
     else
       id=sigterm1 expected=143 said="TERMINATED by signal SIGTERM"
-      "$obm" run "$scene" --out "$work/out" --run-id $id --record >"$work/out.console" 2>&1 &
+      TMPDIR="$work/keys" "$obm" run "$scene" --out "$work/out" --run-id $id --record >"$work/out.console" 2>&1 &
     fi
     launcher=$!
     wait_for_history "$work/out" 3
@@ -282,6 +283,7 @@ PY
     grep -v '^obm: ' "$work/out.console" | diff -q - "$work/out/coordinator.log" >/dev/null \
       || fail "coordinator.log and the console differ: $(grep -v '^obm: ' "$work/out.console" | diff - "$work/out/coordinator.log" | head -5)"
     grep -q "obm: recorded [0-9]* bytes" "$work/out.console" || fail "the record's size was not reported"
+    [[ -z $(ls -A "$work/keys") ]] || fail "the bus key was left behind: $(ls -A "$work/keys")"
     pass "$said: stopped in ${took} s with status $status; nothing left running; nobody blamed" ;;
 
   record_summary)
@@ -289,7 +291,9 @@ PY
     # message types; --record-channels records only the channels matched.
     summary="$root/scripts/lcmlog_summary.py"
     scene=$(make_scene record)
-    run "$scene" "$work/all" --run-id recall --record || fail "run failed: $(tail -n 3 "$work/all.console")"
+    # A copy of the run's bus key (gone after the run) lets the summary check the MACs.
+    run "$scene" "$work/all" --run-id recall --record --with "cp \"\$OBM_BUS_KEY_FILE\" $work/run.key" \
+      || fail "run failed: $(tail -n 3 "$work/all.console")"
     size=$(stat -c %s "$work/all/bus.lcmlog")
     grep -q "^obm: recorded $size bytes" "$work/all.console" \
       || fail "recorded size not reported as $size bytes: $(grep 'recorded' "$work/all.console")"
@@ -300,6 +304,12 @@ PY
     done
     grep -qE '\b[0-9a-f]{16}\b' "$work/all.summary" && fail "a message shown by fingerprint, not by type"
     total=$(awk '$1 == "total" {print $3}' "$work/all.summary")
+    "$summary" "$work/all/bus.lcmlog" --key "$work/run.key" >"$work/keyed.summary" || fail "summary with the key failed"
+    grep -q unauthenticated "$work/keyed.summary" && fail "a recorded message fails its MAC under the run's key"
+    head -c 32 /dev/urandom >"$work/other.key"
+    "$summary" "$work/all/bus.lcmlog" --key "$work/other.key" >"$work/other.summary" || fail "summary with another key failed"
+    grep -q "obm_lcm\." "$work/other.summary" && fail "under another key a message still verified"
+    echo "with the run's key every message verifies; under another key: $(grep -o 'unauthenticated ([0-9]*)' "$work/other.summary" | head -3 | tr '\n' ' ')"
     (( total > 0 && total < size )) || fail "summary's total of $total bytes does not fit a log of $size bytes"
     run "$scene" "$work/hello" --run-id rechello --record-channels 'OBM_rechello_HELLO' \
       || fail "run failed: $(tail -n 3 "$work/hello.console")"
