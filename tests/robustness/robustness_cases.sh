@@ -204,7 +204,17 @@ PY
       grep -q "serving run" "$work/$wrapper/local.log" && fail "$wrapper: the participant joined the bus"
       no_orphans nokey$wrapper
     done
-    pass "no key, or a key file that is not there: named on the last line, exit status 2, in bounded time" ;;
+    # The coordinator without a key: the same, on its side.
+    printf '#!/usr/bin/env bash\nunset OBM_BUS_KEY_FILE\nexec %q "$@"\n' "$build/coordinator/coordinator" >"$work/coordinator.sh"
+    chmod +x "$work/coordinator.sh"
+    SECONDS=0
+    run "$scene" "$work/coordinator" --run-id nokeycoord --coordinator-bin "$work/coordinator.sh" && fail "coordinator: the run succeeded"
+    echo "coordinator: failed after ${SECONDS} s; last line: $(last_line "$work/coordinator")"
+    (( SECONDS < 40 )) || fail "coordinator: took ${SECONDS} s to give up"
+    last_line "$work/coordinator" | grep -qF "FAILED: coordinator (exit status 2): coordinator: error: no bus key: OBM_BUS_KEY_FILE is not set" \
+      || fail "coordinator: the last line does not name the cause"
+    no_orphans nokeycoord
+    pass "no key, or a key file that is not there (participant or coordinator): named on the last line, exit status 2, in bounded time" ;;
 
   bus_key_wrong)
     # A participant with another key than the run's: its messages all fail
