@@ -36,3 +36,10 @@ add_test(NAME CoordinatorProgram.UnknownLogLevelIsRefusedNamingTheOption
          COMMAND sh -c "$<TARGET_FILE:coordinator> check ${CMAKE_CURRENT_SOURCE_DIR}/affine.toml --log-level loud 2>&1; echo exit=$?")
 set_tests_properties(CoordinatorProgram.UnknownLogLevelIsRefusedNamingTheOption PROPERTIES
                      PASS_REGULAR_EXPRESSION "coordinator: error: --log-level must be error or warning or info or debug, got 'loud'.*exit=2")
+
+# A participant spread over ranks: the follower protocol on ranks that are threads.
+add_executable(ranks_tests ranks_test.cpp)
+target_link_libraries(ranks_tests PRIVATE obm_protocol GTest::gtest_main)
+target_include_directories(ranks_tests PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src)
+target_compile_definitions(ranks_tests PRIVATE OBM_FRAMEWORK_SCENE="${CMAKE_CURRENT_SOURCE_DIR}/affine.toml")
+gtest_discover_tests(ranks_tests)
