@@ -198,6 +198,8 @@ int main(int argc, char** argv) {
                 << "local_program=" << quoted(settings.local_program) << "\n"
                 << "nonlocal_args=" << array(settings.nonlocal_args) << "\n"
                 << "local_args=" << array(settings.local_args) << "\n"
+                << "np_nonlocal=" << settings.nonlocal_ranks << "\n"
+                << "np_local=" << settings.local_ranks << "\n"
                 << "heartbeat_timeout=" << settings.transport.heartbeat_timeout << "\n"
                 << "retry_interval=" << settings.transport.retry_interval << "\n"
                 << "drop_probability=" << settings.transport.drop_probability << "\n";

@@ -79,6 +79,8 @@ Settings Settings::read(scene::Scene& scene) {
     s.local_program = l->text("local", s.local_program);
     if (l->has("nonlocal_args")) s.nonlocal_args = l->texts("nonlocal_args");
     if (l->has("local_args")) s.local_args = l->texts("local_args");
+    if (l->has("np_nonlocal")) s.nonlocal_ranks = l->positiveInteger("np_nonlocal", 1);
+    if (l->has("np_local")) s.local_ranks = l->positiveInteger("np_local", 1);
     l->finish();
   }
   return s;

@@ -63,6 +63,9 @@ struct Settings {
   std::string nonlocal_program = "pd_solver";
   std::string local_program = "fe_solver";
   std::vector<std::string> nonlocal_args, local_args;  // extra command-line arguments
+  // [launcher] np_nonlocal / np_local: the solver runs under mpirun on that
+  // many ranks; 0 (the key absent): started directly, one process.
+  long long nonlocal_ranks = 0, local_ranks = 0;
 
   // Reads and validates the sections; unknown keys are errors. `check_solvers`
   // also requires the solver sections that the mode needs to be present.
