@@ -43,3 +43,11 @@ target_link_libraries(ranks_tests PRIVATE obm_protocol GTest::gtest_main)
 target_include_directories(ranks_tests PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src)
 target_compile_definitions(ranks_tests PRIVATE OBM_FRAMEWORK_SCENE="${CMAKE_CURRENT_SOURCE_DIR}/affine.toml")
 gtest_discover_tests(ranks_tests)
+
+# Solvers under mpirun (scripts/obm --np-nonlocal / --np-local).
+if(TARGET parallel_affine_participant)
+  foreach(case same_optimum_1_and_2_ranks scene_keys rank_killed)
+    add_test(NAME parallel.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/parallel_cases.sh ${case})
+    set_tests_properties(parallel.${case} PROPERTIES ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 150)
+  endforeach()
+endif()
