@@ -38,12 +38,15 @@ grep -q "obm_DIR:PATH=$prefix/" "$work/example-build/CMakeCache.txt" || fail "ob
 echo "example participant built against $prefix"
 
 # Every installed header compiles on its own (it includes what it uses).
+# A header for participants built with MPI (it includes <mpi.h>) compiles
+# with MPI's flags, as in such a participant; where MPI is not installed it
+# cannot, and the test says it skipped it.
 mkdir -p "$work/headers"
-sources=()
+sources=() mpi_sources=()
 for header in $installed; do
   name=$(basename "$header" .hpp)
   echo "#include <$header>" >"$work/headers/$name.cpp"
-  sources+=("$name.cpp")
+  if grep -q '^#include <mpi.h>' "$prefix/include/$header"; then mpi_sources+=("$name.cpp"); else sources+=("$name.cpp"); fi
 done
 cat >"$work/headers/CMakeLists.txt" <<EOF
 cmake_minimum_required(VERSION 3.25)
@@ -51,8 +54,17 @@ project(obm_headers LANGUAGES CXX)
 find_package(obm 0.1 REQUIRED)
 add_library(headers STATIC ${sources[*]})
 target_link_libraries(headers PRIVATE obm::protocol obm::common)
+find_package(MPI COMPONENTS CXX)
+if(MPI_CXX_FOUND)
+  add_library(mpi_headers STATIC ${mpi_sources[*]})
+  target_link_libraries(mpi_headers PRIVATE obm::protocol obm::common MPI::MPI_CXX)
+  message(STATUS "compiled with MPI: ${mpi_sources[*]}")
+else()
+  message(STATUS "MPI not found, skipped (they need <mpi.h>): ${mpi_sources[*]}")
+endif()
 EOF
 configure "$work/headers" "$work/headers-build" || fail "an installed header does not compile on its own: $(grep -m3 'error' "$work/headers-build.log")"
+echo "headers: ${#sources[@]} compiled on their own; $(grep -o 'compiled with MPI: .*\|MPI not found, skipped.*' "$work/headers-build.log")"
 
 # check: no bus; a valid scene passes for both roles, a wrong key is refused.
 scene=$work/example/spring_chain.toml
