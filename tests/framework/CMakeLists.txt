@@ -51,3 +51,11 @@ if(TARGET parallel_affine_participant)
     set_tests_properties(parallel.${case} PROPERTIES ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 150)
   endforeach()
 endif()
+
+# Several hosts, simulated: two network namespaces joined by a veth pair, the
+# bus and the local solver's ranks across them (root only; skipped otherwise).
+if(TARGET parallel_affine_participant)
+  add_test(NAME parallel.two_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/two_hosts.sh)
+  set_tests_properties(parallel.two_hosts PROPERTIES ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 200
+                       SKIP_RETURN_CODE 77)
+endif()

@@ -1,6 +1,7 @@
 #include "protocol/bus.hpp"
 
 #include <chrono>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 
@@ -21,10 +22,35 @@ TransportFactory lcmTransport(const TransportOptions& options) {
   };
 }
 
+namespace {
+
+// The multicast ttl an LCM URL asks for; -1 when it names none.
+int multicastTtl(const std::string& url) {
+  const auto at = url.find("ttl=");
+  if (at == std::string::npos || !std::isdigit(static_cast<unsigned char>(url[at + 4]))) return -1;
+  return std::atoi(url.c_str() + at + 4);
+}
+
+// A bus across hosts on one link (docs/parallel_launch.md) needs ttl=1, and
+// must be asked for: OBM_MULTI_HOST=1 in every program's environment.
+bool multiHostAllowed() {
+  const char* value = std::getenv("OBM_MULTI_HOST");
+  return value && std::string(value) == "1";
+}
+
+}  // namespace
+
 Bus::Bus(const std::string& url, double drop_probability, uint64_t seed)
     : lcm_(url), drop_probability_(drop_probability), random_(seed) {
-  if (url.rfind("udpm", 0) == 0 && url.find("ttl=0") == std::string::npos)
-    throw ProtocolError("LCM URL '" + url + "' lacks ttl=0: multicast must never leave this host");
+  if (url.rfind("udpm", 0) == 0) {
+    const int ttl = multicastTtl(url);
+    if (ttl == 1 && !multiHostAllowed())
+      throw ProtocolError("LCM URL '" + url + "' has ttl=1, which lets the bus leave this host: set OBM_MULTI_HOST=1 "
+                          "for a bus across hosts on one link, or use ttl=0");
+    if (ttl != 0 && ttl != 1)
+      throw ProtocolError("LCM URL '" + url + "' lacks ttl=0: multicast must never leave this host "
+                          "(ttl=1 with OBM_MULTI_HOST=1 for a bus across hosts on one link)");
+  }
   if (!lcm_.good())
     throw ProtocolError("cannot start LCM on '" + url +
                         "' (is this process inside the private bus namespace, with a multicast "
