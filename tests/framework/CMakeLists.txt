@@ -46,7 +46,7 @@ gtest_discover_tests(ranks_tests)
 
 # Solvers under mpirun (scripts/obm --np-nonlocal / --np-local).
 if(TARGET parallel_affine_participant)
-  foreach(case same_optimum_1_and_2_ranks scene_keys rank_killed)
+  foreach(case same_optimum_1_and_2_ranks scene_keys rank_killed rank_error rank0_error)
     add_test(NAME parallel.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/parallel_cases.sh ${case})
     set_tests_properties(parallel.${case} PROPERTIES ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 150)
   endforeach()

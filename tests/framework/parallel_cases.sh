@@ -71,7 +71,7 @@ case ${1:-} in
     # Rank 1 of the local solver raises SIGKILL in its 3rd forward().
     killed=$(make_scene killed 'launcher|nonlocal = "parallel_affine_participant"' \
              'launcher|local = "parallel_affine_participant"' 'bus|heartbeat_timeout = 2.0' \
-             'participant|kill_rank = 1' 'participant|kill_at_forward = 3')
+             'participant|fault_rank = 1' 'participant|fault_at_forward = 3')
     timeout 60 "$obm" run "$killed" --out "$work/out" --run-id npkill --np-local 2 --no-plots \
       >"$work/out.console" 2>&1 &
     launcher=$!
@@ -91,6 +91,36 @@ case ${1:-} in
     python3 -c "import sys; sys.exit(0 if $elapsed <= 4.0 else 1)" || fail "the run took ${elapsed} s > 2 x timeout to fail"
     no_process_left npkill
     pass "the killed rank is named in the last line; nothing left running" ;;
+
+  rank_error)
+    # A follower's forward() throws: it ends the job, naming itself and the cause.
+    faulty=$(make_scene faulty 'launcher|nonlocal = "parallel_affine_participant"' \
+             'launcher|local = "parallel_affine_participant"' 'bus|heartbeat_timeout = 2.0' \
+             'participant|fault_rank = 1' 'participant|fault = "error"')
+    run "$faulty" "$work/out" --run-id nperror --np-local 2 --no-plots && fail "the run succeeded"
+    echo "last line: $(last_line "$work/out")"
+    last_line "$work/out" | grep -q "FAILED: local (.*parallel_affine_participant rank 1 of 2 ended the job.*: forward[A-Za-z]*() failed on rank 1 of 2: injected fault: forward 3 diverged on rank 1" \
+      || fail "the last line does not name rank 1 and its error"
+    no_process_left nperror
+    pass "a follower's error ends the job, named with its cause" ;;
+
+  rank0_error)
+    # Rank 0's forward() throws while rank 1 waits for it in MPI_Allreduce:
+    # the coordinator hears the error, and no rank is left waiting.
+    faulty=$(make_scene faulty 'launcher|nonlocal = "parallel_affine_participant"' \
+             'launcher|local = "parallel_affine_participant"' 'bus|heartbeat_timeout = 2.0' \
+             'participant|fault_rank = 0' 'participant|fault = "error"')
+    started=$SECONDS
+    run "$faulty" "$work/out" --run-id nperror0 --np-local 2 --no-plots && fail "the run succeeded"
+    echo "failed after $(( SECONDS - started )) s; last line: $(last_line "$work/out")"
+    grep -q "local participant 'parallel_affine_participant' failed: injected fault: forward 3 diverged on rank 0" \
+      "$work/out/coordinator.log" || fail "the coordinator did not report rank 0's error: $(tail -n 2 "$work/out/coordinator.log")"
+    # Whether the coordinator or mpirun ends first is a race; the launcher
+    # names the rank either way.
+    grep -q "local (.*parallel_affine_participant rank 0 of 2 ended the job.*: injected fault: forward 3 diverged on rank 0" \
+      "$work/out/launcher.log" || fail "the launcher does not name rank 0: $(cat "$work/out/launcher.log")"
+    no_process_left nperror0
+    pass "rank 0's error reaches the coordinator and ends every rank" ;;
 
   *) echo "unknown case '${1:-}'"; exit 2 ;;
 esac

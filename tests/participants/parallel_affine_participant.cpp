@@ -11,14 +11,17 @@
 //
 // Scene section [participant]: seed, overlap_points, nonlocal_controls,
 // local_controls as for affine_participant, and for the failure tests
-// kill_rank (-1: none) and kill_at_forward (N): that rank raises SIGKILL in
-// its Nth forward().
+// fault_rank (-1: none), fault_at_forward (N) and fault = "sigkill" |
+// "error": that rank of the local participant raises SIGKILL, or throws a
+// NumericalError, in its Nth forward() (the other ranks then wait for it in
+// MPI_Allreduce).
 #include <mpi.h>
 
 #include <csignal>
 #include <cstdlib>
 
 #include "affine_model.hpp"
+#include "obm/errors.hpp"
 #include "obm/mpi_ranks.hpp"
 #include "obm/participant.hpp"
 
@@ -34,16 +37,17 @@ void sumOverRanks(Eigen::VectorXd& values, int ranks) {
 
 class ParallelAffineParticipant : public obm::sdk::Participant {
  public:
-  ParallelAffineParticipant(Role role, const obm::testing::AffineModel& model, int rank, int ranks, int kill_rank,
-                            long kill_at_forward)
+  ParallelAffineParticipant(Role role, const obm::testing::AffineModel& model, int rank, int ranks, int fault_rank,
+                            long fault_at_forward, std::string fault)
       : role_(role),
         A_(role == Role::kNonlocal ? model.A_nonlocal : model.A_local),
         c_(role == Role::kNonlocal ? model.c_nonlocal : model.c_local),
         model_(model),
         rank_(rank),
         ranks_(ranks),
-        kill_(rank == kill_rank),
-        kill_at_forward_(kill_at_forward) {}
+        faulty_(role == Role::kLocal && rank == fault_rank),
+        fault_at_forward_(fault_at_forward),
+        fault_(std::move(fault)) {}
 
   obm::sdk::Description describe() override {
     obm::sdk::Description d;
@@ -59,7 +63,11 @@ class ParallelAffineParticipant : public obm::sdk::Participant {
   }
 
   obm::sdk::ForwardResult forward(const std::vector<double>& controls) override {
-    if (kill_ && ++forwards_ == kill_at_forward_) std::raise(SIGKILL);
+    if (faulty_ && ++forwards_ == fault_at_forward_) {
+      if (fault_ == "sigkill") std::raise(SIGKILL);
+      throw obm::NumericalError("injected fault: forward " + std::to_string(forwards_) + " diverged on rank " +
+                                std::to_string(rank_));
+    }
     Eigen::VectorXd d = Eigen::VectorXd::Zero(A_.rows());
     for (long j = rank_; j < A_.cols(); j += ranks_) d += A_.col(j) * controls[size_t(j)];
     sumOverRanks(d, ranks_);
@@ -85,8 +93,9 @@ class ParallelAffineParticipant : public obm::sdk::Participant {
   Eigen::VectorXd c_;
   const obm::testing::AffineModel& model_;
   int rank_, ranks_;
-  bool kill_;
-  long kill_at_forward_;
+  bool faulty_;
+  long fault_at_forward_;
+  std::string fault_;
   long forwards_ = 0;
 };
 
@@ -112,14 +121,16 @@ int main(int argc, char** argv) {
     auto points = table.positiveInteger("overlap_points", 20);
     auto n_nonlocal = table.positiveInteger("nonlocal_controls", 12);
     auto n_local = table.positiveInteger("local_controls", 9);
-    auto kill_rank = table.integer("kill_rank", -1);
-    auto kill_at_forward = table.positiveInteger("kill_at_forward", 3);
+    auto fault_rank = table.integer("fault_rank", -1);
+    auto fault_at_forward = table.positiveInteger("fault_at_forward", 3);
+    auto fault = table.choice("fault", {"sigkill", "error"}, "sigkill");
     table.finish();
     if (3 * points < n_nonlocal + n_local)
       table.fail("overlap_points", "too few overlap values for a unique optimum");
     if (context.check_only) return nullptr;
     model = std::make_unique<obm::testing::AffineModel>(unsigned(seed), int(points), int(n_nonlocal), int(n_local));
-    return std::make_unique<ParallelAffineParticipant>(role, *model, rank, ranks, int(kill_rank), long(kill_at_forward));
+    return std::make_unique<ParallelAffineParticipant>(role, *model, rank, ranks, int(fault_rank), long(fault_at_forward),
+                                                       fault);
   };
   int code;
   if (parallel) {

@@ -244,8 +244,8 @@ int follow(const std::string& program_name, const ParticipantFactory& factory, R
       }
     }
   } catch (const std::exception& e) {
-    obm::log::error() << "rank " << ranks.rank() << " of " << ranks.size() << ": " << call
-                      << " failed: " << e.what() << "; ending every rank of " << program_name;
+    obm::log::error() << call << " failed on rank " << ranks.rank() << " of " << ranks.size() << ": " << e.what()
+                      << "; ending every rank";
     ranks.abort(exitCodeFor(e));
   }
   return 1;  // not reached: Ranks::abort() does not return
@@ -261,8 +261,8 @@ int participantMain(int argc, char** argv, const std::string& program_name, cons
   const int code = participantMain(argc, argv, program_name, leader.leading(factory));
   if (!leader.interruptedCall().empty()) {
     // participantMain() has logged why and told the coordinator.
-    obm::log::error() << "rank 0 of " << ranks.size() << ": " << leader.interruptedCall()
-                      << " failed; ending every rank of " << program_name;
+    obm::log::error() << leader.interruptedCall() << " failed on rank 0 of " << ranks.size()
+                      << "; ending every rank (the others may be waiting for it)";
     ranks.abort(code == 0 ? 1 : code);
   }
   leader.stop(code);
