@@ -97,11 +97,11 @@ case ${1:-} in
     faulty=$(make_scene faulty 'launcher|nonlocal = "parallel_affine_participant"' \
              'launcher|local = "parallel_affine_participant"' 'bus|heartbeat_timeout = 2.0' \
              'participant|fault_rank = 1' 'participant|fault = "error"')
-    run "$faulty" "$work/out" --run-id nperror --np-local 2 --no-plots && fail "the run succeeded"
+    run "$faulty" "$work/out" --run-id nperrorone --np-local 2 --no-plots && fail "the run succeeded"
     echo "last line: $(last_line "$work/out")"
     last_line "$work/out" | grep -q "FAILED: local (.*parallel_affine_participant rank 1 of 2 ended the job.*: forward[A-Za-z]*() failed on rank 1 of 2: injected fault: forward 3 diverged on rank 1" \
       || fail "the last line does not name rank 1 and its error"
-    no_process_left nperror
+    no_process_left nperrorone
     pass "a follower's error ends the job, named with its cause" ;;
 
   rank0_error)
@@ -111,7 +111,7 @@ case ${1:-} in
              'launcher|local = "parallel_affine_participant"' 'bus|heartbeat_timeout = 2.0' \
              'participant|fault_rank = 0' 'participant|fault = "error"')
     started=$SECONDS
-    run "$faulty" "$work/out" --run-id nperror0 --np-local 2 --no-plots && fail "the run succeeded"
+    run "$faulty" "$work/out" --run-id npzeroerror --np-local 2 --no-plots && fail "the run succeeded"
     echo "failed after $(( SECONDS - started )) s; last line: $(last_line "$work/out")"
     grep -q "local participant 'parallel_affine_participant' failed: injected fault: forward 3 diverged on rank 0" \
       "$work/out/coordinator.log" || fail "the coordinator did not report rank 0's error: $(tail -n 2 "$work/out/coordinator.log")"
@@ -119,7 +119,7 @@ case ${1:-} in
     # names the rank either way.
     grep -q "local (.*parallel_affine_participant rank 0 of 2 ended the job.*: injected fault: forward 3 diverged on rank 0" \
       "$work/out/launcher.log" || fail "the launcher does not name rank 0: $(cat "$work/out/launcher.log")"
-    no_process_left nperror0
+    no_process_left npzeroerror
     pass "rank 0's error reaches the coordinator and ends every rank" ;;
 
   *) echo "unknown case '${1:-}'"; exit 2 ;;

@@ -78,6 +78,7 @@ EOF
 chmod +x "$agent"
 # Rank 0 on mpirun's own host (B), rank 1 on the other.
 printf '%s slots=1\n%s slots=1\n' "$address_b" "$address_a" >"$work/hostfile"
+mkdir -p "$work/mpi"  # Open MPI's session folders, this test's own
 
 out=$work/two
 mkdir -p "$out"
@@ -92,6 +93,7 @@ nonlocal_pid=$!
 in_b mpirun --allow-run-as-root --oversubscribe --bind-to none -n 2 --hostfile "$work/hostfile" --map-by node \
   --mca plm_rsh_agent "$agent" \
   --mca btl self,vader,tcp --mca btl_tcp_if_include "$link" --mca oob_tcp_if_include "$link" \
+  --mca orte_tmpdir_base "$work/mpi" \
   sh -c 'echo "rank $OMPI_COMM_WORLD_RANK in namespace $(ip netns identify $$)"; exec "$0" "$@"' \
   "$program" serve "$scene" --role local "${common[@]}" >"$out/local.log" 2>&1 &
 local_pid=$!
