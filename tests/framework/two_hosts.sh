@@ -28,8 +28,10 @@ lcm_url="udpm://239.255.76.67:7667?ttl=1"
 export OBM_MULTI_HOST=1  # the programs refuse ttl=1 without it
 run_id=twohosts$tag
 
+reference=""
 cleanup() {
   local ns
+  if [[ -n $reference ]]; then kill -TERM "$reference" 2>/dev/null; wait "$reference" 2>/dev/null; fi
   for ns in "$ns_a" "$ns_b"; do
     if ip netns list 2>/dev/null | grep -qw "$ns"; then
       # Every process still in the namespace, then the namespace (and with
@@ -59,7 +61,12 @@ done
 echo "namespaces $ns_a ($address_a) and $ns_b ($address_b) joined by $veth_a-$veth_b"
 
 # The one-host reference: the same scene, local solver on 2 ranks.
-run "$scene" "$work/one" --run-id onehost$tag --np-local 2 --no-plots || fail "one-host run failed: $(tail -n 3 "$work/one.console")"
+# (In the background, so that a signal to this test stops it at once: the
+# launcher stops its run on SIGTERM.)
+timeout 150 "$obm" run "$scene" --out "$work/one" --run-id onehost$tag --np-local 2 --no-plots >"$work/one.console" 2>&1 &
+reference=$!
+wait $reference || fail "one-host run failed: $(tail -n 3 "$work/one.console")"
+reference=""
 
 # mpirun's launch agent: "AGENT [options] HOST COMMAND" like ssh; it enters
 # the namespace that plays HOST and runs the command there with a shell.
