@@ -23,6 +23,14 @@ struct Job {
   std::vector<std::deque<std::vector<unsigned char>>> inboxes;
   int abort_status = -1;  // set by the first abort
   int aborted_by = -1;
+  int waiting = 0;  // followers that have waited for a broadcast
+
+  // The logger's program name is one per process: a test whose ranks all
+  // set it lets the followers set theirs first (before their first wait).
+  void untilEveryFollowerWaits() {
+    std::unique_lock lock(mutex);
+    changed.wait(lock, [&] { return waiting >= int(inboxes.size()) - 1; });
+  }
 };
 
 struct JobAborted {};
@@ -40,6 +48,8 @@ class ThreadRanks final : public obm::sdk::Ranks {
       return;
     }
     auto& inbox = job_.inboxes[size_t(rank_)];
+    ++job_.waiting;
+    job_.changed.notify_all();
     job_.changed.wait(lock, [&] { return !inbox.empty() || job_.abort_status >= 0; });
     if (job_.abort_status >= 0) throw JobAborted{};
     bytes = std::move(inbox.front());
@@ -213,6 +223,7 @@ TEST(ParticipantOnRanks, CheckRunsTheFactoryOnEveryRankAndEndsThemAll) {
     for (auto& a : args) argv.push_back(a.data());
     code[1] = obm::sdk::participantMain(int(argv.size()), argv.data(), "p", factory_for(1), ranks);
   });
+  job.untilEveryFollowerWaits();
   ThreadRanks ranks(job, 0);
   std::vector<std::string> args = {"p", "check", scene, "--run-dir", "/tmp/checked", "--role", "local"};
   std::vector<char*> argv;

@@ -29,6 +29,7 @@ namespace {
 
 using obm::sdk::Role;
 const std::string kName = "parallel_affine_participant";
+const std::string kVersion = "1";
 
 // Sums `values` over the ranks in place (nothing to do on one process).
 void sumOverRanks(Eigen::VectorXd& values, int ranks) {
@@ -53,7 +54,7 @@ class ParallelAffineParticipant : public obm::sdk::Participant {
     obm::sdk::Description d;
     d.role = role_;
     d.name = kName;
-    d.version = "1";
+    d.version = kVersion;
     d.control_count = static_cast<size_t>(A_.cols());
     if (role_ == Role::kNonlocal) {
       d.cloud.coordinates.assign(model_.coordinates.data(), model_.coordinates.data() + model_.coordinates.size());
