@@ -100,7 +100,7 @@ nonlocal_pid=$!
 in_b mpirun --allow-run-as-root --oversubscribe --bind-to none -n 2 --hostfile "$work/hostfile" --map-by node \
   --mca plm_rsh_agent "$agent" \
   --mca btl self,vader,tcp --mca btl_tcp_if_include "$link" --mca oob_tcp_if_include "$link" \
-  --mca orte_tmpdir_base "$work/mpi" \
+  --mca orte_tmpdir_base "$work/mpi" --mca btl_vader_backing_directory "$work/mpi" \
   sh -c 'echo "rank $OMPI_COMM_WORLD_RANK in namespace $(ip netns identify $$)"; exec "$0" "$@"' \
   "$program" serve "$scene" --role local "${common[@]}" >"$out/local.log" 2>&1 &
 local_pid=$!
