@@ -36,3 +36,26 @@ add_test(NAME CoordinatorProgram.UnknownLogLevelIsRefusedNamingTheOption
          COMMAND sh -c "$<TARGET_FILE:coordinator> check ${CMAKE_CURRENT_SOURCE_DIR}/affine.toml --log-level loud 2>&1; echo exit=$?")
 set_tests_properties(CoordinatorProgram.UnknownLogLevelIsRefusedNamingTheOption PROPERTIES
                      PASS_REGULAR_EXPRESSION "coordinator: error: --log-level must be error or warning or info or debug, got 'loud'.*exit=2")
+
+# A participant spread over ranks: the follower protocol on ranks that are threads.
+add_executable(ranks_tests ranks_test.cpp)
+target_link_libraries(ranks_tests PRIVATE obm_protocol GTest::gtest_main)
+target_include_directories(ranks_tests PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src)
+target_compile_definitions(ranks_tests PRIVATE OBM_FRAMEWORK_SCENE="${CMAKE_CURRENT_SOURCE_DIR}/affine.toml")
+gtest_discover_tests(ranks_tests)
+
+# Solvers under mpirun (scripts/obm --np-nonlocal / --np-local).
+if(TARGET parallel_affine_participant)
+  foreach(case same_optimum_1_and_2_ranks scene_keys rank_killed rank_error rank0_error)
+    add_test(NAME parallel.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/parallel_cases.sh ${case})
+    set_tests_properties(parallel.${case} PROPERTIES ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 150)
+  endforeach()
+endif()
+
+# Several hosts, simulated: two network namespaces joined by a veth pair, the
+# bus and the local solver's ranks across them (root only; skipped otherwise).
+if(TARGET parallel_affine_participant)
+  add_test(NAME parallel.two_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/two_hosts.sh)
+  set_tests_properties(parallel.two_hosts PROPERTIES ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 200
+                       SKIP_RETURN_CODE 77)
+endif()
