@@ -86,6 +86,11 @@ chmod +x "$agent"
 # Rank 0 on mpirun's own host (B), rank 1 on the other.
 printf '%s slots=1\n%s slots=1\n' "$address_b" "$address_a" >"$work/hostfile"
 mkdir -p "$work/mpi"  # Open MPI's session folders, this test's own
+# The run's bus key, as the launcher makes it: 32 random bytes, mode 0600, in
+# this test's own 0700 folder, named in the environment of every program.
+(umask 077 && head -c 32 /dev/urandom >"$work/bus.key")
+chmod 700 "$work"
+export OBM_BUS_KEY_FILE=$work/bus.key
 
 out=$work/two
 mkdir -p "$out"
@@ -101,6 +106,7 @@ in_b mpirun --allow-run-as-root --oversubscribe --bind-to none -n 2 --hostfile "
   --mca plm_rsh_agent "$agent" \
   --mca btl self,vader,tcp --mca btl_tcp_if_include "$link" --mca oob_tcp_if_include "$link" \
   --mca orte_tmpdir_base "$work/mpi" --mca btl_vader_backing_directory "$work/mpi" \
+  -x OBM_BUS_KEY_FILE -x OBM_MULTI_HOST \
   sh -c 'echo "rank $OMPI_COMM_WORLD_RANK in namespace $(ip netns identify $$)"; exec "$0" "$@"' \
   "$program" serve "$scene" --role local "${common[@]}" >"$out/local.log" 2>&1 &
 local_pid=$!
