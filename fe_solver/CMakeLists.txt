@@ -2,13 +2,17 @@
 # benchmark and the tests link; main.cpp stays thin.
 add_library(fe_core STATIC
   src/mesh.cpp src/element.cpp src/region.cpp src/locator.cpp src/problem.cpp
-  src/output.cpp src/participant.cpp)
+  src/output.cpp src/participant.cpp src/parallel.cpp src/distributed_problem.cpp)
 target_include_directories(fe_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${NANOFLANN_INCLUDE_DIR})
 target_link_libraries(fe_core PUBLIC obm_common Eigen3::Eigen obm_suitesparse
   PRIVATE obm_solver_support ${GMSH_LIBRARY} obm_hdf5)
 
 target_link_libraries(fe_core PUBLIC obm_protocol)
+# The distributed solvers ([fe] solver = "cg_amg" or "mumps") when PETSc is there.
+if(OBM_HAVE_PETSC)
+  target_link_libraries(fe_core PUBLIC obm::petsc)
+endif()
 add_executable(fe_solver main.cpp)
 target_link_libraries(fe_solver PRIVATE fe_core)
 

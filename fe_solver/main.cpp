@@ -17,6 +17,12 @@
 // pd_solver. The launcher passes --role to each participant.
 //
 // Scene keys: [material], [exact] (u, body_force) and [fe] (see configs/fe_*.toml).
+//
+// Under mpirun (scripts/mpirun-private -n N fe_solver standalone SCENE ...)
+// every rank reads the scene and meshes; K_FF is distributed over the ranks
+// and solved by PETSc ([fe] solver = "cg_amg" or "mumps"); rank 0 writes the
+// outputs (docs/parallel_fe.md). Started without mpirun, fe_solver initializes
+// MPI only when the scene chooses a PETSc solver. serve runs on one rank.
 #include <iostream>
 #include <string>
 #include <vector>
@@ -24,6 +30,7 @@
 #include "obm/cli.hpp"
 #include "obm/errors.hpp"
 #include "obm/log.hpp"
+#include "obm/fe/parallel.hpp"
 #include "obm/fe/participant.hpp"
 #include "obm/participant.hpp"
 
@@ -47,6 +54,12 @@ int standalone(int argc, char** argv) {
       return 0;
     }
     obm::cli::applyLogLevel(options);
+    // Several ranks need MPI from the start; one rank only for a PETSc solver
+    // (ElasticProblem initializes it then).
+    if (obm::fe::parallel::launchedRanks() > 1) obm::fe::parallel::initialize();
+    // One rank speaks for the job; the others report warnings and errors only.
+    if (obm::fe::parallel::rank() > 0 && obm::log::enabled(obm::log::Level::kInfo))
+      obm::log::setLevel(obm::log::Level::kWarning);
     const auto role = options.text("--role") == "nonlocal" ? obm::fe::FeRole::kNonlocal : obm::fe::FeRole::kLocal;
     obm::fe::runStandalone(options.positional(0), options.text("--run-dir"), role);
     return 0;
@@ -60,8 +73,12 @@ int standalone(int argc, char** argv) {
 
 int main(int argc, char** argv) {
   obm::log::setProgram("fe_solver");
-  if (argc >= 2 && std::string(argv[1]) == "standalone") return standalone(argc, argv);
-  return obm::sdk::participantMain(
+  if (argc >= 2 && std::string(argv[1]) == "standalone") {
+    const int status = standalone(argc, argv);
+    obm::fe::parallel::finalize();
+    return status;
+  }
+  const int status = obm::sdk::participantMain(
       argc, argv, "fe_solver",
       [](obm::scene::Scene& scene, const obm::sdk::RunContext& context) -> std::unique_ptr<obm::sdk::Participant> {
         // check without --role validates the local side.
@@ -71,4 +88,6 @@ int main(int argc, char** argv) {
         if (context.check_only) return nullptr;
         return participant;
       });
+  obm::fe::parallel::finalize();
+  return status;
 }

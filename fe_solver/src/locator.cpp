@@ -44,7 +44,8 @@ PointLocator::PointLocator(const Mesh& mesh) : mesh_(mesh), index_(std::make_uni
 PointLocator::~PointLocator() = default;
 
 Eigen::SparseMatrix<double> PointLocator::evaluationOperator(const std::vector<double>& coordinates,
-                                                             double tolerance) const {
+                                                             double tolerance,
+                                                             const std::function<bool(size_t)>& keep) const {
   const size_t count = coordinates.size() / 3;
   std::vector<Eigen::Triplet<double>> triplets;
   std::vector<size_t> outside;
@@ -71,6 +72,7 @@ Eigen::SparseMatrix<double> PointLocator::evaluationOperator(const std::vector<d
         outside.push_back(i);
         continue;
       }
+      if (keep && !keep(best)) continue;
       const typename E::Values N = E::shapeValues(best_point.xi);
       for (int a = 0; a < E::kNodes; ++a)
         if (N(a) != 0.0) triplets.emplace_back(static_cast<int>(i), mesh_.element(best)[a], N(a));

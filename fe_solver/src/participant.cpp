@@ -7,6 +7,7 @@
 #include "obm/errors.hpp"
 #include "obm/support/norms.hpp"
 #include "obm/fe/output.hpp"
+#include "obm/fe/parallel.hpp"
 #include "obm/log.hpp"
 
 namespace obm::fe {
@@ -139,8 +140,12 @@ sdk::ForwardResult FeParticipant::resultFor(const Eigen::VectorXd& u) {
   sdk::ForwardResult result;
   result.overlap_values.assign(d.data(), d.data() + d.size());
   result.diagnostics = errorDiagnostics(u);
-  result.diagnostics.emplace_back("rcond_estimate", problem_->rcondEstimate());
-  result.diagnostics.emplace_back("condition_estimate", problem_->conditionEstimate());
+  if (problem_->lastIterations() > 0)
+    result.diagnostics.emplace_back("cg_iterations", double(problem_->lastIterations()));
+  if (problem_->linearSolver() == LinearSolver::kCholmod) {
+    result.diagnostics.emplace_back("rcond_estimate", problem_->rcondEstimate());
+    result.diagnostics.emplace_back("condition_estimate", problem_->conditionEstimate());
+  }
   return result;
 }
 
@@ -156,17 +161,23 @@ std::vector<double> FeParticipant::adjoint(const std::vector<double>& seed) {
 
 std::vector<double> FeParticipant::evaluate(const std::vector<double>& points) {
   if (last_u_.size() == 0) throw ProtocolError("evaluate() before any forward(): there is no field yet");
-  const SparseMatrix S = locator_->evaluationOperator(points, problem_->locateTolerance());
+  // Each rank evaluates the points in its own elements; every point lies in
+  // exactly one element, so the sum over the ranks adds one value and zeros:
+  // the same on every rank, and the same as a serial run.
+  const SparseMatrix S = locator_->evaluationOperator(points, problem_->locateTolerance(),
+                                                      [this](size_t e) { return problem_->ownsElement(e); });
   std::vector<double> values(points.size(), 0.0);
   for (int i = 0; i < S.outerSize(); ++i)
     for (SparseMatrix::InnerIterator it(S, i); it; ++it)
       for (int k = 0; k < 3; ++k) values[3 * it.row() + k] += it.value() * last_u_(3 * it.col() + k);
+  if (problem_->isDistributed()) parallel::sumOverRanks(values.data(), static_cast<long long>(values.size()));
   return values;
 }
 
 void FeParticipant::finalize(const std::vector<double>& optimal_controls) {
   Eigen::VectorXd nu = Eigen::Map<const Eigen::VectorXd>(optimal_controls.data(), optimal_controls.size());
-  Eigen::VectorXd u = problem_->solve(nu);
+  Eigen::VectorXd u = problem_->solve(nu);  // collective; then only rank 0 writes
+  if (parallel::rank() != 0) return;
   // Both sides of a swap scene (fe_solver twice) write into one run folder.
   const std::string prefix = outputPrefix();
   writeSolution(*problem_, u, run_dir_, prefix + "_solution");
@@ -187,9 +198,11 @@ void runStandalone(const std::filesystem::path& scene_file, const std::filesyste
   context.scene_file = scene_file;
   context.run_dir = run_dir;
   FeParticipant participant(scene, context, role);
-  std::filesystem::create_directories(run_dir);
-  // The name the participant SDK gives it in a coupled run: resolved_<program>_<role>.toml.
-  scene.writeResolved(run_dir / ("resolved_fe_solver_" + std::string(roleName(role)) + ".toml"));
+  if (parallel::rank() == 0) {
+    std::filesystem::create_directories(run_dir);
+    // The name the participant SDK gives it in a coupled run: resolved_<program>_<role>.toml.
+    scene.writeResolved(run_dir / ("resolved_fe_solver_" + std::string(roleName(role)) + ".toml"));
+  }
   Eigen::VectorXd nu = participant.problem().sceneControls();
   participant.finalize(std::vector<double>(nu.data(), nu.data() + nu.size()));
 }

@@ -7,7 +7,9 @@
 #include <sstream>
 
 #include "obm/errors.hpp"
+#include "obm/fe/distributed_problem.hpp"
 #include "obm/fe/element.hpp"
+#include "obm/fe/parallel.hpp"
 #include "obm/fe/region.hpp"
 #include "obm/log.hpp"
 #include "obm/support/cholmod_condition.hpp"
@@ -50,6 +52,15 @@ void checkExpressionsBeforeMeshing(const scene::Table& fe, const ExpressionConst
 
 }  // namespace
 
+const char* linearSolverName(LinearSolver solver) {
+  switch (solver) {
+    case LinearSolver::kCgAmg: return "cg_amg";
+    case LinearSolver::kMumps: return "mumps";
+    case LinearSolver::kCholmod: break;
+  }
+  return "cholmod";
+}
+
 ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path& scene_dir,
                                bool check_only, FeRole role)
     : role_(role), check_only_(check_only) {
@@ -79,7 +90,20 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
   if (fe.has("body_force"))  // [fe] overrides [exact]
     body_force_.emplace(fe.texts("body_force", 3), constants, fe.location("body_force"));
   locate_tolerance_ = fe.positiveNumber("locate_tolerance", 1e-6);
-  supernodal_ = fe.choice("factorization", {"supernodal", "simplicial"}, "supernodal") == "supernodal";
+  const std::string solver = fe.choice("solver", {"cholmod", "cg_amg", "mumps"}, "cholmod");
+  solver_ = solver == "cg_amg" ? LinearSolver::kCgAmg : solver == "mumps" ? LinearSolver::kMumps : LinearSolver::kCholmod;
+  if (solver_ == LinearSolver::kCholmod) {
+    supernodal_ = fe.choice("factorization", {"supernodal", "simplicial"}, "supernodal") == "supernodal";
+    if (parallel::launchedRanks() > 1 && parallel::rank() == 0)
+      obm::log::warning() << fe.location("solver") + ": \"cholmod\" is serial: each of the " +
+                                 std::to_string(parallel::launchedRanks()) +
+                                 " MPI ranks solves the whole problem; \"cg_amg\" or \"mumps\" distribute it";
+  } else {
+    if (fe.has("factorization"))
+      fe.fail("factorization", "applies to solver = \"cholmod\" only, not \"" + solver + "\"");
+    if (!parallel::available())
+      fe.fail("solver", "\"" + solver + "\" needs PETSc, and this fe_solver was built without it: use \"cholmod\"");
+  }
 
   const size_t dofs = 3 * mesh_.nodeCount();
   kind_.assign(dofs, 0);
@@ -237,68 +261,108 @@ void ElasticProblem::checkRigidModes() const {
   }
 }
 
-void ElasticProblem::assemble() {
-  if (check_only_) throw std::logic_error("ElasticProblem::assemble() on a problem built to be checked only");
-  const Stopwatch assembly_time;
+bool ElasticProblem::ownsElement(size_t element) const {
+  return !distributed_ || distributed_->partition().element_owner[element] == parallel::rank();
+}
+
+int ElasticProblem::lastIterations() const { return distributed_ ? distributed_->lastIterations() : 0; }
+
+void ElasticProblem::forEachElementSystem(const std::function<bool(size_t)>& owns_element,
+                                          const ElementVisitor& element, const LoadVisitor& traction) const {
   const Matrix6 D = elasticityMatrix(material_);
-  std::vector<Eigen::Triplet<double>> t_ff, t_fd, t_fc;
-  Eigen::VectorXd f = Eigen::VectorXd::Zero(3 * static_cast<Eigen::Index>(mesh_.nodeCount()));
-  withElement(mesh_.type, [&](auto element) {
-    using E = decltype(element);
+  withElement(mesh_.type, [&](auto element_traits) {
+    using E = decltype(element_traits);
     constexpr int kDofs = 3 * E::kNodes;
-    t_ff.reserve(mesh_.elementCount() * kDofs * kDofs / 2 + 16);
     // Shape functions at the quadrature points and the element matrices:
     // evaluated and allocated once, reused by every element.
     const ShapeRule<E> stiffness_rule(E::kStiffnessOrder), load_rule(E::kLoadOrder);
     StiffnessMatrix<E> Ke;
     StrainDisplacement<E> B;
+    Eigen::Matrix<double, kDofs, 1> load;
+    int dofs[kDofs];
     for (size_t e = 0; e < mesh_.elementCount(); ++e) {
+      if (!owns_element(e)) continue;
       const Coordinates<E> X = mesh_.coordinates<E>(e);
       elementStiffness<E>(X, stiffness_rule, D, Ke, B);
       const int* nodes = mesh_.element(e);
-      for (int i = 0; i < kDofs; ++i) {
-        int gi = 3 * nodes[i / 3] + i % 3;
-        if (kind_[gi] != 0) continue;
-        int fi = block_index_[gi];
-        for (int j = 0; j < kDofs; ++j) {
-          int gj = 3 * nodes[j / 3] + j % 3;
-          int bj = block_index_[gj];
-          if (kind_[gj] == 0) {
-            if (bj >= fi) t_ff.emplace_back(bj, fi, Ke(i, j));  // lower triangle for CHOLMOD
-          } else if (kind_[gj] == 1) {
-            t_fd.emplace_back(fi, bj, Ke(i, j));
-          } else {
-            t_fc.emplace_back(fi, bj, Ke(i, j));
-          }
-        }
-      }
+      for (int i = 0; i < kDofs; ++i) dofs[i] = 3 * nodes[i / 3] + i % 3;
       if (body_force_) {
         // f_a = ∫ N_a b dV (weak form of eq. 7)
+        load.setZero();
         for (size_t q = 0; q < load_rule.size(); ++q) {
           const typename E::Values& N = load_rule.values[q];
           const double dv = load_rule.weights[q] * (X * load_rule.gradients[q]).determinant();
           const Eigen::Vector3d x = X * N;
           auto b = (*body_force_)(x(0), x(1), x(2));
           for (int a = 0; a < E::kNodes; ++a)
-            for (int k = 0; k < 3; ++k) f(3 * nodes[a] + k) += N(a) * b[k] * dv;
+            for (int k = 0; k < 3; ++k) load(3 * a + k) += N(a) * b[k] * dv;
         }
       }
+      element(dofs, kDofs, Ke.data(), body_force_ ? load.data() : nullptr);
     }
     // f_a += ∫ N_a t dA over the traction faces.
     using Face = typename E::Face;
+    constexpr int kFaceDofs = 3 * Face::kNodes;
     Eigen::Matrix<double, 3, Face::kNodes> Xf;
-    for (const Traction& traction : tractions_)
-      for (int fi : traction.faces) {
+    Eigen::Matrix<double, kFaceDofs, 1> face_load;
+    int face_dofs[kFaceDofs];
+    for (const Traction& t : tractions_)
+      for (int fi : t.faces) {
         const BoundaryFace& face = mesh_.boundary_faces[fi];
+        if (!owns_element(static_cast<size_t>(face.element))) continue;
         for (int a = 0; a < Face::kNodes; ++a)
-          for (int k = 0; k < 3; ++k) Xf(k, a) = mesh_.nodes[face.nodes[a]][k];
+          for (int k = 0; k < 3; ++k) {
+            Xf(k, a) = mesh_.nodes[face.nodes[a]][k];
+            face_dofs[3 * a + k] = 3 * face.nodes[a] + k;
+          }
+        face_load.setZero();
         forEachFacePoint<Face>(Xf, [&](const Eigen::Vector3d& x, const typename Face::Values& N, double w) {
-          auto t = traction.value(x(0), x(1), x(2));
+          auto value = t.value(x(0), x(1), x(2));
           for (int a = 0; a < Face::kNodes; ++a)
-            for (int k = 0; k < 3; ++k) f(3 * face.nodes[a] + k) += N(a) * t[k] * w;
+            for (int k = 0; k < 3; ++k) face_load(3 * a + k) += N(a) * value[k] * w;
         });
+        traction(face_dofs, kFaceDofs, face_load.data());
       }
   });
+}
+
+void ElasticProblem::assemble() {
+  if (check_only_) throw std::logic_error("ElasticProblem::assemble() on a problem built to be checked only");
+  if (solver_ == LinearSolver::kCholmod) return assembleSerial();
+  distributed_ = std::make_unique<DistributedSystem>(*this);
+  distributed_->assemble();
+}
+
+void ElasticProblem::assembleSerial() {
+  const Stopwatch assembly_time;
+  std::vector<Eigen::Triplet<double>> t_ff, t_fd, t_fc;
+  t_ff.reserve(mesh_.elementCount() * 9 * nodesPerElement(mesh_.type) * nodesPerElement(mesh_.type) / 2 + 16);
+  Eigen::VectorXd f = Eigen::VectorXd::Zero(3 * static_cast<Eigen::Index>(mesh_.nodeCount()));
+  auto addLoad = [&f](const int* dofs, int n, const double* load) {
+    for (int i = 0; i < n; ++i) f(dofs[i]) += load[i];
+  };
+  forEachElementSystem(
+      [](size_t) { return true; },
+      [&](const int* dofs, int n, const double* Ke, const double* load) {
+        if (load) addLoad(dofs, n, load);
+        for (int i = 0; i < n; ++i) {
+          const int gi = dofs[i];
+          if (kind_[gi] != kFree) continue;
+          const int fi = block_index_[gi];
+          for (int j = 0; j < n; ++j) {
+            const int gj = dofs[j], bj = block_index_[gj];
+            const double k = Ke[i + j * n];
+            if (kind_[gj] == kFree) {
+              if (bj >= fi) t_ff.emplace_back(bj, fi, k);  // lower triangle for CHOLMOD
+            } else if (kind_[gj] == kData) {
+              t_fd.emplace_back(fi, bj, k);
+            } else {
+              t_fc.emplace_back(fi, bj, k);
+            }
+          }
+        }
+      },
+      addLoad);
   const int nf = static_cast<int>(free_dofs_.size());
   k_ff_.resize(nf, nf);
   k_ff_.setFromTriplets(t_ff.begin(), t_ff.end());
@@ -317,6 +381,7 @@ void ElasticProblem::assemble() {
 
 void ElasticProblem::factorize() {
   if (check_only_) throw std::logic_error("ElasticProblem::factorize() on a problem built to be checked only");
+  if (distributed_) return distributed_->setUp();
   const Stopwatch factorization_time;
   factor_ = std::make_unique<Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower>>();
   factor_->setMode(supernodal_ ? Eigen::CholmodSupernodalLLt : Eigen::CholmodSimplicialLLt);
@@ -333,50 +398,60 @@ void ElasticProblem::factorize() {
   obm::log::info() << out.str();
 }
 
-Eigen::VectorXd ElasticProblem::solve(const Eigen::VectorXd& controls) const {
-  if (!factor_) throw NumericalError("ElasticProblem::solve called before factorize()");
-  if (controls.size() != static_cast<Eigen::Index>(control_dofs_.size()))
-    throw ProtocolError("expected " + std::to_string(control_dofs_.size()) + " local controls, got " +
-                        std::to_string(controls.size()));
-  Eigen::VectorXd rhs = f_free_;
-  if (controls.size()) rhs -= k_fc_ * controls;
-  Eigen::VectorXd u_free = factor_->solve(rhs);
-  if (!u_free.allFinite()) throw NumericalError("FE solve produced non-finite displacements");
-  Eigen::VectorXd u(3 * static_cast<Eigen::Index>(mesh_.nodeCount()));
-  for (size_t j = 0; j < free_dofs_.size(); ++j) u(free_dofs_[j]) = u_free(j);
-  for (size_t j = 0; j < data_dofs_.size(); ++j) u(data_dofs_[j]) = data_values_(j);
-  for (size_t j = 0; j < control_dofs_.size(); ++j) u(control_dofs_[j]) = controls(j);
-  return u;
-}
-
-std::vector<Eigen::VectorXd> ElasticProblem::solveMany(const Eigen::MatrixXd& controls) const {
-  if (!factor_) throw NumericalError("ElasticProblem::solve called before factorize()");
+Eigen::MatrixXd ElasticProblem::freeSolution(const Eigen::MatrixXd& controls) const {
+  if (!factor_ && !(distributed_ && distributed_->isSetUp()))
+    throw NumericalError("ElasticProblem::solve called before factorize()");
   if (controls.rows() != static_cast<Eigen::Index>(control_dofs_.size()))
     throw ProtocolError("expected " + std::to_string(control_dofs_.size()) + " local controls, got " +
                         std::to_string(controls.rows()));
-  Eigen::MatrixXd rhs = f_free_.replicate(1, controls.cols());
-  if (controls.rows()) rhs -= k_fc_ * controls;
-  const Eigen::MatrixXd u_free = factor_->solve(rhs);
-  if (!u_free.allFinite()) throw NumericalError("FE solve produced non-finite displacements");
-  std::vector<Eigen::VectorXd> result;
-  for (Eigen::Index v = 0; v < controls.cols(); ++v) {
-    Eigen::VectorXd u(3 * static_cast<Eigen::Index>(mesh_.nodeCount()));
-    for (size_t j = 0; j < free_dofs_.size(); ++j) u(free_dofs_[j]) = u_free(static_cast<Eigen::Index>(j), v);
-    for (size_t j = 0; j < data_dofs_.size(); ++j) u(data_dofs_[j]) = data_values_(j);
-    for (size_t j = 0; j < control_dofs_.size(); ++j) u(control_dofs_[j]) = controls(static_cast<Eigen::Index>(j), v);
-    result.push_back(std::move(u));
+  Eigen::MatrixXd u_free;
+  if (distributed_) {
+    u_free = distributed_->solveFree(controls);
+  } else {
+    Eigen::MatrixXd rhs = f_free_.replicate(1, controls.cols());
+    if (controls.rows()) rhs -= k_fc_ * controls;
+    u_free = factor_->solve(rhs);
   }
+  if (!u_free.allFinite()) throw NumericalError("FE solve produced non-finite displacements");
+  return u_free;
+}
+
+Eigen::VectorXd ElasticProblem::fullField(const Eigen::MatrixXd& u_free, const Eigen::MatrixXd& controls,
+                                          Eigen::Index column) const {
+  Eigen::VectorXd u(3 * static_cast<Eigen::Index>(mesh_.nodeCount()));
+  for (size_t j = 0; j < free_dofs_.size(); ++j) u(free_dofs_[j]) = u_free(static_cast<Eigen::Index>(j), column);
+  for (size_t j = 0; j < data_dofs_.size(); ++j) u(data_dofs_[j]) = data_values_(j);
+  for (size_t j = 0; j < control_dofs_.size(); ++j)
+    u(control_dofs_[j]) = controls(static_cast<Eigen::Index>(j), column);
+  return u;
+}
+
+Eigen::VectorXd ElasticProblem::solve(const Eigen::VectorXd& controls) const {
+  return fullField(freeSolution(controls), controls, 0);
+}
+
+std::vector<Eigen::VectorXd> ElasticProblem::solveMany(const Eigen::MatrixXd& controls) const {
+  const Eigen::MatrixXd u_free = freeSolution(controls);
+  std::vector<Eigen::VectorXd> result;
+  for (Eigen::Index v = 0; v < controls.cols(); ++v) result.push_back(fullField(u_free, controls, v));
   return result;
 }
 
 Eigen::VectorXd ElasticProblem::adjoint(const Eigen::VectorXd& w) const {
-  if (!factor_) throw NumericalError("ElasticProblem::adjoint called before factorize()");
+  if (!factor_ && !(distributed_ && distributed_->isSetUp()))
+    throw NumericalError("ElasticProblem::adjoint called before factorize()");
   Eigen::VectorXd w_free(static_cast<Eigen::Index>(free_dofs_.size()));
   for (size_t j = 0; j < free_dofs_.size(); ++j) w_free(j) = w(free_dofs_[j]);
   Eigen::VectorXd g(static_cast<Eigen::Index>(control_dofs_.size()));
   for (size_t j = 0; j < control_dofs_.size(); ++j) g(j) = w(control_dofs_[j]);
-  // ∂u_F/∂ν = −K_FF⁻¹ K_FC, K_FF symmetric: one solve with the same factor.
-  if (g.size()) g -= k_fc_.transpose() * factor_->solve(w_free);
+  // ∂u_F/∂ν = −K_FF⁻¹ K_FC, K_FF symmetric: one solve with the same factor
+  // (or preconditioner). Collective in the distributed case, even without controls.
+  if (distributed_) {
+    const Eigen::VectorXd correction = distributed_->controlAdjoint(w_free);
+    if (g.size()) g -= correction;
+  } else if (g.size()) {
+    g -= k_fc_.transpose() * factor_->solve(w_free);
+  }
   return g;
 }
 

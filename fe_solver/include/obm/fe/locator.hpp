@@ -2,6 +2,7 @@
 // Point location in the FE mesh: a k-d tree (nanoflann) on element centroids
 // gives candidate elements within the largest element radius; the candidate
 // test is the inverse map (barycentric for P1, Newton for Q1).
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -18,8 +19,11 @@ class PointLocator {
   // S with S(i, a) = φ_a(x_i) (paper §4, (S_l)_ij = φ_j(x_i)); `coordinates` are
   // interleaved xyz. Points farther outside every element than `tolerance`
   // (in reference coordinates) are a ConfigError listing how many and where.
-  Eigen::SparseMatrix<double> evaluationOperator(const std::vector<double>& coordinates,
-                                                 double tolerance) const;
+  // With `keep`, the rows of points whose element e fails keep(e) stay empty:
+  // every rank of a distributed run evaluates the points of its own elements,
+  // each point in exactly one element, the same one as in a serial run.
+  Eigen::SparseMatrix<double> evaluationOperator(const std::vector<double>& coordinates, double tolerance,
+                                                 const std::function<bool(size_t)>& keep = {}) const;
 
  private:
   struct Index;

@@ -8,6 +8,11 @@
 // [participant.overlap] where, weights = lumped nodal volumes; forward returns
 // its nodal displacements there (S_n is a node selection), the controls are its
 // Γ_c nodes, and the adjoint is the same formula as the local side's.
+//
+// Collective under MPI (a PETSc solver in [fe] solver): every rank constructs
+// it and calls every method in the same order with the same arguments (as
+// obm/ranks.hpp's participantMain does). Every rank returns the same values;
+// only rank 0 writes files.
 #include <filesystem>
 #include <memory>
 

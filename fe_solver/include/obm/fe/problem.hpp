@@ -4,10 +4,13 @@
 // and the controls ν_l on the nodes of Γ_c. Dofs split into free F, data D
 // and controls C (docs/design.md §2):
 //     K_FF u_F = f_F − K_FD g − K_FC ν_l
-// K_FF is factorized once with CHOLMOD and reused by every solve and adjoint.
+// K_FF is factorized (or preconditioned) once and reused by every solve and
+// adjoint: serially with CHOLMOD (the default), or distributed over the MPI
+// ranks with PETSc ([fe] solver = "cg_amg" or "mumps", docs/parallel_fe.md).
 #include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -30,6 +33,13 @@ using SparseMatrix = Eigen::SparseMatrix<double>;
 // announced as the overlap cloud.
 enum class FeRole { kLocal, kNonlocal };
 
+// [fe] solver: how K_FF is solved. kCholmod is serial (one rank); the others
+// are PETSc's, on a K_FF distributed over the ranks (DistributedSystem).
+enum class LinearSolver { kCholmod, kCgAmg, kMumps };
+const char* linearSolverName(LinearSolver solver);
+
+class DistributedSystem;
+
 class ElasticProblem {
  public:
   // Reads [material], [fe] and [exact] (u, body_force) of the scene, meshes
@@ -42,6 +52,14 @@ class ElasticProblem {
 
   void assemble();
   void factorize();
+  LinearSolver linearSolver() const { return solver_; }
+  // Whether this rank assembles (and evaluates in) element e: every element
+  // in a serial run, this rank's share in a distributed one.
+  bool ownsElement(size_t element) const;
+  bool isDistributed() const { return distributed_ != nullptr; }
+  // CG iterations of the last distributed solve (0 for the direct solvers).
+  int lastIterations() const;
+  // CHOLMOD's estimates after factorize(); 0 (not estimated) for the PETSc solvers.
   double rcondEstimate() const { return rcond_estimate_; }
   double conditionEstimate() const { return condition_estimate_; }
   // Full nodal displacement (3 per node, node-major) for the controls ν_l.
@@ -68,8 +86,31 @@ class ElasticProblem {
   // Per node: bit k set when component k is Dirichlet data; 8 when a control node.
   std::vector<int> nodeTags() const;
 
+  // The dof split, for the distributed assembly: per dof its kind (0 free,
+  // 1 Dirichlet, 2 control) and its index in its block; the Dirichlet data g.
+  enum DofKind : char { kFree = 0, kData = 1, kControl = 2 };
+  const std::vector<char>& dofKinds() const { return kind_; }
+  const std::vector<int>& blockIndex() const { return block_index_; }
+  const std::vector<int>& freeDofs() const { return free_dofs_; }
+  const std::vector<int>& dataDofs() const { return data_dofs_; }
+  const Eigen::VectorXd& dataValues() const { return data_values_; }
+
+  // The element loop of every assembly, serial or distributed. For each
+  // element e with owns_element(e): its global dofs (3 per node, node-major),
+  // its stiffness Ke (n × n, symmetric) and its body-force load (nullptr when
+  // there is no body force); then for each traction face of an owned element,
+  // its dofs and load.
+  using ElementVisitor = std::function<void(const int* dofs, int n, const double* Ke, const double* load)>;
+  using LoadVisitor = std::function<void(const int* dofs, int n, const double* load)>;
+  void forEachElementSystem(const std::function<bool(size_t)>& owns_element, const ElementVisitor& element,
+                            const LoadVisitor& traction) const;
+
  private:
   void checkRigidModes() const;
+  void assembleSerial();
+  // u_F (columns) for the controls (columns), by CHOLMOD or the distributed system.
+  Eigen::MatrixXd freeSolution(const Eigen::MatrixXd& controls) const;
+  Eigen::VectorXd fullField(const Eigen::MatrixXd& u_free, const Eigen::MatrixXd& controls, Eigen::Index column) const;
 
   Mesh mesh_;
   Material material_;
@@ -92,7 +133,9 @@ class ElasticProblem {
 
   SparseMatrix k_ff_, k_fd_, k_fc_;
   Eigen::VectorXd f_free_;  // f_F − K_FD g
-  bool supernodal_ = true;  // [fe] factorization
+  LinearSolver solver_ = LinearSolver::kCholmod;  // [fe] solver
+  bool supernodal_ = true;                         // [fe] factorization
+  std::unique_ptr<DistributedSystem> distributed_;  // PETSc solvers only
   std::unique_ptr<Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower>> factor_;
   double rcond_estimate_ = 0;      // CHOLMOD's, after factorize()
   double condition_estimate_ = 0;  // power-iteration estimate of κ(K_FF)

@@ -1,0 +1,92 @@
+#!/usr/bin/env bash
+# study_fe_parallel.sh [--big-size H] [--scaling-size H] [--out DIR]
+#
+# Opt-in study of the distributed FE solver (docs/parallel_fe.md), not part
+# of the suite: minutes and several GB.
+#  1. Strong scaling 1 -> 2 ranks, CG + GAMG, on the bar of
+#     configs/fe_standalone_bar.toml meshed with hexahedra of size
+#     --scaling-size (default 0.25: about 0.6 M unknowns).
+#  2. An elasticity problem of more than 1,000,000 unknowns by CG + GAMG on
+#     1 and 2 ranks (hexahedra of --big-size, default 0.125 on the bar
+#     [-12,12] x [-4,4] x [-2,2]: about 1.24 M unknowns).
+# Each run goes through scripts/mpirun-private; the table (time of assembly,
+# preconditioner set-up and solve, CG iterations, peak RSS per rank and the
+# `uptime` load at the start of each run) goes to DIR/table.md.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+fe_solver=${FE_SOLVER:-$root/build/fe_solver/fe_solver}
+big_size=0.125 scaling_size=0.25 out=$root/runs/study_fe_parallel
+while [[ $# -gt 0 ]]; do
+  case $1 in
+    --big-size) big_size=$2; shift 2 ;;
+    --scaling-size) scaling_size=$2; shift 2 ;;
+    --out) out=$2; shift 2 ;;
+    *) echo "study_fe_parallel.sh: unknown option $1" >&2; exit 2 ;;
+  esac
+done
+[[ -x $fe_solver ]] || { echo "study_fe_parallel.sh: build fe_solver first ($fe_solver)" >&2; exit 2; }
+mkdir -p "$out"
+
+# bar SCENE_FILE HALF_LENGTH SIZE: the standalone bar's boundary conditions.
+bar() {
+  local file=$1 half=$2 size=$3
+  cat >"$file" <<TOML
+[material]
+bulk_modulus = 140e3
+poisson_ratio = 0.3
+[fe]
+solver = "cg_amg"
+[fe.mesh]
+element = "hex"
+size = $size
+[[fe.mesh.box]]
+min = [-$half, -4.0, -2.0]
+max = [$half, 4.0, 2.0]
+[[fe.dirichlet]]
+where = { x = [-$half, $half] }
+components = ["x"]
+value = ["0.05 * x / $half"]
+[[fe.dirichlet]]
+where = { x = [-$half, $half], y = -4.0 }
+components = ["y"]
+value = ["0"]
+[[fe.dirichlet]]
+where = { x = [-$half, $half], z = -2.0 }
+components = ["z"]
+value = ["0"]
+TOML
+}
+
+table=$out/table.md
+{
+  echo "| case | ranks | free dofs | assembly s | set-up s | solve s | CG its | peak RSS per rank MB | wall s | load (1, 5, 15 min) |"
+  echo "|---|---|---|---|---|---|---|---|---|---|"
+} >"$table"
+
+run() {
+  local name=$1 scene=$2 ranks=$3
+  local dir=$out/${name}_${ranks}
+  local load
+  load=$(uptime | sed 's/.*load average: //')
+  local start end
+  start=$(date +%s.%N)
+  "$root/scripts/mpirun-private" -n "$ranks" "$fe_solver" standalone "$scene" --run-dir "$dir" >"$dir.log" 2>&1
+  end=$(date +%s.%N)
+  local dofs assembly setup solve its peak
+  dofs=$(grep -o 'dofs: [0-9]* free' "$dir.log" | head -1 | grep -o '[0-9]*')
+  assembly=$(grep -o 'entries) on .* in [0-9.e+-]* s' "$dir.log" | grep -o 'in [0-9.e+-]* s' | grep -o '[0-9.e+-]*' | head -1)
+  setup=$(grep -o 'set up in [0-9.e+-]* s' "$dir.log" | grep -o '[0-9.e+-]*' | tail -1)
+  solve=$(grep -o 'right-hand side(s) in [0-9.e+-]* s' "$dir.log" | grep -o 'in [0-9.e+-]*' | grep -o '[0-9.e+-]*' | tail -1)
+  its=$(grep -o '[0-9]* CG iterations' "$dir.log" | grep -o '^[0-9]*' | tail -1)
+  peak=$(grep 'distributed solve' "$dir.log" | tail -1 | sed 's/.*(MB)://')
+  printf '| %s | %s | %s | %s | %s | %s | %s | %s | %.1f | %s |\n' "$name" "$ranks" "$dofs" "$assembly" "$setup" \
+    "$solve" "$its" "$peak" "$(echo "$end - $start" | bc)" "$load" >>"$table"
+  tail -1 "$table"
+}
+
+bar "$out/scaling.toml" 18.0 "$scaling_size"
+bar "$out/big.toml" 12.0 "$big_size"
+for ranks in 1 2; do run "bar h=$scaling_size" "$out/scaling.toml" "$ranks"; done
+for ranks in 1 2; do run "bar24 h=$big_size" "$out/big.toml" "$ranks"; done
+echo "machine: $(nproc) cores, $(free -g | awk '/Mem:/ {print $2}') GB" >>"$table"
+echo "wrote $table"
