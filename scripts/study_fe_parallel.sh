@@ -5,7 +5,7 @@
 # of the suite: minutes and several GB.
 #  1. Strong scaling 1 -> 2 ranks, CG + GAMG, on the bar of
 #     configs/fe_standalone_bar.toml meshed with hexahedra of size
-#     --scaling-size (default 0.25: about 0.6 M unknowns).
+#     --scaling-size (default 0.2: about 0.47 M unknowns).
 #  2. An elasticity problem of more than 1,000,000 unknowns by CG + GAMG on
 #     1 and 2 ranks (hexahedra of --big-size, default 0.125 on the bar
 #     [-12,12] x [-4,4] x [-2,2]: about 1.24 M unknowns).
@@ -15,7 +15,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 fe_solver=${FE_SOLVER:-$root/build/fe_solver/fe_solver}
-big_size=0.125 scaling_size=0.25 out=$root/runs/study_fe_parallel
+big_size=0.125 scaling_size=0.2 out=$root/runs/study_fe_parallel
 while [[ $# -gt 0 ]]; do
   case $1 in
     --big-size) big_size=$2; shift 2 ;;
@@ -59,8 +59,8 @@ TOML
 
 table=$out/table.md
 {
-  echo "| case | ranks | free dofs | assembly s | set-up s | solve s | CG its | peak RSS per rank MB | wall s | load (1, 5, 15 min) |"
-  echo "|---|---|---|---|---|---|---|---|---|---|"
+  echo "| case | ranks | free dofs | assembly s | set-up s | solve s | CG its | peak RSS per rank before assembly MB | peak RSS per rank MB | wall s | load (1, 5, 15 min) |"
+  echo "|---|---|---|---|---|---|---|---|---|---|---|"
 } >"$table"
 
 run() {
@@ -72,21 +72,22 @@ run() {
   start=$(date +%s.%N)
   "$root/scripts/mpirun-private" -n "$ranks" "$fe_solver" standalone "$scene" --run-dir "$dir" >"$dir.log" 2>&1
   end=$(date +%s.%N)
-  local dofs assembly setup solve its peak
+  local dofs assembly setup solve its before peak
   dofs=$(grep -o 'dofs: [0-9]* free' "$dir.log" | head -1 | grep -o '[0-9]*')
   assembly=$(grep -o 'entries) on .* in [0-9.e+-]* s' "$dir.log" | grep -o 'in [0-9.e+-]* s' | grep -o '[0-9.e+-]*' | head -1)
   setup=$(grep -o 'set up in [0-9.e+-]* s' "$dir.log" | grep -o '[0-9.e+-]*' | tail -1)
   solve=$(grep -o 'right-hand side(s) in [0-9.e+-]* s' "$dir.log" | grep -o 'in [0-9.e+-]*' | grep -o '[0-9.e+-]*' | tail -1)
   its=$(grep -o '[0-9]* CG iterations' "$dir.log" | grep -o '^[0-9]*' | tail -1)
+  before=$(grep 'before assembly' "$dir.log" | tail -1 | sed 's/.*(MB)://')
   peak=$(grep 'distributed solve' "$dir.log" | tail -1 | sed 's/.*(MB)://')
-  printf '| %s | %s | %s | %s | %s | %s | %s | %s | %.1f | %s |\n' "$name" "$ranks" "$dofs" "$assembly" "$setup" \
-    "$solve" "$its" "$peak" "$(echo "$end - $start" | bc)" "$load" >>"$table"
+  printf '| %s | %s | %s | %s | %s | %s | %s | %s | %s | %.1f | %s |\n' "$name" "$ranks" "$dofs" "$assembly" \
+    "$setup" "$solve" "$its" "$before" "$peak" "$(echo "$end - $start" | bc)" "$load" >>"$table"
   tail -1 "$table"
 }
 
 bar "$out/scaling.toml" 18.0 "$scaling_size"
 bar "$out/big.toml" 12.0 "$big_size"
-for ranks in 1 2; do run "bar h=$scaling_size" "$out/scaling.toml" "$ranks"; done
-for ranks in 1 2; do run "bar24 h=$big_size" "$out/big.toml" "$ranks"; done
+for ranks in 1 2; do run "bar_h$scaling_size" "$out/scaling.toml" "$ranks"; done
+for ranks in 1 2; do run "bar24_h$big_size" "$out/big.toml" "$ranks"; done
 echo "machine: $(nproc) cores, $(free -g | awk '/Mem:/ {print $2}') GB" >>"$table"
 echo "wrote $table"

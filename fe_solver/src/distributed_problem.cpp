@@ -149,6 +149,12 @@ DistributedSystem::DistributedSystem(const ElasticProblem& problem) : state_(std
   s.partition = partitionDofs(problem.mesh(), problem.dofKinds(), problem.blockIndex(), s.size);
   s.first = static_cast<PetscInt>(s.partition.offsets[s.rank]);
   s.last = static_cast<PetscInt>(s.partition.offsets[s.rank + 1]);
+  // What the replicated part (mesh, dof split, partition) has cost so far.
+  std::ostringstream out;
+  out << "dofs partitioned over " << s.size << " rank(s) along a Morton curve; peak memory per rank before "
+      << "assembly (MB):";
+  for (double peak : parallel::gatherToRoot(peakMemoryBytes())) out << " " << static_cast<long long>(peak / 1e6);
+  if (s.rank == 0) obm::log::info() << out.str();
 }
 
 DistributedSystem::~DistributedSystem() = default;
