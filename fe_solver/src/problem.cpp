@@ -78,18 +78,7 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
   // in place of [pd]), with the same keys as [fe] plus overlap.
   scene::Table fe = scene.requireSection(role == FeRole::kNonlocal ? "participant" : "fe");
   checkExpressionsBeforeMeshing(fe, constants);
-  scene::Table mesh_table = fe.requireSubtable("mesh");
-  mesh_ = readMesh(mesh_table, scene_dir);
-  {
-    std::ostringstream out;
-    out << "mesh: " << mesh_.nodeCount() << " nodes, " << mesh_.elementCount() << " "
-        << elementName(mesh_.type) << " elements, " << mesh_.boundary_faces.size()
-        << " boundary faces, volume " << mesh_.totalVolume();
-    obm::log::info() << out.str();
-  }
-  if (fe.has("body_force"))  // [fe] overrides [exact]
-    body_force_.emplace(fe.texts("body_force", 3), constants, fe.location("body_force"));
-  locate_tolerance_ = fe.positiveNumber("locate_tolerance", 1e-6);
+  // The solver before the mesh too: a scene it cannot run is refused at once.
   const std::string solver = fe.choice("solver", {"cholmod", "cg_amg", "mumps"}, "cholmod");
   solver_ = solver == "cg_amg" ? LinearSolver::kCgAmg : solver == "mumps" ? LinearSolver::kMumps : LinearSolver::kCholmod;
   if (solver_ == LinearSolver::kCholmod) {
@@ -104,6 +93,18 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
     if (!parallel::available())
       fe.fail("solver", "\"" + solver + "\" needs PETSc, and this fe_solver was built without it: use \"cholmod\"");
   }
+  scene::Table mesh_table = fe.requireSubtable("mesh");
+  mesh_ = readMesh(mesh_table, scene_dir);
+  {
+    std::ostringstream out;
+    out << "mesh: " << mesh_.nodeCount() << " nodes, " << mesh_.elementCount() << " "
+        << elementName(mesh_.type) << " elements, " << mesh_.boundary_faces.size()
+        << " boundary faces, volume " << mesh_.totalVolume();
+    obm::log::info() << out.str();
+  }
+  if (fe.has("body_force"))  // [fe] overrides [exact]
+    body_force_.emplace(fe.texts("body_force", 3), constants, fe.location("body_force"));
+  locate_tolerance_ = fe.positiveNumber("locate_tolerance", 1e-6);
 
   const size_t dofs = 3 * mesh_.nodeCount();
   kind_.assign(dofs, 0);
