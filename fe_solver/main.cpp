@@ -22,7 +22,10 @@
 // every rank reads the scene and meshes; K_FF is distributed over the ranks
 // and solved by PETSc ([fe] solver = "cg_amg" or "mumps"); rank 0 writes the
 // outputs (docs/parallel_fe.md). Started without mpirun, fe_solver initializes
-// MPI only when the scene chooses a PETSc solver. serve runs on one rank.
+// MPI only when the scene chooses a PETSc solver. serve under mpirun
+// (the launcher's --np-local N / --np-nonlocal N) is one participant spread
+// over the ranks: rank 0 is on the bus, every rank takes part in each solve
+// (obm/ranks.hpp).
 #include <iostream>
 #include <string>
 #include <vector>
@@ -33,6 +36,9 @@
 #include "obm/fe/parallel.hpp"
 #include "obm/fe/participant.hpp"
 #include "obm/participant.hpp"
+#ifdef OBM_HAVE_PETSC
+#include "obm/mpi_ranks.hpp"
+#endif
 
 namespace {
 
@@ -78,16 +84,24 @@ int main(int argc, char** argv) {
     obm::fe::parallel::finalize();
     return status;
   }
-  const int status = obm::sdk::participantMain(
-      argc, argv, "fe_solver",
+  const obm::sdk::ParticipantFactory factory =
       [](obm::scene::Scene& scene, const obm::sdk::RunContext& context) -> std::unique_ptr<obm::sdk::Participant> {
-        // check without --role validates the local side.
-        const bool nonlocal = context.role && *context.role == obm::sdk::Role::kNonlocal;
-        const auto role = nonlocal ? obm::fe::FeRole::kNonlocal : obm::fe::FeRole::kLocal;
-        auto participant = std::make_unique<obm::fe::FeParticipant>(scene, context, role);
-        if (context.check_only) return nullptr;
-        return participant;
-      });
+    // check without --role validates the local side.
+    const bool nonlocal = context.role && *context.role == obm::sdk::Role::kNonlocal;
+    const auto role = nonlocal ? obm::fe::FeRole::kNonlocal : obm::fe::FeRole::kLocal;
+    auto participant = std::make_unique<obm::fe::FeParticipant>(scene, context, role);
+    if (context.check_only) return nullptr;
+    return participant;
+  };
+  int status = 0;
+#ifdef OBM_HAVE_PETSC
+  if (obm::fe::parallel::launchedRanks() > 1) {
+    obm::fe::parallel::initialize();
+    obm::sdk::MpiRanks ranks(MPI_COMM_WORLD);
+    status = obm::sdk::participantMain(argc, argv, "fe_solver", factory, ranks);
+  } else
+#endif
+    status = obm::sdk::participantMain(argc, argv, "fe_solver", factory);
   obm::fe::parallel::finalize();
   return status;
 }

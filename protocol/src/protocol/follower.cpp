@@ -180,7 +180,10 @@ RunContext readBuild(Reader& message) {
   context.check_only = message.integer() != 0;
   const std::int64_t role = message.integer();
   if (role >= 0) context.role = role == 0 ? Role::kNonlocal : Role::kLocal;
-  obm::log::setLevel(static_cast<obm::log::Level>(message.integer()));
+  // A follower's info lines would repeat rank 0's (the same scene, the same
+  // set-up): it reports warnings and errors, and everything at debug level.
+  const auto level = static_cast<obm::log::Level>(message.integer());
+  obm::log::setLevel(level == obm::log::Level::kInfo ? obm::log::Level::kWarning : level);
   return context;
 }
 
