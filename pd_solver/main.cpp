@@ -12,10 +12,17 @@
 //       or force densities applied as body force there) or from [exact] u.
 //   pd_solver check SCENE            validate the scene, allocate nothing big
 //   pd_solver serve SCENE [...]      take part in a coupled run (participant SDK)
+// With pd.solver = "petsc_matrix_free" or "mumps" (a PETSc build) standalone
+// is an MPI program: scripts/mpirun-private -n N pd_solver standalone SCENE;
+// every rank reads the scene, rank 0 logs and writes (docs/parallel_pd.md).
 // Outputs (run dir): pd_solution.h5 + pd_solution.xdmf (ParaView), pd_constraints.csv.
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <string>
+#ifdef OBM_HAVE_PETSC
+#include <petscsys.h>
+#endif
 
 #include "obm/cli.hpp"
 #include "obm/errors.hpp"
@@ -45,6 +52,66 @@ obm::cli::Parser standaloneCommandLine() {
   return parser;
 }
 
+int standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_file,
+                  obm::pd::Discretization discretization, const std::filesystem::path& run_dir,
+                  std::string constraints_file, const std::string& constraint_mode, const obm::Stopwatch& wall,
+                  bool root);
+
+// Ranks started by mpirun (Open MPI sets OMPI_COMM_WORLD_SIZE in each).
+int launchedRanks() {
+  const char* size = std::getenv("OMPI_COMM_WORLD_SIZE");
+  return size ? std::atoi(size) : 0;
+}
+
+// PETSc (and MPI) for the distributed solvers only; a serial scene never
+// initializes MPI. Without mpirun (a singleton), MPI is kept off the host's
+// interfaces first. Finalizes on destruction.
+class DistributedSession {
+ public:
+  explicit DistributedSession(obm::pd::SolverKind solver, const std::filesystem::path& scene_file) {
+    if (!obm::pd::isDistributed(solver)) {
+      if (launchedRanks() > 1)
+        throw obm::ConfigError(scene_file.string() +
+                               ": pd.solver: the serial solvers (direct, matrix_free, lattice_fft) run on one "
+                               "process; under mpirun use \"petsc_matrix_free\" or \"mumps\"");
+      return;
+    }
+#ifdef OBM_HAVE_PETSC
+    if (launchedRanks() == 0) {
+      setenv("OMPI_MCA_btl", "self,vader", 1);
+      setenv("OMPI_MCA_oob_tcp_if_include", "lo", 1);
+    }
+    if (PetscInitializeNoArguments() != 0) throw obm::NumericalError("PetscInitialize failed");
+    active_ = true;
+    int rank = 0;
+    MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
+    MPI_Comm_size(PETSC_COMM_WORLD, &size_);
+    // Rank 0 reports for all; the others only warn and fail.
+    if (rank != 0 && obm::log::enabled(obm::log::Level::kInfo)) obm::log::setLevel(obm::log::Level::kWarning);
+    root_ = rank == 0;
+#endif
+  }
+  ~DistributedSession() {
+#ifdef OBM_HAVE_PETSC
+    if (active_) PetscFinalize();
+#endif
+  }
+  bool root() const { return root_; }
+  // An error on some ranks only would leave the others waiting in a
+  // collective: with several ranks an error ends them all.
+  [[noreturn]] void abortAll(int status) const {
+#ifdef OBM_HAVE_PETSC
+    MPI_Abort(PETSC_COMM_WORLD, status);
+#endif
+    std::_Exit(status);
+  }
+  bool several() const { return size_ > 1; }
+
+ private:
+  bool active_ = false, root_ = true;
+  int size_ = 1;
+};
+
 int standalone(int argc, char** argv) {
   // 1. Options.
   const obm::cli::Parser parser = standaloneCommandLine();
@@ -63,6 +130,21 @@ int standalone(int argc, char** argv) {
   auto scene = obm::scene::Scene::load(scene_file);
   scene.checkTopLevel();
   auto discretization = obm::pd::readDiscretization(scene, obm::pd::RunMode::kStandalone);
+  const DistributedSession session(discretization.settings.solver, scene_file);
+  try {
+    return standaloneRun(scene, scene_file, std::move(discretization), run_dir, constraints_file,
+                         constraint_mode, wall, session.root());
+  } catch (const std::exception& e) {
+    if (!session.several()) throw;
+    obm::log::error() << e.what();
+    session.abortAll(obm::exitCodeFor(e));
+  }
+}
+
+int standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_file,
+                  obm::pd::Discretization discretization, const std::filesystem::path& run_dir,
+                  std::string constraints_file, const std::string& constraint_mode, const obm::Stopwatch& wall,
+                  bool root) {
   if (constraints_file.empty()) constraints_file = discretization.settings.constraints_file;
   auto mode = discretization.settings.constraint_mode;
   if (!constraint_mode.empty()) {
@@ -96,8 +178,10 @@ int standalone(int argc, char** argv) {
   if (!nu_from_file && problem.controlCount() > 0) nu = problem.exactControls();
   // 5. Solve and write.
   const Eigen::VectorXd u = problem.solve(nu);
-  std::filesystem::create_directories(run_dir);
-  scene.writeResolved(run_dir / "resolved_pd_solver_nonlocal.toml");  // the SDK's name in a coupled run
+  if (root) {
+    std::filesystem::create_directories(run_dir);
+    scene.writeResolved(run_dir / "resolved_pd_solver_nonlocal.toml");  // the SDK's name in a coupled run
+  }
   obm::pd::writeOutputs(run_dir, problem, u);
   obm::log::info() << "standalone run done in " << wall.seconds() << " s";
   return 0;

@@ -86,6 +86,7 @@ void writeOutputs(const std::filesystem::path& run_dir, const NonlocalProblem& p
                   const Eigen::VectorXd& u) {
   writeSolution(run_dir, "pd_solution", problem, u);
   if (!problem.controlPoints().empty()) writeConstraints(run_dir / "pd_constraints.csv", problem, u);
+  if (!problem.writesFiles()) return;  // under MPI rank 0 reports for all
   obm::log::info() << "wrote " << (run_dir / "pd_solution.h5").string() << ", pd_solution.xdmf"
                    << (problem.controlPoints().empty() ? "" : ", pd_constraints.csv");
   for (auto& [name, value] : problem.errors(u)) obm::log::info() << name << " = " << value;

@@ -100,7 +100,7 @@ double estimateMemoryBytes(double point_count, const Settings& settings, size_t 
   // Families: neighbour index + weight per directed bond, plus the D rows of
   // the dilatation (3 coefficients + index per bond).
   double bytes = point_count * bonds_per_point * (4 + 8 + 3 * 8 + 8);
-  if (settings.solver == SolverKind::kDirect) {
+  if (settings.solver == SolverKind::kDirect || settings.solver == SolverKind::kMumps) {
     // Rows of K hold ≈ (4/3)π(2δ/h)³ blocks (docs/design.md §2); 9 values + indices per
     // block, twice for the assembly temporaries, and a Cholesky factor
     // assumed three times the matrix.
@@ -141,10 +141,18 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
       pd.choice("quadrature", {"full", "partial"}, "full") == "full" ? QuadratureKind::kFull
                                                                      : QuadratureKind::kPartial;
   readInfluenceExpression(pd, scene.fileName(), s);
-  const std::string solver = pd.choice("solver", {"direct", "matrix_free", "lattice_fft"}, "direct");
-  s.solver = solver == "direct"        ? SolverKind::kDirect
-             : solver == "matrix_free" ? SolverKind::kMatrixFree
-                                       : SolverKind::kLatticeFft;
+  const std::string solver =
+      pd.choice("solver", {"direct", "matrix_free", "lattice_fft", "petsc_matrix_free", "mumps"}, "direct");
+  s.solver = solver == "direct"              ? SolverKind::kDirect
+             : solver == "matrix_free"       ? SolverKind::kMatrixFree
+             : solver == "lattice_fft"       ? SolverKind::kLatticeFft
+             : solver == "petsc_matrix_free" ? SolverKind::kPetscMatrixFree
+                                             : SolverKind::kMumps;
+#ifndef OBM_HAVE_PETSC
+  if (isDistributed(s.solver))
+    pd.fail("solver", "\"" + solver + "\" needs pd_solver built with PETSc (OBM_HAVE_PETSC); this build has "
+                      "\"direct\", \"matrix_free\" and \"lattice_fft\"");
+#endif
   s.cg_tolerance = pd.positiveNumber("cg_tolerance", 1e-12);
   s.cg_max_iterations = pd.positiveInteger("cg_max_iterations", 20000);
   if (pd.has("preconditioner") && s.solver != SolverKind::kLatticeFft)

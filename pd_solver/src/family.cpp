@@ -117,7 +117,7 @@ double Quadrature::fraction(double r) const {
   return (horizon + 0.5 * spacing - r) / spacing;
 }
 
-Family buildFamilies(const PointCloud& points, const Settings& settings) {
+Family buildFamilies(const PointCloud& points, const Settings& settings, size_t counted) {
   const size_t n = points.size();
   const InfluenceFunction influence(settings);
   const Quadrature quadrature{settings.quadrature, settings.horizon, settings.spacing};
@@ -147,7 +147,7 @@ Family buildFamilies(const PointCloud& points, const Settings& settings) {
       bool cut = false;
       for (size_t f = 0; f < settings.bond_filters.size(); ++f)
         if (settings.bond_filters[f].cuts(points.x[i], points.x[j])) {
-          ++family.cut_by_filter[f];
+          if (i < counted) ++family.cut_by_filter[f];
           cut = true;
         }
       if (!cut) row.push_back(int32_t(j));
@@ -162,7 +162,7 @@ Family buildFamilies(const PointCloud& points, const Settings& settings) {
     }
     family.offsets[i + 1] = int64_t(family.neighbours.size());
   }
-  for (size_t f = 0; f < settings.bond_filters.size(); ++f)
+  for (size_t f = 0; f < settings.bond_filters.size() && counted >= n; ++f)
     if (family.cut_by_filter[f] == 0)
       throw ConfigError(settings.bond_filters[f].name +
                         ": the bond filter cuts no bond: it lies outside the body "

@@ -47,8 +47,13 @@ LpsOperator::LpsOperator(const PointCloud& points, const Family& family, const M
 }
 
 Eigen::VectorXd LpsOperator::dilatation(const Eigen::VectorXd& u) const {
-  const long long n = (long long)family_.size();
-  Eigen::VectorXd theta(n);
+  Eigen::VectorXd theta(Eigen::Index(family_.size()));
+  dilatationRows(u, family_.size(), theta);
+  return theta;
+}
+
+void LpsOperator::dilatationRows(const Eigen::VectorXd& u, size_t rows, Eigen::VectorXd& theta) const {
+  const long long n = (long long)rows;
 #pragma omp parallel for schedule(static)
   for (long long i = 0; i < n; ++i) {
     double t = theta_self_[size_t(i)].dot(u.segment<3>(3 * i));
@@ -56,14 +61,18 @@ Eigen::VectorXd LpsOperator::dilatation(const Eigen::VectorXd& u) const {
       t += theta_coefficient_[b].dot(u.segment<3>(3 * Eigen::Index(family_.neighbours[b])));
     theta[i] = t;
   }
-  return theta;
 }
 
 void LpsOperator::applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const {
-  const long long n = (long long)family_.size();
   // s_k = W_θ,k θ_k; the dilatation part is Dᵀ s.
   const Eigen::VectorXd theta = dilatation(u);
-  y.resize(3 * n);
+  y.resize(Eigen::Index(3 * family_.size()));
+  applyRows(u, theta, family_.size(), y);
+}
+
+void LpsOperator::applyRows(const Eigen::VectorXd& u, const Eigen::VectorXd& theta, size_t rows,
+                            Eigen::VectorXd& y) const {
+  const long long n = (long long)rows;
 #pragma omp parallel for schedule(static)
   for (long long i = 0; i < n; ++i) {
     const Vec3 ui = u.segment<3>(3 * i);

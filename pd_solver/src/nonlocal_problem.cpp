@@ -12,14 +12,32 @@
 #include "obm/timing.hpp"
 #include "obm/support/cholmod_condition.hpp"
 #include "obm/support/norms.hpp"
+#ifdef OBM_HAVE_PETSC
+#include "obm/pd/distributed_operator.hpp"
+#endif
 
 namespace obm::pd {
 NonlocalProblem::NonlocalProblem(Discretization discretization, std::ostream* log)
-    : discretization_(std::move(discretization)), log_(log) {}
+    : discretization_(std::move(discretization)), log_(log) {
+#ifdef OBM_HAVE_PETSC
+  if (isDistributed(discretization_.settings.solver)) MPI_Comm_rank(PETSC_COMM_WORLD, &rank_);
+#endif
+}
+
+NonlocalProblem::~NonlocalProblem() = default;
+
+namespace {
+#ifdef OBM_HAVE_PETSC
+DistributedLpsOperator& distributedOf(const std::unique_ptr<StiffnessOperator>& op) {
+  return static_cast<DistributedLpsOperator&>(*op);
+}
+#endif
+}  // namespace
 
 void NonlocalProblem::log(const std::string& line) const {
-  // The programs pass the logger's stream (obm::log::stream), tests their own.
-  if (log_) *log_ << line << '\n';
+  // The programs pass the logger's stream (obm::log::stream), tests their own;
+  // under MPI rank 0 speaks for all.
+  if (log_ && rank_ == 0) *log_ << line << '\n';
 }
 
 void NonlocalProblem::run() {
@@ -59,7 +77,14 @@ void NonlocalProblem::setup() {
     log(out.str());
   }
   const Stopwatch family_time;
-  if (s.solver == SolverKind::kLatticeFft) {
+  free_mask_.assign(p.size(), 0);
+  for (size_t i : free_points_) free_mask_[i] = 1;
+  if (isDistributed(s.solver)) {
+#ifdef OBM_HAVE_PETSC
+    distributed_ = std::make_unique<DistributedLpsOperator>(p, s, free_mask_, PETSC_COMM_WORLD);
+    operator_ = distributed_.get();
+#endif
+  } else if (s.solver == SolverKind::kLatticeFft) {
     lattice_ = std::make_unique<LatticeLpsOperator>(p, s);
     operator_ = lattice_.get();
   } else {
@@ -78,6 +103,14 @@ void NonlocalProblem::setup() {
           << lattice_->boundaryFamily().bondCount() << " bonds stored for the other "
           << p.size() - lattice_->fullCount() << " points";
     }
+#ifdef OBM_HAVE_PETSC
+    if (distributed_) {
+      const auto& d = distributedOf(distributed_);
+      out << "; distributed over " << d.ranks() << " MPI rank(s) in Morton order, rank 0 owns " << d.ownedCount()
+          << " points (" << d.ownedBondCount() << " bonds) with " << d.ghostCount() << " ghosts of width delta, "
+          << d.pieceCount() << " points in its piece (owned and the 2 delta layer)";
+    }
+#endif
     log(out.str());
     if (s.bond_filters.empty()) {
       log("no bond filter built");
@@ -87,18 +120,19 @@ void NonlocalProblem::setup() {
             " directed bonds cut");
     }
   }
-  if (!lattice_) checkLoadCarrying(p, family_);  // the lattice operator checks its own
+  // The lattice and distributed operators check their own.
+  if (!lattice_ && !distributed_) checkLoadCarrying(p, family_);
   if (control_points_.empty() && dirichlet_points_.empty())
     throw NumericalError(
         "K_FF would be singular: no dirichlet or control point removes the rigid-body modes "
         "(add [[pd.regions]] kind = \"dirichlet\" or \"control\" of width 2δ)");
-  checkNoFloatingPiece();
-  if (!lattice_) {
+  // The distributed path has no global families to walk: a floating piece
+  // shows as CG breakdown or a failed MUMPS factorization.
+  if (!distributed_) checkNoFloatingPiece();
+  if (!lattice_ && !distributed_) {
     bond_loop_ = std::make_unique<LpsOperator>(p, family_, s.material);
     operator_ = bond_loop_.get();
   }
-  free_mask_.assign(p.size(), 0);
-  for (size_t i : free_points_) free_mask_[i] = 1;
   f_free_.resize(Eigen::Index(3 * free_points_.size()));
   for (size_t k = 0; k < free_points_.size(); ++k) {
     const size_t i = free_points_[k];
@@ -108,15 +142,24 @@ void NonlocalProblem::setup() {
 }
 
 size_t NonlocalProblem::bondCount(size_t i) const {
+#ifdef OBM_HAVE_PETSC
+  if (distributed_) return distributedOf(distributed_).bondCount(i);
+#endif
   return lattice_ ? lattice_->bondCount(i) : size_t(family_.end(i) - family_.begin(i));
 }
 
 size_t NonlocalProblem::bondTotal() const {
+#ifdef OBM_HAVE_PETSC
+  if (distributed_) return distributedOf(distributed_).bondTotal();
+#endif
   if (!lattice_) return family_.bondCount();
   return lattice_->fullCount() * lattice_->stencil().size() + lattice_->boundaryFamily().bondCount();
 }
 
 const std::vector<size_t>& NonlocalProblem::bondsCutByFilter() const {
+#ifdef OBM_HAVE_PETSC
+  if (distributed_) return distributedOf(distributed_).bondsCutByFilter();
+#endif
   return lattice_ ? lattice_->boundaryFamily().cut_by_filter : family_.cut_by_filter;
 }
 
@@ -189,6 +232,17 @@ void NonlocalProblem::assemble() {
         << double(k_ff_.nonZeros()) * 12.0 / 1048576.0 << " MiB) in " << assembly_time.seconds()
         << " s";
     log(out.str());
+  } else if (distributed_) {
+#ifdef OBM_HAVE_PETSC
+    distributedOf(distributed_).setUpSolver();
+    std::ostringstream out;
+    out << (discretization_.settings.solver == SolverKind::kMumps
+                ? "MUMPS Cholesky factorization of the distributed K_FF (MPIAIJ)"
+                : "PETSc CG on the distributed shell operator, 3x3 block-Jacobi preconditioner")
+        << " set up in " << assembly_time.seconds() << " s, peak memory of rank 0 "
+        << peakMemoryBytes() / 1048576.0 << " MiB";
+    log(out.str());
+#endif
   } else if (lattice_) {
     const PreconditionerKind kind = discretization_.settings.preconditioner;
     lattice_->buildPreconditioner(kind, free_points_);
@@ -286,6 +340,20 @@ Eigen::VectorXd NonlocalProblem::solveFree(const Eigen::VectorXd& rhs, Eigen::Ve
     return cholesky_->solve(rhs);
   }
   if (!assembled_) throw NumericalError("NonlocalProblem: assemble() has to be called before solve()");
+#ifdef OBM_HAVE_PETSC
+  if (distributed_) {
+    // Zero start every time (no warm start): the answer does not depend on
+    // the previous solve.
+    auto& d = distributedOf(distributed_);
+    const Eigen::VectorXd x = d.solveFree(extendFree(rhs));
+    last_iterations_ = d.lastIterations();
+    last_relative_residual_ = d.lastRelativeResidual();
+    if (discretization_.settings.solver != SolverKind::kMumps) logCg(purpose, last_relative_residual_, -1);
+    Eigen::VectorXd out(rhs.size());
+    for (size_t k = 0; k < free_points_.size(); ++k) out.segment<3>(3 * k) = x.segment<3>(3 * free_points_[k]);
+    return out;
+  }
+#endif
   // Preconditioned CG on K_FF, applied without a matrix; stopped at
   // |r| ≤ cg_tolerance |rhs| whatever the start.
   const double tolerance = discretization_.settings.cg_tolerance;

@@ -62,6 +62,11 @@ std::vector<Vec3> matchSolution(const std::vector<Vec3>& points, const StoredSol
 
 void writeSolution(const std::filesystem::path& dir, const std::string& stem,
                    const NonlocalProblem& problem, const Eigen::VectorXd& u) {
+  // The force density and dilatation are collective under MPI: every rank
+  // computes them, rank 0 writes.
+  const Eigen::VectorXd force_density = problem.forceDensity(u);
+  const Eigen::VectorXd dilatation = problem.dilatation(u);
+  if (!problem.writesFiles()) return;
   const PointCloud& p = problem.points();
   const size_t n = p.size();
   std::vector<double> x(3 * n), exact(3 * n), error(3 * n), weighted_volume(n);
@@ -84,8 +89,8 @@ void writeSolution(const std::filesystem::path& dir, const std::string& stem,
   file.addField("region", region, 1);
   file.addField("in_overlap", overlap, 1);
   file.addField("displacement", u.data(), 3);
-  file.addField("force_density", problem.forceDensity(u).data(), 3);
-  file.addField("dilatation", problem.dilatation(u).data(), 1);
+  file.addField("force_density", force_density.data(), 3);
+  file.addField("dilatation", dilatation.data(), 1);
   file.addField("bond_count", bonds, 1);
   if (p.has_exact) {
     file.addField("exact_displacement", exact, 3);
@@ -96,9 +101,10 @@ void writeSolution(const std::filesystem::path& dir, const std::string& stem,
 
 void writeConstraints(const std::filesystem::path& file, const NonlocalProblem& problem,
                       const Eigen::VectorXd& u) {
+  const Eigen::VectorXd force = problem.forceDensity(u);  // collective under MPI
+  if (!problem.writesFiles()) return;
   std::ofstream out(file);
   if (!out) throw ConfigError(file.string() + ": cannot write the volume constraints");
-  const Eigen::VectorXd force = problem.forceDensity(u);
   out.precision(17);
   out << "# PD volume constraints in eta_c: coordinates, volume, displacement nu_n, force "
          "density -L_i = (K u)_i / V_i\nx,y,z,volume,u_x,u_y,u_z,b_x,b_y,b_z\n";

@@ -22,7 +22,12 @@ enum class InfluenceKind { kConstant, kInverseDistance, kSmooth, kParabolicDecay
 enum class QuadratureKind { kFull, kPartial };
 // direct: CHOLMOD on assembled K_FF; matrix_free: CG with the bond loop;
 // lattice_fft: CG with the lattice operator by FFT convolution (lattices only).
-enum class SolverKind { kDirect, kMatrixFree, kLatticeFft };
+// kPetscMatrixFree and kMumps: the same operator distributed over MPI ranks
+// (docs/parallel_pd.md): CG with block-Jacobi on a PETSc shell matrix, or the
+// assembled K_FF factorized by MUMPS. Only in a build with PETSc.
+enum class SolverKind { kDirect, kMatrixFree, kLatticeFft, kPetscMatrixFree, kMumps };
+// The distributed (PETSc) solvers.
+inline bool isDistributed(SolverKind kind) { return kind == SolverKind::kPetscMatrixFree || kind == SolverKind::kMumps; }
 // lattice_fft's CG preconditioner: per-component cosine/sine transforms with
 // the body's face conditions (reflected), or the periodic bulk operator on a
 // padded grid (circulant). docs/pd_benchmark.md measures both.

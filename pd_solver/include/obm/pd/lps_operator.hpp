@@ -43,6 +43,11 @@ class LpsOperator : public StiffnessOperator {
   // bond gives ∂θ_j/∂u_i), so the loop runs on all OpenMP threads race-free.
   void applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const override;
   Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const override;
+  // The two halves of applyInto() for the first `rows` points only (a rank's
+  // owned points, docs/parallel_pd.md): θ_i from u, then (K u)_i from u and
+  // θ of i and its neighbours. θ and y keep their sizes beyond `rows`.
+  void dilatationRows(const Eigen::VectorXd& u, size_t rows, Eigen::VectorXd& theta) const;
+  void applyRows(const Eigen::VectorXd& u, const Eigen::VectorXd& theta, size_t rows, Eigen::VectorXd& y) const;
   // L_i from the force formula of docs/design.md §2 / paper eq. (5), a direct loop over
   // bonds, independent of apply(): K u = −V_i L_i. Used to check assembly.
   Eigen::VectorXd forceDensityByBondLoop(const Eigen::VectorXd& u) const;

@@ -30,6 +30,7 @@ class NonlocalProblem {
   // Progress lines go to `log`: null is silent; std::cout or
   // obm::log::stream(obm::log::Level::kInfo) is the program's log.
   NonlocalProblem(Discretization discretization, std::ostream* log);
+  ~NonlocalProblem();
 
   // Families, filters and the load-carrying check (before any factorization).
   void setup();
@@ -85,6 +86,10 @@ class NonlocalProblem {
   double rcondEstimate() const { return rcond_estimate_; }
   double conditionEstimate() const { return condition_estimate_; }
   double factorizationSeconds() const { return factorization_seconds_; }
+  // With a distributed solver (pd.solver = "petsc_matrix_free", "mumps") every
+  // rank holds a NonlocalProblem and calls its methods in the same order
+  // (they are collective); rank 0 logs and writes files. True on the serial paths.
+  bool writesFiles() const { return rank_ == 0; }
 
  private:
   // `start`: the CG starting guess (ignored by the direct path); the answer
@@ -111,7 +116,9 @@ class NonlocalProblem {
   Family family_;  // every bond (bond-loop and direct paths); empty for lattice_fft
   std::unique_ptr<LpsOperator> bond_loop_;
   std::unique_ptr<LatticeLpsOperator> lattice_;
-  StiffnessOperator* operator_ = nullptr;  // bond_loop_ or lattice_
+  std::unique_ptr<StiffnessOperator> distributed_;  // a DistributedLpsOperator (PETSc builds)
+  StiffnessOperator* operator_ = nullptr;  // bond_loop_, lattice_ or distributed_
+  int rank_ = 0;
   std::vector<size_t> free_points_, control_points_, dirichlet_points_, overlap_points_;
   std::vector<long long> free_index_;  // point → index in F, −1 if not free
   LpsOperator::RowMatrix k_rows_;  // rows of F, all columns (direct)
