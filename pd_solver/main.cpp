@@ -19,9 +19,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 #include <string>
 #ifdef OBM_HAVE_PETSC
-#include <petscsys.h>
+#include "obm/pd/distributed_operator.hpp"
 #endif
 
 #include "obm/cli.hpp"
@@ -83,6 +84,7 @@ class DistributedSession {
     }
     if (PetscInitializeNoArguments() != 0) throw obm::NumericalError("PetscInitialize failed");
     active_ = true;
+    obm::pd::shareCoresAmongRanks(PETSC_COMM_WORLD);
     int rank = 0;
     MPI_Comm_rank(PETSC_COMM_WORLD, &rank);
     MPI_Comm_size(PETSC_COMM_WORLD, &size_);
@@ -177,12 +179,23 @@ int standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_f
   problem.run();
   if (!nu_from_file && problem.controlCount() > 0) nu = problem.exactControls();
   // 5. Solve and write.
+  const obm::Stopwatch solve_time;
   const Eigen::VectorXd u = problem.solve(nu);
+  obm::log::info() << "solved in " << solve_time.seconds() << " s";
   if (root) {
     std::filesystem::create_directories(run_dir);
     scene.writeResolved(run_dir / "resolved_pd_solver_nonlocal.toml");  // the SDK's name in a coupled run
   }
   obm::pd::writeOutputs(run_dir, problem, u);
+#ifdef OBM_HAVE_PETSC
+  if (obm::pd::isDistributed(problem.discretization().settings.solver)) {
+    const std::vector<double> peaks = obm::pd::peakMemoryPerRank(PETSC_COMM_WORLD);
+    std::ostringstream line;
+    line << "peak memory per rank (MiB):";
+    for (double bytes : peaks) line << " " << bytes / 1048576.0;
+    obm::log::info() << line.str();
+  }
+#endif
   obm::log::info() << "standalone run done in " << wall.seconds() << " s";
   return 0;
 }

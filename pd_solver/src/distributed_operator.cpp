@@ -1,7 +1,10 @@
 #ifdef OBM_HAVE_PETSC
 #include "obm/pd/distributed_operator.hpp"
 
+#include <omp.h>
+
 #include <Eigen/LU>
+#include <cstdlib>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -11,6 +14,7 @@
 #include <unordered_set>
 
 #include "obm/errors.hpp"
+#include "obm/timing.hpp"
 
 namespace obm::pd {
 namespace {
@@ -54,6 +58,25 @@ void collectively(MPI_Comm communicator, F&& local) {
 }
 
 }  // namespace
+
+void shareCoresAmongRanks(MPI_Comm communicator) {
+  MPI_Comm node;
+  MPI_Comm_split_type(communicator, MPI_COMM_TYPE_SHARED, 0, MPI_INFO_NULL, &node);
+  int ranks_on_node = 1;
+  MPI_Comm_size(node, &ranks_on_node);
+  MPI_Comm_free(&node);
+  if (std::getenv("OMP_NUM_THREADS")) return;
+  omp_set_num_threads(std::max(1, omp_get_num_procs() / ranks_on_node));
+}
+
+std::vector<double> peakMemoryPerRank(MPI_Comm communicator) {
+  int size = 1;
+  MPI_Comm_size(communicator, &size);
+  const double mine = double(peakMemoryBytes());
+  std::vector<double> all(size_t(size), 0.0);
+  MPI_Allgather(&mine, 1, MPI_DOUBLE, all.data(), 1, MPI_DOUBLE, communicator);
+  return all;
+}
 
 Partition partitionPoints(const std::vector<Vec3>& x, int ranks) {
   const size_t n = x.size();

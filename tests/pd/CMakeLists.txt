@@ -25,3 +25,16 @@ add_test(NAME PdSolverProgram.CheckPrenotchedBarScene
          COMMAND pd_solver check ${PROJECT_SOURCE_DIR}/configs/pd_prenotched_bar.toml)
 set_tests_properties(PdSolverProgram.CheckPrenotchedBarScene PROPERTIES
                      PASS_REGULAR_EXPRESSION "scene is valid")
+
+# The distributed solvers (petsc_matrix_free, mumps) against the serial ones,
+# at 1 and 2 ranks through scripts/mpirun-private (docs/parallel_pd.md).
+if(OBM_HAVE_PETSC)
+  add_executable(pd_distributed_tests pd_distributed_test.cpp)
+  target_link_libraries(pd_distributed_tests PRIVATE pd_core GTest::gtest)
+  set(PD_MPIRUN ${PROJECT_SOURCE_DIR}/scripts/mpirun-private)
+  foreach(ranks 1 2)
+    add_test(NAME PdDistributed.GoogleTestsOn${ranks}Ranks
+             COMMAND ${PD_MPIRUN} -n ${ranks} $<TARGET_FILE:pd_distributed_tests>)
+    set_tests_properties(PdDistributed.GoogleTestsOn${ranks}Ranks PROPERTIES TIMEOUT 300)
+  endforeach()
+endif()

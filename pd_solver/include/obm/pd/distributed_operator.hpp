@@ -40,6 +40,14 @@ struct Partition {
 };
 Partition partitionPoints(const std::vector<Vec3>& x, int ranks);
 
+// OpenMP threads per rank: the node's cores shared among the ranks on it,
+// unless OMP_NUM_THREADS says otherwise (threads outnumbering cores spin
+// against each other at every parallel loop of the product).
+void shareCoresAmongRanks(MPI_Comm communicator);
+
+// Peak resident memory (VmHWM, obm::peakMemoryBytes) of every rank, on every rank.
+std::vector<double> peakMemoryPerRank(MPI_Comm communicator);
+
 class DistributedLpsOperator : public StiffnessOperator {
  public:
   // Collective over `communicator`. `free_mask[i]` != 0 for the points of F.
