@@ -3,12 +3,15 @@
 # at 1 and 2 MPI ranks, and a large block over 2 ranks (docs/parallel_pd.md).
 # Not part of the test suite (the large case takes minutes and GiBs).
 #
-#   scripts/study_pd_parallel.sh [BUILD_DIR] [OUT_DIR] [STRONG_N] [LARGE_N]
+#   scripts/study_pd_parallel.sh [BUILD_DIR] [OUT_DIR] [STRONG_N] [LARGE_N] [LARGE_TOLERANCE]
 #
-# The scene is pd_benchmark's block [0,N]³ (h = 1, δ = 3.015 h) clamped on
-# x < 2δ and loaded by a uniform body force: STRONG_N (default 50, 132 651
-# points) at 1 and 2 ranks with the serial matrix_free path beside them, then
-# LARGE_N (default 99: 100³ = 1 000 000 points) on 2 ranks. Each run goes
+# The scene is pd_benchmark's block [0,N]³ (h = 1, δ = 3.015 h; N³ points at
+# cell centres) clamped on x < 2δ and loaded by a uniform body force: STRONG_N
+# (default 50: 125 000 points) at 1 and 2 ranks with the serial matrix_free
+# path beside them (STRONG_N = 0 skips them), then LARGE_N (default 100:
+# 1 000 000 points) on 2 ranks, CG to
+# LARGE_TOLERANCE (default 1e-10, as the others; a loose one measures the
+# set-up, the memory and the cost per iteration in less time). Each run goes
 # through scripts/mpirun-private; the table gives wall time, the phases from
 # the log, CG iterations, the peak RSS of every rank and `uptime`'s load
 # average at the start of the run (the machine is shared).
@@ -17,12 +20,13 @@ here=$(cd "$(dirname "$0")" && pwd)
 build=${1:-$here/../build}
 out=${2:-$here/../runs/pd_parallel}
 strong_n=${3:-50}
-large_n=${4:-99}
+large_n=${4:-100}
+large_tolerance=${5:-1e-10}
 solver_bin=$build/pd_solver/pd_solver
 [[ -x $solver_bin ]] || { echo "study_pd_parallel: $solver_bin not built" >&2; exit 2; }
 mkdir -p "$out"
 
-scene() {  # N SOLVER FILE
+scene() {  # N SOLVER FILE TOLERANCE
   cat > "$3" <<EOF
 [material]
 bulk_modulus = 140.0
@@ -31,7 +35,7 @@ poisson_ratio = 0.3
 spacing = 1.0
 horizon = 3.015
 solver = "$2"
-cg_tolerance = 1e-10
+cg_tolerance = $4
 memory_limit_gib = 20
 body_force = ["0", "0", "-1"]
 [[pd.boxes]]
@@ -44,11 +48,11 @@ u = ["0", "0", "0"]
 EOF
 }
 
-echo "| solver | points | ranks | wall s | families s | setup s | solve s | CG iterations | peak RSS per rank MiB | load (1 min) |"
-echo "|---|---|---|---|---|---|---|---|---|---|"
-run() {  # N SOLVER RANKS
-  local n=$1 solver=$2 ranks=$3 name="n$1_$2_r$3"
-  scene "$n" "$solver" "$out/$name.toml"
+echo "| solver | points | ranks | CG tolerance | wall s | families s | setup s | solve s | CG iterations | s per iteration | peak RSS per rank MiB | load (1 min) |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
+run() {  # N SOLVER RANKS TOLERANCE
+  local n=$1 solver=$2 ranks=$3 tolerance=$4 name="n$1_$2_r$3"
+  scene "$n" "$solver" "$out/$name.toml" "$tolerance"
   local load
   load=$(uptime | sed 's/.*load average: \([0-9.]*\),.*/\1/')
   local start end
@@ -68,11 +72,16 @@ run() {  # N SOLVER RANKS
   iterations=$(sed -n 's/.*forward CG: \([0-9]*\) iterations.*/\1/p' "$out/$name.log" | head -1)
   peaks=$(sed -n 's/.*peak memory per rank (MiB): \(.*\)/\1/p' "$out/$name.log" | head -1)
   [[ -n $peaks ]] || peaks=$(sed -n 's/.*max |u| = .*, peak memory \([0-9.]*\) MiB.*/\1/p' "$out/$name.log" | head -1)
-  printf "| %s | %s | %s | %.1f | %s | %s | %s | %s | %s | %s |\n" "$solver" "$points" "$ranks" \
-    "$(echo "$end - $start" | bc)" "$families" "${setup:--}" "${solve:--}" "$iterations" "$peaks" "$load"
+  local per_iteration
+  per_iteration=$(echo "scale=3; $solve / $iterations" | bc)
+  printf "| %s | %s | %s | %s | %.1f | %.2f | %s | %.1f | %s | %s | %s | %s |\n" "$solver" "$points" "$ranks" \
+    "$tolerance" "$(echo "$end - $start" | bc)" "$families" "${setup:--}" "$solve" "$iterations" "$per_iteration" \
+    "$peaks" "$load"
 }
 
-run "$strong_n" matrix_free 1
-run "$strong_n" petsc_matrix_free 1
-run "$strong_n" petsc_matrix_free 2
-run "$large_n" petsc_matrix_free 2
+if (( strong_n > 0 )); then
+  run "$strong_n" matrix_free 1 1e-10
+  run "$strong_n" petsc_matrix_free 1 1e-10
+  run "$strong_n" petsc_matrix_free 2 1e-10
+fi
+run "$large_n" petsc_matrix_free 2 "$large_tolerance"

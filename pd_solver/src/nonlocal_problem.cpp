@@ -20,7 +20,15 @@ namespace obm::pd {
 NonlocalProblem::NonlocalProblem(Discretization discretization, std::ostream* log)
     : discretization_(std::move(discretization)), log_(log) {
 #ifdef OBM_HAVE_PETSC
-  if (isDistributed(discretization_.settings.solver)) MPI_Comm_rank(PETSC_COMM_WORLD, &rank_);
+  if (isDistributed(discretization_.settings.solver)) {
+    PetscBool initialized = PETSC_FALSE;
+    PetscInitialized(&initialized);
+    if (!initialized)
+      throw ConfigError(
+          "pd.solver: the distributed solvers (\"petsc_matrix_free\", \"mumps\") need PETSc initialized "
+          "before the problem is built; pd_solver standalone does that, serve runs the serial solvers");
+    MPI_Comm_rank(PETSC_COMM_WORLD, &rank_);
+  }
 #endif
 }
 

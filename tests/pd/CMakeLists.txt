@@ -38,3 +38,50 @@ if(OBM_HAVE_PETSC)
     set_tests_properties(PdDistributed.GoogleTestsOn${ranks}Ranks PROPERTIES TIMEOUT 300)
   endforeach()
 endif()
+
+# The program under mpirun: the patch scene solves to round-off with the
+# distributed solvers; the PD side of the prenotched bar (pd_whole_bar.toml)
+# matches the serial direct run to 1e-10 relative at 2 and 3 ranks
+# (pd.reference = the serial run's pd_solution.h5).
+if(OBM_HAVE_PETSC)
+  set(PD_MPI_DIR ${CMAKE_CURRENT_BINARY_DIR}/mpi)
+  file(READ ${PROJECT_SOURCE_DIR}/configs/pd_standalone_patch.toml patch_scene)
+  foreach(solver petsc_matrix_free mumps)
+    string(REPLACE "solver = \"direct\"" "solver = \"${solver}\"\ncg_tolerance = 1e-13" scene "${patch_scene}")
+    file(WRITE ${PD_MPI_DIR}/patch_${solver}.toml "${scene}")
+  endforeach()
+  foreach(case "petsc_matrix_free;1" "petsc_matrix_free;2" "mumps;2")
+    list(GET case 0 solver)
+    list(GET case 1 ranks)
+    set(name PdSolverProgram.PatchScene_${solver}_On${ranks}Ranks)
+    add_test(NAME ${name}
+             COMMAND ${PD_MPIRUN} -n ${ranks} $<TARGET_FILE:pd_solver> standalone ${PD_MPI_DIR}/patch_${solver}.toml
+                     --run-dir ${PD_MPI_DIR}/run_patch_${solver}_${ranks})
+    set_tests_properties(${name} PROPERTIES PASS_REGULAR_EXPRESSION "error_l2_relative = [0-9.]+e-1[0-9]" TIMEOUT 300)
+  endforeach()
+
+  file(READ ${PROJECT_SOURCE_DIR}/configs/pd_whole_bar.toml bar_scene)
+  add_test(NAME PdSolverProgram.WholeBarSerialDirect
+           COMMAND pd_solver standalone ${PROJECT_SOURCE_DIR}/configs/pd_whole_bar.toml
+                   --run-dir ${PD_MPI_DIR}/run_bar_serial)
+  set_tests_properties(PdSolverProgram.WholeBarSerialDirect PROPERTIES FIXTURES_SETUP pd_bar_serial)
+  foreach(case "petsc_matrix_free;2" "mumps;3")
+    list(GET case 0 solver)
+    list(GET case 1 ranks)
+    string(REPLACE "[pd]\n"
+           "[pd]\nsolver = \"${solver}\"\ncg_tolerance = 1e-13\nreference = \"${PD_MPI_DIR}/run_bar_serial/pd_solution.h5\"\n"
+           scene "${bar_scene}")
+    file(WRITE ${PD_MPI_DIR}/bar_${solver}.toml "${scene}")
+    set(name PdSolverProgram.WholeBar_${solver}_On${ranks}RanksMatchesSerial)
+    add_test(NAME ${name}
+             COMMAND ${PD_MPIRUN} -n ${ranks} $<TARGET_FILE:pd_solver> standalone ${PD_MPI_DIR}/bar_${solver}.toml
+                     --run-dir ${PD_MPI_DIR}/run_bar_${solver}_${ranks})
+    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED pd_bar_serial TIMEOUT 300
+                         PASS_REGULAR_EXPRESSION "error_reference_l2_relative = [0-9.]+e-(1[1-9]|[2-9][0-9])")
+  endforeach()
+
+  add_test(NAME PdSolverProgram.SerialSolverUnderMpirunIsRefused
+           COMMAND sh -c "${PD_MPIRUN} -n 2 $<TARGET_FILE:pd_solver> standalone ${PROJECT_SOURCE_DIR}/configs/pd_standalone_patch.toml --run-dir ${PD_MPI_DIR}/run_refused 2>&1; echo exit=$?")
+  set_tests_properties(PdSolverProgram.SerialSolverUnderMpirunIsRefused PROPERTIES
+                       PASS_REGULAR_EXPRESSION "pd.solver: the serial solvers.*under mpirun use.*exit=[1-9]")
+endif()
