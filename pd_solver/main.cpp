@@ -30,6 +30,9 @@
 #include "obm/log.hpp"
 #include "obm/timing.hpp"
 #include "obm/participant.hpp"
+#ifdef OBM_HAVE_PETSC
+#include "obm/mpi_ranks.hpp"
+#endif
 #include "obm/pd/nonlocal_problem.hpp"
 #include "obm/pd/output.hpp"
 #include "pd_participant.hpp"
@@ -232,5 +235,24 @@ int main(int argc, char** argv) {
       return obm::exitCodeFor(e);
     }
   }
+#ifdef OBM_HAVE_PETSC
+  if (launchedRanks() >= 1) {
+    // serve under mpirun (the launcher's --np-nonlocal N): one participant
+    // over the ranks, rank 0 on the bus, every rank in each solve (obm/ranks.hpp).
+    obm::log::setProgram("pd_solver");
+    if (PetscInitializeNoArguments() != 0) {
+      obm::log::error() << "PetscInitialize failed";
+      return obm::exitCodeFor(obm::NumericalError("PetscInitialize failed"));
+    }
+    obm::pd::shareCoresAmongRanks(PETSC_COMM_WORLD);
+    int status = 0;
+    {
+      obm::sdk::MpiRanks ranks(PETSC_COMM_WORLD);
+      status = obm::sdk::participantMain(argc, argv, "pd_solver", makeParticipant, ranks);
+    }
+    PetscFinalize();
+    return status;
+  }
+#endif
   return obm::sdk::participantMain(argc, argv, "pd_solver", makeParticipant);
 }

@@ -88,10 +88,9 @@ void check(PetscErrorCode status, const char* call) {
   throw NumericalError(std::string("PETSc ") + call + " failed: " + (text ? text : "unknown error"));
 }
 
-// Relative residual ‖b − K x‖ / ‖b‖ (unpreconditioned) at which CG stops:
-// tight enough that the solution agrees with CHOLMOD's to 1e-10 on the test
-// scenes (docs/parallel_fe.md).
-constexpr double kRelativeTolerance = 1e-12;
+// CG stops at the relative residual ‖b − K x‖ / ‖b‖ (unpreconditioned) of
+// [fe] cg_tolerance (default 1e-12: the solution agrees with CHOLMOD's to
+// 1e-10 on the test scenes, docs/parallel_fe.md), or fails after this many.
 constexpr PetscInt kMaxIterations = 20000;
 
 }  // namespace
@@ -343,7 +342,7 @@ void DistributedSystem::setUp() {
     s.nearNullSpace();
     check(KSPSetType(s.ksp, KSPCG), "KSPSetType");
     check(KSPSetNormType(s.ksp, KSP_NORM_UNPRECONDITIONED), "KSPSetNormType");
-    check(KSPSetTolerances(s.ksp, kRelativeTolerance, 0.0, PETSC_DEFAULT, kMaxIterations), "KSPSetTolerances");
+    check(KSPSetTolerances(s.ksp, s.problem.cgTolerance(), 0.0, PETSC_DEFAULT, kMaxIterations), "KSPSetTolerances");
     check(PCSetType(pc, PCGAMG), "PCSetType");
   } else {
     check(KSPSetType(s.ksp, KSPPREONLY), "KSPSetType");
@@ -356,7 +355,7 @@ void DistributedSystem::setUp() {
   s.set_up = true;
   std::ostringstream out;
   out << (solver == LinearSolver::kCgAmg ? "CG + GAMG (rigid-body near-null space, relative tolerance " : "MUMPS Cholesky (")
-      << (solver == LinearSolver::kCgAmg ? kRelativeTolerance : 0.0) << ") set up in " << setup_time.seconds()
+      << (solver == LinearSolver::kCgAmg ? s.problem.cgTolerance() : 0.0) << ") set up in " << setup_time.seconds()
       << " s; peak memory per rank (MB):";
   const std::vector<double> peaks = parallel::gatherToRoot(peakMemoryBytes());
   for (double peak : peaks) out << " " << static_cast<long long>(peak / 1e6);

@@ -93,6 +93,12 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
     if (!parallel::available())
       fe.fail("solver", "\"" + solver + "\" needs PETSc, and this fe_solver was built without it: use \"cholmod\"");
   }
+  // CG stops at |r| <= cg_tolerance |b| (unpreconditioned residual), as pd.cg_tolerance.
+  if (solver_ == LinearSolver::kCgAmg) {
+    cg_tolerance_ = fe.positiveNumber("cg_tolerance", 1e-12);
+  } else if (fe.has("cg_tolerance")) {
+    fe.fail("cg_tolerance", "applies to solver = \"cg_amg\" only, not \"" + solver + "\"");
+  }
   scene::Table mesh_table = fe.requireSubtable("mesh");
   mesh_ = readMesh(mesh_table, scene_dir);
   {

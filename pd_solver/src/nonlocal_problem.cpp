@@ -26,7 +26,8 @@ NonlocalProblem::NonlocalProblem(Discretization discretization, std::ostream* lo
     if (!initialized)
       throw ConfigError(
           "pd.solver: the distributed solvers (\"petsc_matrix_free\", \"mumps\") need PETSc initialized "
-          "before the problem is built; pd_solver standalone does that, serve runs the serial solvers");
+          "before the problem is built: pd_solver standalone does that, and serve under mpirun (start the run "
+          "with the launcher's --np-nonlocal N, or [launcher] np_nonlocal = N)");
     MPI_Comm_rank(PETSC_COMM_WORLD, &rank_);
   }
 #endif

@@ -59,3 +59,20 @@ if(TARGET parallel_affine_participant)
   set_tests_properties(parallel.two_hosts PROPERTIES ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 200
                        SKIP_RETURN_CODE 77)
 endif()
+
+# The real solvers under mpirun in coupled runs, against the serial run of the
+# same scene: fields to 1e-10 (the bar stopped after 25 evaluations; see the
+# script's header for why).
+if(OBM_HAVE_PETSC)
+  foreach(spec "linear_patch;1;mumps;mumps" "linear_patch;2;petsc_matrix_free;cg_amg"
+               "prenotched_bar;2;petsc_matrix_free;cg_amg;25" "prenotched_bar;2;mumps;mumps;25")
+    list(GET spec 0 scene)
+    list(GET spec 1 ranks)
+    list(GET spec 2 pd)
+    list(GET spec 3 fe)
+    add_test(NAME parallel.coupled_${scene}_${pd}_${fe}_${ranks}_ranks
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/coupled_ranks_cases.sh ${spec})
+    set_tests_properties(parallel.coupled_${scene}_${pd}_${fe}_${ranks}_ranks PROPERTIES
+                         ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 300 RUN_SERIAL TRUE)
+  endforeach()
+endif()

@@ -53,6 +53,7 @@ class ElasticProblem {
   void assemble();
   void factorize();
   LinearSolver linearSolver() const { return solver_; }
+  double cgTolerance() const { return cg_tolerance_; }  // [fe] cg_tolerance (solver = "cg_amg")
   // Whether this rank assembles (and evaluates in) element e: every element
   // in a serial run, this rank's share in a distributed one.
   bool ownsElement(size_t element) const;
@@ -134,6 +135,7 @@ class ElasticProblem {
   SparseMatrix k_ff_, k_fd_, k_fc_;
   Eigen::VectorXd f_free_;  // f_F − K_FD g
   LinearSolver solver_ = LinearSolver::kCholmod;  // [fe] solver
+  double cg_tolerance_ = 1e-12;                   // [fe] cg_tolerance
   bool supernodal_ = true;                         // [fe] factorization
   std::unique_ptr<DistributedSystem> distributed_;  // PETSc solvers only
   std::unique_ptr<Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower>> factor_;
