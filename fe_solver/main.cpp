@@ -21,7 +21,7 @@
 // Under mpirun (scripts/mpirun-private -n N fe_solver standalone SCENE ...)
 // every rank reads the scene and meshes; K_FF is distributed over the ranks
 // and solved by PETSc ([fe] solver = "cg_amg" or "mumps"); rank 0 writes the
-// outputs (docs/parallel_fe.md). Started without mpirun, fe_solver initializes
+// outputs (docs/parallel.md). Started without mpirun, fe_solver initializes
 // MPI only when the scene chooses a PETSc solver. serve under mpirun
 // (the launcher's --np-local N / --np-nonlocal N) is one participant spread
 // over the ranks: rank 0 is on the bus, every rank takes part in each solve

@@ -19,7 +19,7 @@ target_link_libraries(pd_participant PUBLIC pd_core obm_protocol)
 add_executable(pd_solver main.cpp)
 target_link_libraries(pd_solver PRIVATE pd_participant)
 
-# The distributed solvers (petsc_matrix_free, mumps; docs/parallel_pd.md).
+# The distributed solvers (petsc_matrix_free, mumps; docs/parallel.md).
 if(OBM_HAVE_PETSC)
   target_link_libraries(pd_core PUBLIC obm::petsc)
 endif()

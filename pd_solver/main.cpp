@@ -14,7 +14,7 @@
 //   pd_solver serve SCENE [...]      take part in a coupled run (participant SDK)
 // With pd.solver = "petsc_matrix_free" or "mumps" (a PETSc build) standalone
 // is an MPI program: scripts/mpirun-private -n N pd_solver standalone SCENE;
-// every rank reads the scene, rank 0 logs and writes (docs/parallel_pd.md).
+// every rank reads the scene, rank 0 logs and writes (docs/parallel.md).
 // Outputs (run dir): pd_solution.h5 + pd_solution.xdmf (ParaView), pd_constraints.csv.
 #include <cstdlib>
 #include <filesystem>
@@ -216,6 +216,13 @@ std::unique_ptr<obm::sdk::Participant> makeParticipant(obm::scene::Scene& scene,
     }
   }
   auto discretization = obm::pd::readDiscretization(scene, obm::pd::RunMode::kCoupled);
+  // A serial solver on several ranks (serve under mpirun) would solve the
+  // whole problem on every rank and write the same files from each.
+  if (launchedRanks() > 1 && !obm::pd::isDistributed(discretization.settings.solver))
+    throw obm::ConfigError(context.scene_file.string() + ": pd.solver: the serial solvers (direct, matrix_free, "
+                           "lattice_fft) run on one process, not on " + std::to_string(launchedRanks()) +
+                           " MPI ranks; use \"petsc_matrix_free\" or \"mumps\", or start pd_solver without "
+                           "--np-nonlocal");
   if (context.check_only) return nullptr;
   auto problem = std::make_unique<obm::pd::NonlocalProblem>(std::move(discretization),
                                                             &obm::log::stream(obm::log::Level::kInfo));

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # study_fe_parallel.sh [--big-size H] [--scaling-size H] [--out DIR]
 #
-# Opt-in study of the distributed FE solver (docs/parallel_fe.md), not part
+# Opt-in study of the distributed FE solver (docs/parallel.md), not part
 # of the suite: minutes and several GB.
 #  1. Strong scaling 1 -> 2 ranks, CG + GAMG, on the bar of
 #     configs/fe_standalone_bar.toml meshed with hexahedra of size

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # study_pd_parallel.sh: the distributed PD solver (pd.solver = "petsc_matrix_free")
-# at 1 and 2 MPI ranks, and a large block over 2 ranks (docs/parallel_pd.md).
+# at 1 and 2 MPI ranks, and a large block over 2 ranks (docs/parallel.md).
 # Not part of the test suite (the large case takes minutes and GiBs).
 #
 #   scripts/study_pd_parallel.sh [BUILD_DIR] [OUT_DIR] [STRONG_N] [LARGE_N] [LARGE_TOLERANCE]

@@ -90,7 +90,7 @@ void check(PetscErrorCode status, const char* call) {
 
 // CG stops at the relative residual ‖b − K x‖ / ‖b‖ (unpreconditioned) of
 // [fe] cg_tolerance (default 1e-12: the solution agrees with CHOLMOD's to
-// 1e-10 on the test scenes, docs/parallel_fe.md), or fails after this many.
+// 1e-10 on the test scenes, docs/parallel.md), or fails after this many.
 constexpr PetscInt kMaxIterations = 20000;
 
 }  // namespace

@@ -75,4 +75,8 @@ if(OBM_HAVE_PETSC)
     set_tests_properties(parallel.coupled_${scene}_${pd}_${fe}_${ranks}_ranks PROPERTIES
                          ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 300 RUN_SERIAL TRUE)
   endforeach()
+  add_test(NAME parallel.serial_pd_solver_on_ranks_refused
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/coupled_ranks_cases.sh serial_pd_solver_on_ranks)
+  set_tests_properties(parallel.serial_pd_solver_on_ranks_refused PROPERTIES
+                       ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 150)
 endif()

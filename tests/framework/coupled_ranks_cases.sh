@@ -19,6 +19,15 @@
 set -uo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 source "$here/../case_lib.sh" coupled-ranks
+
+if [[ $1 == serial_pd_solver_on_ranks ]]; then
+  # The shipped patch scene (pd.solver = "direct") with pd_solver on 2 ranks:
+  # refused, naming the key and the way out, and the run fails at once.
+  run "$root/configs/linear_patch.toml" "$work/refused" --np-nonlocal 2 --no-plots && fail "a serial PD solver ran on 2 ranks"
+  grep -q "pd.solver: the serial solvers .* not on 2 MPI ranks" "$work/refused.console" \
+    || fail "no error naming pd.solver and the ranks: $(tail -n 2 "$work/refused.console")"
+  pass "a serial PD solver on 2 ranks is refused, naming pd.solver"
+fi
 name=$1 np=$2 pd_solver=$3 fe_solver=$4 evaluations=${5:-}
 
 scene="$root/configs/$name.toml"

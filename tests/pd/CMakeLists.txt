@@ -27,7 +27,7 @@ set_tests_properties(PdSolverProgram.CheckPrenotchedBarScene PROPERTIES
                      PASS_REGULAR_EXPRESSION "scene is valid")
 
 # The distributed solvers (petsc_matrix_free, mumps) against the serial ones,
-# at 1 and 2 ranks through scripts/mpirun-private (docs/parallel_pd.md).
+# at 1 and 2 ranks through scripts/mpirun-private (docs/parallel.md).
 if(OBM_HAVE_PETSC)
   add_executable(pd_distributed_tests pd_distributed_test.cpp)
   target_link_libraries(pd_distributed_tests PRIVATE pd_core GTest::gtest)

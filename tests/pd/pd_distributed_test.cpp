@@ -1,4 +1,4 @@
-// The distributed PD operator and solvers (docs/parallel_pd.md) against the
+// The distributed PD operator and solvers (docs/parallel.md) against the
 // serial ones. Run under scripts/mpirun-private at 1 and 2 ranks (CTest);
 // every rank builds the serial reference too and checks the same numbers.
 #include <gtest/gtest.h>

@@ -43,7 +43,7 @@ int multicastTtl(const std::string& url) {
   return std::atoi(url.c_str() + at + 4);
 }
 
-// A bus across hosts on one link (docs/parallel_launch.md) needs ttl=1, and
+// A bus across hosts on one link (docs/parallel.md) needs ttl=1, and
 // must be asked for: OBM_MULTI_HOST=1 in every program's environment.
 bool multiHostAllowed() {
   const char* value = std::getenv("OBM_MULTI_HOST");

@@ -1,6 +1,6 @@
 #pragma once
 // K_FF u_F = f_F − K_FD g − K_FC ν on the MPI ranks with PETSc
-// (docs/parallel_fe.md). The mesh, the dof split and the nodal fields are
+// (docs/parallel.md). The mesh, the dof split and the nodal fields are
 // replicated (every rank builds the same ElasticProblem from the scene);
 // the matrices K_FF and K_FC, the load f_F − K_FD g and the solver
 // (AMG hierarchy or MUMPS factor) are distributed: each rank owns a

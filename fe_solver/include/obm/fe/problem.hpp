@@ -6,7 +6,7 @@
 //     K_FF u_F = f_F − K_FD g − K_FC ν_l
 // K_FF is factorized (or preconditioned) once and reused by every solve and
 // adjoint: serially with CHOLMOD (the default), or distributed over the MPI
-// ranks with PETSc ([fe] solver = "cg_amg" or "mumps", docs/parallel_fe.md).
+// ranks with PETSc ([fe] solver = "cg_amg" or "mumps", docs/parallel.md).
 #include <Eigen/CholmodSupport>
 #include <Eigen/Sparse>
 #include <filesystem>

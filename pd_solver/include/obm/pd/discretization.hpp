@@ -23,7 +23,7 @@ enum class QuadratureKind { kFull, kPartial };
 // direct: CHOLMOD on assembled K_FF; matrix_free: CG with the bond loop;
 // lattice_fft: CG with the lattice operator by FFT convolution (lattices only).
 // kPetscMatrixFree and kMumps: the same operator distributed over MPI ranks
-// (docs/parallel_pd.md): CG with block-Jacobi on a PETSc shell matrix, or the
+// (docs/parallel.md): CG with block-Jacobi on a PETSc shell matrix, or the
 // assembled K_FF factorized by MUMPS. Only in a build with PETSc.
 enum class SolverKind { kDirect, kMatrixFree, kLatticeFft, kPetscMatrixFree, kMumps };
 // The distributed (PETSc) solvers.

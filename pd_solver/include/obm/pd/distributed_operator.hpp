@@ -1,5 +1,5 @@
 #pragma once
-// The LPS stiffness spread over MPI ranks on PETSc (docs/parallel_pd.md).
+// The LPS stiffness spread over MPI ranks on PETSc (docs/parallel.md).
 //
 // Every rank holds the whole point cloud (coordinates, volumes, regions:
 // replicated, read from the scene on every rank). The points are renumbered

@@ -76,7 +76,7 @@ struct Family {
 // Builds families, applies the bond filters (a filter that cuts no bond lies
 // outside the body: ConfigError naming it), checks symmetry.
 // With `counted` < points.size() (a rank's piece of the body: its owned
-// points first, then a ghost layer, docs/parallel_pd.md) only the bonds of the
+// points first, then a ghost layer, docs/parallel.md) only the bonds of the
 // first `counted` points are counted in cut_by_filter, and a filter that cuts
 // none of them is not refused (the caller checks the sum over the ranks).
 Family buildFamilies(const PointCloud& points, const Settings& settings,

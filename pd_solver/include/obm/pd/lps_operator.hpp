@@ -44,7 +44,7 @@ class LpsOperator : public StiffnessOperator {
   void applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const override;
   Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const override;
   // The two halves of applyInto() for the first `rows` points only (a rank's
-  // owned points, docs/parallel_pd.md): θ_i from u, then (K u)_i from u and
+  // owned points, docs/parallel.md): θ_i from u, then (K u)_i from u and
   // θ of i and its neighbours. θ and y keep their sizes beyond `rows`.
   void dilatationRows(const Eigen::VectorXd& u, size_t rows, Eigen::VectorXd& theta) const;
   void applyRows(const Eigen::VectorXd& u, const Eigen::VectorXd& theta, size_t rows, Eigen::VectorXd& y) const;
