@@ -58,6 +58,11 @@ if(TARGET parallel_affine_participant)
   add_test(NAME parallel.two_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/two_hosts.sh)
   set_tests_properties(parallel.two_hosts PROPERTIES ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 200
                        SKIP_RETURN_CODE 77)
+  if(OBM_HAVE_PETSC)
+    add_test(NAME parallel.two_hosts_solvers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/two_hosts.sh solvers)
+    set_tests_properties(parallel.two_hosts_solvers PROPERTIES ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}"
+                         TIMEOUT 200 SKIP_RETURN_CODE 77)
+  endif()
 endif()
 
 # The real solvers under mpirun in coupled runs, against the serial run of the

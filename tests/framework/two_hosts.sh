@@ -10,13 +10,28 @@
 # channel are restricted to the veth). The coupled run must reach the same
 # optimum as the one-host run (scripts/obm --np-local 2) to 1e-10.
 #
+#   two_hosts.sh [affine|solvers]
+# affine (default): the parallel affine test participant on both sides.
+# solvers: the real programs on the linear patch, pd_solver (serial) in A and
+# fe_solver's two ranks across A and B with [fe] solver = "mumps".
+#
 # Needs root (ip netns); without it, or where the sandbox refuses network
 # namespaces, the test is skipped (exit 77) with the exact error.
 set -uo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 source "$here/../case_lib.sh" twohosts
-scene="$here/parallel_affine.toml"
-program="$build/tests/participants/parallel_affine_participant"
+case ${1:-affine} in
+  affine)
+    scene="$here/parallel_affine.toml"
+    nonlocal_program="$build/tests/participants/parallel_affine_participant"
+    local_program=$nonlocal_program ;;
+  solvers)
+    scene="$work/linear_patch_mumps.toml"
+    { cat "$root/configs/linear_patch.toml"; printf '\n[fe]\nsolver = "mumps"\n'; } >"$scene"
+    nonlocal_program="$build/pd_solver/pd_solver"
+    local_program="$build/fe_solver/fe_solver" ;;
+  *) fail "unknown case '$1' (affine or solvers)" ;;
+esac
 coordinator="$build/coordinator/coordinator"
 
 tag=$$
@@ -100,7 +115,7 @@ in_a() { ip netns exec "$ns_a" timeout 120 "$@"; }
 in_b() { ip netns exec "$ns_b" timeout 120 "$@"; }
 in_a "$coordinator" run "$scene" --run-dir "$out" --run-id "$run_id" --lcm-url "$lcm_url" >"$out/coordinator.log" 2>&1 &
 coordinator_pid=$!
-in_a "$program" serve "$scene" --role nonlocal "${common[@]}" >"$out/nonlocal.log" 2>&1 &
+in_a "$nonlocal_program" serve "$scene" --role nonlocal "${common[@]}" >"$out/nonlocal.log" 2>&1 &
 nonlocal_pid=$!
 in_b mpirun --allow-run-as-root --oversubscribe --bind-to none -n 2 --hostfile "$work/hostfile" --map-by node \
   --mca plm_rsh_agent "$agent" \
@@ -108,7 +123,7 @@ in_b mpirun --allow-run-as-root --oversubscribe --bind-to none -n 2 --hostfile "
   --mca orte_tmpdir_base "$work/mpi" --mca btl_vader_backing_directory "$work/mpi" \
   -x OBM_BUS_KEY_FILE -x OBM_MULTI_HOST \
   sh -c 'echo "rank $OMPI_COMM_WORLD_RANK in namespace $(ip netns identify $$)"; exec "$0" "$@"' \
-  "$program" serve "$scene" --role local "${common[@]}" >"$out/local.log" 2>&1 &
+  "$local_program" serve "$scene" --role local "${common[@]}" >"$out/local.log" 2>&1 &
 local_pid=$!
 
 wait $coordinator_pid; coordinator_status=$?
@@ -121,7 +136,7 @@ grep -h "^rank .* in namespace" "$out/local.log"
 grep -q "^rank 0 in namespace $ns_b" "$out/local.log" || fail "rank 0 of the local solver did not run in $ns_b"
 grep -q "^rank 1 in namespace $ns_a" "$out/local.log" || fail "rank 1 of the local solver did not run in $ns_a"
 
-check_optimum "$scene" "$out" 1e-8
+[[ ${1:-affine} == affine ]] && check_optimum "$scene" "$out" 1e-8
 python3 - "$work/one/controls.txt" "$out/controls.txt" <<'PY' || fail "the two-host optimum differs from the one-host optimum"
 import sys
 def read(path):
