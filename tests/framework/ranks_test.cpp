@@ -2,6 +2,8 @@
 // (protocol/follower.hpp), on ranks that are threads of this process.
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <mutex>
@@ -239,3 +241,51 @@ TEST(ParticipantOnRanks, CheckRunsTheFactoryOnEveryRankAndEndsThemAll) {
 }
 
 }  // namespace
+
+// A participant that counts how many exist, on all ranks together.
+class Counted final : public obm::sdk::Participant {
+ public:
+  explicit Counted(std::atomic<int>& alive) : alive_(alive) { ++alive_; }
+  ~Counted() override { --alive_; }
+  obm::sdk::Description describe() override { return {}; }
+  obm::sdk::ForwardResult forward(const std::vector<double>&) override { return {}; }
+  void finalize(const std::vector<double>&) override {}
+
+ private:
+  std::atomic<int>& alive_;
+};
+
+// Waits up to 5 s for `alive` to reach `count`; true when it did.
+bool reaches(const std::atomic<int>& alive, int count) {
+  for (int i = 0; i < 500 && alive != count; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  return alive == count;
+}
+
+// A distributed participant's destructor is collective (PETSc frees a
+// distributed factorization on all ranks together): the followers must
+// destroy theirs when rank 0 destroys its own, before the stop.
+TEST(ParticipantOnRanks, FollowersDestroyTheirParticipantWhenRankZeroDestroysItsOwn) {
+  Job job(2);
+  std::atomic<int> alive{0};
+  const obm::sdk::ParticipantFactory factory = [&alive](obm::scene::Scene&, const obm::sdk::RunContext&) {
+    return std::make_unique<Counted>(alive);
+  };
+  int follower_code = -1;
+  std::thread follower([&] {
+    ThreadRanks ranks(job, 1);
+    follower_code = obm::sdk::ranks_protocol::follow("counted", factory, ranks);
+  });
+  {
+    ThreadRanks ranks(job, 0);
+    Leader leader(ranks);
+    auto scene = obm::scene::Scene::load(OBM_FRAMEWORK_SCENE);
+    auto participant = leader.leading(factory)(scene, runContext());
+    EXPECT_TRUE(reaches(alive, 2)) << "the follower did not build its participant";
+    participant.reset();
+    EXPECT_TRUE(reaches(alive, 0)) << "rank 0 destroyed its participant, the follower still holds one";
+    leader.stop(0);
+  }
+  follower.join();
+  EXPECT_EQ(follower_code, 0);
+  EXPECT_EQ(alive, 0);
+}

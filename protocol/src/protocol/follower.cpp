@@ -26,6 +26,7 @@ enum class Method : std::uint8_t {
   kEvaluate,
   kFinalize,
   kStop,
+  kRelease,
 };
 
 const char* methodName(Method method) {
@@ -40,6 +41,7 @@ const char* methodName(Method method) {
     case Method::kEvaluate: return "evaluate()";
     case Method::kFinalize: return "finalize()";
     case Method::kStop: return "stop";
+    case Method::kRelease: return "the participant's destructor";
   }
   return "an unknown call";
 }
@@ -124,6 +126,24 @@ class LeadingParticipant final : public Participant {
  public:
   LeadingParticipant(std::unique_ptr<Participant> inner, Leader& leader)
       : inner_(std::move(inner)), leader_(leader) {}
+  // A participant's destructor may be collective too (a distributed
+  // factorization is freed by all ranks together), so the followers destroy
+  // theirs at the same point. After a failed call the job is about to be
+  // ended and the followers may be inside a collective: nothing is
+  // announced then, and rank 0's participant is left to the exit.
+  ~LeadingParticipant() override {
+    if (!leader_.interruptedCall().empty()) {
+      (void)inner_.release();
+      return;
+    }
+    try {
+      leader_.announce(Writer(Method::kRelease).bytes());
+    } catch (...) {
+      (void)inner_.release();
+      return;
+    }
+    inner_.reset();
+  }
 
   Description describe() override {
     leader_.announce(Writer(Method::kDescribe).bytes());
@@ -242,6 +262,7 @@ int follow(const std::string& program_name, const ParticipantFactory& factory, R
         case Method::kAdjointBatch: participant->adjointBatch(message.batch()); break;
         case Method::kEvaluate: participant->evaluate(message.numbers()); break;
         case Method::kFinalize: participant->finalize(message.numbers()); break;
+        case Method::kRelease: participant.reset(); break;
         case Method::kStop: return static_cast<int>(message.integer());
         default: throw ProtocolError("rank 0 announced an unknown call (" + std::to_string(bytes[0]) + ")");
       }
