@@ -85,12 +85,12 @@ class CouplingProblem {
   protocol::CoordinatorLink& link_;
   std::vector<double> weights_;  // Ṽ_i, one per overlap point
   std::vector<double> value_weights_;  // Ṽ_i per overlap value
-  sdk::OverlapCloud nonlocal_sites_, local_sites_;  // may be empty
-  bool can_substitute_ = false;
   long forward_solves_[2] = {0, 0}, adjoint_solves_[2] = {0, 0};  // nonlocal, local
   size_t n_nonlocal_, n_local_;
   bool nonlocal_adjoint_, local_adjoint_;
   GradientSource gradient_source_;
+  sdk::OverlapCloud nonlocal_sites_, local_sites_;  // may be empty
+  bool can_substitute_ = false;
 };
 
 struct OptimizationResult {

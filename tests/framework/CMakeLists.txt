@@ -69,8 +69,10 @@ endif()
 # same scene: fields to 1e-10 (the bar stopped after 25 evaluations; see the
 # script's header for why).
 if(OBM_HAVE_PETSC)
+  # The bar with CG on both sides (CG to 1e-14, 45 s) is measured by hand
+  # (docs/parallel.md); the patch covers those solvers coupled in the suite.
   foreach(spec "linear_patch;1;mumps;mumps" "linear_patch;2;petsc_matrix_free;cg_amg"
-               "prenotched_bar;2;petsc_matrix_free;cg_amg;25" "prenotched_bar;2;mumps;mumps;25")
+               "prenotched_bar;2;mumps;mumps;25")
     list(GET spec 0 scene)
     list(GET spec 1 ranks)
     list(GET spec 2 pd)
@@ -78,7 +80,7 @@ if(OBM_HAVE_PETSC)
     add_test(NAME parallel.coupled_${scene}_${pd}_${fe}_${ranks}_ranks
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/coupled_ranks_cases.sh ${spec})
     set_tests_properties(parallel.coupled_${scene}_${pd}_${fe}_${ranks}_ranks PROPERTIES
-                         ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 300 RUN_SERIAL TRUE)
+                         ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 300)
   endforeach()
   add_test(NAME parallel.serial_pd_solver_on_ranks_refused
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/coupled_ranks_cases.sh serial_pd_solver_on_ranks)

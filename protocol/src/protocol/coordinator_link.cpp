@@ -86,7 +86,7 @@ struct CoordinatorLink::Impl {
     bool acked = false;     // the participant said it has the request
     double acked_after = -1;  // s from the first send to the acknowledgement
     long resends = 0;
-    std::optional<std::vector<uint8_t>> reply;
+    std::optional<std::vector<uint8_t>> reply = std::nullopt;
     double compute_seconds = 0;  // as the participant reports it
   };
   std::map<Role, Pending> pending;
