@@ -1,4 +1,5 @@
 #include "obm/fe/distributed_problem.hpp"
+#include "obm/support/morton.hpp"
 
 #include <algorithm>
 #include <array>
@@ -18,42 +19,11 @@
 #endif
 
 namespace obm::fe {
-namespace {
-
-// Spreads the low 21 bits of v to every third bit (for a 63-bit Morton key).
-std::uint64_t spreadBits(std::uint64_t v) {
-  v &= 0x1fffff;
-  v = (v | v << 32) & 0x1f00000000ffffULL;
-  v = (v | v << 16) & 0x1f0000ff0000ffULL;
-  v = (v | v << 8) & 0x100f00f00f00f00fULL;
-  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-  v = (v | v << 2) & 0x1249249249249249ULL;
-  return v;
-}
-
-}  // namespace
 
 DofPartition partitionDofs(const Mesh& mesh, const std::vector<char>& dof_kinds,
                            const std::vector<int>& block_index, int ranks) {
   const size_t nn = mesh.nodeCount();
-  std::array<double, 3> lo{}, hi{};
-  for (int k = 0; k < 3; ++k) {
-    lo[k] = hi[k] = nn ? mesh.nodes[0][k] : 0.0;
-    for (const auto& p : mesh.nodes) lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
-  }
-  std::vector<std::uint64_t> key(nn);
-  for (size_t a = 0; a < nn; ++a) {
-    std::uint64_t code = 0;
-    for (int k = 0; k < 3; ++k) {
-      const double extent = hi[k] - lo[k];
-      const double t = extent > 0 ? (mesh.nodes[a][k] - lo[k]) / extent : 0.0;
-      code |= spreadBits(static_cast<std::uint64_t>(t * double((1 << 21) - 1))) << k;
-    }
-    key[a] = code;
-  }
-  std::vector<int> walk(nn);
-  std::iota(walk.begin(), walk.end(), 0);
-  std::sort(walk.begin(), walk.end(), [&key](int a, int b) { return key[a] != key[b] ? key[a] < key[b] : a < b; });
+  const std::vector<std::size_t> walk = support::mortonOrder(mesh.nodes);
 
   long long free_count = 0;
   for (char kind : dof_kinds) free_count += kind == ElasticProblem::kFree;
@@ -64,7 +34,7 @@ DofPartition partitionDofs(const Mesh& mesh, const std::vector<char>& dof_kinds,
   p.node_owner.assign(nn, 0);
   long long next = 0;
   int owner = 0;
-  for (int a : walk) {
+  for (const std::size_t a : walk) {
     // The owner changes where the dofs walked so far reach the next share.
     while (owner + 1 < ranks && next * ranks >= (owner + 1) * free_count) p.offsets[++owner] = next;
     p.node_owner[a] = owner;

@@ -1,5 +1,6 @@
 #ifdef OBM_HAVE_PETSC
 #include "obm/pd/distributed_operator.hpp"
+#include "obm/support/morton.hpp"
 
 #include <omp.h>
 
@@ -21,17 +22,6 @@ namespace {
 
 void check(PetscErrorCode code, const char* what) {
   if (code != 0) throw NumericalError(std::string("PETSc: ") + what + " failed (error " + std::to_string(int(code)) + ")");
-}
-
-// Spreads the 21 low bits of v to every third bit (Morton interleaving).
-uint64_t spreadBits(uint64_t v) {
-  v &= 0x1fffff;
-  v = (v | v << 32) & 0x1f00000000ffffULL;
-  v = (v | v << 16) & 0x1f0000ff0000ffULL;
-  v = (v | v << 8) & 0x100f00f00f00f00fULL;
-  v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
-  v = (v | v << 2) & 0x1249249249249249ULL;
-  return v;
 }
 
 // Runs `local` on every rank; if it throws on any rank, every rank throws:
@@ -80,24 +70,8 @@ std::vector<double> peakMemoryPerRank(MPI_Comm communicator) {
 
 Partition partitionPoints(const std::vector<Vec3>& x, int ranks) {
   const size_t n = x.size();
-  Vec3 low = Vec3::Constant(std::numeric_limits<double>::max()), high = -low;
-  for (const Vec3& p : x) low = low.cwiseMin(p), high = high.cwiseMax(p);
-  // One scale for all axes keeps the curve's cells cubic: a long bar is cut
-  // across its length.
-  const double extent = std::max((high - low).maxCoeff(), 1e-300);
-  std::vector<uint64_t> key(n);
-  for (size_t i = 0; i < n; ++i) {
-    uint64_t code = 0;
-    for (int k = 0; k < 3; ++k) {
-      const double t = (x[i][k] - low[k]) / extent;
-      code |= spreadBits(uint64_t(std::llround(t * double((1 << 21) - 1)))) << k;
-    }
-    key[i] = code;
-  }
   Partition result;
-  result.point_at.resize(n);
-  std::iota(result.point_at.begin(), result.point_at.end(), size_t(0));
-  std::stable_sort(result.point_at.begin(), result.point_at.end(), [&](size_t a, size_t b) { return key[a] < key[b]; });
+  result.point_at = support::mortonOrder(x);
   result.position.resize(n);
   for (size_t q = 0; q < n; ++q) result.position[result.point_at[q]] = (long long)q;
   result.first.resize(size_t(ranks) + 1);
