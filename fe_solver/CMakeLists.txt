@@ -11,7 +11,7 @@ target_link_libraries(fe_core PUBLIC obm_common Eigen3::Eigen obm_suitesparse
 target_link_libraries(fe_core PUBLIC obm_protocol)
 # The distributed solvers ([fe] solver = "cg_amg" or "mumps") when PETSc is there.
 if(OBM_HAVE_PETSC)
-  target_link_libraries(fe_core PUBLIC obm::petsc)
+  target_link_libraries(fe_core PUBLIC obm::petsc PRIVATE obm_petsc_support)
 endif()
 add_executable(fe_solver main.cpp)
 target_link_libraries(fe_solver PRIVATE fe_core)

@@ -21,5 +21,5 @@ target_link_libraries(pd_solver PRIVATE pd_participant)
 
 # The distributed solvers (petsc_matrix_free, mumps; docs/parallel.md).
 if(OBM_HAVE_PETSC)
-  target_link_libraries(pd_core PUBLIC obm::petsc)
+  target_link_libraries(pd_core PUBLIC obm::petsc PRIVATE obm_petsc_support)
 endif()

@@ -16,6 +16,8 @@
 
 #ifdef OBM_HAVE_PETSC
 #include <petscksp.h>
+
+#include "obm/support/petsc.hpp"
 #endif
 
 namespace obm::fe {
@@ -51,12 +53,7 @@ DofPartition partitionDofs(const Mesh& mesh, const std::vector<char>& dof_kinds,
 
 namespace {
 
-void check(PetscErrorCode status, const char* call) {
-  if (status == 0) return;
-  const char* text = nullptr;
-  PetscErrorMessage(status, &text, nullptr);
-  throw NumericalError(std::string("PETSc ") + call + " failed: " + (text ? text : "unknown error"));
-}
+using support::petsc::check;
 
 // CG stops at the relative residual ‖b − K x‖ / ‖b‖ (unpreconditioned) of
 // [fe] cg_tolerance (default 1e-12: the solution agrees with CHOLMOD's to
@@ -303,25 +300,26 @@ void DistributedSystem::State::nearNullSpace() {
 void DistributedSystem::setUp() {
   State& s = *state_;
   const Stopwatch setup_time;
-  check(KSPCreate(PETSC_COMM_WORLD, &s.ksp), "KSPCreate");
-  check(KSPSetOperators(s.ksp, s.k_ff, s.k_ff), "KSPSetOperators");
-  PC pc = nullptr;
-  check(KSPGetPC(s.ksp, &pc), "KSPGetPC");
   const LinearSolver solver = s.problem.linearSolver();
+  // PETSC_OPTIONS may refine the choice (e.g. -pc_gamg_threshold), never replace the scene's.
+  const auto petsc_options = [](KSP ksp) { check(KSPSetFromOptions(ksp), "KSPSetFromOptions"); };
   if (solver == LinearSolver::kCgAmg) {
+    check(KSPCreate(PETSC_COMM_WORLD, &s.ksp), "KSPCreate");
+    check(KSPSetOperators(s.ksp, s.k_ff, s.k_ff), "KSPSetOperators");
+    PC pc = nullptr;
+    check(KSPGetPC(s.ksp, &pc), "KSPGetPC");
     s.nearNullSpace();
     check(KSPSetType(s.ksp, KSPCG), "KSPSetType");
     check(KSPSetNormType(s.ksp, KSP_NORM_UNPRECONDITIONED), "KSPSetNormType");
     check(KSPSetTolerances(s.ksp, s.problem.cgTolerance(), 0.0, PETSC_DEFAULT, kMaxIterations), "KSPSetTolerances");
     check(PCSetType(pc, PCGAMG), "PCSetType");
+    petsc_options(s.ksp);
+    check(KSPSetUp(s.ksp), "KSPSetUp");
   } else {
-    check(KSPSetType(s.ksp, KSPPREONLY), "KSPSetType");
-    check(PCSetType(pc, PCCHOLESKY), "PCSetType");
-    check(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS), "PCFactorSetMatSolverType");
+    s.ksp = support::petsc::mumpsCholesky(PETSC_COMM_WORLD, s.k_ff, "the MUMPS Cholesky factorization of K_FF",
+                                          petsc_options)
+                .ksp;
   }
-  // PETSC_OPTIONS may refine the choice (e.g. -pc_gamg_threshold), never replace the scene's.
-  check(KSPSetFromOptions(s.ksp), "KSPSetFromOptions");
-  check(KSPSetUp(s.ksp), "KSPSetUp");
   s.set_up = true;
   std::ostringstream out;
   out << (solver == LinearSolver::kCgAmg ? "CG + GAMG (rigid-body near-null space, relative tolerance " : "MUMPS Cholesky (")

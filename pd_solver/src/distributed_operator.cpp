@@ -15,14 +15,13 @@
 #include <unordered_set>
 
 #include "obm/errors.hpp"
+#include "obm/support/petsc.hpp"
 #include "obm/timing.hpp"
 
 namespace obm::pd {
 namespace {
 
-void check(PetscErrorCode code, const char* what) {
-  if (code != 0) throw NumericalError(std::string("PETSc: ") + what + " failed (error " + std::to_string(int(code)) + ")");
-}
+using support::petsc::check;
 
 // Runs `local` on every rank; if it throws on any rank, every rank throws:
 // the rank's own error, or one saying that another rank failed (so that no
@@ -406,44 +405,35 @@ PetscErrorCode preconditionShell(PC pc, Vec r, Vec z) {
 void DistributedLpsOperator::applyPreconditioner(Vec r, Vec z) const { precondition(r, z); }
 
 void DistributedLpsOperator::setUpSolver() {
-  check(KSPCreate(communicator_, &ksp_), "KSPCreate");
-  PC pc;
-  check(KSPGetPC(ksp_, &pc), "KSPGetPC");
   if (settings_.solver == SolverKind::kMumps) {
     assembleFreeMatrix();
-    check(KSPSetOperators(ksp_, system_, system_), "KSPSetOperators");
-    check(KSPSetType(ksp_, KSPPREONLY), "KSPSetType");
-    check(PCSetType(pc, PCCHOLESKY), "PCSetType");
-    check(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS), "PCFactorSetMatSolverType(mumps)");
-  } else {
-    // The serial matrix_free preconditioner: inverse 3×3 diagonal blocks of K
-    // at free points (identity rows elsewhere).
-    const std::vector<Eigen::Matrix3d> blocks = local_->diagonalBlocks();
-    inverse_blocks_.resize(owned_);
-    for (size_t l = 0; l < owned_; ++l)
-      inverse_blocks_[l] = piece_free_[l] ? Eigen::Matrix3d(blocks[l].inverse()) : Eigen::Matrix3d::Identity();
-    check(MatCreateShell(communicator_, PetscInt(3 * owned_), PetscInt(3 * owned_), PETSC_DETERMINE, PETSC_DETERMINE,
-                         this, &system_),
-          "MatCreateShell");
-    check(MatShellSetOperation(system_, MATOP_MULT, (void (*)(void))multiplyShell), "MatShellSetOperation");
-    check(KSPSetOperators(ksp_, system_, system_), "KSPSetOperators");
-    check(KSPSetType(ksp_, KSPCG), "KSPSetType");
-    check(KSPSetNormType(ksp_, KSP_NORM_UNPRECONDITIONED), "KSPSetNormType");
-    check(KSPSetTolerances(ksp_, settings_.cg_tolerance, 0.0, PETSC_DEFAULT, PetscInt(settings_.cg_max_iterations)),
-          "KSPSetTolerances");
-    check(PCSetType(pc, PCSHELL), "PCSetType");
-    check(PCShellSetContext(pc, this), "PCShellSetContext");
-    check(PCShellSetApply(pc, preconditionShell), "PCShellSetApply");
+    const support::petsc::MumpsFactorization factorization =
+        support::petsc::mumpsCholesky(communicator_, system_, "the MUMPS Cholesky factorization of K_FF");
+    ksp_ = factorization.ksp;
+    return;
   }
-  check(KSPSetUp(ksp_), settings_.solver == SolverKind::kMumps ? "the MUMPS Cholesky factorization of K_FF" : "KSPSetUp");
-  if (settings_.solver == SolverKind::kMumps) {
-    check(PCSetUp(pc), "the MUMPS Cholesky factorization of K_FF");
-    PCFailedReason reason;
-    check(PCGetFailedReason(pc, &reason), "PCGetFailedReason");
-    if (reason != PC_NOERROR)
-      throw NumericalError("MUMPS: the Cholesky factorization of K_FF failed (" + std::string(PCFailedReasons[reason]) +
-                           "): rigid-body modes not removed, or points cut loose by bond filters?");
-  }
+  // The serial matrix_free preconditioner: inverse 3×3 diagonal blocks of K
+  // at free points (identity rows elsewhere).
+  const std::vector<Eigen::Matrix3d> blocks = local_->diagonalBlocks();
+  inverse_blocks_.resize(owned_);
+  for (size_t l = 0; l < owned_; ++l)
+    inverse_blocks_[l] = piece_free_[l] ? Eigen::Matrix3d(blocks[l].inverse()) : Eigen::Matrix3d::Identity();
+  check(MatCreateShell(communicator_, PetscInt(3 * owned_), PetscInt(3 * owned_), PETSC_DETERMINE, PETSC_DETERMINE,
+                       this, &system_),
+        "MatCreateShell");
+  check(MatShellSetOperation(system_, MATOP_MULT, (void (*)(void))multiplyShell), "MatShellSetOperation");
+  check(KSPCreate(communicator_, &ksp_), "KSPCreate");
+  check(KSPSetOperators(ksp_, system_, system_), "KSPSetOperators");
+  check(KSPSetType(ksp_, KSPCG), "KSPSetType");
+  check(KSPSetNormType(ksp_, KSP_NORM_UNPRECONDITIONED), "KSPSetNormType");
+  check(KSPSetTolerances(ksp_, settings_.cg_tolerance, 0.0, PETSC_DEFAULT, PetscInt(settings_.cg_max_iterations)),
+        "KSPSetTolerances");
+  PC pc;
+  check(KSPGetPC(ksp_, &pc), "KSPGetPC");
+  check(PCSetType(pc, PCSHELL), "PCSetType");
+  check(PCShellSetContext(pc, this), "PCShellSetContext");
+  check(PCShellSetApply(pc, preconditionShell), "PCShellSetApply");
+  check(KSPSetUp(ksp_), "KSPSetUp");
 }
 
 Eigen::VectorXd DistributedLpsOperator::solveFree(const Eigen::VectorXd& rhs) {

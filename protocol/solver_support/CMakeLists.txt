@@ -4,3 +4,11 @@
 add_library(obm_solver_support STATIC src/field_file.cpp src/norms.cpp src/selector.cpp)
 target_include_directories(obm_solver_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(obm_solver_support PUBLIC obm_common Eigen3::Eigen obm_suitesparse PRIVATE obm_hdf5)
+
+# obm_petsc_support: what both solvers' distributed paths share on PETSc
+# (error codes, the MUMPS factorization); only built with PETSc.
+if(TARGET obm::petsc)
+  add_library(obm_petsc_support STATIC src/petsc.cpp)
+  target_include_directories(obm_petsc_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(obm_petsc_support PUBLIC obm_common obm::petsc)
+endif()

@@ -8,9 +8,11 @@
 #include <numeric>
 #include <set>
 
+#include "obm/errors.hpp"
 #include "obm/pd/distributed_operator.hpp"
 #include "obm/pd/family.hpp"
 #include "obm/pd/nonlocal_problem.hpp"
+#include "obm/support/petsc.hpp"
 #include "pd_test_scenes.hpp"
 
 namespace {
@@ -139,6 +141,72 @@ TEST(PdDistributedSolver, UnknownSolverIsRefusedNamingKeyAndValues) {
     EXPECT_NE(what.find("petsc_matrix_free"), std::string::npos) << what;
     EXPECT_NE(what.find("mumps"), std::string::npos) << what;
   }
+}
+
+// A 1-D Laplacian with long-range links, spread over the ranks: SPD, so
+// MUMPS's Cholesky fails only when told to size its workspace too small.
+Mat bandedSpdMatrix(double diagonal) {
+  const PetscInt n = 3000;
+  Mat a = nullptr;
+  MatCreateAIJ(PETSC_COMM_WORLD, PETSC_DECIDE, PETSC_DECIDE, n, n, 5, nullptr, 5, nullptr, &a);
+  PetscInt first = 0, last = 0;
+  MatGetOwnershipRange(a, &first, &last);
+  for (PetscInt i = first; i < last; ++i)
+    for (PetscInt offset : {-30, -1, 0, 1, 30})
+      if (i + offset >= 0 && i + offset < n) MatSetValue(a, i, i + offset, offset == 0 ? diagonal : -1.0, INSERT_VALUES);
+  MatAssemblyBegin(a, MAT_FINAL_ASSEMBLY);
+  MatAssemblyEnd(a, MAT_FINAL_ASSEMBLY);
+  return a;
+}
+
+TEST(PetscSupport, MumpsFactorsAgainWhenItsWorkspaceIsTooSmall) {
+  Mat a = bandedSpdMatrix(5.0);
+  // A negative ICNTL(14) shrinks the workspace below MUMPS's own estimate:
+  // the factorization fails (INFOG(1) = −9) and is repeated with the default margin.
+  auto retried = obm::support::petsc::mumpsCholesky(PETSC_COMM_WORLD, a, "test", {}, -50);
+  EXPECT_EQ(retried.attempts, 2);
+  EXPECT_EQ(retried.workspace_margin, obm::support::petsc::kMumpsFirstWorkspaceMarginPercent);
+  PC pc = nullptr;
+  KSPGetPC(retried.ksp, &pc);
+  Mat factor = nullptr;
+  PCFactorGetMatrix(pc, &factor);
+  PetscInt margin = 0;
+  MatMumpsGetIcntl(factor, 14, &margin);
+  EXPECT_EQ(margin, obm::support::petsc::kMumpsFirstWorkspaceMarginPercent);  // the setting reached MUMPS
+
+  // The retried factor solves: A x = A 1 gives x = 1.
+  Vec ones = nullptr, b = nullptr, x = nullptr;
+  MatCreateVecs(a, &ones, &b);
+  VecDuplicate(ones, &x);
+  VecSet(ones, 1.0);
+  MatMult(a, ones, b);
+  KSPSolve(retried.ksp, b, x);
+  VecAXPY(x, -1.0, ones);
+  PetscReal error = 0;
+  VecNorm(x, NORM_INFINITY, &error);
+  EXPECT_LT(error, 1e-12);
+  VecDestroy(&ones);
+  VecDestroy(&b);
+  VecDestroy(&x);
+  KSPDestroy(&retried.ksp);
+  MatDestroy(&a);
+}
+
+TEST(PetscSupport, MumpsWorkspaceThatStaysTooSmallIsNamed) {
+  Mat a = bandedSpdMatrix(5.0);
+  // One attempt allowed, with a workspace too small: the error names the
+  // factorization, MUMPS's code and the option that widens the workspace.
+  try {
+    obm::support::petsc::mumpsCholesky(PETSC_COMM_WORLD, a, "the test factorization", {}, -50,
+                                       /*attempts=*/1);
+    FAIL() << "a workspace 50 % below MUMPS's estimate did not fail";
+  } catch (const obm::NumericalError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("the test factorization failed"), std::string::npos) << what;
+    EXPECT_NE(what.find("INFOG(1) = -9"), std::string::npos) << what;
+    EXPECT_NE(what.find("-mat_mumps_icntl_14"), std::string::npos) << what;
+  }
+  MatDestroy(&a);
 }
 
 }  // namespace
