@@ -40,7 +40,8 @@ def load_pd(run):
 def load_fe(run, prefix="fe"):
     import h5py
     with h5py.File(f"{run}/{prefix}_solution.h5", "r") as h:
-        return {"x": h["mesh/coordinates"][()], "u": h["fields/displacement"][()]}
+        return {"x": h["mesh/coordinates"][()], "u": h["fields/displacement"][()],
+                "cells": h["mesh/topology"][()]}
 
 
 def summary(run):

@@ -22,11 +22,35 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import plot_scene  # noqa: E402
 
 
+def p1_at(x, u, tets, points, candidates=24):
+    """The P1 field of a tetrahedral mesh at points (barycentric coordinates in
+    the tetrahedron that holds each point; NaN outside the mesh)."""
+    from scipy.spatial import cKDTree
+    corners = x[tets]                                   # (cells, 4, 3)
+    tree = cKDTree(corners.mean(axis=1))
+    _, near = tree.query(points, k=min(candidates, len(tets)))
+    out = np.full((len(points), 3), np.nan)
+    found = np.zeros(len(points), bool)
+    for j in range(near.shape[1]):
+        c = near[:, j]
+        t = corners[c]                                  # (points, 4, 3)
+        edges = np.transpose(t[:, 1:] - t[:, :1], (0, 2, 1))
+        lam = np.linalg.solve(edges, (points - t[:, 0])[..., None])[..., 0]
+        bary = np.column_stack([1 - lam.sum(axis=1), lam])
+        hit = ~found & (bary.min(axis=1) >= -1e-9)
+        out[hit] = np.einsum("pk,pkc->pc", bary[hit], u[tets[c[hit]]])
+        found |= hit
+    return out
+
+
 def fe_at(run, prefix, points):
-    """Q1 field of a hex mesh made of axis-aligned boxes (structured grids) at points."""
+    """The FE field at points: P1 on tetrahedra, Q1 on a hex mesh made of
+    axis-aligned boxes (structured grids)."""
     from scipy.interpolate import RegularGridInterpolator
     fe = plot_scene.load_fe(run, prefix)
     x, u = fe["x"], fe["u"]
+    if fe["cells"].shape[1] == 4:
+        return p1_at(x, u, fe["cells"], points)
     out = np.full((len(points), 3), np.nan)
     # the boxes of these scenes are separated along x (two halves) or one box
     parts = [x[:, 0] < 0, x[:, 0] > 0] if (x[:, 0] < 0).any() and (np.abs(x[:, 0]) > 1e-9).all() else [np.ones(len(x), bool)]

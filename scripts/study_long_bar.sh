@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Work–precision on the long prenotched bar (configs/long_bar.toml), where PD
 # is a tenth of the volume: coupled (the default method), pure PD of the whole
-# bar (matrix-free CG; configs/pd_long_bar.toml, the same end data as volume
-# constraints) and pure FE (configs/fe_long_bar.toml, no notch), at the
+# bar (lattice FFT CG; configs/pd_long_bar.toml, the same end data as volume
+# constraints) and pure FE (configs/fe_long_bar.toml, no notch, the coupled
+# run's FE mesh with the hole filled), at the
 # lattice spacings given (δ = 3h, partial volumes). Errors against the finest
 # pure-PD run, at the PD points of the coupled region, split into near the
 # notch (|x| < 2) and far from it (2 < |x| < 5); plus the two models' own
@@ -43,7 +44,7 @@ for h in $levels; do
   sed "$edit" "$root/configs/pd_long_bar.toml" >"$out/pd-$level.toml"
   # Without the notch: the models' own difference.
   sed "$edit; /^\[\[pd.bond_filters\]\]/,/^edge_b/d" "$root/configs/pd_long_bar.toml" >"$out/pd_nonotch-$level.toml"
-  sed "$edit; s/divisions = \[300, 24, 12\]/divisions = [$((100 * n)), $((8 * n)), $((4 * n))]/" \
+  sed "$edit; s/divisions = \[21, 24, 12\]/divisions = [21, $((8 * n)), $((4 * n))]/; s/divisions = \[48, 24, 12\]/divisions = [$((16 * n)), $((8 * n)), $((4 * n))]/" \
     "$root/configs/fe_long_bar.toml" >"$out/fe-$level.toml"
   sed "$edit; s/divisions = \[21, 24, 12\]/divisions = [21, $((8 * n)), $((4 * n))]/; s/divisions = \[18, 24, 12\]/divisions = [$((6 * n)), $((8 * n)), $((4 * n))]/" \
     "$root/configs/long_bar.toml" >"$out/coupled-$level.toml"
