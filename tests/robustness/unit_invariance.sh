@@ -10,16 +10,29 @@
 # the scenes stop at J/J0 <= 0.03 (about evaluation 20), not at convergence.
 # With METHOD = least_squares the same comparison is made at the optimum
 # itself (coordinator.method = "least_squares": the exact minimizer, no
-# iteration path to amplify round-off).
+# iteration path to amplify round-off), on the bar at half the resolution.
 # Usage: unit_invariance.sh WORKDIR [lbfgs|least_squares]
 set -uo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 root=$(cd "$here/../.." && pwd)
 work=$1 method=${2:-lbfgs}
 fail() { echo "FAIL: $*"; exit 1; }
+# The exact minimizer costs one forward solve per control, so its comparison
+# runs on the bar at half the resolution (PD h = 1 mm with η_c one layer,
+# |x| > 4; FE 16 × 8 × 4 per half: 462 controls instead of 3222); L-BFGS's
+# keeps the test bar.
+coarser='s/^spacing = 0\.5$/spacing = 1.0/; s/^horizon = 1\.0075$/horizon = 2.015/;
+         s/^spacing = 0\.0005$/spacing = 0.001/; s/^horizon = 0\.0010075$/horizon = 0.002015/;
+         s/divisions = \[32, 16, 8\]/divisions = [16, 8, 4]/;
+         s/^where = "abs(x) >= 3\.5"$/where = "abs(x) >= 4.0"/; s/^where = "abs(x) >= 0\.0035"$/where = "abs(x) >= 0.004"/'
 for u in mm m; do
   scene="$work/bar_$u.toml"
   sed "s/^\[coordinator\]$/&\nmethod = \"$method\"/" "$here/bar_$u.toml" >"$scene"
+  if [[ $method == least_squares ]]; then
+    sed -i "$coarser" "$scene"
+    [[ $(grep -cE '^(spacing = (1\.0|0\.001)|horizon = (2\.015|0\.002015))$|divisions = \[16, 8, 4\]|^where = "abs\(x\) >= (4\.0|0\.004)"$' "$scene") == 5 ]] \
+      || fail "could not coarsen $scene"
+  fi
   grep -q "^method = \"$method\"" "$scene" || fail "could not set coordinator.method in $scene"
   timeout 150 "$root/scripts/obm" run "$scene" --out "$work/$u" --run-id units$u >"$work/$u.console" 2>&1 \
     || fail "bar_$u run failed: $(tail -n 2 "$work/$u.console")"
