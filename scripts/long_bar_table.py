@@ -8,6 +8,10 @@ into near the notch (|x| < 2, PD only) and the overlap (2 < |x| < 5):
   own       the two models' own difference without the notch: pure FE of the
             whole bar (Q1, interpolated) against pure PD of the whole bar;
   pure FE   pure FE (no notch) against pure PD with the notch.
+Every run is also judged against the finest level's pure PD (its lattice
+field interpolated trilinearly at the run's points; the notch plane x = 0 lies
+between lattice planes at every level, so no interpolation crosses it), and
+long_bar.png plots that error against wall time.
 """
 import csv
 import os
@@ -37,8 +41,56 @@ def split(points, u, ref):
     return out
 
 
+def finest_at(finest):
+    """The finest pure-PD field as a function of points (trilinear on its lattice)."""
+    from scipy.interpolate import RegularGridInterpolator
+    x, u = finest["points"], finest["displacement"]
+    axes = [np.unique(np.round(x[:, k], 9)) for k in range(3)]
+    grid = np.full(tuple(len(a) for a in axes) + (3,), np.nan)
+    idx = tuple(np.searchsorted(axes[k], np.round(x[:, k], 9)) for k in range(3))
+    grid[idx] = u
+    if np.isnan(grid).any():
+        raise SystemExit("the finest pure-PD run is not a full lattice")
+    # Points of coarser lattices lie inside the finest one's hull; fill_value=None
+    # lets the ones that round-off puts 1e-10 outside through.
+    f = RegularGridInterpolator(axes, grid, bounds_error=False, fill_value=None)
+    return lambda points: f(points)
+
+
+def adjoint_solves(run):
+    rows = list(csv.DictReader(open(f"{run}/history.csv")))
+    return rows[-1]["adjoint_solves"] if rows else ""
+
+
+def plot(out, table):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for ax, where in zip(axes, ("near", "overlap")):
+        for case, marker in (("pure PD", "o"), ("coupled", "s"), ("pure FE", "^")):
+            t = [float(r[f"{case} wall s"]) for r in table]
+            e = [100 * float(r[f"{case} vs finest {where}"]) for r in table]
+            ax.loglog(t, e, marker=marker, label=case)
+            for r, ti, ei in zip(table, t, e):
+                ax.annotate(f"h={r['h']}", (ti, ei), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        ax.set_xlabel("wall time of the whole run (s)")
+        ax.set_title("near the notch (|x| < 2)" if where == "near" else "overlap (2 < |x| < 5)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("error against the finest pure PD (%)")
+    axes[0].legend()
+    fig.suptitle("Long prenotched bar: work–precision")
+    fig.tight_layout()
+    fig.savefig(f"{out}/long_bar.png", dpi=120)
+
+
 def main(out, levels):
     runs = {(r["level"], r["case"]): r for r in csv.DictReader(open(f"{out}/runs.csv"))}
+    finest = finest_at(plot_scene.load_pd(f"{out}/pure_pd-{levels}"))
+
+    def vs_finest(points, u):
+        return split(points, u, finest(points))
+
     table = []
     for level in range(1, levels + 1):
         L = str(level)
@@ -53,6 +105,9 @@ def main(out, levels):
         near5n = np.abs(ref["points"][:, 0]) < 5
         pure_fe = split(ref["points"][near5n], fe_at(f"{out}/pure_fe-{L}", "fe", ref["points"][near5n]),
                         ref["displacement"][near5n])
+        coupled_f = vs_finest(pts, uc)
+        pure_pd_f = vs_finest(ref["points"][near5n], ref["displacement"][near5n])
+        pure_fe_f = vs_finest(ref["points"][near5n], fe_at(f"{out}/pure_fe-{L}", "fe", ref["points"][near5n]))
         wall_pd = float(runs[(L, "pure_pd")]["wall_s"])
         wall_c = float(runs[(L, "coupled")]["wall_s"])
         table.append({
@@ -61,10 +116,15 @@ def main(out, levels):
             "coupled wall s": f"{wall_c:.1f}", "coupled peak MiB (largest process)": f"{int(runs[(L, 'coupled')]['peak_rss_kib']) / 1024:.0f}",
             "pure PD / coupled": f"{wall_pd / wall_c:.2f}",
             "forward solves": runs[(L, "coupled")]["forward_solves"],
+            "adjoint solves": adjoint_solves(f"{out}/coupled-{L}"),
             "coupled error near": f"{coupled[0]:.4f}", "coupled error overlap": f"{coupled[1]:.4f}",
             "own difference near": f"{own[0]:.4f}", "own difference overlap": f"{own[1]:.4f}",
             "pure FE error near": f"{pure_fe[0]:.4f}", "pure FE error overlap": f"{pure_fe[1]:.4f}",
             "pure FE wall s": f"{float(runs[(L, 'pure_fe')]['wall_s']):.1f}",
+            "pure FE peak MiB": f"{int(runs[(L, 'pure_fe')]['peak_rss_kib']) / 1024:.0f}",
+            "coupled vs finest near": f"{coupled_f[0]:.4f}", "coupled vs finest overlap": f"{coupled_f[1]:.4f}",
+            "pure PD vs finest near": f"{pure_pd_f[0]:.4f}", "pure PD vs finest overlap": f"{pure_pd_f[1]:.4f}",
+            "pure FE vs finest near": f"{pure_fe_f[0]:.4f}", "pure FE vs finest overlap": f"{pure_fe_f[1]:.4f}",
         })
     with open(f"{out}/long_bar.csv", "w") as f:
         w = csv.DictWriter(f, fieldnames=list(table[0])); w.writeheader(); w.writerows(table)
@@ -74,6 +134,7 @@ def main(out, levels):
         f.write("| " + " | ".join(table[0]) + " |\n|" + "---|" * len(table[0]) + "\n")
         for t in table:
             f.write("| " + " | ".join(str(v) for v in t.values()) + " |\n")
+    plot(out, table)
     print(open(f"{out}/long_bar.md").read())
 
 
