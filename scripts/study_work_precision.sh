@@ -15,18 +15,25 @@
 #          δ/3 would need ~27k points with the 2δ-coupled direct solve); reference = the exact
 #          solution; pure PD = the whole cube [0,1]³ with the 2δ layer of data,
 #          pure FE = the whole cube with u = g on its faces.
+#   long bar — with --long-bar-h "H…" (opt-in: the finest level the issue of
+#          coupling's cost asks for, h = 1/6 with 691,200 whole-bar PD points,
+#          takes about half an hour): scripts/study_long_bar.sh in OUT/long_bar
+#          (configs/long_bar.toml against pure PD on lattice_fft and pure FE;
+#          errors against the finest pure PD; OUT/long_bar/long_bar.md, .png).
 # Wall time = the whole `obm run` (set-up, factorization, optimization, output).
 #   scripts/study_work_precision.sh [OUT] [--bar-h "0.5 0.4"] [--quad-h "0.05 0.04"]
+#                                   [--long-bar-h "0.5 0.3333333333333333 0.25 0.16666666666666666"]
 # Writes OUT/work_precision.csv, OUT/work_precision.md (table), OUT/work_precision.png
 # and OUT/bar_error_vs_time.png (error against wall time of the finest coupled bar run).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 out=${1:-$root/runs/work-precision-$(date +%Y%m%d-%H%M%S)}; shift || true
-bar_h="0.5 0.4" quad_h="0.05 0.04"
+bar_h="0.5 0.4" quad_h="0.05 0.04" long_bar_h=""
 while (( $# )); do
   case $1 in
     --bar-h) bar_h=$2; shift 2 ;;
     --quad-h) quad_h=$2; shift 2 ;;
+    --long-bar-h) long_bar_h=$2; shift 2 ;;
     *) echo "unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -92,3 +99,6 @@ PY
 done
 
 /usr/bin/python3 "$root/scripts/plot_work_precision.py" "$out"
+if [[ -n $long_bar_h ]]; then
+  "$root/scripts/study_long_bar.sh" "$out/long_bar" --h "$long_bar_h"
+fi
