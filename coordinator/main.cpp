@@ -147,7 +147,9 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
     messaging << std::fixed << std::setprecision(2) << "messaging " << stats.messaging_seconds << " s ("
               << std::setprecision(1) << 100 * stats.messaging_seconds / std::max(wall, 1e-9) << " % of "
               << std::setprecision(2) << wall << " s), " << stats.retries << " retries, "
-              << stats.retry_wait_seconds << " s in exchanges that needed one; dropped by the bus: "
+              << stats.retry_wait_seconds << " s in exchanges that needed one; compute: nonlocal "
+              << stats.nonlocal_compute_seconds << " s, local " << stats.local_compute_seconds
+              << " s; dropped by the bus: "
               << stats.unauthenticated << " unauthenticated, " << stats.replayed << " replayed";
     if (result.budget_exhausted) {
       obm::log::info() << "NOT CONVERGED: the budget ran out before the coupled field settled (" << result.stop_reason

@@ -55,6 +55,9 @@ rep("objective_tolerance = 0.03  # reached near evaluation 20, before L-BFGS amp
 rep("max_evaluations = 200", f"max_evaluations = {budget}")
 rep("[coordinator]\n", f'[coordinator]\nmethod = "{method}"\nregularization = {regularization}\n')
 rep('name = "bar_mm"', f'name = "stability_{row.replace(".", "_").replace("-", "m")}"')
+# κ(K_FF) of both solvers for the table (the power-iteration estimate is on request).
+rep("[pd]\n", "[pd]\ncondition_estimate = true\n")
+rep("[fe.mesh]\n", "[fe]\ncondition_estimate = true\n\n[fe.mesh]\n")
 if row.startswith("nu"):
     rep("poisson_ratio = 0.3", f"poisson_ratio = {row[2:]}")
 elif row.startswith("tet"):

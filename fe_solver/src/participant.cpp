@@ -144,7 +144,8 @@ sdk::ForwardResult FeParticipant::resultFor(const Eigen::VectorXd& u) {
     result.diagnostics.emplace_back("cg_iterations", double(problem_->lastIterations()));
   if (problem_->linearSolver() == LinearSolver::kCholmod) {
     result.diagnostics.emplace_back("rcond_estimate", problem_->rcondEstimate());
-    result.diagnostics.emplace_back("condition_estimate", problem_->conditionEstimate());
+    if (problem_->conditionEstimate() > 0)
+      result.diagnostics.emplace_back("condition_estimate", problem_->conditionEstimate());
   }
   return result;
 }

@@ -83,6 +83,10 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
   solver_ = solver == "cg_amg" ? LinearSolver::kCgAmg : solver == "mumps" ? LinearSolver::kMumps : LinearSolver::kCholmod;
   if (solver_ == LinearSolver::kCholmod) {
     supernodal_ = fe.choice("factorization", {"supernodal", "simplicial"}, "supernodal") == "supernodal";
+    // The power-iteration estimate of κ(K_FF) costs 20 solves and 20 products
+    // (as many solves as a short coupled run): a diagnostic asked for, not paid
+    // by every run. CHOLMOD's rcond, from the factor's diagonal, is always given.
+    condition_estimate_wanted_ = fe.flag("condition_estimate", false);
     if (parallel::launchedRanks() > 1 && parallel::rank() == 0)
       obm::log::warning() << fe.location("solver") + ": \"cholmod\" is serial: each of the " +
                                  std::to_string(parallel::launchedRanks()) +
@@ -90,6 +94,8 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
   } else {
     if (fe.has("factorization"))
       fe.fail("factorization", "applies to solver = \"cholmod\" only, not \"" + solver + "\"");
+    if (fe.has("condition_estimate"))
+      fe.fail("condition_estimate", "applies to solver = \"cholmod\" only, not \"" + solver + "\"");
     if (!parallel::available())
       fe.fail("solver", "\"" + solver + "\" needs PETSc, and this fe_solver was built without it: use \"cholmod\"");
   }
@@ -396,12 +402,16 @@ void ElasticProblem::factorize() {
   if (factor_->info() != Eigen::Success)
     throw NumericalError("CHOLMOD could not factorize K_FF: the stiffness matrix is not positive "
                          "definite (rigid motion not removed, or inverted elements)");
+  const double factorization_seconds = factorization_time.seconds();
   rcond_estimate_ = cholmodRcondEstimate(*factor_);
-  condition_estimate_ = obm::conditionEstimate(k_ff_, *factor_);
   std::ostringstream out;
   out << "CHOLMOD " << (supernodal_ ? "supernodal" : "simplicial") << " Cholesky factorization in "
-      << factorization_time.seconds() << " s; condition estimates: CHOLMOD rcond " << rcond_estimate_
-      << ", kappa(K_FF) >= " << condition_estimate_;
+      << factorization_seconds << " s; condition estimates: CHOLMOD rcond " << rcond_estimate_;
+  if (condition_estimate_wanted_) {
+    const Stopwatch estimate_time;
+    condition_estimate_ = obm::conditionEstimate(k_ff_, *factor_);
+    out << ", kappa(K_FF) >= " << condition_estimate_ << " (power iteration, " << estimate_time.seconds() << " s)";
+  }
   obm::log::info() << out.str();
 }
 

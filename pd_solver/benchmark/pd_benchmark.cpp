@@ -20,6 +20,7 @@
 
 #include "obm/cli.hpp"
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
 #include "obm/timing.hpp"
 
 #include <random>
@@ -149,11 +150,21 @@ int main(int argc, char** argv) {
                 "factorize s | solve s | CG its | peak MiB | peak B/point | peak B/bond |\n"
                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     std::fflush(stdout);
+    // Each case in its own process (its own peak memory); a case that fails
+    // is named and fails the series, its row is missing from the table.
     const std::string self = argv[0];
-    for (int n : {10, 12, 14, 16, 18}) std::system((self + " case " + std::to_string(n) + " direct").c_str());
-    for (int n : {10, 14, 18, 22, 26, 30}) std::system((self + " case " + std::to_string(n) + " matrix_free").c_str());
-    for (int n : {10, 20, 30, 50, 70, 100}) std::system((self + " case " + std::to_string(n) + " lattice_fft").c_str());
-    return 0;
+    int failed = 0;
+    const auto run_case = [&](int n, const char* solver) {
+      const std::string command = self + " case " + std::to_string(n) + " " + solver;
+      if (std::system(command.c_str()) != 0) {
+        obm::log::error() << "pd_benchmark: case " << n << "^3 " << solver << " failed (" << command << ")";
+        ++failed;
+      }
+    };
+    for (int n : {10, 12, 14, 16, 18}) run_case(n, "direct");
+    for (int n : {10, 14, 18, 22, 26, 30}) run_case(n, "matrix_free");
+    for (int n : {10, 20, 30, 50, 70, 100}) run_case(n, "lattice_fft");
+    return failed == 0 ? 0 : 1;
   } catch (const std::exception& e) {
     std::cerr << "pd_benchmark: " << e.what() << std::endl;
     return 1;

@@ -155,6 +155,10 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
 #endif
   s.cg_tolerance = pd.positiveNumber("cg_tolerance", 1e-12);
   s.cg_max_iterations = pd.positiveInteger("cg_max_iterations", 20000);
+  // As fe.condition_estimate: 20 solves and 20 products for a diagnostic, so on request.
+  if (pd.has("condition_estimate") && s.solver != SolverKind::kDirect)
+    pd.fail("condition_estimate", "applies to solver = \"direct\" only (the other solvers have no factor)");
+  s.condition_estimate = pd.flag("condition_estimate", false);
   if (pd.has("preconditioner") && s.solver != SolverKind::kLatticeFft)
     pd.fail("preconditioner", "applies to solver = \"lattice_fft\" only (matrix_free uses block-Jacobi)");
   s.preconditioner = pd.choice("preconditioner", {"reflected", "circulant"}, "reflected") == "reflected"

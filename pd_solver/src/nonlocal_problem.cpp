@@ -289,11 +289,15 @@ void NonlocalProblem::factorize() {
         "control points through bonds), points cut loose by bond filters, or constraint "
         "regions thinner than the horizon");
   rcond_estimate_ = cholmodRcondEstimate(*cholesky_);
-  condition_estimate_ = obm::conditionEstimate(k_ff_, *cholesky_);
   std::ostringstream out;
   out << "CHOLMOD supernodal LLT of K_FF in " << factorization_seconds_
       << " s, peak memory " << peakMemoryBytes() / 1048576.0 << " MiB; condition estimates: "
-      << "CHOLMOD rcond " << rcond_estimate_ << ", kappa(K_FF) >= " << condition_estimate_;
+      << "CHOLMOD rcond " << rcond_estimate_;
+  if (discretization_.settings.condition_estimate) {
+    const Stopwatch estimate_time;
+    condition_estimate_ = obm::conditionEstimate(k_ff_, *cholesky_);
+    out << ", kappa(K_FF) >= " << condition_estimate_ << " (power iteration, " << estimate_time.seconds() << " s)";
+  }
   log(out.str());
 }
 

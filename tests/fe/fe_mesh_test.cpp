@@ -99,7 +99,9 @@ exact = true
   Eigen::VectorXd u = problem.solve(problem.sceneControls());
   EXPECT_LT((u - problem.exactNodal()).cwiseAbs().maxCoeff(), 1e-10);
   EXPECT_NEAR(problem.mesh().totalVolume(), 2.0, 1e-12);
-  if (element == "hex") EXPECT_EQ(problem.mesh().elementCount(), 128u);
+  if (element == "hex") {
+    EXPECT_EQ(problem.mesh().elementCount(), 128u);
+  }
 }
 
 TEST(FeMesh, TouchingBoxesAreConformingTets) { checkTouchingBoxes("tet"); }

@@ -341,3 +341,14 @@ TEST(FeSolver, SupernodalAndSimplicialCholeskyAgree) {
   EXPECT_GT(supernodal.u.norm(), 0);
   EXPECT_LT(diff, 1e-12);
 }
+
+TEST(FeSolver, ConditionEstimateOnlyOnRequest) {
+  std::string text = barLocalScene("hex");
+  Solved plain = solveScene(text);
+  EXPECT_GT(plain.problem->rcondEstimate(), 0);     // CHOLMOD's, always
+  EXPECT_EQ(plain.problem->conditionEstimate(), 0);  // the power iteration: 20 solves, not paid by default
+  text.replace(text.find("[fe]\n"), 5, "[fe]\ncondition_estimate = true\n");
+  Solved asked = solveScene(text);
+  EXPECT_GT(asked.problem->conditionEstimate(), 1.0);
+  EXPECT_LT((asked.u - plain.u).norm(), 1e-14 * plain.u.norm());
+}

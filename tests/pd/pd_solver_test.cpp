@@ -283,3 +283,23 @@ TEST(PdSolver, EveryCgSolveLogsItsIterationsAndResidual) {
     std::cout << solver << ": " << lastLine() << "\n";
   }
 }
+
+TEST(PdSolver, ConditionEstimateOnlyOnRequestAndOnlyForDirect) {
+  std::string text = pdtest::coupledScene("direct");
+  NonlocalProblem plain(pdtest::read(text, RunMode::kCoupled), nullptr);
+  plain.run();
+  EXPECT_GT(plain.rcondEstimate(), 0);     // CHOLMOD's, always
+  EXPECT_EQ(plain.conditionEstimate(), 0);  // the power iteration: 20 solves, not paid by default
+  const std::string asked_text = text.replace(text.find("[pd]\n"), 5, "[pd]\ncondition_estimate = true\n");
+  NonlocalProblem asked(pdtest::read(asked_text, RunMode::kCoupled), nullptr);
+  asked.run();
+  EXPECT_GT(asked.conditionEstimate(), 1.0);
+  std::string cg = pdtest::coupledScene("matrix_free");
+  cg.replace(cg.find("[pd]\n"), 5, "[pd]\ncondition_estimate = true\n");
+  try {
+    pdtest::read(cg, RunMode::kCoupled);
+    FAIL() << "condition_estimate accepted with solver = matrix_free";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("pd.condition_estimate"), std::string::npos) << e.what();
+  }
+}

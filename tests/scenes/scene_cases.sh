@@ -145,6 +145,14 @@ case ${1:-} in
     run "$exact" "$work/exact"
     run "$scene" "$work/default"
     grep -q "^obm: finished" "$work/default.console" || fail "the default run did not stop by its own rule: $(tail -n 1 "$work/default.console")"
+    # Its last line says where the time went: each role's compute time, both
+    # positive and each no more than the run's wall time (the two compute at once).
+    last=$(grep "coordinator: finished" "$work/default/coordinator.log" | tail -n 1)
+    [[ $last =~ of\ ([0-9.]+)\ s\).*compute:\ nonlocal\ ([0-9.]+)\ s,\ local\ ([0-9.]+)\ s ]] \
+      || fail "no compute times in the coordinator's last line: $last"
+    /usr/bin/python3 -c "import sys; w, n, l = map(float, sys.argv[1:]); sys.exit(0 if n > 0 and l > 0 and max(n, l) <= w else 1)" \
+      "${BASH_REMATCH[1]}" "${BASH_REMATCH[2]}" "${BASH_REMATCH[3]}" \
+      || fail "compute times not positive or above the wall time: $last"
     /usr/bin/python3 - "$work/exact/history.csv" "$work/default/history.csv" <<'PY' || fail "the default method missed the count"
 import csv, sys
 key = "nonlocal.error_reference_l2_relative"

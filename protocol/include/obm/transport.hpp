@@ -32,6 +32,10 @@ struct TransportStats {
   double messaging_seconds = 0;
   double retry_wait_seconds = 0;
   double exchange_seconds = 0;  // wall time of all exchanges
+  // Compute time the participants reported, summed over their replies: where
+  // a run's time went (the nonlocal role, the local role).
+  double nonlocal_compute_seconds = 0;
+  double local_compute_seconds = 0;
 };
 
 }  // namespace obm::protocol

@@ -378,6 +378,7 @@ struct CoordinatorLink::Impl {
     for (const auto& [role, p] : pending) {
       compute = std::max(compute, p.compute_seconds);
       resent = resent || p.resends > 0;
+      (role == Role::kNonlocal ? stats.nonlocal_compute_seconds : stats.local_compute_seconds) += p.compute_seconds;
     }
     // One line per exchange: debugging detail, or asked for with OBM_TRACE.
     for (const auto& [role, p] : pending)

@@ -137,10 +137,11 @@ class ElasticProblem {
   LinearSolver solver_ = LinearSolver::kCholmod;  // [fe] solver
   double cg_tolerance_ = 1e-12;                   // [fe] cg_tolerance
   bool supernodal_ = true;                         // [fe] factorization
+  bool condition_estimate_wanted_ = false;         // [fe] condition_estimate
   std::unique_ptr<DistributedSystem> distributed_;  // PETSc solvers only
   std::unique_ptr<Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower>> factor_;
   double rcond_estimate_ = 0;      // CHOLMOD's, after factorize()
-  double condition_estimate_ = 0;  // power-iteration estimate of κ(K_FF)
+  double condition_estimate_ = 0;  // power-iteration estimate of κ(K_FF); 0 unless [fe] condition_estimate
 };
 
 }  // namespace obm::fe

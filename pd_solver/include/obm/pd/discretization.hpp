@@ -73,6 +73,7 @@ struct Settings {
   SolverKind solver = SolverKind::kDirect;
   double cg_tolerance = 1e-12;
   long long cg_max_iterations = 20000;
+  bool condition_estimate = false;  // direct: the power-iteration κ(K_FF) (20 solves), on request
   PreconditionerKind preconditioner = PreconditionerKind::kReflected;
   double memory_limit_gib = 16;
   ConstraintMode constraint_mode = ConstraintMode::kDisplacement;
