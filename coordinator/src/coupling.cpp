@@ -3,6 +3,7 @@
 #include <nlopt.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <iomanip>
@@ -70,6 +71,42 @@ std::vector<double> CouplingProblem::substitutionControls() {
   const auto& at_local_sites = fields[Role::kNonlocal];
   controls.insert(controls.end(), at_local_sites.begin(), at_local_sites.end());
   return controls;
+}
+
+std::vector<std::vector<double>> CouplingProblem::rigidMotionControls() const {
+  const std::array<std::pair<const sdk::OverlapCloud*, size_t>, 2> sides{
+      std::pair{&nonlocal_sites_, n_nonlocal_}, std::pair{&local_sites_, n_local_}};
+  std::array<double, 3> centroid{0, 0, 0};
+  size_t sites = 0;
+  for (auto [cloud, count] : sides) {
+    if (3 * cloud->size() != count || count == 0) return {};
+    for (size_t i = 0; i < cloud->size(); ++i)
+      for (int a = 0; a < 3; ++a) centroid[a] += cloud->coordinates[3 * i + a];
+    sites += cloud->size();
+  }
+  for (double& c : centroid) c /= static_cast<double>(sites);
+  std::vector<std::vector<double>> motions(6);
+  for (int k = 0; k < 6; ++k) {
+    std::vector<double>& v = motions[k];
+    for (auto [cloud, count] : sides)
+      for (size_t i = 0; i < cloud->size(); ++i) {
+        const double r[3] = {cloud->coordinates[3 * i] - centroid[0], cloud->coordinates[3 * i + 1] - centroid[1],
+                             cloud->coordinates[3 * i + 2] - centroid[2]};
+        double u[3] = {0, 0, 0};
+        if (k < 3) {
+          u[k] = 1;  // translation
+        } else {     // rotation about axis a = k − 3: e_a × r
+          const int a = k - 3, b = (a + 1) % 3, c = (a + 2) % 3;
+          u[b] = -r[c];
+          u[c] = r[b];
+        }
+        v.insert(v.end(), u, u + 3);
+      }
+    const double size = rms(v);
+    if (!(size > 0)) return {};
+    for (double& x : v) x /= size;
+  }
+  return motions;
 }
 
 std::vector<double> CouplingProblem::regularizationWeights(double alpha) const {

@@ -65,6 +65,11 @@ class CouplingProblem {
   // Each side's field (of its last forward) at the other side's control
   // sites, as a control vector: [u_l at the nonlocal sites, u_n at the local sites].
   std::vector<double> substitutionControls();
+  // The six rigid motions (translations along x, y, z, rotations about axes
+  // through the sites' centroid) of every control site of both sides, as
+  // control vectors of unit rms; empty unless both sides announced one site
+  // per three controls.
+  std::vector<std::vector<double>> rigidMotionControls() const;
   bool canSubstitute() const;
   const std::vector<double>& weights() const { return weights_; }  // Ṽ_i, one per overlap point
   // W of J, one per overlap value (Ṽ_i three times): J = ½ Σ_k W_k (d_n − d_l)_k².
@@ -155,7 +160,7 @@ class Optimizer {
   // The iterations of runSubspace, until a stopping rule or `forward_budget`
   // forward solves in all; the result is solved once more for its diagnostics.
   SubspaceOutcome subspaceIterations(const std::vector<double>& start, const Evaluation& at_start,
-                                     long forward_budget);
+                                     long forward_budget, bool with_rigid_motions);
   std::string settledReason() const;  // the stop reason of settled()
   // The stopping rule a user reads: overlap values and J stopped changing.
   bool settled(const Evaluation& e);

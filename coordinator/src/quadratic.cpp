@@ -46,6 +46,14 @@ struct Point {
   Vector x, d_n, d_l, G;
 };
 
+// a + (b − c): the point at a's controls moved by the step from c to b
+// (exact, everything being affine).
+Point shifted(const Point& a, const Point& b, const Point& c) {
+  Point result{a.x + (b.x - c.x), a.d_n + (b.d_n - c.d_n), a.d_l + (b.d_l - c.d_l), a.G};
+  if (result.G.size() > 0) result.G += b.G - c.G;
+  return result;
+}
+
 Point combine(const std::vector<Point>& points, const Vector& c) {
   Point result = points[0];
   for (Eigen::Index i = 0; i < c.size(); ++i) {
@@ -67,7 +75,7 @@ std::string Optimizer::settledReason() const {
 }
 
 Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<double>& start, const Evaluation& at_start,
-                                                         long forward_budget) {
+                                                         long forward_budget, bool with_rigid_motions) {
   const Vector lambda = toVector(lambda_);
   const Vector sqrt_lambda = lambda.cwiseSqrt();
   const Vector w = toVector(problem_.valueWeights());
@@ -84,6 +92,27 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
                  substitute ? toVector(problem_.substitutionControls()) : Vector()};
   };
   std::vector<Point> points{pointFrom(toVector(start), at_start)};
+  // The rigid motions of all control sites, kept in the span for good: each
+  // as the step from the start to the start moved by it (scale_U_ long per
+  // control, rms), re-based on the best combination when the memory is cut.
+  std::vector<std::pair<Point, Point>> rigid_steps;  // (moved, start)
+  if (with_rigid_motions) {
+    const auto motions = problem_.rigidMotionControls();
+    if (motions.empty())
+      obm::log::info() << "subspace iterations: no rigid motions in the span (a participant announced no control "
+                          "sites, or not one per three controls)";
+    for (const auto& motion : motions) {
+      if (problem_.forwardSolves() + 2 > forward_budget) break;
+      const Vector moved = toVector(start) + scale_U_ * toVector(motion);
+      Evaluation at_moved = problem_.forwardOnly(toStd(moved));
+      rigid_steps.emplace_back(pointFrom(moved, at_moved), points[0]);
+      points.push_back(rigid_steps.back().first);
+    }
+    if (!rigid_steps.empty())
+      obm::log::info() << "subspace iterations: " << rigid_steps.size()
+                       << " rigid motions of all control sites kept in the span (" << rigid_steps.size()
+                       << " forward solves)";
+  }
   obm::log::info() << "subspace iterations: J minimized over the span of every evaluated point; new points by "
                    << (substitute ? "substitution (each model's field at the other's control sites)" : "")
                    << (substitute && every > 0 ? ", every " + std::to_string(every) + "th by " : "")
@@ -195,6 +224,7 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
     // base point and the oldest points go.
     if (points.size() >= memory) {
       std::vector<Point> kept{best};
+      for (const auto& [moved, from] : rigid_steps) kept.push_back(shifted(best, moved, from));
       kept.insert(kept.end(), points.end() - static_cast<long>(memory / 2), points.end());
       points = std::move(kept);
     }
@@ -217,14 +247,14 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
 std::pair<std::vector<double>, Evaluation> Optimizer::substitutionStart(const std::vector<double>& start,
                                                                         const Evaluation& at_start) {
   SubspaceOutcome outcome =
-      subspaceIterations(start, at_start, problem_.forwardSolves() + settings_.substitution_sweeps + 1);
+      subspaceIterations(start, at_start, problem_.forwardSolves() + settings_.substitution_sweeps + 1, false);
   return {outcome.controls, outcome.at_controls};
 }
 
 OptimizationResult Optimizer::runSubspace(std::vector<double> initial) {
   Evaluation first = begin(initial, problem_.gradientSource() != GradientSource::kNone);
   if (first.J == 0) return nothingToOptimize(initial);
-  SubspaceOutcome outcome = subspaceIterations(initial, first, settings_.max_evaluations);
+  SubspaceOutcome outcome = subspaceIterations(initial, first, settings_.max_evaluations, settings_.rigid_motions);
   OptimizationResult result;
   result.J0 = resume_scales_ ? J0_ : first.J;
   result.controls = outcome.controls;

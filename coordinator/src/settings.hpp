@@ -24,6 +24,15 @@ struct Settings {
   long gradient_every = 3;     // subspace: every n-th new point by a gradient step, the others by substitution (0: never)
   long diagnose_every = 5;     // subspace: solve at the best combination every n iterations for its diagnostics (0: at the end only)
   long subspace_memory = 80;   // subspace: at most this many points in the span
+  // subspace: the six rigid motions of all control sites together (both
+  // sides moved alike) stay in the span from the start (6 forward solves).
+  // J barely sees them where the overlap is short against the body: on the
+  // long bar, whose clamped ends let its middle deflect like a beam, the
+  // method otherwise settles with the PD region translated (31 % error at
+  // h = 1/4 after 80 forward solves; 0.67 % after 36 with them). On the
+  // prenotched bar, whose ends are on rollers, they cost their 6 solves and
+  // the first 30 solves' accuracy (docs/coupled_solve.md): on request.
+  bool rigid_motions = false;
   // Where the methods start: "substitution" (the subspace method's first
   // sweeps; needs participants that evaluate their fields) or "zero" (the
   // controls of the start, zero unless resumed). "auto": substitution when
