@@ -44,9 +44,9 @@ for h in $levels; do
   sed "$edit" "$root/configs/pd_long_bar.toml" >"$out/pd-$level.toml"
   # Without the notch: the models' own difference.
   sed "$edit; /^\[\[pd.bond_filters\]\]/,/^edge_b/d" "$root/configs/pd_long_bar.toml" >"$out/pd_nonotch-$level.toml"
-  sed "$edit; s/divisions = \[21, 24, 12\]/divisions = [21, $((8 * n)), $((4 * n))]/; s/divisions = \[48, 24, 12\]/divisions = [$((16 * n)), $((8 * n)), $((4 * n))]/" \
+  sed "$edit; s/divisions = \[32, 24, 12\]/divisions = [$(((21 * n + 1) / 2)), $((8 * n)), $((4 * n))]/; s/divisions = \[48, 24, 12\]/divisions = [$((16 * n)), $((8 * n)), $((4 * n))]/" \
     "$root/configs/fe_long_bar.toml" >"$out/fe-$level.toml"
-  sed "$edit; s/divisions = \[21, 24, 12\]/divisions = [21, $((8 * n)), $((4 * n))]/; s/divisions = \[18, 24, 12\]/divisions = [$((6 * n)), $((8 * n)), $((4 * n))]/" \
+  sed "$edit; s/divisions = \[32, 24, 12\]/divisions = [$(((21 * n + 1) / 2)), $((8 * n)), $((4 * n))]/; s/divisions = \[18, 24, 12\]/divisions = [$((6 * n)), $((8 * n)), $((4 * n))]/" \
     "$root/configs/long_bar.toml" >"$out/coupled-$level.toml"
   timed "$level" "$h" pure_pd "$out/pd-$level.toml"
   timed "$level" "$h" pure_pd_nonotch "$out/pd_nonotch-$level.toml"
