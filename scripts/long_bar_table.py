@@ -69,15 +69,17 @@ def plot(out, table):
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     for ax, where in zip(axes, ("near", "overlap")):
         for case, marker in (("pure PD", "o"), ("coupled", "s"), ("pure FE", "^")):
-            t = [float(r[f"{case} wall s"]) for r in table]
-            e = [100 * float(r[f"{case} vs finest {where}"]) for r in table]
+            # The finest pure PD is the reference itself (error 0): not on a log axis.
+            kept = [r for r in table if float(r[f"{case} vs finest {where}"]) > 0]
+            t = [float(r[f"{case} wall s"]) for r in kept]
+            e = [100 * float(r[f"{case} vs finest {where}"]) for r in kept]
             ax.loglog(t, e, marker=marker, label=case)
-            for r, ti, ei in zip(table, t, e):
+            for r, ti, ei in zip(kept, t, e):
                 ax.annotate(f"h={r['h']}", (ti, ei), fontsize=7, xytext=(3, 3), textcoords="offset points")
         ax.set_xlabel("wall time of the whole run (s)")
         ax.set_title("near the notch (|x| < 2)" if where == "near" else "overlap (2 < |x| < 5)")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].set_ylabel("error against the finest pure PD (%)")
+    axes[0].set_ylabel(f"error against the pure PD at h = {table[-1]['h']} (%)")
     axes[0].legend()
     fig.suptitle("Long prenotched bar: work–precision")
     fig.tight_layout()
