@@ -37,6 +37,8 @@ Settings Settings::read(scene::Scene& scene) {
     s.diagnose_every = c->nonNegativeInteger("diagnose_every", s.diagnose_every);
     s.subspace_memory = c->positiveInteger("subspace_memory", s.subspace_memory);
     if (s.subspace_memory < 4) c->fail("subspace_memory", "must be at least 4");
+    if (c->has("rigid_motions") && s.method != "auto" && s.method != "subspace")
+      c->fail("rigid_motions", "applies to method = \"subspace\" (the default) only, not \"" + s.method + "\"");
     s.rigid_motions = c->flag("rigid_motions", s.rigid_motions);
     s.regularization = c->nonNegativeNumber("regularization", s.regularization);
     s.change_tolerance = c->positiveNumber("change_tolerance", s.change_tolerance);

@@ -175,6 +175,9 @@ case ${1:-} in
     expect participant_key "participant.sede: unknown key" "${base/seed = 7/sede = 7}"
     expect bad_method "coordinator.method: 'newton' is not one of" "${base/gradient_tolerance = 1e-11/method = \"newton\"}"
     expect bad_rcond "coordinator.least_squares_rcond: must be below 1" "${base/gradient_tolerance = 1e-11/least_squares_rcond = 2.0}"
+    expect rigid_lbfgs "coordinator.rigid_motions: applies to method = \"subspace\"" "${base/gradient_tolerance = 1e-11/method = \"lbfgs\"
+rigid_motions = true}"
+    expect rigid_not_flag "coordinator.rigid_motions" "${base/gradient_tolerance = 1e-11/rigid_motions = 3}"
     (( status == 0 )) || fail "some malformed scenes were not refused with the right message"
     pass "malformed scenes refused by check, each naming the key" ;;
 
