@@ -46,12 +46,14 @@ struct Point {
   Vector x, d_n, d_l, G;
 };
 
-// a + (b − c): the point at a's controls moved by the step from c to b
-// (exact, everything being affine).
-Point shifted(const Point& a, const Point& b, const Point& c) {
-  Point result{a.x + (b.x - c.x), a.d_n + (b.d_n - c.d_n), a.d_l + (b.d_l - c.d_l), a.G};
-  if (result.G.size() > 0) result.G += b.G - c.G;
-  return result;
+// The step from `from` to `to`, and a point moved by a step: exact, since
+// the controls, the overlap values and G are all affine in the controls.
+Point stepBetween(const Point& from, const Point& to) {
+  return Point{to.x - from.x, to.d_n - from.d_n, to.d_l - from.d_l, to.G.size() > 0 ? Vector(to.G - from.G) : Vector()};
+}
+
+Point movedBy(const Point& p, const Point& step) {
+  return Point{p.x + step.x, p.d_n + step.d_n, p.d_l + step.d_l, p.G.size() > 0 ? Vector(p.G + step.G) : Vector()};
 }
 
 Point combine(const std::vector<Point>& points, const Vector& c) {
@@ -93,9 +95,9 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
   };
   std::vector<Point> points{pointFrom(toVector(start), at_start)};
   // The rigid motions of all control sites, kept in the span for good: each
-  // as the step from the start to the start moved by it (scale_U_ long per
-  // control, rms), re-based on the best combination when the memory is cut.
-  std::vector<std::pair<Point, Point>> rigid_steps;  // (moved, start)
+  // as its step (scale_U_ long per control, rms), re-based on the best
+  // combination when the memory is cut.
+  std::vector<Point> rigid_steps;
   if (with_rigid_motions) {
     const auto motions = problem_.rigidMotionControls();
     if (motions.empty())
@@ -105,8 +107,8 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
       if (problem_.forwardSolves() + 2 > forward_budget) break;
       const Vector moved = toVector(start) + scale_U_ * toVector(motion);
       Evaluation at_moved = problem_.forwardOnly(toStd(moved));
-      rigid_steps.emplace_back(pointFrom(moved, at_moved), points[0]);
-      points.push_back(rigid_steps.back().first);
+      points.push_back(pointFrom(moved, at_moved));
+      rigid_steps.push_back(stepBetween(points[0], points.back()));
     }
     if (!rigid_steps.empty())
       obm::log::info() << "subspace iterations: " << rigid_steps.size()
@@ -224,7 +226,7 @@ Optimizer::SubspaceOutcome Optimizer::subspaceIterations(const std::vector<doubl
     // base point and the oldest points go.
     if (points.size() >= memory) {
       std::vector<Point> kept{best};
-      for (const auto& [moved, from] : rigid_steps) kept.push_back(shifted(best, moved, from));
+      for (const Point& step : rigid_steps) kept.push_back(movedBy(best, step));
       kept.insert(kept.end(), points.end() - static_cast<long>(memory / 2), points.end());
       points = std::move(kept);
     }

@@ -315,16 +315,19 @@ void DistributedSystem::setUp() {
     check(PCSetType(pc, PCGAMG), "PCSetType");
     petsc_options(s.ksp);
     check(KSPSetUp(s.ksp), "KSPSetUp");
+  }
+  std::ostringstream out;
+  if (solver == LinearSolver::kCgAmg) {
+    out << "CG + GAMG (rigid-body near-null space, relative tolerance " << s.problem.cgTolerance() << ")";
   } else {
-    s.ksp = support::petsc::mumpsCholesky(PETSC_COMM_WORLD, s.k_ff, "the MUMPS Cholesky factorization of K_FF",
-                                          petsc_options)
-                .ksp;
+    const support::petsc::MumpsFactorization factorization = support::petsc::mumpsCholesky(
+        PETSC_COMM_WORLD, s.k_ff, "the MUMPS Cholesky factorization of K_FF", petsc_options);
+    s.ksp = factorization.ksp;
+    out << "MUMPS Cholesky (workspace margin " << factorization.workspace_margin << " %, " << factorization.attempts
+        << (factorization.attempts == 1 ? " attempt)" : " attempts)");
   }
   s.set_up = true;
-  std::ostringstream out;
-  out << (solver == LinearSolver::kCgAmg ? "CG + GAMG (rigid-body near-null space, relative tolerance " : "MUMPS Cholesky (")
-      << (solver == LinearSolver::kCgAmg ? s.problem.cgTolerance() : 0.0) << ") set up in " << setup_time.seconds()
-      << " s; peak memory per rank (MB):";
+  out << " set up in " << setup_time.seconds() << " s; peak memory per rank (MB):";
   const std::vector<double> peaks = parallel::gatherToRoot(peakMemoryBytes());
   for (double peak : peaks) out << " " << static_cast<long long>(peak / 1e6);
   if (s.rank == 0) obm::log::info() << out.str();

@@ -407,9 +407,7 @@ void DistributedLpsOperator::applyPreconditioner(Vec r, Vec z) const { precondit
 void DistributedLpsOperator::setUpSolver() {
   if (settings_.solver == SolverKind::kMumps) {
     assembleFreeMatrix();
-    const support::petsc::MumpsFactorization factorization =
-        support::petsc::mumpsCholesky(communicator_, system_, "the MUMPS Cholesky factorization of K_FF");
-    ksp_ = factorization.ksp;
+    ksp_ = support::petsc::mumpsCholesky(communicator_, system_, "the MUMPS Cholesky factorization of K_FF").ksp;
     return;
   }
   // The serial matrix_free preconditioner: inverse 3×3 diagonal blocks of K

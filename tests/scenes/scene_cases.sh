@@ -44,13 +44,14 @@ case ${1:-} in
   linear_patch | linear_patch_lattice_fft | linear_patch_rigid_motions)
     # The second: the same scene with the PD side on the lattice FFT operator
     # (CG, warm starts) instead of CHOLMOD; the third with the rigid motions
-    # of the control sites in the subspace method's span. The same round-off
-    # is required.
+    # of the control sites in the subspace method's span, and a memory of 10
+    # points, so that they are re-based on the iterate at almost every
+    # iteration. The same round-off is required.
     scene="$root/configs/linear_patch.toml" out="$work/lp"
     [[ $1 == linear_patch_lattice_fft ]] && out="$work/lp_fft" &&
       scene=$(test_copy "$scene" lp-fft 's/^horizon = 0.1$/&\nsolver = "lattice_fft"\ncg_tolerance = 1e-13/')
     [[ $1 == linear_patch_rigid_motions ]] && out="$work/lp_rigid" &&
-      scene=$(test_copy "$scene" lp-rigid 's/^\[coordinator\]$/&\nrigid_motions = true/')
+      scene=$(test_copy "$scene" lp-rigid 's/^\[coordinator\]$/&\nrigid_motions = true\nsubspace_memory = 10/')
     run "$scene" "$out"
     [[ $1 == linear_patch_lattice_fft ]] && check_log "$out" "lattice FFT operator"
     [[ $1 == linear_patch_rigid_motions ]] && check_log "$out" "6 rigid motions of all control sites kept in the span"

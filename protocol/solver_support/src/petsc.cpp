@@ -30,7 +30,6 @@ int nextMargin(int margin) { return margin > 0 ? 2 * margin : kMumpsFirstWorkspa
 MumpsFactorization mumpsCholesky(MPI_Comm communicator, Mat matrix, const std::string& what,
                                  const std::function<void(KSP)>& configure, int first_margin_percent,
                                  int attempts) {
-  MumpsFactorization result;
   int margin = first_margin_percent;
   for (int attempt = 1;; ++attempt, margin = nextMargin(margin)) {
     KSP ksp = nullptr;
@@ -47,20 +46,14 @@ MumpsFactorization mumpsCholesky(MPI_Comm communicator, Mat matrix, const std::s
       check(PCFactorGetMatrix(pc, &factor), "PCFactorGetMatrix");
       check(MatMumpsSetIcntl(factor, 14, PetscInt(margin)), "MatMumpsSetIcntl(14)");
       if (configure) configure(ksp);
-      check(KSPSetUp(ksp), ("KSPSetUp: " + what).c_str());
-      check(PCSetUp(pc), ("PCSetUp: " + what).c_str());
+      check(KSPSetUp(ksp), ("KSPSetUp: " + what).c_str());  // sets up the PC: the factorization
       PCFailedReason reason = PC_NOERROR;
       check(PCGetFailedReason(pc, &reason), "PCGetFailedReason");
       // MUMPS reports its errors to every rank; the reduction makes sure every
       // rank takes the same branch (a retry is collective).
       int failed = reason != PC_NOERROR;
       MPI_Allreduce(MPI_IN_PLACE, &failed, 1, MPI_INT, MPI_MAX, communicator);
-      if (!failed) {
-        result.ksp = ksp;
-        result.attempts = attempt;
-        result.workspace_margin = margin;
-        return result;
-      }
+      if (!failed) return {ksp, attempt, margin};
       PetscInt infog1 = 0, infog2 = 0;
       check(MatMumpsGetInfog(factor, 1, &infog1), "MatMumpsGetInfog(1)");
       check(MatMumpsGetInfog(factor, 2, &infog2), "MatMumpsGetInfog(2)");
