@@ -14,7 +14,7 @@ packages=(
   libopenblas0-pthread liblapack-dev
   libgtest-dev libgmock-dev
   iproute2 util-linux procps
-  python3 python3-numpy python3-matplotlib python3-h5py
+  python3 python3-numpy python3-scipy python3-matplotlib python3-h5py
 )
 
 missing=()
