@@ -2,7 +2,8 @@
 // (paper §3–4, docs/design.md §2). It owns no geometry and no matrix: it sends
 // controls to the two participants, gets their overlap displacements, forms
 // J = ½ (d_n − d_l)ᵀ W (d_n − d_l), sends adjoint seeds, gets gradients, and
-// lets NLopt L-BFGS drive the controls to the optimum.
+// lets the scene's method (method.hpp: subspace, cgls, NLopt L-BFGS, the exact
+// least-squares minimizer) drive the controls to the optimum.
 //
 //   coordinator check SCENE                 validate [scene] [coordinator] [bus] [launcher]
 //   coordinator plan SCENE                  what the launcher must start (shell lines)
@@ -13,7 +14,9 @@
 #include <iostream>
 #include <sstream>
 
-#include "coupling.hpp"
+#include "coupling_problem.hpp"
+#include "method.hpp"
+#include "recorder.hpp"
 #include "obm/cli.hpp"
 #include "obm/coordinator_link.hpp"
 #include "obm/errors.hpp"
@@ -107,22 +110,27 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
     obm::log::info() << "overlap cloud of " << nonlocal.cloud.size() << " points handed to the local participant";
 
     CouplingProblem problem(link, nonlocal, local, chooseGradient(settings, nonlocal, local));
-    Optimizer optimizer(problem, settings, o.run_dir);
     std::vector<double> initial(problem.controlCount(), 0.0);
+    std::optional<Scales> resumed_scales;
+    Spent spent;
     if (!o.resume.empty()) {
-      std::optional<Optimizer::Scales> scales;
-      initial = readCheckpoint(o.resume, problem.controlCount(), &scales);
-      if (scales) optimizer.resumeWith(*scales);
-      obm::log::info() << "resuming from " << o.resume;
+      Checkpoint checkpoint = readCheckpoint(o.resume, problem.controlCount());
+      initial = checkpoint.controls;
+      resumed_scales = checkpoint.scales;
+      if (checkpoint.spent) {
+        spent = *checkpoint.spent;
+        problem.countEarlierSolves(spent.forward_solves, spent.adjoint_solves);
+      }
+      obm::log::info() << "resuming from " << o.resume << "; "
+                       << (checkpoint.spent ? "the run it continues spent " + std::to_string(spent.forward_solves) +
+                                                  " of max_evaluations = " + std::to_string(settings.max_evaluations) +
+                                                  " forward solves"
+                                            : "the checkpoint does not say what its run spent: the budget starts afresh");
     }
-    if (settings.check_gradient) optimizer.checkGradient(initial);
-    std::string method = settings.method;
-    if (method == "auto")
-      method = problem.gradientSource() == GradientSource::kNone && !problem.canSubstitute() ? "lbfgs" : "subspace";
-    OptimizationResult result = method == "least_squares" ? optimizer.runLeastSquares(initial)
-                                : method == "subspace"    ? optimizer.runSubspace(initial)
-                                : method == "cgls"        ? optimizer.runCgls(initial)
-                                                          : optimizer.run(initial);
+    Recorder recorder(problem, settings, o.run_dir, spent);
+    CoupledRun coupled_run(problem, recorder, settings, !o.resume.empty(), resumed_scales);
+    if (settings.check_gradient) checkGradient(problem, initial);
+    OptimizationResult result = runMethod(MethodRegistry::global(), coupled_run, initial);
     auto stats = link.stats();
     obm::log::info() << result.stop_reason << " after " << result.evaluations << " evaluations ("
                      << problem.forwardSolves() << " forward and " << problem.adjointSolves()

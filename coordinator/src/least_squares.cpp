@@ -1,4 +1,8 @@
-// method = "least_squares" (see Optimizer::runLeastSquares in coupling.hpp).
+// method = "least_squares": J is a quadratic of the controls when both
+// participants are linear, so its minimizer is one dense linear
+// least-squares solve. Builds ∂d/∂ν column by column from forward solves
+// only (no adjoint needed), checks that the maps are affine, solves with a
+// blocked QR (LAPACK) and evaluates J at the result.
 //
 // With linear participants d_n = d_n0 + B_n δν_n and d_l = d_l0 + B_l δν_l, so
 //   J(ν0 + δν) = ½ ‖A δν − b‖²,  A = W^½ [B_n  −B_l],  b = −W^½ (d_n0 − d_l0).
@@ -15,7 +19,7 @@
 #include <random>
 #include <tuple>
 
-#include "coupling.hpp"
+#include "method.hpp"
 #include "obm/errors.hpp"
 #include "obm/log.hpp"
 #include "obm/timing.hpp"
@@ -109,33 +113,47 @@ LeastSquaresSolution solveLeastSquares(Eigen::MatrixXd& A, const Eigen::VectorXd
   return result;
 }
 
-}  // namespace
+struct LeastSquaresOptions : MethodOptions {
+  double memory_gib = 8;  // refuse a dense ∂d/∂ν larger than this
+  double rcond = 1e-13;   // directions of the column-scaled A weaker than this · σ_max are dropped
+  long batch_size = 32;   // control vectors per batched forward request
+};
 
-OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
-  const size_t n = problem_.controlCount(), n_n = problem_.nonlocalControlCount(), n_l = n - n_n;
-  const size_t m = 3 * problem_.weights().size();
+class LeastSquaresMethod : public Method {
+ public:
+  explicit LeastSquaresMethod(const LeastSquaresOptions& options) : options_(options) {}
+  OptimizationResult run(CoupledRun& run, const std::vector<double>& initial) override;
+
+ private:
+  LeastSquaresOptions options_;
+};
+
+OptimizationResult LeastSquaresMethod::run(CoupledRun& run, const std::vector<double>& initial) {
+  CouplingProblem& problem = run.problem();
+  const Settings& settings = run.settings();
+  const size_t n = problem.controlCount(), n_n = problem.nonlocalControlCount(), n_l = n - n_n;
+  const size_t m = 3 * problem.weights().size();
   // Refused before anything is allocated or requested.
   if (m < n)
     throw ConfigError("coordinator.method = 'least_squares': " + std::to_string(m) + " overlap values for " +
                       std::to_string(n) + " controls, the minimizer is not unique");
   const double gib = 8.0 * static_cast<double>(m) * static_cast<double>(n) / (1024.0 * 1024.0 * 1024.0);
-  if (gib > settings_.least_squares_memory_gib)
+  if (gib > options_.memory_gib)
     throw ConfigError("coordinator.method = 'least_squares' needs a dense " + std::to_string(m) + " x " +
                       std::to_string(n) + " matrix (" + std::to_string(gib) +
-                      " GiB), above coordinator.least_squares_memory_gib = " +
-                      std::to_string(settings_.least_squares_memory_gib) + "; use method = 'lbfgs'");
+                      " GiB), above coordinator.least_squares.memory_gib = " + std::to_string(options_.memory_gib) +
+                      "; use method = 'subspace'");
   if (m > static_cast<size_t>(std::numeric_limits<int>::max()))
     throw ConfigError("coordinator.method = 'least_squares': problem too large for LAPACK's 32-bit sizes");
 
-  const bool with_gradient = problem_.gradientSource() == GradientSource::kAdjoint;
-  Evaluation first = begin(initial, with_gradient);
-  if (first.J == 0) return nothingToOptimize(initial);
-  OptimizationResult result;
-  result.J0 = resume_scales_ ? J0_ : first.J;
-  auto parts = problem_.split(initial);
+  const bool with_gradient = problem.gradientSource() == GradientSource::kAdjoint;
+  Evaluation first = run.begin(initial, with_gradient);
+  if (first.J == 0) return run.nothingToOptimize(initial);
+  Recorder& recorder = run.recorder();
+  auto parts = problem.split(initial);
 
   Eigen::VectorXd sqrt_w(static_cast<Eigen::Index>(m));
-  for (size_t k = 0; k < m; ++k) sqrt_w[static_cast<Eigen::Index>(k)] = std::sqrt(problem_.valueWeights()[k]);
+  for (size_t k = 0; k < m; ++k) sqrt_w[static_cast<Eigen::Index>(k)] = std::sqrt(problem.valueWeights()[k]);
   auto view = [](const std::vector<double>& v) {
     return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
   };
@@ -144,7 +162,7 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   // The map is affine, so the step only decides how far the differences
   // stand above round-off: one control moves a few of the m values, hence
   // the overlap's whole norm rather than its rms.
-  const double s = std::sqrt(static_cast<double>(m)) * scale_U_;
+  const double s = std::sqrt(static_cast<double>(m)) * run.U();
   std::mt19937_64 random(2026);
   std::normal_distribution<double> normal;
   auto randomControls = [&] {
@@ -162,8 +180,7 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   // the midpoint of the answers. Checked per side, so the message names it.
   {
     const std::vector<double> v = randomControls();
-    Evaluation plus = problem_.evaluate(shifted(v, +1), false), minus = problem_.evaluate(shifted(v, -1), false);
-    evaluations_ += 2;
+    Evaluation plus = problem.evaluate(shifted(v, +1), false), minus = problem.evaluate(shifted(v, -1), false);
     for (auto [name, up, down, base] : {std::tuple{"nonlocal", &plus.d_nonlocal, &minus.d_nonlocal, &d_n0},
                                         std::tuple{"local", &plus.d_local, &minus.d_local, &d_l0}}) {
       const double curvature = (view(*up) + view(*down) - 2 * *base).norm();
@@ -189,7 +206,7 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   // also kept below 64 MiB per message.
   const size_t largest = std::max({m, n_n, n_l});
   const size_t batch = std::max<size_t>(
-      1, std::min<size_t>(static_cast<size_t>(settings_.batch_size), (64u << 20) / (8 * largest)));
+      1, std::min<size_t>(static_cast<size_t>(options_.batch_size), (64u << 20) / (8 * largest)));
   size_t done = 0, next_report = report_every;
   for (size_t k0 = 0; k0 < rounds; k0 += batch) {
     const size_t k1 = std::min(rounds, k0 + batch);
@@ -198,14 +215,13 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
       if (k < n_n) (request[Role::kNonlocal].emplace_back(parts[Role::kNonlocal]))[k] += s;
       if (k < n_l) (request[Role::kLocal].emplace_back(parts[Role::kLocal]))[k] += s;
     }
-    auto values = problem_.overlapValuesBatch(request);
+    auto values = problem.overlapValuesBatch(request);
     for (size_t k = k0; k < k1; ++k) {
       const auto column = static_cast<Eigen::Index>(k);
       if (k < n_n) A.col(column) = sqrt_w.cwiseProduct(view(values[Role::kNonlocal][k - k0]) - d_n0) / s;
       if (k < n_l)
         A.col(static_cast<Eigen::Index>(n_n) + column) =
             -sqrt_w.cwiseProduct(view(values[Role::kLocal][k - k0]) - d_l0) / s;
-      ++evaluations_;
     }
     done = k1;
     if (done >= next_report || done == rounds) {
@@ -221,8 +237,7 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   // The columns themselves: a random combination of all controls against
   // what they predict. The misfit also measures the noise in A.
   const std::vector<double> v = randomControls();
-  Evaluation measured = problem_.evaluate(shifted(v, +1), false);
-  ++evaluations_;
+  Evaluation measured = problem.evaluate(shifted(v, +1), false);
   const Eigen::VectorXd change = A * view(v);
   const Eigen::VectorXd actual = sqrt_w.cwiseProduct(view(measured.d_nonlocal) - view(measured.d_local)) + b;
   const double affine_error = (change - actual).norm() / std::max(change.norm(), 1e-300);
@@ -235,14 +250,15 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
 
   const Stopwatch qr_time;
   // Directions weaker than the noise in A are not determined by it.
-  const double threshold = std::max(settings_.least_squares_rcond, 10 * affine_error);
+  const double threshold = std::max(options_.rcond, 10 * affine_error);
   // Tikhonov: ½ Σ λ_k (ν0 + δν)_k² as n more rows, √λ δν ≈ −√λ ν0. Every
   // control then costs something, so none can grow where the overlap does
   // not see it (the Γ_c checkerboard), and R is no longer near-singular.
   Eigen::VectorXd rhs = b;
-  if (settings_.regularization > 0) {
+  const std::vector<double>& lambda = run.tikhonovWeights();
+  if (settings.regularization > 0) {
     const Eigen::VectorXd sqrt_lambda =
-        Eigen::Map<const Eigen::VectorXd>(lambda_.data(), static_cast<Eigen::Index>(n)).cwiseSqrt();
+        Eigen::Map<const Eigen::VectorXd>(lambda.data(), static_cast<Eigen::Index>(n)).cwiseSqrt();
     Eigen::MatrixXd augmented(static_cast<Eigen::Index>(m + n), static_cast<Eigen::Index>(n));
     augmented.topRows(static_cast<Eigen::Index>(m)) = A;
     augmented.bottomRows(static_cast<Eigen::Index>(n)) = sqrt_lambda.asDiagonal();
@@ -250,7 +266,7 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
     rhs.resize(static_cast<Eigen::Index>(m + n));
     rhs.head(static_cast<Eigen::Index>(m)) = b;
     rhs.tail(static_cast<Eigen::Index>(n)) = -sqrt_lambda.cwiseProduct(view(initial));
-    obm::log::info() << "least squares with Tikhonov weight " << settings_.regularization;
+    obm::log::info() << "least squares with Tikhonov weight " << settings.regularization;
   }
   LeastSquaresSolution solution = solveLeastSquares(A, rhs, threshold);
   const double solve_time = qr_time.seconds();
@@ -264,22 +280,21 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   if (solution.rank < static_cast<int>(n))
     obm::log::info() << n - static_cast<size_t>(solution.rank) << " of " << n
                      << " directions of the controls are weaker than " << threshold
-                     << " x the strongest (coordinator.least_squares_rcond, or the noise in A) and were left out "
+                     << " x the strongest (coordinator.least_squares.rcond, or the noise in A) and were left out "
                         "(minimum-norm step from the start); if that is many, the overlap does not determine the "
                         "controls: widen it";
   else if (affine_error * 1.0 / solution.rcond > 1e-3)
     obm::log::warning() << "the noise in A (" << affine_error << ") times its condition ("
                         << 1.0 / solution.rcond << ") leaves fewer than three digits in the controls";
-  Evaluation last = problem_.evaluate(optimum, with_gradient);
-  ++evaluations_;
+  Evaluation last = problem.evaluate(optimum, with_gradient);
   // With Tikhonov the optimality condition is ∇J + λ ν = 0: that is the gradient reported.
-  if (!last.gradient.empty() && settings_.regularization > 0) {
-    for (size_t k = 0; k < n; ++k) last.gradient[k] += lambda_[k] * optimum[k];
+  if (!last.gradient.empty() && settings.regularization > 0) {
+    for (size_t k = 0; k < n; ++k) last.gradient[k] += lambda[k] * optimum[k];
   }
-  writeHistoryRow(last, scaledGradientNorm(last.gradient));
+  recorder.record(last, recorder.scaledGradientNorm(last.gradient));
   if (solution.residual_sq >= 0)
     obm::log::info() << "least squares: J at the result " << std::scientific << std::setprecision(6)
-                     << last.J << (settings_.regularization > 0 ? ", J + Tikhonov term" : "") << " predicted by the QR "
+                     << last.J << (settings.regularization > 0 ? ", J + Tikhonov term" : "") << " predicted by the QR "
                      << 0.5 * solution.residual_sq << std::defaultfloat;
   // A minimizer can buy the last bit of J with controls the overlap barely
   // sees: measured on the bar, a checkerboard of ±3 mm on Γ_c (the FE values
@@ -287,7 +302,7 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
   // displacements. J is right, the nodal fields near Γ_c are not.
   {
     const double field_scale = std::max(rms(last.d_nonlocal), rms(last.d_local));
-    auto sides = problem_.split(optimum);
+    auto sides = problem.split(optimum);
     for (auto [role, name] : {std::pair{Role::kNonlocal, "nonlocal"}, std::pair{Role::kLocal, "local"}}) {
       const double size = rms(sides[role]);
       obm::log::info() << name << " controls: rms " << size << ", " << size / field_scale
@@ -305,16 +320,35 @@ OptimizationResult Optimizer::runLeastSquares(std::vector<double> initial) {
                          std::to_string(last.J) + ") exceeds J at the start (" + std::to_string(first.J) +
                          "); the columns do not describe the participants");
 
-  best_J_ = last.J;
-  best_controls_ = optimum;
-  writeCheckpoint(best_controls_);
-  result.controls = best_controls_;
-  result.J = best_J_;
-  result.evaluations = evaluations_;
-  result.stop_reason = "least-squares minimizer (" + std::to_string(rounds) + " forward rounds, rank " +
-                       std::to_string(solution.rank) + " of " + std::to_string(n) + ")";
-  result.wall_time = run_time_.seconds();
-  return result;
+  recorder.checkpoint(optimum);
+  return run.result(optimum, last.J,
+                    "least-squares minimizer (" + std::to_string(rounds) + " forward rounds, rank " +
+                        std::to_string(solution.rank) + " of " + std::to_string(n) + ")",
+                    true);
+}
+
+}  // namespace
+
+MethodKind leastSquaresMethod() {
+  MethodKind kind;
+  kind.name = "least_squares";
+  kind.summary = "the exact minimizer: dense ∂d/∂ν by forward solves, then one QR";
+  kind.keys = {"memory_gib", "rcond", "batch_size"};
+  kind.flat_names = {{"memory_gib", "least_squares_memory_gib"},
+                     {"rcond", "least_squares_rcond"},
+                     {"batch_size", "batch_size"}};
+  kind.read = [](MethodTable& source) {
+    auto options = std::make_shared<LeastSquaresOptions>();
+    options->memory_gib = source.positiveNumber("memory_gib", options->memory_gib);
+    options->rcond = source.positiveNumber("rcond", options->rcond);
+    if (options->rcond >= 1) source.fail("rcond", "must be below 1");
+    options->batch_size = source.positiveInteger("batch_size", options->batch_size);
+    return std::shared_ptr<const MethodOptions>(options);
+  };
+  kind.make = [](const MethodOptions& options) -> std::unique_ptr<Method> {
+    return std::make_unique<LeastSquaresMethod>(optionsOf<LeastSquaresOptions>(options, "least_squares"));
+  };
+  return kind;
 }
 
 }  // namespace obm::coordinator

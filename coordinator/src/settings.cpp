@@ -1,6 +1,10 @@
 #include "settings.hpp"
 
+#include <algorithm>
+
+#include "method.hpp"
 #include "obm/errors.hpp"
+#include "obm/log.hpp"
 
 namespace obm::coordinator {
 
@@ -13,7 +17,93 @@ const char* modeName(Mode mode) {
   return "?";
 }
 
-Settings Settings::read(scene::Scene& scene) {
+namespace {
+
+bool contains(const std::vector<std::string>& names, const std::string& name) {
+  return std::find(names.begin(), names.end(), name) != names.end();
+}
+
+std::string quotedList(const std::vector<std::string>& names) {
+  std::string list;
+  for (const auto& name : names) list += (list.empty() ? "\"" : ", \"") + name + "\"";
+  return list;
+}
+
+// Each method's keys: from [coordinator.<method>], or (deprecated) flat in
+// [coordinator]. Every registered method's options are read, so that a
+// wrong value is refused whichever method the scene uses.
+void readMethodOptions(scene::Table& c, const MethodRegistry& registry, Settings& s) {
+  // auto resolves at run time, to subspace unless there is neither a gradient nor a field to substitute.
+  const std::string used = s.method == "auto" ? "subspace" : s.method;
+  for (const MethodKind& kind : registry.kinds()) {
+    scene::Table own = c.subtableOrEmpty(kind.name);
+    for (const std::string& key : own.keys()) {
+      if (contains(kind.keys, key)) continue;
+      for (const auto& [name, flat] : kind.flat_names)
+        if (flat == key) own.fail(key, "write it as '" + name + "' in [coordinator." + kind.name + "]");
+      std::vector<std::string> others;  // the methods whose key it is, by its name there or its flat name
+      for (const MethodKind& other : registry.kinds()) {
+        bool theirs = contains(other.keys, key);
+        for (const auto& [name, flat] : other.flat_names) theirs = theirs || flat == key;
+        if (theirs) others.push_back(other.name);
+      }
+      if (!others.empty())
+        own.fail(key, "is a key of method " + quotedList(others) + " ([coordinator." + others.front() +
+                          "]), not of \"" + kind.name + "\"");
+    }
+    for (const auto& [name, flat] : kind.flat_names)
+      if (own.has(name) && c.has(flat))
+        c.fail(flat, "given twice: here (deprecated) and as " + name + " in [coordinator." + kind.name + "]");
+    MethodTable source(own, &c, kind.flat_names);
+    s.method_options[kind.name] = kind.read(source);
+    own.finish();
+  }
+  // The flat keys of the methods' own settings still work, with a line saying where they go now.
+  std::map<std::string, std::vector<std::string>> owners;  // flat key -> the methods that read it
+  std::map<std::string, std::string> new_name;
+  for (const MethodKind& kind : registry.kinds())
+    for (const auto& [name, flat] : kind.flat_names) {
+      owners[flat].push_back(kind.name);
+      new_name[flat] = name;
+    }
+  for (const auto& [flat, methods] : owners) {
+    if (!c.has(flat)) continue;
+    if (contains(methods, used))
+      obm::log::warning() << c.location(flat) << ": deprecated; write it as " << new_name[flat] << " in [coordinator."
+                          << used << "]";
+    else
+      obm::log::warning() << c.location(flat) << ": a key of method " << quotedList(methods)
+                          << ", which this scene does not use (method = \"" << s.method
+                          << "\"); it has no effect (write it in [coordinator." << methods.front()
+                          << "] to keep it for that method)";
+  }
+}
+
+void readCoordinator(scene::Table& c, const MethodRegistry& registry, Settings& s) {
+  std::vector<std::string> methods = registry.names();
+  methods.insert(methods.begin(), "auto");
+  s.method = c.choice("method", methods, s.method);
+  s.start = c.choice("start", {"auto", "substitution", "zero"}, s.start);
+  s.regularization = c.nonNegativeNumber("regularization", s.regularization);
+  s.change_tolerance = c.positiveNumber("change_tolerance", s.change_tolerance);
+  if (s.change_tolerance >= 1) c.fail("change_tolerance", "must be below 1");
+  s.change_window = c.positiveInteger("change_window", s.change_window);
+  s.gradient = c.choice("gradient", {"auto", "adjoint", "finite_difference", "none"}, s.gradient);
+  s.without_adjoint = c.choice("without_adjoint", {"finite_difference", "derivative_free"}, s.without_adjoint);
+  s.gradient_tolerance = c.positiveNumber("gradient_tolerance", s.gradient_tolerance);
+  s.objective_tolerance = c.positiveNumber("objective_tolerance", s.objective_tolerance);
+  s.max_evaluations = c.positiveInteger("max_evaluations", s.max_evaluations);
+  s.check_gradient = c.flag("check_gradient", s.check_gradient);
+  s.write_checkpoint = c.flag("write_checkpoint", s.write_checkpoint);
+  readMethodOptions(c, registry, s);
+  c.finish();
+}
+
+}  // namespace
+
+Settings Settings::read(scene::Scene& scene) { return read(scene, MethodRegistry::global()); }
+
+Settings Settings::read(scene::Scene& scene, const MethodRegistry& registry) {
   scene.checkTopLevel();
   Settings s;
   scene::Table head = scene.requireSection("scene");
@@ -29,40 +119,9 @@ Settings Settings::read(scene::Scene& scene) {
   if (s.mode != Mode::kNonlocalOnly && !scene.hasSection("fe") && !scene.hasSection("participant"))
     throw ConfigError(scene.fileName() + ": mode '" + mode + "' needs an [fe] section");
 
-  if (auto c = scene.section("coordinator")) {
-    s.method = c->choice("method", {"auto", "subspace", "cgls", "lbfgs", "least_squares"}, s.method);
-    s.start = c->choice("start", {"auto", "substitution", "zero"}, s.start);
-    s.substitution_sweeps = c->positiveInteger("substitution_sweeps", s.substitution_sweeps);
-    s.gradient_every = c->nonNegativeInteger("gradient_every", s.gradient_every);
-    s.diagnose_every = c->nonNegativeInteger("diagnose_every", s.diagnose_every);
-    s.subspace_memory = c->positiveInteger("subspace_memory", s.subspace_memory);
-    if (s.subspace_memory < 4) c->fail("subspace_memory", "must be at least 4");
-    if (c->has("rigid_motions") && s.method != "auto" && s.method != "subspace")
-      c->fail("rigid_motions", "applies to method = \"subspace\" (the default) only, not \"" + s.method + "\"");
-    s.rigid_motions = c->flag("rigid_motions", s.rigid_motions);
-    s.regularization = c->nonNegativeNumber("regularization", s.regularization);
-    s.change_tolerance = c->positiveNumber("change_tolerance", s.change_tolerance);
-    if (s.change_tolerance >= 1) c->fail("change_tolerance", "must be below 1");
-    s.change_window = c->positiveInteger("change_window", s.change_window);
-    s.diagnose_iterates = c->flag("diagnose_iterates", s.diagnose_iterates);
-    s.least_squares_memory_gib = c->positiveNumber("least_squares_memory_gib", s.least_squares_memory_gib);
-    s.least_squares_rcond = c->positiveNumber("least_squares_rcond", s.least_squares_rcond);
-    if (s.least_squares_rcond >= 1) c->fail("least_squares_rcond", "must be below 1");
-    s.batch_size = c->positiveInteger("batch_size", s.batch_size);
-    s.gradient = c->choice("gradient", {"auto", "adjoint", "finite_difference", "none"}, s.gradient);
-    s.without_adjoint =
-        c->choice("without_adjoint", {"finite_difference", "derivative_free"}, s.without_adjoint);
-    s.gradient_tolerance = c->positiveNumber("gradient_tolerance", s.gradient_tolerance);
-    s.objective_tolerance = c->positiveNumber("objective_tolerance", s.objective_tolerance);
-    s.step_tolerance = c->positiveNumber("step_tolerance", s.step_tolerance);
-    s.max_evaluations = c->positiveInteger("max_evaluations", s.max_evaluations);
-    s.lbfgs_memory = c->positiveInteger("lbfgs_memory", s.lbfgs_memory);
-    s.check_gradient = c->flag("check_gradient", s.check_gradient);
-    s.write_checkpoint = c->flag("write_checkpoint", s.write_checkpoint);
-    c->finish();
-  } else if (s.mode == Mode::kCoupled) {
-    scene.requireSection("coordinator");
-  }
+  // Every key of [coordinator] has a default: the section may be left out.
+  scene::Table coordinator = scene.sectionOrEmpty("coordinator");
+  readCoordinator(coordinator, registry, s);
 
   if (auto b = scene.section("bus")) {
     auto& t = s.transport;

@@ -285,6 +285,16 @@ std::optional<Table> Table::subtable(std::string_view key) {
   return Table(file_, joinKey(path_, key), node->as_table(), resolved);
 }
 
+Table Table::subtableOrEmpty(std::string_view key) {
+  if (auto existing = subtable(key)) return *existing;
+  toml::table* resolved = nullptr;
+  if (resolved_) {
+    resolved_->insert_or_assign(key, toml::table{});
+    resolved = resolved_->get(key)->as_table();
+  }
+  return Table(file_, joinKey(path_, key), nullptr, resolved);
+}
+
 Table Table::requireSubtable(std::string_view key) {
   lookup(key, true);
   return *subtable(key);
@@ -386,6 +396,13 @@ std::vector<Table> Table::peekTables(std::string_view key) const {
     result.emplace_back(file_, joinKey(path_, key) + "[" + std::to_string(i) + "]",
                         array->get(i)->as_table(), nullptr);
   return result;
+}
+
+std::vector<std::string> Table::keys() const {
+  std::vector<std::string> names;
+  if (table_)
+    for (const auto& [key, node] : *table_) names.emplace_back(key.str());
+  return names;
 }
 
 void Table::finish() const {
@@ -509,6 +526,12 @@ std::optional<Table> Scene::section(std::string_view name) {
   }
   resolved_->insert_or_assign(name, toml::table{});
   return Table(file_, std::string(name), node->as_table(), resolved_->get(name)->as_table());
+}
+
+Table Scene::sectionOrEmpty(std::string_view name) {
+  if (auto existing = section(name)) return *existing;
+  resolved_->insert_or_assign(name, toml::table{});
+  return Table(file_, std::string(name), nullptr, resolved_->get(name)->as_table());
 }
 
 Table Scene::requireSection(std::string_view name) {

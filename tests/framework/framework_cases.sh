@@ -157,6 +157,27 @@ case ${1:-} in
     grep "gradient check" "$work/out/coordinator.log" || fail "no gradient check in the log"
     pass "assembled gradient agrees with central differences" ;;
 
+  method_tables)
+    # Each method's keys in [coordinator.<method>]; the flat keys of before
+    # still work, with a line saying where they go, and a flat key the
+    # scene's method does not use is named with the method that would.
+    nl=$'\n'
+    base=$(cat "$here/affine.toml")
+    printf '%s\n' "${base/gradient_tolerance = 1e-11/method = \"lbfgs\"${nl}lbfgs_memory = 7${nl}gradient_every = 2${nl}gradient_tolerance = 1e-11}" >"$work/flat.toml"
+    out=$("$obm" check "$work/flat.toml" 2>&1) || fail "check refused flat keys: $out"
+    echo "$out"
+    grep -qF "coordinator.lbfgs_memory: deprecated; write it as memory in [coordinator.lbfgs]" <<<"$out" || fail "no deprecation line"
+    grep -qF "coordinator.gradient_every: a key of method \"subspace\", which this scene does not use (method = \"lbfgs\")" <<<"$out" \
+      || fail "no warning for a key the method does not use"
+    printf '%s\n' "${base/\[bus\]/[coordinator.subspace]${nl}memory = 9${nl}gradient_every = 2${nl}${nl}[bus]}" >"$work/table.toml"
+    run "$work/table.toml" "$work/out" --run-id mtab1 || fail "run failed: $(tail -n 3 "$work/out.console")"
+    grep -q "warning" "$work/out/coordinator.log" && fail "warnings for a scene without flat keys: $(grep warning "$work/out/coordinator.log")"
+    grep -q "^ *memory = 9" "$work/out/resolved_coordinator.toml" || fail "the resolved scene lacks [coordinator.subspace] memory = 9"
+    grep -q "^ *\[coordinator.lbfgs\]" "$work/out/resolved_coordinator.toml" || fail "the resolved scene lacks the other methods' defaults"
+    check_optimum "$work/table.toml" "$work/out" 1e-8
+    no_orphans mtab1
+    pass "method tables read, flat keys deprecated and named" ;;
+
   bad_scenes)
     status=0
     expect() {  # name expected-message toml-text
@@ -175,13 +196,23 @@ case ${1:-} in
     expect participant_key "participant.sede: unknown key" "${base/seed = 7/sede = 7}"
     expect bad_method "coordinator.method: 'newton' is not one of" "${base/gradient_tolerance = 1e-11/method = \"newton\"}"
     expect bad_rcond "coordinator.least_squares_rcond: must be below 1" "${base/gradient_tolerance = 1e-11/least_squares_rcond = 2.0}"
-    expect rigid_lbfgs "coordinator.rigid_motions: applies to method = \"subspace\"" "${base/gradient_tolerance = 1e-11/method = \"lbfgs\"
-rigid_motions = true}"
+    nl=$'\n'
+    expect foreign_method_key "coordinator.lbfgs.rigid_motions: is a key of method \"subspace\" ([coordinator.subspace]), not of \"lbfgs\"" \
+      "${base/\[bus\]/[coordinator.lbfgs]${nl}rigid_motions = true${nl}${nl}[bus]}"
+    expect foreign_flat_name "coordinator.subspace.lbfgs_memory: is a key of method \"lbfgs\"" \
+      "${base/\[bus\]/[coordinator.subspace]${nl}lbfgs_memory = 5${nl}${nl}[bus]}"
+    expect own_flat_name "coordinator.subspace.subspace_memory: write it as 'memory' in [coordinator.subspace]" \
+      "${base/\[bus\]/[coordinator.subspace]${nl}subspace_memory = 5${nl}${nl}[bus]}"
+    expect given_twice "coordinator.lbfgs_memory: given twice" \
+      "${base/\[bus\]/lbfgs_memory = 4${nl}[coordinator.lbfgs]${nl}memory = 5${nl}${nl}[bus]}"
+    expect small_memory "coordinator.subspace.memory: must be at least 4" \
+      "${base/\[bus\]/[coordinator.subspace]${nl}memory = 2${nl}${nl}[bus]}"
+    expect unknown_method_table "coordinator.newton: unknown key" "${base/\[bus\]/[coordinator.newton]${nl}memory = 2${nl}${nl}[bus]}"
     expect rigid_not_flag "coordinator.rigid_motions" "${base/gradient_tolerance = 1e-11/rigid_motions = 3}"
     (( status == 0 )) || fail "some malformed scenes were not refused with the right message"
     pass "malformed scenes refused by check, each naming the key" ;;
 
   *)
-    echo "usage: $0 exact_optimum|cgls|lbfgs|budget_exhausted|lossy_bus|participant_killed|wrong_version|foreign_run_id|wrong_control_count|non_finite|derivative_free|no_adjoint_fallback|gradient_check|bad_scenes|least_squares|least_squares_nonlinear"
+    echo "usage: $0 exact_optimum|cgls|lbfgs|budget_exhausted|lossy_bus|participant_killed|wrong_version|foreign_run_id|wrong_control_count|non_finite|derivative_free|no_adjoint_fallback|gradient_check|bad_scenes|method_tables|least_squares|least_squares_nonlinear"
     exit 2 ;;
 esac

@@ -10,7 +10,7 @@ add_executable(bus_attacker bus_attacker.cpp)
 target_link_libraries(bus_attacker PRIVATE obm_protocol ${LCM_LIBRARY})
 target_include_directories(bus_attacker PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src)
 
-set(OBM_ROBUSTNESS_CASES lossy_bus_30 hang crash_at_setup crash_mid_run coordinator_killed restart
+set(OBM_ROBUSTNESS_CASES lossy_bus_30 hang crash_at_setup crash_mid_run coordinator_killed restart resume_budget resume_settled
     bus_noise bad_inputs unit_invariance unit_invariance_optimum
     interrupt_sigint interrupt_sigterm record_summary lcmlog_summary_bad_files
     bus_attacker bus_key_missing bus_key_wrong)

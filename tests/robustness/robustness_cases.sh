@@ -116,6 +116,49 @@ PY
     no_orphans resumed1
     pass "a run resumed from the checkpoint of a killed coordinator reaches the uninterrupted optimum" ;;
 
+  resume_budget | resume_settled)
+    # A resumed run reports like any other: its budget (max_evaluations,
+    # forward solves per side) counts what the run it continues spent, a
+    # budget stop is NOT CONVERGED with exit 7, a stop by the rule exit 0.
+    if [[ $1 == resume_budget ]]; then
+      edits=('coordinator|max_evaluations = 16' 'coordinator|gradient_tolerance = 1e-15')
+    else  # the field-change rule, not the gradient, is what stops it
+      edits=('coordinator|change_tolerance = 1e-5' 'coordinator|gradient_tolerance = 1e-15')
+    fi
+    for method in lbfgs cgls subspace; do
+      scene=$(make_scene "$1-$method" 'participant|forward_delay = 0.05' "coordinator|method = \"$method\"" "${edits[@]}")
+      id="${1//_/}$method"
+      run "$scene" "$work/full-$method" --run-id "${id}full"; full_status=$?
+      timeout 60 "$obm" run "$scene" --out "$work/cut-$method" --run-id "${id}cut" >"$work/cut-$method.console" 2>&1 &
+      launcher=$!
+      wait_for_history "$work/cut-$method" 4
+      kill -9 $(pgrep -f -- "coordinator run .* --run-id ${id}cut") || fail "$method: coordinator not found"
+      wait $launcher
+      [[ -s $work/cut-$method/checkpoint.txt ]] || fail "$method: no checkpoint written"
+      grep -q "^spent " "$work/cut-$method/checkpoint.txt" || fail "$method: the checkpoint does not say what the run spent"
+      run "$scene" "$work/resumed-$method" --run-id "${id}res" --resume "$work/cut-$method/checkpoint.txt"; status=$?
+      spent=$(awk '/^spent /{print $3}' "$work/cut-$method/checkpoint.txt")
+      solves=$(tail -n 1 "$work/resumed-$method/history.csv" | awk -F, '{print $(NF-2)}')
+      echo "$method: uninterrupted exit $full_status ($(last_line "$work/full-$method")); killed after $spent forward solves; resumed: exit $status, $solves forward solves in all; $(last_line "$work/resumed-$method")"
+      grep -q "the run it continues spent $spent of max_evaluations" "$work/resumed-$method/coordinator.log" \
+        || fail "$method: the resume does not say what was spent"
+      if [[ $1 == resume_budget ]]; then
+        (( full_status == 7 )) || fail "$method: the uninterrupted run did not spend its budget (exit $full_status)"
+        (( status == 7 )) || fail "$method: the resumed budget stop exited $status, expected 7"
+        last_line "$work/resumed-$method" | grep -q "NOT CONVERGED" || fail "$method: last line: $(last_line "$work/resumed-$method")"
+        grep -q "those before the resume included" "$work/resumed-$method/coordinator.log" || fail "$method: budget reason"
+        (( solves <= 16 )) || fail "$method: $solves forward solves in all, beyond max_evaluations = 16"
+      else
+        (( full_status == 0 )) || fail "$method: the uninterrupted run did not settle (exit $full_status)"
+        (( status == 0 )) || fail "$method: the resumed run exited $status, expected 0"
+        grep -q "coupled field settled" "$work/resumed-$method/coordinator.log" \
+          || fail "$method: not stopped by the field-change rule: $(grep finished "$work/resumed-$method/coordinator.log")"
+        last_line "$work/resumed-$method" | grep -q "^obm: finished" || fail "$method: last line: $(last_line "$work/resumed-$method")"
+      fi
+      no_orphans "${id}res"
+    done
+    pass "resumed runs: budget counted across the resume, NOT CONVERGED / exit 7 and settled / exit 0 as without one" ;;
+
   bus_noise)
     scene=$(make_scene noise 'participant|forward_delay = 0.02')
     run "$scene" "$work/out" --run-id noise1 --with "$build/tests/robustness/bus_noise --rate 400 --seed ${OBM_NOISE_SEED:-3}" \

@@ -51,7 +51,7 @@ case ${1:-} in
     [[ $1 == linear_patch_lattice_fft ]] && out="$work/lp_fft" &&
       scene=$(test_copy "$scene" lp-fft 's/^horizon = 0.1$/&\nsolver = "lattice_fft"\ncg_tolerance = 1e-13/')
     [[ $1 == linear_patch_rigid_motions ]] && out="$work/lp_rigid" &&
-      scene=$(test_copy "$scene" lp-rigid 's/^\[coordinator\]$/&\nrigid_motions = true\nsubspace_memory = 10/')
+      scene=$(test_copy "$scene" lp-rigid 's/^\[coordinator\]$/[coordinator.subspace]\nrigid_motions = true\nmemory = 10\n\n&/')
     run "$scene" "$out"
     [[ $1 == linear_patch_lattice_fft ]] && check_log "$out" "lattice FFT operator"
     [[ $1 == linear_patch_rigid_motions ]] && check_log "$out" "6 rigid motions of all control sites kept in the span"

@@ -70,6 +70,9 @@ class Table {
   // Sub-tables and arrays of tables.
   std::optional<Table> subtable(std::string_view key);
   Table requireSubtable(std::string_view key);
+  // The sub-table, or an empty one of that name when the scene has none:
+  // its readers' defaults still go into the resolved scene under its name.
+  Table subtableOrEmpty(std::string_view key);
   std::vector<Table> tables(std::string_view key);
   // The same, read-only: nothing is marked read or resolved (for checkExpressions).
   std::optional<Table> peekSubtable(std::string_view key) const;
@@ -87,6 +90,8 @@ class Table {
   std::string location(std::string_view key) const;
   // Whether `key` holds a table (false when absent or of another type).
   bool isTable(std::string_view key) const;
+  // The keys this table holds (read or not).
+  std::vector<std::string> keys() const;
 
  private:
   const toml::node* lookup(std::string_view key, bool required);
@@ -128,6 +133,9 @@ class Scene {
   bool hasSection(std::string_view name) const;
   std::optional<Table> section(std::string_view name);
   Table requireSection(std::string_view name);
+  // The section, or an empty one when the scene has none (every key then
+  // takes its default, recorded in the resolved scene).
+  Table sectionOrEmpty(std::string_view name);
 
   const std::string& fileName() const { return file_; }
   // The sections read so far with every default filled in.
