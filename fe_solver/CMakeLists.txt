@@ -2,7 +2,7 @@
 # benchmark and the tests link; main.cpp stays thin.
 add_library(fe_core STATIC
   src/mesh.cpp src/element.cpp src/region.cpp src/locator.cpp src/problem.cpp
-  src/output.cpp src/participant.cpp src/parallel.cpp src/distributed_problem.cpp)
+  src/linear_solver.cpp src/output.cpp src/participant.cpp src/parallel.cpp src/distributed_problem.cpp)
 target_include_directories(fe_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${NANOFLANN_INCLUDE_DIR})
 target_link_libraries(fe_core PUBLIC obm_common Eigen3::Eigen obm_suitesparse

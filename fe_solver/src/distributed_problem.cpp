@@ -64,6 +64,8 @@ constexpr PetscInt kMaxIterations = 20000;
 
 struct DistributedSystem::State {
   const ElasticProblem& problem;
+  PetscSolve solve_kind;
+  double cg_tolerance;
   DofPartition partition;
   int rank = 0, size = 1;
   PetscInt first = 0, last = 0;  // owned distributed free dofs [first, last)
@@ -77,7 +79,8 @@ struct DistributedSystem::State {
   bool set_up = false;
   mutable int last_iterations = 0;
 
-  explicit State(const ElasticProblem& p) : problem(p) {}
+  State(const ElasticProblem& p, PetscSolve kind, double tolerance)
+      : problem(p), solve_kind(kind), cg_tolerance(tolerance) {}
   ~State() {
     VecScatterDestroy(&gather_free);
     VecScatterDestroy(&gather_controls);
@@ -107,7 +110,8 @@ struct DistributedSystem::State {
   void nearNullSpace();
 };
 
-DistributedSystem::DistributedSystem(const ElasticProblem& problem) : state_(std::make_unique<State>(problem)) {
+DistributedSystem::DistributedSystem(const ElasticProblem& problem, PetscSolve solve, double cg_tolerance)
+    : state_(std::make_unique<State>(problem, solve, cg_tolerance)) {
   parallel::initialize();
   State& s = *state_;
   s.rank = parallel::rank();
@@ -127,7 +131,14 @@ DistributedSystem::~DistributedSystem() = default;
 
 const DofPartition& DistributedSystem::partition() const { return state_->partition; }
 bool DistributedSystem::isSetUp() const { return state_->set_up; }
-int DistributedSystem::lastIterations() const { return state_->last_iterations; }
+bool DistributedSystem::ownsElement(size_t element) const {
+  return state_->partition.element_owner[element] == state_->rank;
+}
+
+SolverDiagnostics DistributedSystem::diagnostics() const {
+  if (state_->last_iterations > 0) return {{"cg_iterations", double(state_->last_iterations)}};
+  return {};
+}
 
 void DistributedSystem::assemble() {
   State& s = *state_;
@@ -300,10 +311,10 @@ void DistributedSystem::State::nearNullSpace() {
 void DistributedSystem::setUp() {
   State& s = *state_;
   const Stopwatch setup_time;
-  const LinearSolver solver = s.problem.linearSolver();
+  const bool cg = s.solve_kind == PetscSolve::kCgAmg;
   // PETSC_OPTIONS may refine the choice (e.g. -pc_gamg_threshold), never replace the scene's.
   const auto petsc_options = [](KSP ksp) { check(KSPSetFromOptions(ksp), "KSPSetFromOptions"); };
-  if (solver == LinearSolver::kCgAmg) {
+  if (cg) {
     check(KSPCreate(PETSC_COMM_WORLD, &s.ksp), "KSPCreate");
     check(KSPSetOperators(s.ksp, s.k_ff, s.k_ff), "KSPSetOperators");
     PC pc = nullptr;
@@ -311,14 +322,14 @@ void DistributedSystem::setUp() {
     s.nearNullSpace();
     check(KSPSetType(s.ksp, KSPCG), "KSPSetType");
     check(KSPSetNormType(s.ksp, KSP_NORM_UNPRECONDITIONED), "KSPSetNormType");
-    check(KSPSetTolerances(s.ksp, s.problem.cgTolerance(), 0.0, PETSC_DEFAULT, kMaxIterations), "KSPSetTolerances");
+    check(KSPSetTolerances(s.ksp, s.cg_tolerance, 0.0, PETSC_DEFAULT, kMaxIterations), "KSPSetTolerances");
     check(PCSetType(pc, PCGAMG), "PCSetType");
     petsc_options(s.ksp);
     check(KSPSetUp(s.ksp), "KSPSetUp");
   }
   std::ostringstream out;
-  if (solver == LinearSolver::kCgAmg) {
-    out << "CG + GAMG (rigid-body near-null space, relative tolerance " << s.problem.cgTolerance() << ")";
+  if (cg) {
+    out << "CG + GAMG (rigid-body near-null space, relative tolerance " << s.cg_tolerance << ")";
   } else {
     const support::petsc::MumpsFactorization factorization = support::petsc::mumpsCholesky(
         PETSC_COMM_WORLD, s.k_ff, "the MUMPS Cholesky factorization of K_FF", petsc_options);
@@ -370,7 +381,7 @@ Eigen::MatrixXd DistributedSystem::solveFree(const Eigen::MatrixXd& controls) co
   }
   std::ostringstream out;
   out << "distributed solve of " << controls.cols() << " right-hand side(s) in " << solve_time.seconds() << " s";
-  if (s.problem.linearSolver() == LinearSolver::kCgAmg) out << ", " << s.last_iterations << " CG iterations (last)";
+  if (s.solve_kind == PetscSolve::kCgAmg) out << ", " << s.last_iterations << " CG iterations (last)";
   out << "; peak memory per rank (MB):";
   const std::vector<double> peaks = parallel::gatherToRoot(peakMemoryBytes());
   for (double peak : peaks) out << " " << static_cast<long long>(peak / 1e6);
@@ -404,19 +415,74 @@ Eigen::VectorXd DistributedSystem::controlAdjoint(const Eigen::VectorXd& w_free)
   return correction;
 }
 
-#else  // without PETSc: ElasticProblem refuses the PETSc solvers before it gets here
+#else  // without PETSc: the PETSc paths refuse a scene before it gets here (their readers below)
 
 struct DistributedSystem::State {};
-DistributedSystem::DistributedSystem(const ElasticProblem&) { parallel::initialize(); }
+DistributedSystem::DistributedSystem(const ElasticProblem&, PetscSolve, double) { parallel::initialize(); }
 DistributedSystem::~DistributedSystem() = default;
 void DistributedSystem::assemble() {}
 void DistributedSystem::setUp() {}
 bool DistributedSystem::isSetUp() const { return false; }
 Eigen::MatrixXd DistributedSystem::solveFree(const Eigen::MatrixXd&) const { return {}; }
 Eigen::VectorXd DistributedSystem::controlAdjoint(const Eigen::VectorXd&) const { return {}; }
+bool DistributedSystem::ownsElement(size_t) const { return true; }
+SolverDiagnostics DistributedSystem::diagnostics() const { return {}; }
 const DofPartition& DistributedSystem::partition() const { throw std::logic_error("no PETSc in this build"); }
-int DistributedSystem::lastIterations() const { return 0; }
 
 #endif
+
+namespace {
+
+struct PetscOptions : LinearSolverOptions {
+  PetscSolve solve = PetscSolve::kCgAmg;
+  double cg_tolerance = 1e-12;
+};
+
+void requirePetsc(scene::Table& fe, const std::string& name) {
+  if (!parallel::available())
+    fe.fail("solver", "\"" + name + "\" needs PETSc, and this fe_solver was built without it: use \"cholmod\"");
+}
+
+std::unique_ptr<LinearSystem> makeDistributed(const ElasticProblem& problem, const LinearSolverOptions& options,
+                                              std::string_view name) {
+  const auto& petsc = optionsOf<PetscOptions>(options, name);
+  return std::make_unique<DistributedSystem>(problem, petsc.solve, petsc.cg_tolerance);
+}
+
+}  // namespace
+
+LinearSolverKind cgAmgSolver() {
+  LinearSolverKind kind;
+  kind.name = "cg_amg";
+  kind.summary = "CG with PETSc's algebraic multigrid (GAMG), distributed over the MPI ranks";
+  kind.keys = {"cg_tolerance"};
+  kind.read = [](scene::Table& fe) {
+    requirePetsc(fe, "cg_amg");
+    auto options = std::make_shared<PetscOptions>();
+    // CG stops at |r| <= cg_tolerance |b| (unpreconditioned residual), as pd.cg_tolerance.
+    options->cg_tolerance = fe.positiveNumber("cg_tolerance", options->cg_tolerance);
+    return std::shared_ptr<const LinearSolverOptions>(options);
+  };
+  kind.make = [](const ElasticProblem& problem, const LinearSolverOptions& options) {
+    return makeDistributed(problem, options, "cg_amg");
+  };
+  return kind;
+}
+
+LinearSolverKind mumpsSolver() {
+  LinearSolverKind kind;
+  kind.name = "mumps";
+  kind.summary = "MUMPS sparse Cholesky through PETSc, distributed over the MPI ranks";
+  kind.read = [](scene::Table& fe) {
+    requirePetsc(fe, "mumps");
+    auto options = std::make_shared<PetscOptions>();
+    options->solve = PetscSolve::kMumps;
+    return std::shared_ptr<const LinearSolverOptions>(options);
+  };
+  kind.make = [](const ElasticProblem& problem, const LinearSolverOptions& options) {
+    return makeDistributed(problem, options, "mumps");
+  };
+  return kind;
+}
 
 }  // namespace obm::fe

@@ -140,13 +140,7 @@ sdk::ForwardResult FeParticipant::resultFor(const Eigen::VectorXd& u) {
   sdk::ForwardResult result;
   result.overlap_values.assign(d.data(), d.data() + d.size());
   result.diagnostics = errorDiagnostics(u);
-  if (problem_->lastIterations() > 0)
-    result.diagnostics.emplace_back("cg_iterations", double(problem_->lastIterations()));
-  if (problem_->linearSolver() == LinearSolver::kCholmod) {
-    result.diagnostics.emplace_back("rcond_estimate", problem_->rcondEstimate());
-    if (problem_->conditionEstimate() > 0)
-      result.diagnostics.emplace_back("condition_estimate", problem_->conditionEstimate());
-  }
+  for (auto& diagnostic : problem_->solverDiagnostics()) result.diagnostics.push_back(std::move(diagnostic));
   return result;
 }
 

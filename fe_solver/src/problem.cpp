@@ -7,13 +7,9 @@
 #include <sstream>
 
 #include "obm/errors.hpp"
-#include "obm/fe/distributed_problem.hpp"
 #include "obm/fe/element.hpp"
-#include "obm/fe/parallel.hpp"
 #include "obm/fe/region.hpp"
 #include "obm/log.hpp"
-#include "obm/support/cholmod_condition.hpp"
-#include "obm/timing.hpp"
 
 namespace obm::fe {
 namespace {
@@ -52,17 +48,8 @@ void checkExpressionsBeforeMeshing(const scene::Table& fe, const ExpressionConst
 
 }  // namespace
 
-const char* linearSolverName(LinearSolver solver) {
-  switch (solver) {
-    case LinearSolver::kCgAmg: return "cg_amg";
-    case LinearSolver::kMumps: return "mumps";
-    case LinearSolver::kCholmod: break;
-  }
-  return "cholmod";
-}
-
 ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path& scene_dir,
-                               bool check_only, FeRole role)
+                               bool check_only, FeRole role, const LinearSolverRegistry& solvers)
     : role_(role), check_only_(check_only) {
   scene::Table material_table = scene.requireSection("material");
   material_ = Material::read(material_table);
@@ -79,32 +66,7 @@ ElasticProblem::ElasticProblem(scene::Scene& scene, const std::filesystem::path&
   scene::Table fe = scene.requireSection(role == FeRole::kNonlocal ? "participant" : "fe");
   checkExpressionsBeforeMeshing(fe, constants);
   // The solver before the mesh too: a scene it cannot run is refused at once.
-  const std::string solver = fe.choice("solver", {"cholmod", "cg_amg", "mumps"}, "cholmod");
-  solver_ = solver == "cg_amg" ? LinearSolver::kCgAmg : solver == "mumps" ? LinearSolver::kMumps : LinearSolver::kCholmod;
-  if (solver_ == LinearSolver::kCholmod) {
-    supernodal_ = fe.choice("factorization", {"supernodal", "simplicial"}, "supernodal") == "supernodal";
-    // The power-iteration estimate of κ(K_FF) costs 20 solves and 20 products
-    // (as many solves as a short coupled run): a diagnostic asked for, not paid
-    // by every run. CHOLMOD's rcond, from the factor's diagonal, is always given.
-    condition_estimate_wanted_ = fe.flag("condition_estimate", false);
-    if (parallel::launchedRanks() > 1 && parallel::rank() == 0)
-      obm::log::warning() << fe.location("solver") + ": \"cholmod\" is serial: each of the " +
-                                 std::to_string(parallel::launchedRanks()) +
-                                 " MPI ranks solves the whole problem; \"cg_amg\" or \"mumps\" distribute it";
-  } else {
-    if (fe.has("factorization"))
-      fe.fail("factorization", "applies to solver = \"cholmod\" only, not \"" + solver + "\"");
-    if (fe.has("condition_estimate"))
-      fe.fail("condition_estimate", "applies to solver = \"cholmod\" only, not \"" + solver + "\"");
-    if (!parallel::available())
-      fe.fail("solver", "\"" + solver + "\" needs PETSc, and this fe_solver was built without it: use \"cholmod\"");
-  }
-  // CG stops at |r| <= cg_tolerance |b| (unpreconditioned residual), as pd.cg_tolerance.
-  if (solver_ == LinearSolver::kCgAmg) {
-    cg_tolerance_ = fe.positiveNumber("cg_tolerance", 1e-12);
-  } else if (fe.has("cg_tolerance")) {
-    fe.fail("cg_tolerance", "applies to solver = \"cg_amg\" only, not \"" + solver + "\"");
-  }
+  solver_ = readLinearSolver(fe, solvers);
   scene::Table mesh_table = fe.requireSubtable("mesh");
   mesh_ = readMesh(mesh_table, scene_dir);
   {
@@ -274,12 +236,6 @@ void ElasticProblem::checkRigidModes() const {
   }
 }
 
-bool ElasticProblem::ownsElement(size_t element) const {
-  return !distributed_ || distributed_->partition().element_owner[element] == parallel::rank();
-}
-
-int ElasticProblem::lastIterations() const { return distributed_ ? distributed_->lastIterations() : 0; }
-
 void ElasticProblem::forEachElementSystem(const std::function<bool(size_t)>& owns_element,
                                           const ElementVisitor& element, const LoadVisitor& traction) const {
   const Matrix6 D = elasticityMatrix(material_);
@@ -341,94 +297,22 @@ void ElasticProblem::forEachElementSystem(const std::function<bool(size_t)>& own
 
 void ElasticProblem::assemble() {
   if (check_only_) throw std::logic_error("ElasticProblem::assemble() on a problem built to be checked only");
-  if (solver_ == LinearSolver::kCholmod) return assembleSerial();
-  distributed_ = std::make_unique<DistributedSystem>(*this);
-  distributed_->assemble();
-}
-
-void ElasticProblem::assembleSerial() {
-  const Stopwatch assembly_time;
-  std::vector<Eigen::Triplet<double>> t_ff, t_fd, t_fc;
-  t_ff.reserve(mesh_.elementCount() * 9 * nodesPerElement(mesh_.type) * nodesPerElement(mesh_.type) / 2 + 16);
-  Eigen::VectorXd f = Eigen::VectorXd::Zero(3 * static_cast<Eigen::Index>(mesh_.nodeCount()));
-  auto addLoad = [&f](const int* dofs, int n, const double* load) {
-    for (int i = 0; i < n; ++i) f(dofs[i]) += load[i];
-  };
-  forEachElementSystem(
-      [](size_t) { return true; },
-      [&](const int* dofs, int n, const double* Ke, const double* load) {
-        if (load) addLoad(dofs, n, load);
-        for (int i = 0; i < n; ++i) {
-          const int gi = dofs[i];
-          if (kind_[gi] != kFree) continue;
-          const int fi = block_index_[gi];
-          for (int j = 0; j < n; ++j) {
-            const int gj = dofs[j], bj = block_index_[gj];
-            const double k = Ke[i + j * n];
-            if (kind_[gj] == kFree) {
-              if (bj >= fi) t_ff.emplace_back(bj, fi, k);  // lower triangle for CHOLMOD
-            } else if (kind_[gj] == kData) {
-              t_fd.emplace_back(fi, bj, k);
-            } else {
-              t_fc.emplace_back(fi, bj, k);
-            }
-          }
-        }
-      },
-      addLoad);
-  const int nf = static_cast<int>(free_dofs_.size());
-  k_ff_.resize(nf, nf);
-  k_ff_.setFromTriplets(t_ff.begin(), t_ff.end());
-  k_fd_.resize(nf, static_cast<int>(data_dofs_.size()));
-  k_fd_.setFromTriplets(t_fd.begin(), t_fd.end());
-  k_fc_.resize(nf, static_cast<int>(control_dofs_.size()));
-  k_fc_.setFromTriplets(t_fc.begin(), t_fc.end());
-  f_free_.resize(nf);
-  for (int j = 0; j < nf; ++j) f_free_(j) = f(free_dofs_[j]);
-  if (data_dofs_.size()) f_free_ -= k_fd_ * data_values_;
-  std::ostringstream out;
-  out << "assembled K_FF (" << nf << " x " << nf << ", " << k_ff_.nonZeros()
-      << " stored lower entries) in " << assembly_time.seconds() << " s";
-  obm::log::info() << out.str();
+  system_ = solver_.kind->make(*this, *solver_.options);
+  system_->assemble();
 }
 
 void ElasticProblem::factorize() {
   if (check_only_) throw std::logic_error("ElasticProblem::factorize() on a problem built to be checked only");
-  if (distributed_) return distributed_->setUp();
-  const Stopwatch factorization_time;
-  factor_ = std::make_unique<Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower>>();
-  factor_->setMode(supernodal_ ? Eigen::CholmodSupernodalLLt : Eigen::CholmodSimplicialLLt);
-  factor_->compute(k_ff_);
-  if (factor_->info() != Eigen::Success)
-    throw NumericalError("CHOLMOD could not factorize K_FF: the stiffness matrix is not positive "
-                         "definite (rigid motion not removed, or inverted elements)");
-  const double factorization_seconds = factorization_time.seconds();
-  rcond_estimate_ = cholmodRcondEstimate(*factor_);
-  std::ostringstream out;
-  out << "CHOLMOD " << (supernodal_ ? "supernodal" : "simplicial") << " Cholesky factorization in "
-      << factorization_seconds << " s; condition estimates: CHOLMOD rcond " << rcond_estimate_;
-  if (condition_estimate_wanted_) {
-    const Stopwatch estimate_time;
-    condition_estimate_ = obm::conditionEstimate(k_ff_, *factor_);
-    out << ", kappa(K_FF) >= " << condition_estimate_ << " (power iteration, " << estimate_time.seconds() << " s)";
-  }
-  obm::log::info() << out.str();
+  if (!system_) throw std::logic_error("ElasticProblem::factorize() before assemble()");
+  system_->setUp();
 }
 
 Eigen::MatrixXd ElasticProblem::freeSolution(const Eigen::MatrixXd& controls) const {
-  if (!factor_ && !(distributed_ && distributed_->isSetUp()))
-    throw NumericalError("ElasticProblem::solve called before factorize()");
+  if (!system_ || !system_->isSetUp()) throw NumericalError("ElasticProblem::solve called before factorize()");
   if (controls.rows() != static_cast<Eigen::Index>(control_dofs_.size()))
     throw ProtocolError("expected " + std::to_string(control_dofs_.size()) + " local controls, got " +
                         std::to_string(controls.rows()));
-  Eigen::MatrixXd u_free;
-  if (distributed_) {
-    u_free = distributed_->solveFree(controls);
-  } else {
-    Eigen::MatrixXd rhs = f_free_.replicate(1, controls.cols());
-    if (controls.rows()) rhs -= k_fc_ * controls;
-    u_free = factor_->solve(rhs);
-  }
+  const Eigen::MatrixXd u_free = system_->solveFree(controls);
   if (!u_free.allFinite()) throw NumericalError("FE solve produced non-finite displacements");
   return u_free;
 }
@@ -455,20 +339,15 @@ std::vector<Eigen::VectorXd> ElasticProblem::solveMany(const Eigen::MatrixXd& co
 }
 
 Eigen::VectorXd ElasticProblem::adjoint(const Eigen::VectorXd& w) const {
-  if (!factor_ && !(distributed_ && distributed_->isSetUp()))
-    throw NumericalError("ElasticProblem::adjoint called before factorize()");
+  if (!system_ || !system_->isSetUp()) throw NumericalError("ElasticProblem::adjoint called before factorize()");
   Eigen::VectorXd w_free(static_cast<Eigen::Index>(free_dofs_.size()));
   for (size_t j = 0; j < free_dofs_.size(); ++j) w_free(j) = w(free_dofs_[j]);
   Eigen::VectorXd g(static_cast<Eigen::Index>(control_dofs_.size()));
   for (size_t j = 0; j < control_dofs_.size(); ++j) g(j) = w(control_dofs_[j]);
   // ∂u_F/∂ν = −K_FF⁻¹ K_FC, K_FF symmetric: one solve with the same factor
-  // (or preconditioner). Collective in the distributed case, even without controls.
-  if (distributed_) {
-    const Eigen::VectorXd correction = distributed_->controlAdjoint(w_free);
-    if (g.size()) g -= correction;
-  } else if (g.size()) {
-    g -= k_fc_.transpose() * factor_->solve(w_free);
-  }
+  // (or preconditioner). Collective for a distributed path, even without controls.
+  const Eigen::VectorXd correction = system_->controlAdjoint(w_free);
+  if (g.size()) g -= correction;
   return g;
 }
 

@@ -1,5 +1,5 @@
 # FE solver unit tests: elements, patch and convergence tests, adjoint, bad input.
-foreach(name fe_element_test fe_mesh_test fe_solution_test fe_input_test fe_nonlocal_role_test
+foreach(name fe_element_test fe_mesh_test fe_solution_test fe_input_test fe_nonlocal_role_test fe_linear_solver_test
     fe_msh_file_test)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE fe_core obm_hdf5 GTest::gtest_main)

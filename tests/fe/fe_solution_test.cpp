@@ -342,13 +342,20 @@ TEST(FeSolver, SupernodalAndSimplicialCholeskyAgree) {
   EXPECT_LT(diff, 1e-12);
 }
 
+// The solver path's diagnostic `name` after the solve, 0 when it reports none.
+double solverDiagnostic(const ElasticProblem& problem, const std::string& name) {
+  for (const auto& [key, value] : problem.solverDiagnostics())
+    if (key == name) return value;
+  return 0;
+}
+
 TEST(FeSolver, ConditionEstimateOnlyOnRequest) {
   std::string text = barLocalScene("hex");
   Solved plain = solveScene(text);
-  EXPECT_GT(plain.problem->rcondEstimate(), 0);     // CHOLMOD's, always
-  EXPECT_EQ(plain.problem->conditionEstimate(), 0);  // the power iteration: 20 solves, not paid by default
+  EXPECT_GT(solverDiagnostic(*plain.problem, "rcond_estimate"), 0);      // CHOLMOD's, always
+  EXPECT_EQ(solverDiagnostic(*plain.problem, "condition_estimate"), 0);  // the power iteration: 20 solves, not paid by default
   text.replace(text.find("[fe]\n"), 5, "[fe]\ncondition_estimate = true\n");
   Solved asked = solveScene(text);
-  EXPECT_GT(asked.problem->conditionEstimate(), 1.0);
+  EXPECT_GT(solverDiagnostic(*asked.problem, "condition_estimate"), 1.0);
   EXPECT_LT((asked.u - plain.u).norm(), 1e-14 * plain.u.norm());
 }

@@ -10,6 +10,7 @@
 #include <memory>
 #include <vector>
 
+#include "obm/fe/linear_solver.hpp"
 #include "obm/fe/mesh.hpp"
 
 namespace obm::fe {
@@ -30,25 +31,32 @@ struct DofPartition {
 DofPartition partitionDofs(const Mesh& mesh, const std::vector<char>& dof_kinds,
                            const std::vector<int>& block_index, int ranks);
 
-class DistributedSystem {
+// The two PETSc paths ([fe] solver = "cg_amg" and "mumps", registered in
+// distributed_problem.cpp) share the distributed system and differ in its KSP.
+enum class PetscSolve { kCgAmg, kMumps };
+
+class DistributedSystem : public LinearSystem {
  public:
   // Partitions the dofs of `problem` over PETSC_COMM_WORLD (collective).
-  explicit DistributedSystem(const ElasticProblem& problem);
-  ~DistributedSystem();
+  // cg_tolerance: [fe] cg_tolerance, for kCgAmg.
+  DistributedSystem(const ElasticProblem& problem, PetscSolve solve, double cg_tolerance);
+  ~DistributedSystem() override;
   // K_FF, K_FC and f_F − K_FD g from this rank's elements (collective).
-  void assemble();
+  void assemble() override;
   // The preconditioner or factorization, once for every later solve (collective).
-  void setUp();
-  bool isSetUp() const;
+  void setUp() override;
+  bool isSetUp() const override;
   // u_F, in the problem's free-dof order and on every rank, for each column
   // of `controls` (the same on every rank). Collective.
-  Eigen::MatrixXd solveFree(const Eigen::MatrixXd& controls) const;
+  Eigen::MatrixXd solveFree(const Eigen::MatrixXd& controls) const override;
   // K_CF K_FF⁻¹ w_F on every rank, for w_F the same on every rank. Collective.
-  Eigen::VectorXd controlAdjoint(const Eigen::VectorXd& w_free) const;
+  Eigen::VectorXd controlAdjoint(const Eigen::VectorXd& w_free) const override;
+  bool distributed() const override { return true; }
+  bool ownsElement(size_t element) const override;
+  // cg_iterations of the last solve (CG only).
+  SolverDiagnostics diagnostics() const override;
 
   const DofPartition& partition() const;
-  // CG iterations of the last solve (0 for MUMPS).
-  int lastIterations() const;
 
  private:
   struct State;

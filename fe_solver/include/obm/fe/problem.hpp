@@ -5,9 +5,9 @@
 // and controls C (docs/design.md §2):
 //     K_FF u_F = f_F − K_FD g − K_FC ν_l
 // K_FF is factorized (or preconditioned) once and reused by every solve and
-// adjoint: serially with CHOLMOD (the default), or distributed over the MPI
-// ranks with PETSc ([fe] solver = "cg_amg" or "mumps", docs/parallel.md).
-#include <Eigen/CholmodSupport>
+// adjoint, by the path [fe] solver names (linear_solver.hpp): serially with
+// CHOLMOD (the default), or distributed over the MPI ranks with PETSc
+// ("cg_amg" or "mumps", docs/parallel.md).
 #include <Eigen/Sparse>
 #include <filesystem>
 #include <functional>
@@ -17,13 +17,12 @@
 #include <vector>
 
 #include "obm/expression.hpp"
+#include "obm/fe/linear_solver.hpp"
 #include "obm/fe/mesh.hpp"
 #include "obm/material.hpp"
 #include "obm/scene.hpp"
 
 namespace obm::fe {
-
-using SparseMatrix = Eigen::SparseMatrix<double>;
 
 // Which side of the coupling this FE model plays. The local side reads [fe];
 // the nonlocal side (an FE model standing in for the PD solver, "swap the
@@ -33,36 +32,26 @@ using SparseMatrix = Eigen::SparseMatrix<double>;
 // announced as the overlap cloud.
 enum class FeRole { kLocal, kNonlocal };
 
-// [fe] solver: how K_FF is solved. kCholmod is serial (one rank); the others
-// are PETSc's, on a K_FF distributed over the ranks (DistributedSystem).
-enum class LinearSolver { kCholmod, kCgAmg, kMumps };
-const char* linearSolverName(LinearSolver solver);
-
-class DistributedSystem;
-
 class ElasticProblem {
  public:
   // Reads [material], [fe] and [exact] (u, body_force) of the scene, meshes
   // and validates everything a solve needs (keys, expressions, mesh, regions,
   // rigid motions). With check_only that is all it is for: assemble() and
-  // factorize() refuse to run.
+  // factorize() refuse to run. The [fe] solver is one of `solvers`.
   ElasticProblem(scene::Scene& scene, const std::filesystem::path& scene_dir, bool check_only = false,
-                 FeRole role = FeRole::kLocal);
+                 FeRole role = FeRole::kLocal,
+                 const LinearSolverRegistry& solvers = LinearSolverRegistry::global());
   ~ElasticProblem();
 
   void assemble();
   void factorize();
-  LinearSolver linearSolver() const { return solver_; }
-  double cgTolerance() const { return cg_tolerance_; }  // [fe] cg_tolerance (solver = "cg_amg")
+  const std::string& linearSolverName() const { return solver_.kind->name; }
   // Whether this rank assembles (and evaluates in) element e: every element
   // in a serial run, this rank's share in a distributed one.
-  bool ownsElement(size_t element) const;
-  bool isDistributed() const { return distributed_ != nullptr; }
-  // CG iterations of the last distributed solve (0 for the direct solvers).
-  int lastIterations() const;
-  // CHOLMOD's estimates after factorize(); 0 (not estimated) for the PETSc solvers.
-  double rcondEstimate() const { return rcond_estimate_; }
-  double conditionEstimate() const { return condition_estimate_; }
+  bool ownsElement(size_t element) const { return !system_ || system_->ownsElement(element); }
+  bool isDistributed() const { return system_ && system_->distributed(); }
+  // What the solver path reports of its last solve (after factorize()).
+  SolverDiagnostics solverDiagnostics() const { return system_ ? system_->diagnostics() : SolverDiagnostics(); }
   // Full nodal displacement (3 per node, node-major) for the controls ν_l.
   Eigen::VectorXd solve(const Eigen::VectorXd& controls) const;
   // solve() for the columns of `controls`, as one block of right-hand sides.
@@ -108,8 +97,7 @@ class ElasticProblem {
 
  private:
   void checkRigidModes() const;
-  void assembleSerial();
-  // u_F (columns) for the controls (columns), by CHOLMOD or the distributed system.
+  // u_F (columns) for the controls (columns), by the solver path.
   Eigen::MatrixXd freeSolution(const Eigen::MatrixXd& controls) const;
   Eigen::VectorXd fullField(const Eigen::MatrixXd& u_free, const Eigen::MatrixXd& controls, Eigen::Index column) const;
 
@@ -132,16 +120,8 @@ class ElasticProblem {
   Eigen::VectorXd data_values_;
   double locate_tolerance_ = 1e-6;
 
-  SparseMatrix k_ff_, k_fd_, k_fc_;
-  Eigen::VectorXd f_free_;  // f_F − K_FD g
-  LinearSolver solver_ = LinearSolver::kCholmod;  // [fe] solver
-  double cg_tolerance_ = 1e-12;                   // [fe] cg_tolerance
-  bool supernodal_ = true;                         // [fe] factorization
-  bool condition_estimate_wanted_ = false;         // [fe] condition_estimate
-  std::unique_ptr<DistributedSystem> distributed_;  // PETSc solvers only
-  std::unique_ptr<Eigen::CholmodDecomposition<SparseMatrix, Eigen::Lower>> factor_;
-  double rcond_estimate_ = 0;      // CHOLMOD's, after factorize()
-  double condition_estimate_ = 0;  // power-iteration estimate of κ(K_FF); 0 unless [fe] condition_estimate
+  LinearSolverChoice solver_;              // [fe] solver and its options
+  std::unique_ptr<LinearSystem> system_;  // from assemble()
 };
 
 }  // namespace obm::fe
