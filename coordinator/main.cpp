@@ -41,7 +41,12 @@ struct Options {
 cli::Parser commandLine() {
   cli::Parser parser("coordinator",
                      "coordinator check|plan SCENE\n"
-                     "       coordinator run SCENE --run-dir DIR --run-id ID [--lcm-url URL] [--resume FILE]");
+                     "       coordinator run SCENE --run-dir DIR --run-id ID [--lcm-url URL] [--resume FILE]\n"
+                     "  check  validate [scene] [coordinator] [bus] [launcher] (the solvers check their sections)\n"
+                     "  plan   what the launcher must start, as shell assignments\n"
+                     "  run    drive a coupled run on the bus (scripts/obm run starts it on a private bus)\n"
+                     "exit status: 0 done, 2 scene or command line refused, 3 protocol, 4 timeout, 5 numerical, "
+                     "6 stopped by a failing peer, 7 not converged (outputs written), 1 other");
   parser.command("check", {"SCENE"}).command("plan", {"SCENE"}).command("run", {"SCENE"});
   parser.text("--run-dir", "DIR", ".", "where history, controls and the resolved scene go").onlyFor({"run"});
   parser.text("--run-id", "ID", "run", "the run's id (channels are namespaced by it)").onlyFor({"run"});

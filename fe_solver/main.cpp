@@ -7,7 +7,10 @@
 //   fe_solver standalone SCENE [--run-dir DIR]   FE problem alone (Γ_c given by
 //                                                the scene, or absent); writes
 //                                                fe_solution.h5/.xdmf in DIR
-//   fe_solver check SCENE                        validate the scene only
+//   fe_solver check SCENE [--overlap-cloud FILE] validate the scene: mesh, regions,
+//                                                and (FILE, from pd_solver check)
+//                                                the overlap points located
+//   fe_solver --help                             every command and its options
 //   fe_solver serve SCENE [--run-dir DIR] ...    take part in a coupled run
 //
 // --role local|nonlocal (required for serve; default local for check and
@@ -43,7 +46,9 @@
 namespace {
 
 obm::cli::Parser standaloneCommandLine() {
-  obm::cli::Parser parser("fe_solver", "fe_solver standalone SCENE [--run-dir DIR] [--role local|nonlocal]");
+  obm::cli::Parser parser("fe_solver", "fe_solver standalone SCENE [--run-dir DIR] [--role local|nonlocal]\n"
+                                       "  standalone  the FE problem alone (a scene of mode \"local\", no bus): Γ_c "
+                                       "given by the scene, or absent; outputs in DIR");
   parser.command("standalone", {"SCENE"});
   parser.text("--run-dir", "DIR", "fe_run", "where the outputs go");
   parser.choice("--role", {"local", "nonlocal"}, "local", "which section of the scene to solve: [fe] or [participant]");
@@ -75,11 +80,26 @@ int standalone(int argc, char** argv) {
   }
 }
 
+// Every command: standalone (here) and participantMain's check and serve.
+std::string programUsage() {
+  return standaloneCommandLine().usage() + "\n" + obm::sdk::participantUsage("fe_solver");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   obm::log::setProgram("fe_solver");
-  if (argc >= 2 && std::string(argv[1]) == "standalone") {
+  const std::string command = argc >= 2 ? argv[1] : "";
+  if (command == "--help" || command == "-h") {
+    std::cout << programUsage() << std::endl;
+    return 0;
+  }
+  if (command != "standalone" && command != "check" && command != "serve") {
+    obm::log::error() << (command.empty() ? "missing command" : "unknown command '" + command + "'")
+                      << " (commands: standalone, check, serve)\n" << programUsage();
+    return obm::exitCodeFor(obm::ConfigError(command));
+  }
+  if (command == "standalone") {
     const int status = standalone(argc, argv);
     obm::fe::parallel::finalize();
     return status;
@@ -89,9 +109,9 @@ int main(int argc, char** argv) {
     // check without --role validates the local side.
     const bool nonlocal = context.role && *context.role == obm::sdk::Role::kNonlocal;
     const auto role = nonlocal ? obm::fe::FeRole::kNonlocal : obm::fe::FeRole::kLocal;
-    auto participant = std::make_unique<obm::fe::FeParticipant>(scene, context, role);
-    if (context.check_only) return nullptr;
-    return participant;
+    // check: built short of assembly and factorization (mesh, regions, the
+    // point locator), so that the SDK can hand it the PD side's overlap cloud.
+    return std::make_unique<obm::fe::FeParticipant>(scene, context, role);
   };
   int status = 0;
 #ifdef OBM_HAVE_PETSC

@@ -46,8 +46,10 @@ class LbfgsMethod : public Method {
 
   LbfgsOptions options_;
   CoupledRun* run_ = nullptr;
-  // k: NLopt works on y = k x and f̃ = k² f (x, f the scaled problem's; see run()).
-  double nlopt_scale_ = 1;
+  // NLopt works on y = c x and f̃ = k c f (x, f the scaled problem's), so
+  // that its gradient is k times ours (see run()).
+  double nlopt_scale_ = 1;     // k
+  double variable_scale_ = 1;  // c
   // The last solve and its controls, so that NLopt's repeated calls at a
   // point already solved cost nothing.
   std::vector<double> last_controls_;
@@ -81,7 +83,7 @@ double LbfgsMethod::evaluateScaled(const std::vector<double>& x, std::vector<dou
   Recorder& recorder = run.recorder();
   const Settings& settings = run.settings();
   std::vector<double> controls(x.size());
-  for (size_t k = 0; k < x.size(); ++k) controls[k] = run.U() * x[k] / nlopt_scale_;
+  for (size_t k = 0; k < x.size(); ++k) controls[k] = run.U() * x[k] / variable_scale_;
   const bool want_gradient = !grad.empty();
   // NLopt's first call is at its start, and every restart's at the best
   // point: both were solved already. Solving them again would cost a solve
@@ -132,8 +134,8 @@ double LbfgsMethod::evaluateScaled(const std::vector<double>& x, std::vector<dou
     converged_ = true;
     throw Stop{};
   }
-  for (double& g : grad) g *= nlopt_scale_;  // ∂f̃/∂y = k ∂f/∂x
-  return nlopt_scale_ * nlopt_scale_ * f / run.J0();
+  for (double& g : grad) g *= nlopt_scale_;  // ∂f̃/∂y = k c ∂f/∂x / c
+  return nlopt_scale_ * variable_scale_ * f / run.J0();
 }
 
 // Equal to round-off: controls scaled to NLopt's variables and back.
@@ -158,17 +160,21 @@ OptimizationResult LbfgsMethod::run(CoupledRun& run, const std::vector<double>& 
   best_f_ = first.J + run.tikhonovTerm(initial);
   best_controls_ = initial;
   // NLopt's L-BFGS (Luksan) stops on a fixed absolute test, max |g_k| <= 1e-6.
-  // It runs on y = k x and f̃ = k² f: its gradient is k times ours, so that
-  // test means max |g_k| / max |g0_k| <= gradient_tolerance, while its
-  // iterates and line searches are those of the unscaled problem (the
-  // Hessian in y is the Hessian in x). Scaling f alone, its first step was
-  // k times too long, and with a small gradient_tolerance (k = 1e9) the line
-  // search gave up after halving it a dozen times.
+  // Its gradient, k times ours, makes that test mean
+  // max |g_k| / max |g0_k| <= gradient_tolerance. Scaling f alone by k makes
+  // its first step k times too long (its first Hessian guess is the
+  // identity); the line search recovers from 1e3 (halving a few times) but
+  // not from 1e9 (gradient_tolerance = 1e-15: it gave up at the start). So
+  // beyond 1e3 the variables take the rest, y = c x with c = k / 1e3: the
+  // Hessian in y is k c / c² = k / c times ours, the first step at most 1e3
+  // too long. Up to k = 1e3 (the default tolerances) this is f scaled alone.
   if (!first.gradient.empty()) {
     double g0_max = 0;
     for (double g : first.gradient) g0_max = std::max(g0_max, std::abs(run.U() * g / run.J0()));
     // Bounded, so that an unreachable tolerance cannot overflow f̃.
     if (g0_max > 0) nlopt_scale_ = std::clamp(1e-6 / (run.settings().gradient_tolerance * g0_max), 1.0, 1e10);
+    constexpr double kFirstStepExcess = 1e3;
+    variable_scale_ = std::max(1.0, nlopt_scale_ / kFirstStepExcess);
   }
   // The substitution start, when the participants can evaluate: L-BFGS then
   // starts from its result, the best point so far.
@@ -202,7 +208,7 @@ OptimizationResult LbfgsMethod::run(CoupledRun& run, const std::vector<double>& 
   const long budget = run.settings().max_evaluations;
   for (int restart = 0; restart < 20 && !stopped_ && run.budgetAllows(1); ++restart) {
     std::vector<double> x(n);
-    for (size_t k = 0; k < n; ++k) x[k] = nlopt_scale_ * best_controls_[k] / run.U();
+    for (size_t k = 0; k < n; ++k) x[k] = variable_scale_ * best_controls_[k] / run.U();
     const double f_before = best_f_;
     // A backstop: the callback stops on the budget itself (a finite-difference
     // gradient costs many forward solves per evaluation). +1: NLopt's first

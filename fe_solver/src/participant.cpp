@@ -37,11 +37,14 @@ FeParticipant::FeParticipant(scene::Scene& scene, const sdk::RunContext& context
     : problem_(std::make_unique<ElasticProblem>(scene, sceneDir(context.scene_file), context.check_only, role)),
       run_dir_(context.run_dir),
       role_(role) {
-  if (context.check_only) return;
-  problem_->assemble();
-  problem_->factorize();
+  // check stops short of the matrix: the description (volumes, the nonlocal
+  // role's cloud) and the locator, which receiveOverlapCloud() needs, are cheap.
+  if (!context.check_only) {
+    problem_->assemble();
+    problem_->factorize();
+    if (problem_->hasExact()) exact_nodal_ = problem_->exactNodal();
+  }
   volumes_ = problem_->mesh().lumpedVolumes();
-  if (problem_->hasExact()) exact_nodal_ = problem_->exactNodal();
   if (role_ == FeRole::kNonlocal) {
     // S_n selects the overlap nodes; the cloud is their coordinates with the
     // lumped nodal volumes as the weights Ṽ_i of J (docs/design.md §2).

@@ -276,6 +276,7 @@ std::string Parser::usage() const {
     if (option.default_value && !option.default_value->empty()) text += " (default " + *option.default_value + ")";
     if (option.required) text += " (required)";
     if (!option.required_for.empty()) text += " (required for " + joined(option.required_for, ", ") + ")";
+    else if (!option.commands.empty()) text += " (" + joined(option.commands, ", ") + " only)";
   }
   return text;
 }

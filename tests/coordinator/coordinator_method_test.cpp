@@ -330,9 +330,9 @@ namespace {
 
 // NLopt's L-BFGS stops on an absolute gradient test, which the method moves
 // to the scene's gradient_tolerance by scaling; an unreachable tolerance
-// must not change its steps (it once made the first step 1e10 times too
-// long, and the run ended at the start).
-TEST(CoordinatorMethods, LbfgsStepsDoNotDependOnTheGradientTolerance) {
+// must not spoil its steps (scaling f alone once made the first step 1e10
+// times too long, and the run ended at the start).
+TEST(CoordinatorMethods, LbfgsMovesUnderAnUnreachableGradientTolerance) {
   const std::string tiny = "[scene]\nname = \"methods\"\n[participant]\n[coordinator]\nmethod = \"lbfgs\"\n"
                            "change_tolerance = 1e-5\ngradient_tolerance = 1e-30\nmax_evaluations = 400\n";
   CoupledOutcome outcome = runCoupled(tiny, MethodRegistry::global(), model());

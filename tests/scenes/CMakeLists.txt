@@ -20,3 +20,14 @@ if(OBM_ACCEPTANCE_TESTS)
   set_tests_properties(scenes.compact_tension_optimum PROPERTIES
     ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 1800 RUN_SERIAL TRUE LABELS acceptance)
 endif()
+
+# What a new user meets first (check_cases.sh): every --help, and obm check
+# refusing what a run would refuse, with the run's words. Seconds each.
+set(OBM_CHECK_CASES help_obm help_obm_run help_obm_check help_pd_solver help_fe_solver help_coordinator
+    unknown_option fe_hole bond_filter_outside local_bin_pd_solver eta_c_thin eta_c_narrow valid_scenes)
+foreach(case ${OBM_CHECK_CASES})
+  add_test(NAME check.${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_cases.sh ${case})
+  set_tests_properties(check.${case} PROPERTIES
+    ENVIRONMENT "OBM_BUILD_DIR=${CMAKE_BINARY_DIR}" TIMEOUT 120)
+endforeach()

@@ -88,7 +88,11 @@ struct RunContext {
   std::filesystem::path scene_file;
   std::filesystem::path run_dir;  // outputs go here; created by the SDK
   std::string run_id;
-  bool check_only = false;  // validate the scene and return nullptr; allocate nothing big
+  // check: validate the scene, build nothing that costs a factorization or a
+  // solve, and return either nullptr or a participant built that far whose
+  // describe() and receiveOverlapCloud() work; check then makes serve's
+  // checks on it (the role, the description, the overlap cloud).
+  bool check_only = false;
   // --role: always set for serve (describe() must announce the same role);
   // for check only when given.
   std::optional<Role> role;
@@ -99,14 +103,31 @@ using ParticipantFactory =
 
 // Command line shared by all participants (obm/cli.hpp; --help lists it):
 //   <program> check SCENE [--role nonlocal|local] [--run-dir DIR]
+//                   [--write-overlap-cloud FILE | --overlap-cloud FILE]
 //   <program> serve SCENE --role nonlocal|local [--run-dir DIR] [--run-id ID]
 //                   [--lcm-url URL] [--heartbeat-timeout S] [--retry-interval S]
 //                   [--drop-probability P]
 // --role is required for serve: it names the side this process plays, and
 // the SDK refuses a participant whose describe() announces the other one.
 // The resolved scene goes to RUN_DIR/resolved_<program>_<role>.toml.
+// check of a coupled scene, when the factory returns a participant: its
+// description is checked as serve checks it (a participant that describes
+// itself as the other role than --role is refused with serve's words);
+// --write-overlap-cloud FILE (nonlocal role) writes the cloud it announces,
+// --overlap-cloud FILE (local role) hands such a file to
+// receiveOverlapCloud(), so that the local side's check meets the points a
+// run would send it (scripts/obm check passes one side's file to the other).
 // Returns the process exit code; never throws.
 int participantMain(int argc, char** argv, const std::string& program_name,
                     const ParticipantFactory& factory);
+
+// participantMain()'s usage text (its commands and options), for a program
+// that has commands of its own besides check and serve and lists them all.
+std::string participantUsage(const std::string& program_name);
+
+// The overlap cloud file of check: a line "x,y,z,weight", then one line per
+// point. read throws ConfigError naming the file and line of a bad line.
+void writeOverlapCloud(const std::filesystem::path& file, const OverlapCloud& cloud);
+OverlapCloud readOverlapCloud(const std::filesystem::path& file);
 
 }  // namespace obm::sdk

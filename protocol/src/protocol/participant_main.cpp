@@ -6,10 +6,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <optional>
 #include <random>
+#include <sstream>
 
 #include "obm/cli.hpp"
 #include "obm/errors.hpp"
@@ -414,16 +416,27 @@ struct CommandLine {
   std::optional<Role> role;  // required for serve
   RunContext context;
   ServeSettings serve;
+  std::filesystem::path write_cloud, read_cloud;  // check: --write-overlap-cloud, --overlap-cloud
 };
 
 cli::Parser participantCommandLine(const std::string& program) {
-  cli::Parser parser(program, program + " check SCENE [--role nonlocal|local]\n       " + program +
-                                  " serve SCENE --role nonlocal|local [options]");
+  cli::Parser parser(program, program + " check SCENE [--role nonlocal|local] [--write-overlap-cloud FILE | "
+                                  "--overlap-cloud FILE]\n       " + program +
+                                  " serve SCENE --role nonlocal|local [options]\n"
+                                  "  check  validate the scene and build what a run builds up to its solves "
+                                  "(no bus); exit 0 when valid\n"
+                                  "  serve  take part in a coupled run on the bus (scripts/obm run starts it)\n"
+                                  "exit status: 0 done, 2 scene or command line refused, 3 protocol, 4 timeout, "
+                                  "5 numerical, 6 stopped by a failing peer, 1 other");
   parser.command("check", {"SCENE"}).command("serve", {"SCENE"});
   parser.choice("--role", {"nonlocal", "local"}, std::nullopt, "the side of the coupling this process plays")
       .requiredFor({"serve"});
   parser.text("--run-dir", "DIR", ".", "where outputs and the resolved scene go");
   cli::addLogLevelOption(parser);
+  parser.text("--write-overlap-cloud", "FILE", "", "nonlocal role: write the overlap cloud a run would announce")
+      .onlyFor({"check"});
+  parser.text("--overlap-cloud", "FILE", "", "local role: take that cloud as a run's set-up would (all located)")
+      .onlyFor({"check"});
   parser.text("--run-id", "ID", "run", "the run's id (channels are namespaced by it)").onlyFor({"serve"});
   parser.text("--lcm-url", "URL", "", "the bus (default: the private bus, ttl=0)").onlyFor({"serve"});
   const protocol::TransportOptions defaults;
@@ -460,6 +473,12 @@ CommandLine parse(const cli::Parsed& parsed) {
     line.serve.fault_run_id = parsed.text("--fault-run-id");
     line.context.run_id = transport.run_id;
   }
+  if (line.command == "check") {
+    line.write_cloud = parsed.text("--write-overlap-cloud");
+    line.read_cloud = parsed.text("--overlap-cloud");
+    if (!line.write_cloud.empty() && !line.read_cloud.empty())
+      throw ConfigError("check: give --write-overlap-cloud (nonlocal role) or --overlap-cloud (local role), not both");
+  }
   line.serve.run_dir = line.context.run_dir;
   return line;
 }
@@ -486,6 +505,44 @@ void checkDescription(const Description& d) {
   }
 }
 
+// serve's refusal of a participant that plays another side than it was
+// started for; check makes it too, before anything is built for a run.
+void requireRole(const Description& description, Role role, const std::string& program_name) {
+  if (description.role != role)
+    throw ConfigError(std::string("started with --role ") + roleName(role) + ", but " + program_name +
+                      " describes itself as the " + roleName(description.role) + " participant of this scene");
+}
+
+// A scene of one model ([scene] mode "nonlocal" or "local") runs its solver
+// standalone: it has no coupling to describe.
+bool coupledScene(scene::Scene& scene) {
+  if (!scene.hasSection("scene")) return true;
+  auto head = scene.requireSection("scene");
+  return !head.has("mode") || head.text("mode") == "coupled";
+}
+
+// check: serve's checks on what the factory built short of its solves.
+void checkParticipant(Participant& participant, const CommandLine& line, const std::string& program_name) {
+  Description description = participant.describe();
+  checkDescription(description);
+  if (line.role) requireRole(description, *line.role, program_name);
+  if (!line.write_cloud.empty()) {
+    if (description.role != Role::kNonlocal)
+      throw ConfigError("--write-overlap-cloud: the local participant announces no overlap cloud");
+    writeOverlapCloud(line.write_cloud, description.cloud);
+    obm::log::info() << "overlap cloud of " << description.cloud.size() << " points written to "
+                     << line.write_cloud.string();
+  }
+  if (!line.read_cloud.empty()) {
+    if (description.role != Role::kLocal)
+      throw ConfigError("--overlap-cloud: the nonlocal participant announces the overlap cloud, it receives none");
+    const OverlapCloud cloud = readOverlapCloud(line.read_cloud);
+    participant.receiveOverlapCloud(cloud);
+    obm::log::info() << "the overlap cloud of " << line.read_cloud.string() << " (" << cloud.size()
+                     << " points) is taken as a run's set-up takes it";
+  }
+}
+
 void sendFatalError(const CommandLine& line, const std::string& sender, const std::exception& e) {
   try {
     auto bus = protocol::lcmTransport(line.serve.transport)(1);
@@ -502,6 +559,47 @@ void sendFatalError(const CommandLine& line, const std::string& sender, const st
 }
 
 }  // namespace
+
+std::string participantUsage(const std::string& program_name) {
+  return participantCommandLine(program_name).usage();
+}
+
+void writeOverlapCloud(const std::filesystem::path& file, const OverlapCloud& cloud) {
+  std::ofstream out(file);
+  if (!out) throw Error("cannot write the overlap cloud to " + file.string());
+  out.precision(17);
+  out << "x,y,z,weight\n";
+  for (size_t i = 0; i < cloud.size(); ++i)
+    out << cloud.coordinates[3 * i] << "," << cloud.coordinates[3 * i + 1] << "," << cloud.coordinates[3 * i + 2]
+        << "," << cloud.weights[i] << "\n";
+  if (!out) throw Error("cannot write the overlap cloud to " + file.string());
+}
+
+OverlapCloud readOverlapCloud(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw ConfigError("--overlap-cloud: cannot read " + file.string());
+  OverlapCloud cloud;
+  std::string text;
+  size_t number = 0;
+  while (std::getline(in, text)) {
+    ++number;
+    if (number == 1 && text == "x,y,z,weight") continue;
+    std::istringstream fields(text);
+    double value[4];
+    char comma[3];
+    const bool read = fields >> value[0] >> comma[0] >> value[1] >> comma[1] >> value[2] >> comma[2] >> value[3] &&
+                      comma[0] == ',' && comma[1] == ',' && comma[2] == ',' && (fields >> std::ws).eof();
+    if (!read || !std::isfinite(value[0]) || !std::isfinite(value[1]) || !std::isfinite(value[2]) ||
+        !(value[3] > 0) || !std::isfinite(value[3]))
+      throw ConfigError(file.string() + ":" + std::to_string(number) +
+                        ": expected x,y,z,weight (finite numbers, weight > 0), got '" + text + "'");
+    cloud.coordinates.insert(cloud.coordinates.end(), {value[0], value[1], value[2]});
+    cloud.weights.push_back(value[3]);
+  }
+  if (number == 0 || (number == 1 && cloud.size() == 0))
+    throw ConfigError(file.string() + ": no point in the overlap cloud");
+  return cloud;
+}
 
 int participantMain(int argc, char** argv, const std::string& program_name,
                     const ParticipantFactory& factory) {
@@ -523,7 +621,16 @@ int participantMain(int argc, char** argv, const std::string& program_name,
     scene::Scene scene = scene::Scene::load(line.scene);
     scene.checkTopLevel();
     if (line.command == "check") {
-      factory(scene, line.context);
+      const bool coupled = coupledScene(scene);
+      std::unique_ptr<Participant> participant = factory(scene, line.context);
+      if (participant && coupled) {
+        checkParticipant(*participant, line, program_name);
+      } else if (!line.write_cloud.empty()) {
+        // No file: the local side's check then meets no cloud (scripts/obm
+        // passes it only when it was written), and a run locates it.
+        obm::log::info() << "no overlap cloud written: " << program_name << "'s check "
+                         << (coupled ? "builds no participant" : "is of a scene of one model");
+      }
       obm::log::info() << line.scene.string() << ": scene is valid";
       return 0;
     }
@@ -545,9 +652,7 @@ int participantMain(int argc, char** argv, const std::string& program_name,
     scene.writeResolved(line.context.run_dir / ("resolved_" + program_name + "_" + role_name + ".toml"));
     Description description = participant->describe();
     checkDescription(description);
-    if (description.role != role)
-      throw ConfigError("started with --role " + role_name + ", but " + program_name + " describes itself as the " +
-                        roleName(description.role) + " participant of this scene");
+    requireRole(description, role, program_name);
     obm::log::info() << "serving run " << line.serve.transport.run_id << " as " << role_name << " with "
                      << description.control_count << " controls" << (description.has_adjoint ? "" : ", no adjoint")
                      << " (instance " << std::hex << line.serve.identity.instance_id << std::dec << ", pid "

@@ -24,7 +24,9 @@ namespace obm::fe {
 
 class FeParticipant : public sdk::Participant {
  public:
-  // Set-up: reads the scene, meshes, assembles and factorizes (once).
+  // Set-up: reads the scene, meshes, assembles and factorizes (once). With
+  // context.check_only it stops before assembling: describe() and
+  // receiveOverlapCloud() work (the check of a scene), forward() does not.
   FeParticipant(scene::Scene& scene, const sdk::RunContext& context, FeRole role = FeRole::kLocal);
 
   sdk::Description describe() override;
