@@ -137,32 +137,48 @@ def magnification(found):
     return float(f"{raw:.1g}")
 
 
+def ordinal(n):
+    """1st, 2nd, 3rd, 4th, ..., 11th, 12th, 13th, 21st, ..."""
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
+
+
 def deformed(run, png, scale=None):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.colors import Normalize
     found = fields(run)
     if not found:
         raise OSError(f"{run}: no pd_solution.h5, fe_solution.h5 or fe_nonlocal_solution.h5")
     if scale is None:
         scale = magnification(found)
-    fig, ax = plt.subplots(figsize=(11, 4))
     thinned = ""
-    sc = None
+    shown = []  # (label, deformed positions, |u|)
     for label, x, u in found:
         step = max(1, len(x) // MAX_PLOTTED_POINTS)
         if step > 1:
-            thinned = f", every {step}th point"
+            thinned = f", every {ordinal(step)} point"
         x, u = x[::step], u[::step]
-        y = x + scale * u
-        mag = np.linalg.norm(u, axis=1)
+        shown.append((label, x + scale * u, np.linalg.norm(u, axis=1)))
+    # One colour scale for both models: the same |u| is the same colour
+    # whichever model carries it.
+    norm = Normalize(vmin=min(m.min() for _, _, m in shown), vmax=max(m.max() for _, _, m in shown))
+    # The canvas fitted to the body's XY extent (a square body, a square plot).
+    every = np.vstack([y for _, y, _ in shown])
+    width, height = np.ptp(every[:, 0]), np.ptp(every[:, 1])
+    aspect = height / width if width > 0 and height > 0 else 1.0
+    fig_width = 11.0 if aspect < 1 else max(5.0, 11.0 / aspect)
+    fig, ax = plt.subplots(figsize=(fig_width, min(9.0, max(3.0, fig_width * aspect * 0.9 + 1.2))))
+    sc = None
+    for label, y, mag in shown:
         if label == "PD points":
-            sc = ax.scatter(y[:, 0], y[:, 1], c=mag, s=4, cmap="viridis", edgecolors="k", linewidths=0.1,
-                            label=label)
+            s = ax.scatter(y[:, 0], y[:, 1], c=mag, norm=norm, s=4, cmap="viridis", edgecolors="k",
+                           linewidths=0.1, label=label)
         else:
-            s = ax.scatter(y[:, 0], y[:, 1], c=mag, s=2, marker="s", cmap="viridis", label=label)
-            sc = sc or s
-    fig.colorbar(sc, ax=ax, label="|u|")
+            s = ax.scatter(y[:, 0], y[:, 1], c=mag, norm=norm, s=2, marker="s", cmap="viridis", label=label)
+        sc = sc or s
+    fig.colorbar(sc, ax=ax, label="|u| (both models)")
     ax.set_aspect("equal")
     ax.set_xlabel("x")
     ax.set_ylabel("y")

@@ -11,6 +11,7 @@
 #include <iomanip>
 #include <tuple>
 
+#include "obm/numbers.hpp"
 #include "method.hpp"
 #include "obm/errors.hpp"
 #include "obm/log.hpp"
@@ -101,7 +102,7 @@ OptimizationResult CglsMethod::run(CoupledRun& run, const std::vector<double>& i
     p = iteration == 0 ? s : Vector(s + (gamma / gamma_before) * p);
     // A p from a forward solve at a trial point whose controls are of the
     // overlap's size: far enough from ν that the difference is well above round-off.
-    const double tau = std::sqrt(static_cast<double>(n)) / std::max(p.norm(), 1e-300);
+    const double tau = std::sqrt(static_cast<double>(n)) / positiveFloor(p.norm());
     Evaluation trial = problem.forwardOnly(toStd(nu + tau * U * p));
     const Vector q_n = (toVector(trial.d_nonlocal) - d_n) / tau, q_l = (toVector(trial.d_local) - d_l) / tau;
     const Vector q = sqrt_w.cwiseProduct(q_n - q_l);

@@ -19,6 +19,7 @@
 #include <random>
 #include <tuple>
 
+#include "obm/numbers.hpp"
 #include "method.hpp"
 #include "obm/errors.hpp"
 #include "obm/log.hpp"
@@ -137,7 +138,7 @@ OptimizationResult LeastSquaresMethod::run(CoupledRun& run, const std::vector<do
   if (m < n)
     throw ConfigError("coordinator.method = 'least_squares': " + std::to_string(m) + " overlap values for " +
                       std::to_string(n) + " controls, the minimizer is not unique");
-  const double gib = 8.0 * static_cast<double>(m) * static_cast<double>(n) / (1024.0 * 1024.0 * 1024.0);
+  const double gib = 8.0 * static_cast<double>(m) * static_cast<double>(n) / kBytesPerGiB;
   if (gib > options_.memory_gib)
     throw ConfigError("coordinator.method = 'least_squares' needs a dense " + std::to_string(m) + " x " +
                       std::to_string(n) + " matrix (" + std::to_string(gib) +
@@ -185,7 +186,7 @@ OptimizationResult LeastSquaresMethod::run(CoupledRun& run, const std::vector<do
                                         std::tuple{"local", &plus.d_local, &minus.d_local, &d_l0}}) {
       const double curvature = (view(*up) + view(*down) - 2 * *base).norm();
       const double slope = (view(*up) - view(*down)).norm();
-      if (!(curvature <= 1e-8 * std::max(slope, 1e-300)))
+      if (!(curvature <= 1e-8 * positiveFloor(slope)))
         throw NumericalError(std::string("coordinator.method = 'least_squares': the ") + name +
                              " participant's overlap values are not affine in its controls (midpoint test: " +
                              std::to_string(curvature / slope) + " relative); use method = 'lbfgs'");
@@ -240,7 +241,7 @@ OptimizationResult LeastSquaresMethod::run(CoupledRun& run, const std::vector<do
   Evaluation measured = problem.evaluate(shifted(v, +1), false);
   const Eigen::VectorXd change = A * view(v);
   const Eigen::VectorXd actual = sqrt_w.cwiseProduct(view(measured.d_nonlocal) - view(measured.d_local)) + b;
-  const double affine_error = (change - actual).norm() / std::max(change.norm(), 1e-300);
+  const double affine_error = (change - actual).norm() / positiveFloor(change.norm());
   obm::log::info() << "least squares: affine check, relative misfit " << std::scientific
                    << std::setprecision(2) << affine_error << std::defaultfloat;
   if (!(affine_error <= 1e-6))
@@ -275,7 +276,7 @@ OptimizationResult LeastSquaresMethod::run(CoupledRun& run, const std::vector<do
   for (size_t k = 0; k < n; ++k) optimum[k] += solution.x[static_cast<Eigen::Index>(k)];
   obm::log::info() << "least squares: QR (LAPACK dgeqrf) in " << std::fixed << std::setprecision(2)
                    << solve_time << " s, numerical rank " << solution.rank << " of " << n << ", condition estimate "
-                   << std::scientific << std::setprecision(2) << "kappa_1(R) ~ " << 1.0 / std::max(solution.rcond, 1e-300)
+                   << std::scientific << std::setprecision(2) << "kappa_1(R) ~ " << 1.0 / positiveFloor(solution.rcond)
                    << " (R of the column-scaled A)" << std::defaultfloat;
   if (solution.rank < static_cast<int>(n))
     obm::log::info() << n - static_cast<size_t>(solution.rank) << " of " << n

@@ -98,9 +98,19 @@ void Recorder::writeRow(const Evaluation& e, double grad_norm) {
        << std::scientific << std::setprecision(3) << "  J/J0=" << e.J / J0;
   if (g0 > 0 && grad_norm >= 0) line << "  |g|/|g0|=" << grad_norm / g0;
   line << "  solves=" << problem_.forwardSolves() << "+" << problem_.adjointSolves() << "  change=" << change;
-  for (const auto& [name, value] : e.diagnostics)
-    if (name.find("error") != std::string::npos && name.find("relative") == std::string::npos)
-      line << "  " << name << "=" << value;
+  // The errors as the history plot shows them: relative where the solver
+  // reports a relative one (error_l2_relative for error_l2), else absolute.
+  auto reported = [&e](const std::string& name) {
+    for (const auto& diagnostic : e.diagnostics)
+      if (diagnostic.first == name) return true;
+    return false;
+  };
+  for (const auto& [name, value] : e.diagnostics) {
+    if (name.find("error") == std::string::npos) continue;
+    const bool relative = name.size() > 9 && name.compare(name.size() - 9, 9, "_relative") == 0;
+    if (!relative && reported(name + "_relative")) continue;
+    line << "  " << name << "=" << value;
+  }
   // A row of the iteration table, without the program's prefix: readers and
   // scripts look for lines that start with "iter".
   if (obm::log::enabled(obm::log::Level::kInfo)) std::cout << line.str() << std::endl;

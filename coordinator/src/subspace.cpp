@@ -7,6 +7,7 @@
 // gradient_every-th, a gradient step. Substitution carries the large-scale
 // field (the notch's bending, the far field) that gradient methods from zero
 // controls take hundreds of iterations to find (docs/coupled_solve.md).
+#include "obm/numbers.hpp"
 #include "subspace.hpp"
 
 #include <Eigen/Dense>
@@ -20,6 +21,13 @@
 
 namespace obm::coordinator {
 namespace {
+
+// 1st, 2nd, 3rd, 4th, ..., 11th, 12th, 13th, 21st, ...
+std::string ordinal(long n) {
+  const long tens = n % 100, units = n % 10;
+  const char* suffix = tens >= 11 && tens <= 13 ? "th" : units == 1 ? "st" : units == 2 ? "nd" : units == 3 ? "rd" : "th";
+  return std::to_string(n) + suffix;
+}
 
 using Vector = Eigen::VectorXd;
 
@@ -166,7 +174,7 @@ SubspaceOutcome subspaceIterations(CoupledRun& run, const SubspaceOptions& optio
     }
   obm::log::info() << "subspace iterations: J minimized over the span of every evaluated point; new points by "
                    << (substitute ? "substitution (each model's field at the other's control sites)" : "")
-                   << (substitute && every > 0 ? ", every " + std::to_string(every) + "th by " : "")
+                   << (substitute && every > 0 ? ", every " + ordinal(every) + " by " : "")
                    << (every > 0 ? "a gradient step" : "") << "; at most " << forward_budget << " forward solves";
   SubspaceOutcome outcome;
   Point best = points[0];
@@ -231,7 +239,7 @@ SubspaceOutcome subspaceIterations(CoupledRun& run, const SubspaceOptions& optio
     // set by the next combination; docs/coupled_solve.md compares the mixes).
     Vector next = g.empty() ? best.G
                             : Vector(best.x - (std::sqrt(static_cast<double>(g.size())) * run.U() /
-                                               std::max(toVector(g).norm(), 1e-300)) * toVector(g));
+                                               positiveFloor(toVector(g).norm())) * toVector(g));
     Evaluation at_next = problem.forwardOnly(toStd(next));
     // Limited memory: the best combination, exact by affinity, becomes the
     // base point and the oldest points go.

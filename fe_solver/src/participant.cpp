@@ -179,7 +179,8 @@ void FeParticipant::finalize(const std::vector<double>& optimal_controls) {
   // Both sides of a swap scene (fe_solver twice) write into one run folder.
   const std::string prefix = outputPrefix();
   writeSolution(*problem_, u, run_dir_, prefix + "_solution");
-  writeControls(*problem_, nu, run_dir_ / (prefix + "_controls.csv"));
+  // A body without Γ_c (a pure-FE scene) has no controls to list.
+  if (problem_->controlCount() > 0) writeControls(*problem_, nu, run_dir_ / (prefix + "_controls.csv"));
   for (auto& [name, value] : errorDiagnostics(u)) {
     std::ostringstream out;
     out << name << " = " << value;
