@@ -3,7 +3,6 @@
 #include <cmath>
 
 #include "obm/errors.hpp"
-#include "obm/fe/mesh.hpp"
 
 namespace obm::fe {
 namespace {
@@ -149,27 +148,6 @@ LocalPoint inverseMap(const Eigen::MatrixXd& X, ElementType type, const Eigen::V
   return withElement(type, [&](auto element) {
     using E = decltype(element);
     return inverseMap<E>(fixedCoordinates<E>(X), x);
-  });
-}
-
-Eigen::MatrixXd elementCoordinates(const Mesh& mesh, size_t e) {
-  return withElement(mesh.type, [&](auto element) -> Eigen::MatrixXd {
-    return mesh.coordinates<decltype(element)>(e);
-  });
-}
-
-double elementVolume(const Mesh& mesh, size_t e) {
-  return withElement(mesh.type, [&](auto element) {
-    using E = decltype(element);
-    static const ShapeRule<E> rule(E::kStiffnessOrder);
-    return elementVolume<E>(mesh.coordinates<E>(e), rule);
-  });
-}
-
-Vector6 centroidStrain(const Mesh& mesh, size_t e, const Eigen::VectorXd& u) {
-  return withElement(mesh.type, [&](auto element) {
-    using E = decltype(element);
-    return elementStrain<E>(mesh.coordinates<E>(e), mesh.displacements<E>(e, u), E::referenceCentroid());
   });
 }
 

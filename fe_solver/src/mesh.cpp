@@ -568,4 +568,25 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
   return mesh;
 }
 
+Eigen::MatrixXd elementCoordinates(const Mesh& mesh, size_t e) {
+  return withElement(mesh.type, [&](auto element) -> Eigen::MatrixXd {
+    return mesh.coordinates<decltype(element)>(e);
+  });
+}
+
+double elementVolume(const Mesh& mesh, size_t e) {
+  return withElement(mesh.type, [&](auto element) {
+    using E = decltype(element);
+    static const ShapeRule<E> rule(E::kStiffnessOrder);
+    return elementVolume<E>(mesh.coordinates<E>(e), rule);
+  });
+}
+
+Vector6 centroidStrain(const Mesh& mesh, size_t e, const Eigen::VectorXd& u) {
+  return withElement(mesh.type, [&](auto element) {
+    using E = decltype(element);
+    return elementStrain<E>(mesh.coordinates<E>(e), mesh.displacements<E>(e, u), E::referenceCentroid());
+  });
+}
+
 }  // namespace obm::fe

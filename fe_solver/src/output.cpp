@@ -2,6 +2,7 @@
 
 #include "obm/errors.hpp"
 #include "obm/fe/element.hpp"
+#include "obm/fe/mesh.hpp"
 #include "obm/support/field_file.hpp"
 
 namespace obm::fe {

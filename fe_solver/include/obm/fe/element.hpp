@@ -25,8 +25,6 @@
 
 namespace obm::fe {
 
-struct Mesh;
-
 enum class ElementType { kTet4, kHex8 };
 
 // ---------------------------------------------------------------------------
@@ -384,12 +382,5 @@ ElementMatrix tetStiffnessClosedForm(const Eigen::MatrixXd& coords, const Matrix
 Vector6 elementStrain(const Eigen::MatrixXd& coords, ElementType type, const Eigen::VectorXd& u_e,
                       const Eigen::Vector3d& xi);
 LocalPoint inverseMap(const Eigen::MatrixXd& coords, ElementType type, const Eigen::Vector3d& x);
-
-// Node coordinates of element e as columns (3 × n).
-Eigen::MatrixXd elementCoordinates(const Mesh& mesh, size_t e);
-double elementVolume(const Mesh& mesh, size_t e);
-// Strain (Voigt) at the element's reference centroid for nodal displacements
-// u (3 per node, node-major).
-Vector6 centroidStrain(const Mesh& mesh, size_t e, const Eigen::VectorXd& u);
 
 }  // namespace obm::fe

@@ -69,4 +69,11 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir);
 // Computes faces that belong to exactly one element.
 void findBoundaryFaces(Mesh& mesh);
 
+// Node coordinates of element e as columns (3 × n).
+Eigen::MatrixXd elementCoordinates(const Mesh& mesh, size_t e);
+double elementVolume(const Mesh& mesh, size_t e);
+// Strain (Voigt) at the element's reference centroid for nodal displacements
+// u (3 per node, node-major).
+Vector6 centroidStrain(const Mesh& mesh, size_t e, const Eigen::VectorXd& u);
+
 }  // namespace obm::fe
