@@ -35,13 +35,10 @@ struct CglsOptions : MethodOptions {
   bool diagnose_iterates = true;
 };
 
-class CglsMethod : public Method {
+class CglsMethod : public MethodWithOptions<CglsOptions> {
  public:
-  explicit CglsMethod(const CglsOptions& options) : options_(options) {}
+  using MethodWithOptions::MethodWithOptions;
   OptimizationResult run(CoupledRun& run, const std::vector<double>& initial) override;
-
- private:
-  CglsOptions options_;
 };
 
 OptimizationResult CglsMethod::run(CoupledRun& run, const std::vector<double>& initial) {
@@ -164,9 +161,7 @@ MethodKind cglsMethod() {
     options->diagnose_iterates = source.flag("diagnose_iterates", options->diagnose_iterates);
     return std::shared_ptr<const MethodOptions>(options);
   };
-  kind.make = [](const MethodOptions& options) -> std::unique_ptr<Method> {
-    return std::make_unique<CglsMethod>(optionsOf<CglsOptions>(options, "cgls"));
-  };
+  kind.make = makerOf<CglsMethod, CglsOptions>("cgls");
   return kind;
 }
 

@@ -34,9 +34,9 @@ struct LbfgsOptions : MethodOptions {
 // Thrown inside the NLopt callback to stop on our own (relative) criteria.
 struct Stop {};
 
-class LbfgsMethod : public Method {
+class LbfgsMethod : public MethodWithOptions<LbfgsOptions> {
  public:
-  explicit LbfgsMethod(const LbfgsOptions& options) : options_(options) {}
+  using MethodWithOptions::MethodWithOptions;
   OptimizationResult run(CoupledRun& run, const std::vector<double>& initial) override;
 
  private:
@@ -44,7 +44,6 @@ class LbfgsMethod : public Method {
   double evaluateScaled(const std::vector<double>& x, std::vector<double>& grad);
   static bool sameControls(const std::vector<double>& a, const std::vector<double>& b);
 
-  LbfgsOptions options_;
   CoupledRun* run_ = nullptr;
   // NLopt works on y = c x and f̃ = k c f (x, f the scaled problem's), so
   // that its gradient is k times ours (see run()).
@@ -265,9 +264,7 @@ MethodKind lbfgsMethod() {
     options->step_tolerance = source.positiveNumber("step_tolerance", options->step_tolerance);
     return std::shared_ptr<const MethodOptions>(options);
   };
-  kind.make = [](const MethodOptions& options) -> std::unique_ptr<Method> {
-    return std::make_unique<LbfgsMethod>(optionsOf<LbfgsOptions>(options, "lbfgs"));
-  };
+  kind.make = makerOf<LbfgsMethod, LbfgsOptions>("lbfgs");
   return kind;
 }
 

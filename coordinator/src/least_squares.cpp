@@ -120,13 +120,10 @@ struct LeastSquaresOptions : MethodOptions {
   long batch_size = 32;   // control vectors per batched forward request
 };
 
-class LeastSquaresMethod : public Method {
+class LeastSquaresMethod : public MethodWithOptions<LeastSquaresOptions> {
  public:
-  explicit LeastSquaresMethod(const LeastSquaresOptions& options) : options_(options) {}
+  using MethodWithOptions::MethodWithOptions;
   OptimizationResult run(CoupledRun& run, const std::vector<double>& initial) override;
-
- private:
-  LeastSquaresOptions options_;
 };
 
 OptimizationResult LeastSquaresMethod::run(CoupledRun& run, const std::vector<double>& initial) {
@@ -346,9 +343,7 @@ MethodKind leastSquaresMethod() {
     options->batch_size = source.positiveInteger("batch_size", options->batch_size);
     return std::shared_ptr<const MethodOptions>(options);
   };
-  kind.make = [](const MethodOptions& options) -> std::unique_ptr<Method> {
-    return std::make_unique<LeastSquaresMethod>(optionsOf<LeastSquaresOptions>(options, "least_squares"));
-  };
+  kind.make = makerOf<LeastSquaresMethod, LeastSquaresOptions>("least_squares");
   return kind;
 }
 

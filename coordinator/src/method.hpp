@@ -160,4 +160,22 @@ const Options& optionsOf(const MethodOptions& options, std::string_view method) 
   return *typed;
 }
 
+// A method that starts from its options (every built-in one).
+template <class Options>
+class MethodWithOptions : public Method {
+ public:
+  explicit MethodWithOptions(const Options& options) : options_(options) {}
+
+ protected:
+  Options options_;
+};
+
+// MethodKind::make of a method M built from its Options.
+template <class M, class Options>
+std::function<std::unique_ptr<Method>(const MethodOptions&)> makerOf(std::string name) {
+  return [name = std::move(name)](const MethodOptions& options) -> std::unique_ptr<Method> {
+    return std::make_unique<M>(optionsOf<Options>(options, name));
+  };
+}
+
 }  // namespace obm::coordinator

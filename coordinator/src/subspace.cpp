@@ -127,18 +127,15 @@ Evaluation solveAt(CoupledRun& run, const Point& best) {
   return measured;
 }
 
-class SubspaceMethod : public Method {
+class SubspaceMethod : public MethodWithOptions<SubspaceOptions> {
  public:
-  explicit SubspaceMethod(const SubspaceOptions& options) : options_(options) {}
+  using MethodWithOptions::MethodWithOptions;
   OptimizationResult run(CoupledRun& run, const std::vector<double>& initial) override {
     Evaluation first = run.begin(initial, run.problem().gradientSource() != GradientSource::kNone);
     if (first.J == 0) return run.nothingToOptimize(initial);
     SubspaceOutcome outcome = subspaceIterations(run, options_, initial, first, run.settings().max_evaluations);
     return run.result(outcome.controls, outcome.at_controls.J, outcome.stop_reason, outcome.converged);
   }
-
- private:
-  SubspaceOptions options_;
 };
 
 }  // namespace
@@ -289,9 +286,7 @@ MethodKind subspaceMethod() {
     options->rigid_motions = source.flag("rigid_motions", options->rigid_motions);
     return std::shared_ptr<const MethodOptions>(options);
   };
-  kind.make = [](const MethodOptions& options) -> std::unique_ptr<Method> {
-    return std::make_unique<SubspaceMethod>(optionsOf<SubspaceOptions>(options, "subspace"));
-  };
+  kind.make = makerOf<SubspaceMethod, SubspaceOptions>("subspace");
   return kind;
 }
 
