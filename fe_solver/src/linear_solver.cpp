@@ -49,9 +49,11 @@ LinearSolverChoice readLinearSolver(scene::Table& fe, const LinearSolverRegistry
   choice.kind = registry.find(name);
   for (const LinearSolverKind& other : registry.kinds()) {
     if (&other == choice.kind) continue;
-    for (const std::string& key : other.keys)
+    for (const std::string& key : other.keys) {
       if (fe.has(key) && std::find(choice.kind->keys.begin(), choice.kind->keys.end(), key) == choice.kind->keys.end())
         fe.fail(key, "applies to solver = \"" + other.name + "\" only, not \"" + name + "\"");
+      fe.declare(key, "(with solver = \"" + other.name + "\")");
+    }
   }
   choice.options = choice.kind->read(fe);
   return choice;

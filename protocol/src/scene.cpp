@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <map>
+#include <optional>
 #include <sstream>
 #include <vector>
 
@@ -46,7 +49,77 @@ std::string joinKey(const std::string& path, std::string_view key) {
   return path.empty() ? std::string(key) : path + "." + std::string(key);
 }
 
+// The key reference (docs/scene_keys.md) is made from what the programs
+// read: every key any Table of this process is asked for, with its kind, its
+// default and its choices, written at exit to the file OBM_SCENE_KEYS_FILE
+// names (scripts/scene_keys.py sets it for each check it runs).
+struct KeyNote {
+  std::string kind, fallback, choices;
+  bool optional = false;
+};
+
+class KeyCatalog {
+ public:
+  static KeyCatalog& instance() {
+    static KeyCatalog catalog;
+    return catalog;
+  }
+  // "fe.dirichlet[2]" is the table "fe.dirichlet[]" of the reference.
+  // `weak`: the kind only when nothing better is known (a declared key).
+  void note(const std::string& table, std::string_view key, const std::string& kind,
+            const std::optional<std::string>& fallback, const std::string& choices, bool weak = false) {
+    if (!enabled_) return;
+    std::string name;
+    for (size_t i = 0; i < table.size(); ++i) {
+      name += table[i];
+      if (table[i] == '[')
+        while (i + 1 < table.size() && table[i + 1] != ']') ++i;
+    }
+    KeyNote& entry = notes_[{name, std::string(key)}];
+    if (!kind.empty() && (!weak || entry.kind.empty())) entry.kind = kind;
+    if (fallback) entry.fallback = *fallback, entry.optional = true;
+    if (!choices.empty()) entry.choices = choices;
+  }
+  ~KeyCatalog() {
+    if (!enabled_) return;
+    std::ofstream out(file_);
+    for (const auto& [where, entry] : notes_)
+      out << where.first << "\t" << where.second << "\t" << entry.kind << "\t" << (entry.optional ? "optional" : "required")
+          << "\t" << entry.fallback << "\t" << entry.choices << "\n";
+  }
+
+ private:
+  KeyCatalog() {
+    if (const char* file = std::getenv("OBM_SCENE_KEYS_FILE"); file && *file) file_ = file, enabled_ = true;
+  }
+  bool enabled_ = false;
+  std::string file_;
+  std::map<std::pair<std::string, std::string>, KeyNote> notes_;
+};
+
+template <class T>
+std::string shown(const T& value) {
+  std::ostringstream out;
+  out << toml::value<T>(value);
+  return out.str();
+}
+
 }  // namespace
+
+void Table::note(std::string_view key, const std::string& kind, const std::optional<std::string>& fallback,
+                 const std::string& choices) const {
+  KeyCatalog::instance().note(path_, key, kind, fallback, choices);
+}
+
+void Table::declare(std::string_view key, const std::string& kind) const {
+  KeyCatalog::instance().note(path_, key, kind, std::string(), "", true);
+}
+
+void Table::noteChoices(std::string_view key, const std::vector<std::string>& choices) const {
+  std::string list;
+  for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
+  note(key, "", std::nullopt, list);
+}
 
 Table::Table(std::string file, std::string path, const toml::table* table, toml::table* resolved)
     : file_(std::move(file)), path_(std::move(path)), table_(table), resolved_(resolved) {}
@@ -98,6 +171,7 @@ void Table::record(std::string_view key, toml::node&& value) {
 }
 
 double Table::number(std::string_view key) {
+  note(key, "number");
   const toml::node* node = lookup(key, true);
   std::optional<double> value = node->value<double>();
   if (!node->is_number() || !value) fail(key, "expected a number, found " + typeName(*node));
@@ -107,6 +181,7 @@ double Table::number(std::string_view key) {
 }
 
 double Table::number(std::string_view key, double fallback) {
+  note(key, "number", shown(fallback));
   if (!has(key)) {
     lookup(key, false);
     record(key, toml::value<double>(fallback));
@@ -116,6 +191,7 @@ double Table::number(std::string_view key, double fallback) {
 }
 
 long long Table::integer(std::string_view key) {
+  note(key, "integer");
   const toml::node* node = lookup(key, true);
   if (!node->is_integer()) fail(key, "expected an integer, found " + typeName(*node));
   long long value = node->value<long long>().value();
@@ -124,6 +200,7 @@ long long Table::integer(std::string_view key) {
 }
 
 long long Table::integer(std::string_view key, long long fallback) {
+  note(key, "integer", shown(int64_t(fallback)));
   if (!has(key)) {
     lookup(key, false);
     record(key, toml::value<int64_t>(fallback));
@@ -133,6 +210,7 @@ long long Table::integer(std::string_view key, long long fallback) {
 }
 
 std::string Table::text(std::string_view key) {
+  note(key, "string");
   const toml::node* node = lookup(key, true);
   if (!node->is_string()) fail(key, "expected a string, found " + typeName(*node));
   std::string value = node->value<std::string>().value();
@@ -141,6 +219,7 @@ std::string Table::text(std::string_view key) {
 }
 
 std::string Table::text(std::string_view key, std::string fallback) {
+  note(key, "string", shown(fallback));
   if (!has(key)) {
     lookup(key, false);
     record(key, toml::value<std::string>(fallback));
@@ -150,6 +229,7 @@ std::string Table::text(std::string_view key, std::string fallback) {
 }
 
 bool Table::flag(std::string_view key) {
+  note(key, "true/false");
   const toml::node* node = lookup(key, true);
   if (!node->is_boolean()) fail(key, "expected true or false, found " + typeName(*node));
   bool value = node->value<bool>().value();
@@ -158,6 +238,7 @@ bool Table::flag(std::string_view key) {
 }
 
 bool Table::flag(std::string_view key, bool fallback) {
+  note(key, "true/false", shown(fallback));
   if (!has(key)) {
     lookup(key, false);
     record(key, toml::value<bool>(fallback));
@@ -168,18 +249,21 @@ bool Table::flag(std::string_view key, bool fallback) {
 
 double Table::positiveNumber(std::string_view key) {
   double value = number(key);
+  note(key, "number > 0");
   if (!(value > 0)) fail(key, "must be positive, found " + std::to_string(value));
   return value;
 }
 
 double Table::positiveNumber(std::string_view key, double fallback) {
   double value = number(key, fallback);
+  note(key, "number > 0");
   if (!(value > 0)) fail(key, "must be positive, found " + std::to_string(value));
   return value;
 }
 
 double Table::nonNegativeNumber(std::string_view key, double fallback) {
   double value = number(key, fallback);
+  note(key, "number ≥ 0");
   // Written so that NaN fails too (TOML has nan and inf).
   if (!(value >= 0) || !std::isfinite(value))
     fail(key, "must be a finite number, not negative, found " + (std::ostringstream() << value).str());
@@ -188,17 +272,20 @@ double Table::nonNegativeNumber(std::string_view key, double fallback) {
 
 long long Table::positiveInteger(std::string_view key, long long fallback) {
   long long value = integer(key, fallback);
+  note(key, "integer > 0");
   if (value <= 0) fail(key, "must be a positive integer, found " + std::to_string(value));
   return value;
 }
 
 long long Table::nonNegativeInteger(std::string_view key, long long fallback) {
   long long value = integer(key, fallback);
+  note(key, "integer ≥ 0");
   if (value < 0) fail(key, "must not be negative, found " + std::to_string(value));
   return value;
 }
 
 std::vector<double> Table::numbers(std::string_view key, size_t expected_size) {
+  note(key, expected_size ? std::to_string(expected_size) + " numbers" : "array of numbers");
   const toml::node* node = lookup(key, true);
   const toml::array* array = node->as_array();
   if (!array) fail(key, "expected an array of numbers, found " + typeName(*node));
@@ -223,6 +310,13 @@ std::vector<double> Table::numbers(std::string_view key, size_t expected_size) {
 
 std::vector<double> Table::numbers(std::string_view key, std::vector<double> fallback,
                                    size_t expected_size) {
+  {
+    toml::array shown_fallback;
+    for (double v : fallback) shown_fallback.push_back(v);
+    std::ostringstream out;
+    out << shown_fallback;
+    note(key, expected_size ? std::to_string(expected_size) + " numbers" : "array of numbers", out.str());
+  }
   if (!has(key)) {
     lookup(key, false);
     toml::array resolved;
@@ -234,6 +328,7 @@ std::vector<double> Table::numbers(std::string_view key, std::vector<double> fal
 }
 
 std::vector<std::string> Table::texts(std::string_view key, size_t expected_size) {
+  note(key, expected_size ? std::to_string(expected_size) + " strings" : "array of strings");
   const toml::node* node = lookup(key, true);
   const toml::array* array = node->as_array();
   if (!array) fail(key, "expected an array of strings, found " + typeName(*node));
@@ -256,6 +351,7 @@ std::vector<std::string> Table::texts(std::string_view key, size_t expected_size
 
 std::string Table::choice(std::string_view key, const std::vector<std::string>& choices) {
   std::string value = text(key);
+  noteChoices(key, choices);
   for (const auto& c : choices)
     if (c == value) return value;
   std::string list;
@@ -265,6 +361,8 @@ std::string Table::choice(std::string_view key, const std::vector<std::string>& 
 
 std::string Table::choice(std::string_view key, const std::vector<std::string>& choices,
                           std::string fallback) {
+  note(key, "string", shown(fallback));
+  noteChoices(key, choices);
   if (!has(key)) {
     lookup(key, false);
     record(key, toml::value<std::string>(fallback));
@@ -274,6 +372,7 @@ std::string Table::choice(std::string_view key, const std::vector<std::string>& 
 }
 
 std::optional<Table> Table::subtable(std::string_view key) {
+  note(key, "table", std::string());
   const toml::node* node = lookup(key, false);
   if (!node) return std::nullopt;
   if (!node->is_table()) fail(key, "expected a table, found " + typeName(*node));
@@ -297,10 +396,13 @@ Table Table::subtableOrEmpty(std::string_view key) {
 
 Table Table::requireSubtable(std::string_view key) {
   lookup(key, true);
-  return *subtable(key);
+  Table table = *subtable(key);
+  note(key, "table (required)");
+  return table;
 }
 
 std::vector<Table> Table::tables(std::string_view key) {
+  note(key, "array of tables", std::string());
   const toml::node* node = lookup(key, false);
   std::vector<Table> result;
   if (!node) return result;
@@ -363,6 +465,7 @@ void Table::checkExpressions(std::string_view key, const ExpressionConstants& co
 
 Expression Table::expression(std::string_view key, const ExpressionConstants& constants) {
   const std::string value = text(key);
+  note(key, "expression");
   checkExpressions(key, constants);
   return Expression(value, constants, where(key));
 }
@@ -370,6 +473,7 @@ Expression Table::expression(std::string_view key, const ExpressionConstants& co
 std::vector<Expression> Table::expressions(std::string_view key, const ExpressionConstants& constants,
                                            size_t expected_size) {
   const std::vector<std::string> values = texts(key, expected_size);
+  note(key, expected_size ? std::to_string(expected_size) + " expressions" : "array of expressions");
   checkExpressions(key, constants);
   std::vector<Expression> result;
   for (size_t i = 0; i < values.size(); ++i)
@@ -378,7 +482,8 @@ std::vector<Expression> Table::expressions(std::string_view key, const Expressio
 }
 
 VectorExpression Table::vectorExpression(std::string_view key, const ExpressionConstants& constants) {
-  return VectorExpression(expressions(key, constants, 3));
+  std::vector<Expression> components = expressions(key, constants, 3);
+  return VectorExpression(std::move(components));
 }
 
 std::optional<Table> Table::peekSubtable(std::string_view key) const {

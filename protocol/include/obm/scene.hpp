@@ -92,9 +92,17 @@ class Table {
   bool isTable(std::string_view key) const;
   // The keys this table holds (read or not).
   std::vector<std::string> keys() const;
+  // For the key reference (docs/scene_keys.md): a key this table may hold
+  // that its reader did not read this time (another solver path's, say).
+  void declare(std::string_view key, const std::string& kind) const;
 
  private:
   const toml::node* lookup(std::string_view key, bool required);
+  // The key reference's note of a key read: its kind, its default (absent:
+  // required) and its choices.
+  void note(std::string_view key, const std::string& kind, const std::optional<std::string>& fallback = std::nullopt,
+            const std::string& choices = "") const;
+  void noteChoices(std::string_view key, const std::vector<std::string>& choices) const;
   void record(std::string_view key, toml::node&& value);
   std::string where(std::string_view key) const;
   // "scene.toml:12:9: fe.dirichlet[0].value[1]", at the character `offset` of
