@@ -10,6 +10,7 @@
 //   coordinator run SCENE --run-dir DIR --run-id ID [--lcm-url URL] [--resume CHECKPOINT]
 //
 // Normally started by scripts/obm, which gives it a private bus.
+#include <cmath>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
@@ -82,6 +83,23 @@ GradientSource chooseGradient(const Settings& s, const protocol::PeerInfo& n, co
                                                               : "finite differences for its part of the gradient")
                    << " (coordinator.without_adjoint)";
   return s.without_adjoint == "derivative_free" ? GradientSource::kNone : GradientSource::kFiniteDifference;
+}
+
+// What the run can see of the two models' disagreement: at the optimum J is
+// not zero, because the models differ (surface effects, discretization),
+// and "settled" means the optimizer has stopped, not that they agree.
+// J = ½ Σ Ṽ_i |d_n − d_l|², so the weighted rms mismatch over the overlap
+// is (2 J / V_o)^½, V_o = Σ Ṽ_i; against U, the overlap's displacement scale.
+std::string disagreement(const CouplingProblem& problem, const OptimizationResult& result, double U) {
+  double overlap_volume = 0;
+  for (double w : problem.weights()) overlap_volume += w;
+  if (!(overlap_volume > 0) || !(U > 0)) return "the models' overlap mismatch: not measured";
+  const double mismatch = std::sqrt(2 * result.J / overlap_volume);
+  std::ostringstream out;
+  out << std::scientific << std::setprecision(2) << "the models still differ by " << mismatch
+      << " rms over the overlap (" << std::fixed << std::setprecision(2) << 100 * mismatch / U
+      << " % of its displacement scale)";
+  return out.str();
 }
 
 int run(const Options& o, Settings& settings, scene::Scene& scene) {
@@ -166,10 +184,12 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
               << stats.unauthenticated << " unauthenticated, " << stats.replayed << " replayed";
     if (result.budget_exhausted) {
       obm::log::info() << "NOT CONVERGED: the budget ran out before the coupled field settled (" << result.stop_reason
-                       << "); outputs are of the last iterate; " << messaging.str();
+                       << "); outputs are of the last iterate; " << disagreement(problem, result, coupled_run.U())
+                       << "; " << messaging.str();
       return static_cast<int>(ExitCode::kNotConverged);
     }
-    obm::log::info() << "finished (" << result.stop_reason << "); " << messaging.str();
+    obm::log::info() << "finished (" << result.stop_reason << "); " << disagreement(problem, result, coupled_run.U())
+                     << "; " << messaging.str();
     return 0;
   } catch (const std::exception& e) {
     link.abort(e.what());
