@@ -35,6 +35,7 @@
 #endif
 #include "obm/pd/nonlocal_problem.hpp"
 #include "obm/pd/output.hpp"
+#include "obm/pd/solver_path.hpp"
 #include "pd_participant.hpp"
 
 namespace {
@@ -56,10 +57,9 @@ obm::cli::Parser standaloneCommandLine() {
   return parser;
 }
 
-int standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_file,
-                  obm::pd::Discretization discretization, const std::filesystem::path& run_dir,
-                  std::string constraints_file, const std::string& constraint_mode, const obm::Stopwatch& wall,
-                  bool root);
+void standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_file,
+                   obm::pd::Discretization discretization, const std::filesystem::path& run_dir,
+                   std::string constraints_file, const std::string& constraint_mode, bool root);
 
 // Ranks started by mpirun (Open MPI sets OMPI_COMM_WORLD_SIZE in each).
 int launchedRanks() {
@@ -72,8 +72,8 @@ int launchedRanks() {
 // interfaces first. Finalizes on destruction.
 class DistributedSession {
  public:
-  explicit DistributedSession(obm::pd::SolverKind solver, const std::filesystem::path& scene_file) {
-    if (!obm::pd::isDistributed(solver)) {
+  DistributedSession(const obm::pd::SolverOptions& solver, const std::filesystem::path& scene_file) {
+    if (!solver.distributed()) {
       if (launchedRanks() > 1)
         throw obm::ConfigError(scene_file.string() +
                                ": pd.solver: the serial solvers (direct, matrix_free, lattice_fft) run on one "
@@ -111,6 +111,17 @@ class DistributedSession {
     std::_Exit(status);
   }
   bool several() const { return size_ > 1; }
+  // After a distributed run: the peak memory of every rank (collective).
+  void logPeakMemory() const {
+#ifdef OBM_HAVE_PETSC
+    if (!active_) return;
+    const std::vector<double> peaks = obm::pd::peakMemoryPerRank(PETSC_COMM_WORLD);
+    std::ostringstream line;
+    line << "peak memory per rank (MiB):";
+    for (double bytes : peaks) line << " " << bytes / 1048576.0;
+    obm::log::info() << line.str();
+#endif
+  }
 
  private:
   bool active_ = false, root_ = true;
@@ -135,10 +146,13 @@ int standalone(int argc, char** argv) {
   auto scene = obm::scene::Scene::load(scene_file);
   scene.checkTopLevel();
   auto discretization = obm::pd::readDiscretization(scene, obm::pd::RunMode::kStandalone);
-  const DistributedSession session(discretization.settings.solver, scene_file);
+  const DistributedSession session(*discretization.settings.solver, scene_file);
   try {
-    return standaloneRun(scene, scene_file, std::move(discretization), run_dir, constraints_file,
-                         constraint_mode, wall, session.root());
+    standaloneRun(scene, scene_file, std::move(discretization), run_dir, constraints_file, constraint_mode,
+                  session.root());
+    session.logPeakMemory();
+    obm::log::info() << "standalone run done in " << wall.seconds() << " s";
+    return 0;
   } catch (const std::exception& e) {
     if (!session.several()) throw;
     obm::log::error() << e.what();
@@ -146,10 +160,9 @@ int standalone(int argc, char** argv) {
   }
 }
 
-int standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_file,
-                  obm::pd::Discretization discretization, const std::filesystem::path& run_dir,
-                  std::string constraints_file, const std::string& constraint_mode, const obm::Stopwatch& wall,
-                  bool root) {
+void standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_file,
+                   obm::pd::Discretization discretization, const std::filesystem::path& run_dir,
+                   std::string constraints_file, const std::string& constraint_mode, bool root) {
   if (constraints_file.empty()) constraints_file = discretization.settings.constraints_file;
   auto mode = discretization.settings.constraint_mode;
   if (!constraint_mode.empty()) {
@@ -190,17 +203,6 @@ int standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_f
     scene.writeResolved(run_dir / "resolved_pd_solver_nonlocal.toml");  // the SDK's name in a coupled run
   }
   obm::pd::writeOutputs(run_dir, problem, u);
-#ifdef OBM_HAVE_PETSC
-  if (obm::pd::isDistributed(problem.discretization().settings.solver)) {
-    const std::vector<double> peaks = obm::pd::peakMemoryPerRank(PETSC_COMM_WORLD);
-    std::ostringstream line;
-    line << "peak memory per rank (MiB):";
-    for (double bytes : peaks) line << " " << bytes / 1048576.0;
-    obm::log::info() << line.str();
-  }
-#endif
-  obm::log::info() << "standalone run done in " << wall.seconds() << " s";
-  return 0;
 }
 
 std::unique_ptr<obm::sdk::Participant> makeParticipant(obm::scene::Scene& scene,
@@ -218,7 +220,7 @@ std::unique_ptr<obm::sdk::Participant> makeParticipant(obm::scene::Scene& scene,
   auto discretization = obm::pd::readDiscretization(scene, obm::pd::RunMode::kCoupled);
   // A serial solver on several ranks (serve under mpirun) would solve the
   // whole problem on every rank and write the same files from each.
-  if (launchedRanks() > 1 && !obm::pd::isDistributed(discretization.settings.solver))
+  if (launchedRanks() > 1 && !discretization.settings.solver->distributed())
     throw obm::ConfigError(context.scene_file.string() + ": pd.solver: the serial solvers (direct, matrix_free, "
                            "lattice_fft) run on one process, not on " + std::to_string(launchedRanks()) +
                            " MPI ranks; use \"petsc_matrix_free\" or \"mumps\", or start pd_solver without "

@@ -114,9 +114,10 @@ int runCase(int n, const std::string& solver) {
   const double points = double(problem.points().size());
   const double bonds = double(problem.bondTotal());
   const size_t free_points = problem.points().count(obm::pd::Region::kFree);
-  std::printf("| %s | %d^3 | %.0f | %zu | %.0f | %.3f | %.3f | %.3f | %.3f | %zu | %.1f | %.0f | %.0f |\n",
+  // |u| to 15 digits: the answer itself, to compare builds and paths by.
+  std::printf("| %s | %d^3 | %.0f | %zu | %.0f | %.3f | %.3f | %.3f | %.3f | %zu | %.1f | %.0f | %.0f | %.15e |\n",
               solver.c_str(), n, points, 3 * free_points, bonds, t_families, t_assemble, t_factorize,
-              t_solve, problem.lastIterations(), peak / 1048576.0, peak / points, peak / bonds);
+              t_solve, problem.lastIterations(), peak / 1048576.0, peak / points, peak / bonds, u.norm());
   return 0;
 }
 
@@ -147,8 +148,8 @@ int main(int argc, char** argv) {
       return runCase(lattice(), path);
     }
     std::printf("| path | lattice | points | free dofs | directed bonds | families s | assemble s | "
-                "factorize s | solve s | CG its | peak MiB | peak B/point | peak B/bond |\n"
-                "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+                "factorize s | solve s | CG its | peak MiB | peak B/point | peak B/bond | |u| |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     std::fflush(stdout);
     // Each case in its own process (its own peak memory); a case that fails
     // is named and fails the series, its row is missing from the table.

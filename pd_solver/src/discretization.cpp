@@ -12,13 +12,12 @@
 #include "obm/pd/family.hpp"
 #include "obm/pd/lattice.hpp"
 #include "obm/pd/mesh_points.hpp"
+#include "obm/pd/solver_path.hpp"
 #include "obm/support/selector.hpp"
 #include <filesystem>
 
 namespace obm::pd {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 Vec3 vec3(scene::Table& table, std::string_view key) {
   auto v = table.numbers(key, 3);
@@ -30,11 +29,6 @@ Box readBox(scene::Table& table) {
   for (int k = 0; k < 3; ++k)
     if (!(box.min[k] < box.max[k])) table.fail("max", "must exceed min in every component");
   return box;
-}
-
-// The advice of a memory refusal: the direct path can drop its matrix.
-std::string lighterSolver(SolverKind solver) {
-  return solver == SolverKind::kDirect ? " or solver = \"lattice_fft\" (a lattice) or \"matrix_free\"" : "";
 }
 
 }  // namespace
@@ -81,34 +75,7 @@ size_t PointCloud::overlapCount() const {
 
 double estimateMemoryBytes(double point_count, const Settings& settings, size_t free_count,
                            const std::array<long long, 3>& lattice_dims) {
-  const double reach = settings.horizon / settings.spacing +
-                       (settings.quadrature == QuadratureKind::kPartial ? 0.5 : 0.0);
-  const double bonds_per_point = 4.0 / 3.0 * kPi * reach * reach * reach;
-  if (settings.solver == SolverKind::kLatticeFft) {
-    // Grids and spectra; per point the cloud, m, grid indices, D_i and the
-    // CG vectors (≈ 450 bytes); bonds only for the points within the
-    // stencil's radius of the lattice's faces (holes and filters add a thin
-    // shell more).
-    const int radius = stencilRadius(settings);
-    double interior = 1;
-    for (long long d : lattice_dims) interior *= std::max(0.0, 1.0 - 2.0 * radius / double(std::max(1LL, d)));
-    // Bonds: neighbour and stencil entry kept, the weight (8 bytes) while the
-    // families are checked.
-    return latticeFftGridBytes(lattice_dims, radius, settings.preconditioner == PreconditionerKind::kCirculant) +
-           point_count * 450 + point_count * (1 - interior) * bonds_per_point * 14;
-  }
-  // Families: neighbour index + weight per directed bond, plus the D rows of
-  // the dilatation (3 coefficients + index per bond).
-  double bytes = point_count * bonds_per_point * (4 + 8 + 3 * 8 + 8);
-  if (settings.solver == SolverKind::kDirect || settings.solver == SolverKind::kMumps) {
-    // Rows of K hold ≈ (4/3)π(2δ/h)³ blocks (docs/design.md §2); 9 values + indices per
-    // block, twice for the assembly temporaries, and a Cholesky factor
-    // assumed three times the matrix.
-    const double blocks = 4.0 / 3.0 * kPi * std::pow(2 * reach, 3);
-    const double matrix = double(free_count) * 3.0 * blocks * 3.0 * 12.0;
-    bytes += matrix * (2 + 3);
-  }
-  return bytes;
+  return settings.solver->memoryBytes(settings, {point_count, free_count, lattice_dims});
 }
 
 Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_points) {
@@ -141,29 +108,9 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
       pd.choice("quadrature", {"full", "partial"}, "full") == "full" ? QuadratureKind::kFull
                                                                      : QuadratureKind::kPartial;
   readInfluenceExpression(pd, scene.fileName(), s);
-  const std::string solver =
-      pd.choice("solver", {"direct", "matrix_free", "lattice_fft", "petsc_matrix_free", "mumps"}, "direct");
-  s.solver = solver == "direct"              ? SolverKind::kDirect
-             : solver == "matrix_free"       ? SolverKind::kMatrixFree
-             : solver == "lattice_fft"       ? SolverKind::kLatticeFft
-             : solver == "petsc_matrix_free" ? SolverKind::kPetscMatrixFree
-                                             : SolverKind::kMumps;
-#ifndef OBM_HAVE_PETSC
-  if (isDistributed(s.solver))
-    pd.fail("solver", "\"" + solver + "\" needs pd_solver built with PETSc (OBM_HAVE_PETSC); this build has "
-                      "\"direct\", \"matrix_free\" and \"lattice_fft\"");
-#endif
+  s.solver = readSolver(pd);
   s.cg_tolerance = pd.positiveNumber("cg_tolerance", 1e-12);
   s.cg_max_iterations = pd.positiveInteger("cg_max_iterations", 20000);
-  // As fe.condition_estimate: 20 solves and 20 products for a diagnostic, so on request.
-  if (pd.has("condition_estimate") && s.solver != SolverKind::kDirect)
-    pd.fail("condition_estimate", "applies to solver = \"direct\" only (the other solvers have no factor)");
-  s.condition_estimate = pd.flag("condition_estimate", false);
-  if (pd.has("preconditioner") && s.solver != SolverKind::kLatticeFft)
-    pd.fail("preconditioner", "applies to solver = \"lattice_fft\" only (matrix_free uses block-Jacobi)");
-  s.preconditioner = pd.choice("preconditioner", {"reflected", "circulant"}, "reflected") == "reflected"
-                         ? PreconditionerKind::kReflected
-                         : PreconditionerKind::kCirculant;
   s.memory_limit_gib = pd.positiveNumber("memory_limit_gib", 16.0);
   s.constraint_mode =
       pd.choice("constraint_mode", {"displacement", "force"}, "displacement") == "displacement"
@@ -187,8 +134,8 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
             "give either [[pd.boxes]] (a lattice) or mesh = \"file.msh\" (element centroids)");
   if (!mesh_file.empty() && s.quadrature == QuadratureKind::kPartial)
     pd.fail("quadrature", "partial volumes need a regular lattice ([[pd.boxes]]), not a mesh");
-  if (!mesh_file.empty() && s.solver == SolverKind::kLatticeFft)
-    pd.fail("solver", "lattice_fft needs a regular lattice ([[pd.boxes]]), not a mesh; use \"matrix_free\"");
+  if (!mesh_file.empty() && s.solver->needsLattice())
+    pd.fail("solver", s.solver->name() + " needs a regular lattice ([[pd.boxes]]), not a mesh; use \"matrix_free\"");
   for (auto& t : box_tables) {
     s.boxes.push_back(readBox(t));
     t.finish();
@@ -256,31 +203,15 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   // families only. The direct path's matrix is checked once the free points
   // are counted (below), before anything is assembled.
   const double bytes = estimateMemoryBytes(n_estimate, s, 0, lattice_dims);
-  // FFTW's grids are indexed by 32 bits here (and FFTW plans take int sizes).
-  double largest_grid = 0;
-  if (s.solver == SolverKind::kLatticeFft) {
-    auto cells = [](const std::array<long long, 3>& g) { return double(g[0]) * double(g[1]) * double(g[2]); };
-    largest_grid = cells(fftGridSize(lattice_dims));
-    if (s.preconditioner == PreconditionerKind::kCirculant)
-      largest_grid = std::max(largest_grid, cells(fftGridSize(preconditionerLattice(lattice_dims, stencilRadius(s)), true)));
-  }
-  if (largest_grid >= 4294967296.0) {
-    std::ostringstream msg;
-    msg << "lattice_fft on " << lattice_dims[0] << " x " << lattice_dims[1] << " x " << lattice_dims[2]
-        << " cells needs an FFT grid of " << largest_grid << " cells, more than 2³²; use a larger spacing or a smaller body";
-    pd.fail("spacing", msg.str());
-  }
+  if (mesh_file.empty())
+    if (const std::string refusal = s.solver->latticeRefusal(s, lattice_dims); !refusal.empty())
+      pd.fail("spacing", refusal);
   if (bytes > s.memory_limit_gib * 1073741824.0 || n_estimate > 2e9) {
     std::ostringstream msg;
     msg << "about " << n_estimate << " points with δ/h = " << s.horizon / s.spacing;
-    if (s.solver == SolverKind::kLatticeFft)
-      msg << " on a lattice of " << lattice_dims[0] << " x " << lattice_dims[1] << " x " << lattice_dims[2]
-          << " cells (FFT grids "
-          << latticeFftGridBytes(lattice_dims, stencilRadius(s), s.preconditioner == PreconditionerKind::kCirculant) /
-                 1073741824.0
-          << " GiB)";
+    msg << s.solver->memoryDetail(s, lattice_dims);
     msg << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
-        << s.memory_limit_gib << "); use a larger spacing or a smaller body" << lighterSolver(s.solver);
+        << s.memory_limit_gib << "); use a larger spacing or a smaller body" << s.solver->lighterAdvice();
     pd.fail("spacing", msg.str());
   }
 
@@ -427,7 +358,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
     std::ostringstream msg;
     msg << count << " points (" << p.count(Region::kFree) << " free) with δ/h = " << s.horizon / s.spacing
         << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
-        << s.memory_limit_gib << "); use a larger spacing or a smaller body" << lighterSolver(s.solver);
+        << s.memory_limit_gib << "); use a larger spacing or a smaller body" << s.solver->lighterAdvice();
     pd.fail("spacing", msg.str());
   }
   if (!s.reference_file.empty()) {

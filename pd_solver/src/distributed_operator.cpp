@@ -404,8 +404,9 @@ PetscErrorCode preconditionShell(PC pc, Vec r, Vec z) {
 
 void DistributedLpsOperator::applyPreconditioner(Vec r, Vec z) const { precondition(r, z); }
 
-void DistributedLpsOperator::setUpSolver() {
-  if (settings_.solver == SolverKind::kMumps) {
+void DistributedLpsOperator::setUpSolver(Method method) {
+  method_ = method;
+  if (method_ == Method::kMumpsCholesky) {
     assembleFreeMatrix();
     ksp_ = support::petsc::mumpsCholesky(communicator_, system_, "the MUMPS Cholesky factorization of K_FF").ksp;
     return;
@@ -442,13 +443,13 @@ Eigen::VectorXd DistributedLpsOperator::solveFree(const Eigen::VectorXd& rhs) {
   check(KSPGetConvergedReason(ksp_, &reason), "KSPGetConvergedReason");
   PetscInt iterations = 0;
   check(KSPGetIterationNumber(ksp_, &iterations), "KSPGetIterationNumber");
-  last_iterations_ = settings_.solver == SolverKind::kMumps ? 0 : size_t(iterations);
+  last_iterations_ = method_ == Method::kMumpsCholesky ? 0 : size_t(iterations);
   PetscReal residual = 0, rhs_norm = 0;
   check(KSPGetResidualNorm(ksp_, &residual), "KSPGetResidualNorm");
   check(VecNorm(rhs_, NORM_2, &rhs_norm), "VecNorm");
   last_relative_residual_ = rhs_norm > 0 ? double(residual / rhs_norm) : 0.0;
   if (reason < 0)
-    throw NumericalError(std::string(settings_.solver == SolverKind::kMumps ? "MUMPS solve" : "distributed CG") +
+    throw NumericalError(std::string(method_ == Method::kMumpsCholesky ? "MUMPS solve" : "distributed CG") +
                          " of K_FF failed: " + KSPConvergedReasons[reason] + " after " + std::to_string(iterations) +
                          " iterations (relative residual " + std::to_string(last_relative_residual_) +
                          ", pd.cg_tolerance = " + std::to_string(settings_.cg_tolerance) + ")");

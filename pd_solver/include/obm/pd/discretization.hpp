@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -20,14 +21,8 @@ enum class Region : int { kFree = 0, kDirichlet = 1, kControl = 2 };
 // ω(r) of pd.influence (family.hpp); kExpression: pd.influence_expression.
 enum class InfluenceKind { kConstant, kInverseDistance, kSmooth, kParabolicDecay, kGaussian, kExpression };
 enum class QuadratureKind { kFull, kPartial };
-// direct: CHOLMOD on assembled K_FF; matrix_free: CG with the bond loop;
-// lattice_fft: CG with the lattice operator by FFT convolution (lattices only).
-// kPetscMatrixFree and kMumps: the same operator distributed over MPI ranks
-// (docs/parallel.md): CG with block-Jacobi on a PETSc shell matrix, or the
-// assembled K_FF factorized by MUMPS. Only in a build with PETSc.
-enum class SolverKind { kDirect, kMatrixFree, kLatticeFft, kPetscMatrixFree, kMumps };
-// The distributed (PETSc) solvers.
-inline bool isDistributed(SolverKind kind) { return kind == SolverKind::kPetscMatrixFree || kind == SolverKind::kMumps; }
+// The solver path of [pd] solver with its own options (solver_path.hpp).
+class SolverOptions;
 // lattice_fft's CG preconditioner: per-component cosine/sine transforms with
 // the body's face conditions (reflected), or the periodic bulk operator on a
 // padded grid (circulant). docs/pd_benchmark.md measures both.
@@ -70,11 +65,11 @@ struct Settings {
   std::string influence_expression;
   std::string influence_source = "pd.influence_expression";
   QuadratureKind quadrature = QuadratureKind::kFull;
-  SolverKind solver = SolverKind::kDirect;
+  std::shared_ptr<const SolverOptions> solver;  // set by readDiscretization
+  // The CG paths' stopping rule. Every path accepts these keys (scenes switch
+  // paths by the solver key alone), the paths without CG do not read them.
   double cg_tolerance = 1e-12;
   long long cg_max_iterations = 20000;
-  bool condition_estimate = false;  // direct: the power-iteration κ(K_FF) (20 solves), on request
-  PreconditionerKind preconditioner = PreconditionerKind::kReflected;
   double memory_limit_gib = 16;
   ConstraintMode constraint_mode = ConstraintMode::kDisplacement;
   std::string constraints_file;  // empty: none
@@ -139,9 +134,9 @@ enum class RunMode { kCoupled, kStandalone };
 // (the memory estimate included) and no lattice is generated.
 Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_points = true);
 
-// Upper estimate of the memory (bytes) the families and the operator will take,
-// from N and (δ/h)³ (and for lattice_fft the lattice's cells, which set the
-// FFT grids), before anything is allocated.
+// Upper estimate of the memory (bytes) the families and the operator of the
+// scene's solver path will take, from N and (δ/h)³ (and for lattice_fft the
+// lattice's cells, which set the FFT grids), before anything is allocated.
 double estimateMemoryBytes(double point_count, const Settings& settings, size_t free_count,
                            const std::array<long long, 3>& lattice_dims = {1, 1, 1});
 

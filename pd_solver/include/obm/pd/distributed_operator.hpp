@@ -65,9 +65,11 @@ class DistributedLpsOperator : public StiffnessOperator {
   Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const override;
   std::vector<Eigen::Matrix3d> diagonalBlocks() const override;
 
-  // Collective: the block-Jacobi CG (petsc_matrix_free) or the MUMPS
-  // factorization (mumps), once.
-  void setUpSolver();
+  // How K_FF x = rhs is solved: CG with block-Jacobi on the shell matrix
+  // (petsc_matrix_free), or the assembled K_FF factorized by MUMPS (mumps).
+  enum class Method { kShellCg, kMumpsCholesky };
+  // Collective: sets up `method` once.
+  void setUpSolver(Method method);
   // Collective: K_FF x = rhs, both on all dofs of all points (zero outside F).
   Eigen::VectorXd solveFree(const Eigen::VectorXd& rhs);
   size_t lastIterations() const { return last_iterations_; }
@@ -117,6 +119,7 @@ class DistributedLpsOperator : public StiffnessOperator {
   Vec rhs_ = nullptr, solution_ = nullptr;
   Mat system_ = nullptr;
   KSP ksp_ = nullptr;
+  Method method_ = Method::kShellCg;
   mutable Eigen::VectorXd u_piece_, theta_piece_, y_piece_;
   size_t last_iterations_ = 0;
   double last_relative_residual_ = 0;
