@@ -108,7 +108,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
       pd.choice("quadrature", {"full", "partial"}, "full") == "full" ? QuadratureKind::kFull
                                                                      : QuadratureKind::kPartial;
   readInfluenceExpression(pd, scene.fileName(), s);
-  s.solver = readSolver(pd);
+  s.solver = readSolver(pd);  // null for "auto": chosen below, from the scene's shape
   s.cg_tolerance = pd.positiveNumber("cg_tolerance", 1e-12);
   s.cg_max_iterations = pd.positiveInteger("cg_max_iterations", 20000);
   s.memory_limit_gib = pd.positiveNumber("memory_limit_gib", 16.0);
@@ -134,8 +134,12 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
             "give either [[pd.boxes]] (a lattice) or mesh = \"file.msh\" (element centroids)");
   if (!mesh_file.empty() && s.quadrature == QuadratureKind::kPartial)
     pd.fail("quadrature", "partial volumes need a regular lattice ([[pd.boxes]]), not a mesh");
-  if (!mesh_file.empty() && s.solver->needsLattice())
-    pd.fail("solver", s.solver->name() + " needs a regular lattice ([[pd.boxes]]), not a mesh; use \"matrix_free\"");
+  // Before the mesh is read for a named path; after the choice for "auto".
+  auto refuseMeshFor = [&](const SolverOptions& solver) {
+    if (!mesh_file.empty() && solver.needsLattice())
+      pd.fail("solver", solver.name() + " needs a regular lattice ([[pd.boxes]]), not a mesh; use \"matrix_free\"");
+  };
+  if (s.solver) refuseMeshFor(*s.solver);
   for (auto& t : box_tables) {
     s.boxes.push_back(readBox(t));
     t.finish();
@@ -198,6 +202,12 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
       }
       lattice_dims[size_t(k)] = std::max(1LL, (long long)std::llround(cells));
     }
+  }
+  if (!s.solver) {
+    SolverChoice choice = chooseSolver(pd, s, {mesh_file.empty(), n_estimate, lattice_dims, mode == RunMode::kCoupled});
+    s.solver = std::move(choice.solver);
+    s.solver_choice = std::move(choice.reason);
+    refuseMeshFor(*s.solver);
   }
   // The regions are not known yet: this bound counts the points and their
   // families only. The direct path's matrix is checked once the free points

@@ -63,6 +63,8 @@ void NonlocalProblem::sortPoints() {
 void NonlocalProblem::setup() {
   const PointCloud& p = points();
   const Settings& s = discretization_.settings;
+  log(s.solver_choice.empty() ? "solver \"" + s.solver->name() + "\" (pd.solver)"
+                              : "solver \"" + s.solver->name() + "\" (pd.solver = \"auto\"): " + s.solver_choice);
   sortPoints();
   {
     std::ostringstream out;

@@ -60,12 +60,18 @@ void registerSolverPath(SolverPathEntry entry) {
   registry().push_back(std::move(entry));
 }
 
+const SolverPathEntry& solverPath(const std::string& name) {
+  for (const SolverPathEntry& path : registry())
+    if (path.name == name) return path;
+  throw Error("solverPath: no solver path \"" + name + "\"");
+}
+
 std::shared_ptr<const SolverOptions> readSolver(scene::Table& pd) {
-  std::vector<std::string> names;
+  std::vector<std::string> names{"auto"};
   for (const SolverPathEntry& path : registry()) names.push_back(path.name);
-  const std::string name = pd.choice("solver", names, "direct");
-  const SolverPathEntry& chosen = *std::find_if(registry().begin(), registry().end(),
-                                                [&](const SolverPathEntry& path) { return path.name == name; });
+  const std::string name = pd.choice("solver", names, "auto");
+  if (name == "auto") return nullptr;
+  const SolverPathEntry& chosen = solverPath(name);
   refuseOtherPathsKeys(pd, chosen);
   return chosen.read(pd);
 }

@@ -1,7 +1,7 @@
 # PD unit tests (pd_core only; no bus needed).
 add_executable(pd_tests pd_operator_test.cpp pd_solver_test.cpp pd_scene_test.cpp pd_mesh_test.cpp
                         pd_reference_test.cpp pd_field_evaluation_test.cpp pd_lattice_test.cpp
-                        pd_influence_test.cpp pd_solver_path_test.cpp)
+                        pd_influence_test.cpp pd_solver_path_test.cpp pd_solver_auto_test.cpp)
 target_link_libraries(pd_tests PRIVATE pd_core ${GMSH_LIBRARY} GTest::gtest_main)
 gtest_discover_tests(pd_tests DISCOVERY_TIMEOUT 30)
 
@@ -61,8 +61,12 @@ if(OBM_HAVE_PETSC)
   endforeach()
 
   file(READ ${PROJECT_SOURCE_DIR}/configs/pd_whole_bar.toml bar_scene)
+  # The reference is the factor's answer: the direct path named, not the
+  # default ("auto" takes CG for a standalone lattice).
+  string(REPLACE "[pd]\n" "[pd]\nsolver = \"direct\"\n" bar_direct "${bar_scene}")
+  file(WRITE ${PD_MPI_DIR}/bar_serial_direct.toml "${bar_direct}")
   add_test(NAME PdSolverProgram.WholeBarSerialDirect
-           COMMAND pd_solver standalone ${PROJECT_SOURCE_DIR}/configs/pd_whole_bar.toml
+           COMMAND pd_solver standalone ${PD_MPI_DIR}/bar_serial_direct.toml
                    --run-dir ${PD_MPI_DIR}/run_bar_serial)
   set_tests_properties(PdSolverProgram.WholeBarSerialDirect PROPERTIES FIXTURES_SETUP pd_bar_serial)
   foreach(case "petsc_matrix_free;2" "mumps;3")

@@ -89,7 +89,7 @@ TEST(PdScene, MemoryEstimateRefusesHugeLattice) {
 // lattice with most points prescribed is built and factorized.
 TEST(PdScene, DirectMemoryEstimateCountsFreePoints) {
   auto scene = [](const std::string& dirichlet) {
-    return kMaterial + "[pd]\nspacing = 0.25\nhorizon = 0.3015\nmemory_limit_gib = 0.5\n"
+    return kMaterial + "[pd]\nspacing = 0.25\nhorizon = 0.3015\nsolver = \"direct\"\nmemory_limit_gib = 0.5\n"
                        "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [8, 6, 6]\n"
                        "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"" + dirichlet + "\"\nu = [\"0\", \"0\", \"0\"]\n";
   };

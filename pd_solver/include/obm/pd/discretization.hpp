@@ -66,6 +66,7 @@ struct Settings {
   std::string influence_source = "pd.influence_expression";
   QuadratureKind quadrature = QuadratureKind::kFull;
   std::shared_ptr<const SolverOptions> solver;  // set by readDiscretization
+  std::string solver_choice;  // why solver = "auto" chose that path; empty when the scene named it
   // The CG paths' stopping rule. Every path accepts these keys (scenes switch
   // paths by the solver key alone), the paths without CG do not read them.
   double cg_tolerance = 1e-12;

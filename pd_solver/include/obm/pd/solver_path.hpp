@@ -148,9 +148,38 @@ struct SolverPathEntry {
 const std::vector<SolverPathEntry>& solverPaths();
 // Adds a path (a test's, a plug-in's); throws Error for a name already taken.
 void registerSolverPath(SolverPathEntry entry);
-// [pd] solver (default "direct") and the named path's keys; a key that only
-// other paths read is refused, naming them.
+// The entry of that name; throws Error when there is none.
+const SolverPathEntry& solverPath(const std::string& name);
+// [pd] solver: a path's name, or "auto" (the default). For a name, that
+// path's options; a key that only other paths read is refused, naming them.
+// For "auto", null: chooseSolver() picks once the scene's shape is known.
 std::shared_ptr<const SolverOptions> readSolver(scene::Table& pd);
+
+// What solver = "auto" looks at, all known before a point is built (the PD
+// side does not know how many evaluations a coupled run will ask for).
+struct SceneShape {
+  bool lattice = true;  // [[pd.boxes]]; false: the points of pd.mesh
+  double points = 0;    // estimated point count (box volumes / h³, or mesh elements)
+  std::array<long long, 3> lattice_dims{1, 1, 1};
+  bool coupled = false;  // pd_solver serve: a forward and an adjoint solve per evaluation
+};
+
+// Coupled scenes with at most this many estimated directed bonds go to the
+// direct path: below it the factorization costs less than the CG solves it
+// saves over a coupled run's hundreds of solves (docs/pd_benchmark.md,
+// "solver = auto").
+inline constexpr double kAutoDirectBondLimit = 3e5;
+
+struct SolverChoice {
+  std::shared_ptr<const SolverOptions> solver;
+  std::string reason;  // for the log: why this path
+};
+
+// The rule of solver = "auto": direct for a small coupled scene, else
+// lattice_fft on a lattice, else matrix_free; a path the scene's limits
+// (memory_limit_gib, the FFT grid) would refuse is passed over, and a key
+// of one path (preconditioner, condition_estimate) asks for that path.
+SolverChoice chooseSolver(scene::Table& pd, const Settings& settings, const SceneShape& shape);
 
 // Helpers of the paths' memory estimates: directed bonds per point from δ/h,
 // the families of the bond loop, and an assembled, factorized K_FF.

@@ -1,0 +1,108 @@
+// solver = "auto" (the default): a serial path picked from the scene's shape
+// by the rule the PD benchmark measured (docs/pd_benchmark.md, "solver = auto").
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "obm/pd/solver_path.hpp"
+
+namespace obm::pd {
+namespace {
+
+// The keys of any path that the scene gives: each keeps "auto" to the paths
+// that read it.
+std::vector<std::string> givenPathKeys(const scene::Table& pd) {
+  std::vector<std::string> given;
+  for (const SolverPathEntry& path : solverPaths())
+    for (const PathKey& k : path.keys)
+      if (pd.has(k.key) && std::find(given.begin(), given.end(), k.key) == given.end()) given.push_back(k.key);
+  return given;
+}
+
+bool readsAll(const SolverPathEntry& path, const std::vector<std::string>& keys) {
+  return std::all_of(keys.begin(), keys.end(), [&](const std::string& key) {
+    return std::any_of(path.keys.begin(), path.keys.end(), [&](const PathKey& k) { return k.key == key; });
+  });
+}
+
+// Why a path cannot take the scene (its memory estimate, its lattice limit),
+// empty if it can. The free points are not known yet: all points count.
+std::string refusal(const SolverOptions& path, const Settings& settings, const SceneShape& shape) {
+  if (path.needsLattice() && !shape.lattice) return "it needs a lattice, not pd.mesh";
+  if (shape.lattice)
+    if (std::string why = path.latticeRefusal(settings, shape.lattice_dims); !why.empty()) return why;
+  const double bytes = path.memoryBytes(settings, {shape.points, size_t(shape.points), shape.lattice_dims});
+  if (bytes <= settings.memory_limit_gib * 1073741824.0) return "";
+  std::ostringstream msg;
+  msg.precision(3);
+  msg << "about " << bytes / 1073741824.0 << " GiB, above memory_limit_gib = " << settings.memory_limit_gib;
+  return msg.str();
+}
+
+// A candidate's options to weigh it by. Read from [pd] only when the scene
+// gives keys (then every candidate reads them): reading records the path's
+// defaults in the resolved scene, which must hold the chosen path's only.
+std::shared_ptr<const SolverOptions> optionsToWeigh(const SolverPathEntry& entry, scene::Table& pd,
+                                                    const std::vector<std::string>& given_keys) {
+  if (!given_keys.empty()) return entry.read(pd);
+  const toml::table none;
+  scene::Table defaults("", pd.path(), &none, nullptr);
+  return entry.read(defaults);
+}
+
+std::string describe(const Settings& settings, const SceneShape& shape, double bonds) {
+  std::ostringstream what;
+  what.precision(3);
+  what << (shape.coupled ? "coupled, " : "standalone, ") << std::llround(shape.points)
+       << (shape.lattice ? " lattice points" : " mesh points") << " with delta/h = " << settings.horizon / settings.spacing
+       << " (about " << bonds << " directed bonds)";
+  return what.str();
+}
+
+}  // namespace
+
+SolverChoice chooseSolver(scene::Table& pd, const Settings& settings, const SceneShape& shape) {
+  const double bonds = shape.points * bondsPerPoint(settings);
+  const std::string limit = std::to_string(long(kAutoDirectBondLimit));
+  const std::string cg_why = !shape.coupled ? ": one solve, where CG costs less than a factorization"
+                             : bonds > kAutoDirectBondLimit
+                                 ? ", more than " + limit +
+                                       " bonds: a factorization costs more than the warm-started CG solves it saves"
+                                 : "";
+  struct Rule {
+    std::string path, why;
+  };
+  std::vector<Rule> rules;
+  // A coupled run asks for a forward and an adjoint solve per evaluation,
+  // hundreds of them: on a small problem the factor, paid once, makes every
+  // one two triangular solves.
+  if (shape.coupled && bonds <= kAutoDirectBondLimit)
+    rules.push_back({"direct", ", at most " + limit + " bonds: factorized once, each of the run's solves is two "
+                                                      "triangular solves"});
+  if (shape.lattice) rules.push_back({"lattice_fft", cg_why + "; CG on the lattice FFT operator"});
+  rules.push_back({"matrix_free", cg_why + "; CG with the bond loop"});
+  // A key of one path (condition_estimate, preconditioner) asks for that
+  // path where the rule would not take it.
+  const std::vector<std::string> keys = givenPathKeys(pd);
+  for (const char* path : {"direct", "lattice_fft"})
+    if (!keys.empty() && std::none_of(rules.begin(), rules.end(), [&](const Rule& r) { return r.path == path; }))
+      rules.push_back({path, "; the path that reads pd." + keys.front()});
+  std::string passed_over;  // the paths the rule preferred but the scene's limits refuse
+  const Rule* last_allowed = nullptr;
+  for (const Rule& rule : rules) {
+    const SolverPathEntry& entry = solverPath(rule.path);
+    if (!readsAll(entry, keys)) continue;
+    last_allowed = &rule;
+    if (const std::string no = refusal(*optionsToWeigh(entry, pd, keys), settings, shape); !no.empty()) {
+      passed_over += "; not " + rule.path + ": " + no;
+      continue;
+    }
+    return {entry.read(pd), describe(settings, shape, bonds) + rule.why + passed_over};
+  }
+  if (!last_allowed)
+    pd.fail(keys.front(), "no serial path reads all of the given path keys; name the path with pd.solver");
+  // Every allowed path over a limit: the last one reports its own refusal.
+  return {solverPath(last_allowed->path).read(pd), describe(settings, shape, bonds) + last_allowed->why + passed_over};
+}
+
+}  // namespace obm::pd
