@@ -63,27 +63,38 @@ std::string describe(const Settings& settings, const SceneShape& shape, double b
 
 SolverChoice chooseSolver(scene::Table& pd, const Settings& settings, const SceneShape& shape) {
   const double bonds = shape.points * bondsPerPoint(settings);
-  const std::string limit = std::to_string(long(kAutoDirectBondLimit));
+  const std::vector<std::string> keys = givenPathKeys(pd);
+  const SolverPathEntry& direct = solverPath("direct");
+  // The factor's estimate with every point free, the measure of its cost.
+  const double factor_gib =
+      readsAll(direct, keys)
+          ? optionsToWeigh(direct, pd, keys)->memoryBytes(settings, {shape.points, size_t(shape.points), shape.lattice_dims}) /
+                1073741824.0
+          : 0;
+  std::ostringstream factor;
+  factor.precision(3);
+  factor << "the direct path's estimate " << factor_gib << " GiB";
+  std::ostringstream limit;
+  limit << " (" << kAutoDirectFactorGiB << " GiB)";
+  const bool factor_pays = shape.coupled && factor_gib <= kAutoDirectFactorGiB;
   const std::string cg_why = !shape.coupled ? ": one solve, where CG costs less than a factorization"
-                             : bonds > kAutoDirectBondLimit
-                                 ? ", more than " + limit +
-                                       " bonds: a factorization costs more than the warm-started CG solves it saves"
-                                 : "";
+                             : !factor_pays ? ", " + factor.str() + " above the limit of auto" + limit.str() +
+                                                  ": factorizing costs more than the warm-started CG solves it saves"
+                                            : "";
   struct Rule {
     std::string path, why;
   };
   std::vector<Rule> rules;
-  // A coupled run asks for a forward and an adjoint solve per evaluation,
-  // hundreds of them: on a small problem the factor, paid once, makes every
-  // one two triangular solves.
-  if (shape.coupled && bonds <= kAutoDirectBondLimit)
-    rules.push_back({"direct", ", at most " + limit + " bonds: factorized once, each of the run's solves is two "
-                                                      "triangular solves"});
+  // A coupled run asks for tens to hundreds of forward and adjoint solves:
+  // while the factor is small, paid once, it makes every one of them two
+  // triangular solves.
+  if (factor_pays)
+    rules.push_back({"direct", ", " + factor.str() + " at most the limit of auto" + limit.str() +
+                                   ": factorized once, each of the run's solves is two triangular solves"});
   if (shape.lattice) rules.push_back({"lattice_fft", cg_why + "; CG on the lattice FFT operator"});
   rules.push_back({"matrix_free", cg_why + "; CG with the bond loop"});
   // A key of one path (condition_estimate, preconditioner) asks for that
   // path where the rule would not take it.
-  const std::vector<std::string> keys = givenPathKeys(pd);
   for (const char* path : {"direct", "lattice_fft"})
     if (!keys.empty() && std::none_of(rules.begin(), rules.end(), [&](const Rule& r) { return r.path == path; }))
       rules.push_back({path, "; the path that reads pd." + keys.front()});

@@ -89,10 +89,10 @@ TEST(PdSolverAuto, SmallCoupledLatticeTakesDirect) {
 }
 
 TEST(PdSolverAuto, LargeCoupledLatticeTakesLatticeFft) {
-  // 16³ points × ≈ 115 bonds: above kAutoDirectBondLimit.
-  const Settings s = settingsOf(cubeScene(16, "", true), true);
+  // 20³ points at δ = 3.015 h: the direct estimate (≈ 3.7 GiB) above kAutoDirectFactorGiB.
+  const Settings s = settingsOf(cubeScene(20, "", true), true);
   EXPECT_EQ(s.solver->name(), "lattice_fft") << s.solver_choice;
-  EXPECT_NE(s.solver_choice.find("more than 300000 bonds"), std::string::npos) << s.solver_choice;
+  EXPECT_NE(s.solver_choice.find("above the limit of auto (2.5 GiB)"), std::string::npos) << s.solver_choice;
 }
 
 TEST(PdSolverAuto, PathKeyKeepsTheChoiceToItsPath) {

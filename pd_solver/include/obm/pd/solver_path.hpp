@@ -164,19 +164,19 @@ struct SceneShape {
   bool coupled = false;  // pd_solver serve: a forward and an adjoint solve per evaluation
 };
 
-// Coupled scenes with at most this many estimated directed bonds go to the
-// direct path: below it the factorization costs less than the CG solves it
-// saves over a coupled run's hundreds of solves (docs/pd_benchmark.md,
-// "solver = auto").
-inline constexpr double kAutoDirectBondLimit = 3e5;
+// Coupled scenes whose direct-path estimate (families, K_FF and its factor,
+// every point counted free) is at most this many GiB go to the direct path:
+// below it the factorization costs less than the CG solves it saves over a
+// coupled run (docs/pd_benchmark.md, "solver = auto").
+inline constexpr double kAutoDirectFactorGiB = 2.5;
 
 struct SolverChoice {
   std::shared_ptr<const SolverOptions> solver;
   std::string reason;  // for the log: why this path
 };
 
-// The rule of solver = "auto": direct for a small coupled scene, else
-// lattice_fft on a lattice, else matrix_free; a path the scene's limits
+// The rule of solver = "auto": direct for a coupled scene with a small
+// factor, else lattice_fft on a lattice, else matrix_free; a path the scene's limits
 // (memory_limit_gib, the FFT grid) would refuse is passed over, and a key
 // of one path (preconditioner, condition_estimate) asks for that path.
 SolverChoice chooseSolver(scene::Table& pd, const Settings& settings, const SceneShape& shape);
