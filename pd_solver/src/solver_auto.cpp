@@ -2,6 +2,7 @@
 // by the rule the PD benchmark measured (docs/pd_benchmark.md, "solver = auto").
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include "obm/pd/solver_path.hpp"
@@ -59,38 +60,37 @@ std::string describe(const Settings& settings, const SceneShape& shape, double b
   return what.str();
 }
 
-}  // namespace
+// One step of the rule: a path, and the log's words for why it is taken.
+struct Rule {
+  std::string path, why;
+};
 
-SolverChoice chooseSolver(scene::Table& pd, const Settings& settings, const SceneShape& shape) {
-  const double bonds = shape.points * bondsPerPoint(settings);
-  const std::vector<std::string> keys = givenPathKeys(pd);
+// The rule's paths in order of preference for this scene.
+std::vector<Rule> autoRules(scene::Table& pd, const Settings& settings, const SceneShape& shape,
+                            const std::vector<std::string>& keys) {
   const SolverPathEntry& direct = solverPath("direct");
+  const bool direct_allowed = readsAll(direct, keys);
   // The factor's estimate with every point free, the measure of its cost.
   const double factor_gib =
-      readsAll(direct, keys)
-          ? optionsToWeigh(direct, pd, keys)->memoryBytes(settings, {shape.points, size_t(shape.points), shape.lattice_dims}) /
-                1073741824.0
-          : 0;
+      direct_allowed ? optionsToWeigh(direct, pd, keys)
+                               ->memoryBytes(settings, {shape.points, size_t(shape.points), shape.lattice_dims}) /
+                           1073741824.0
+                     : 0;
   std::ostringstream factor;
   factor.precision(3);
-  factor << "the direct path's estimate " << factor_gib << " GiB";
-  std::ostringstream limit;
-  limit << " (" << kAutoDirectFactorGiB << " GiB)";
-  const bool factor_pays = shape.coupled && factor_gib <= kAutoDirectFactorGiB;
-  const std::string cg_why = !shape.coupled ? ": one solve, where CG costs less than a factorization"
-                             : !factor_pays ? ", " + factor.str() + " above the limit of auto" + limit.str() +
-                                                  ": factorizing costs more than the warm-started CG solves it saves"
-                                            : "";
-  struct Rule {
-    std::string path, why;
-  };
+  factor << ", the direct path's estimate " << factor_gib << " GiB " << (factor_gib <= kAutoDirectFactorGiB ? "at most" : "above")
+         << " the limit of auto (" << kAutoDirectFactorGiB << " GiB)";
+  const bool factor_pays = shape.coupled && direct_allowed && factor_gib <= kAutoDirectFactorGiB;
+  const std::string cg_why = !shape.coupled    ? ": one solve, where CG costs less than a factorization"
+                             : !direct_allowed ? ": pd." + keys.front() + " is not a key of the direct path"
+                             : !factor_pays    ? factor.str() + ": factorizing costs more than the warm-started CG "
+                                                                "solves it saves"
+                                               : "";
   std::vector<Rule> rules;
   // A coupled run asks for tens to hundreds of forward and adjoint solves:
   // while the factor is small, paid once, it makes every one of them two
   // triangular solves.
-  if (factor_pays)
-    rules.push_back({"direct", ", " + factor.str() + " at most the limit of auto" + limit.str() +
-                                   ": factorized once, each of the run's solves is two triangular solves"});
+  if (factor_pays) rules.push_back({"direct", factor.str() + ": factorized once, each of the run's solves is two triangular solves"});
   if (shape.lattice) rules.push_back({"lattice_fft", cg_why + "; CG on the lattice FFT operator"});
   rules.push_back({"matrix_free", cg_why + "; CG with the bond loop"});
   // A key of one path (condition_estimate, preconditioner) asks for that
@@ -98,22 +98,30 @@ SolverChoice chooseSolver(scene::Table& pd, const Settings& settings, const Scen
   for (const char* path : {"direct", "lattice_fft"})
     if (!keys.empty() && std::none_of(rules.begin(), rules.end(), [&](const Rule& r) { return r.path == path; }))
       rules.push_back({path, "; the path that reads pd." + keys.front()});
+  return rules;
+}
+
+}  // namespace
+
+SolverChoice chooseSolver(scene::Table& pd, const Settings& settings, const SceneShape& shape) {
+  const std::vector<std::string> keys = givenPathKeys(pd);
+  const std::string what = describe(settings, shape, shape.points * bondsPerPoint(settings));
   std::string passed_over;  // the paths the rule preferred but the scene's limits refuse
-  const Rule* last_allowed = nullptr;
-  for (const Rule& rule : rules) {
+  std::optional<Rule> last_allowed;
+  for (const Rule& rule : autoRules(pd, settings, shape, keys)) {
     const SolverPathEntry& entry = solverPath(rule.path);
     if (!readsAll(entry, keys)) continue;
-    last_allowed = &rule;
+    last_allowed = rule;
     if (const std::string no = refusal(*optionsToWeigh(entry, pd, keys), settings, shape); !no.empty()) {
       passed_over += "; not " + rule.path + ": " + no;
       continue;
     }
-    return {entry.read(pd), describe(settings, shape, bonds) + rule.why + passed_over};
+    return {entry.read(pd), what + rule.why + passed_over};
   }
   if (!last_allowed)
     pd.fail(keys.front(), "no serial path reads all of the given path keys; name the path with pd.solver");
   // Every allowed path over a limit: the last one reports its own refusal.
-  return {solverPath(last_allowed->path).read(pd), describe(settings, shape, bonds) + last_allowed->why + passed_over};
+  return {solverPath(last_allowed->path).read(pd), what + last_allowed->why + passed_over};
 }
 
 }  // namespace obm::pd
