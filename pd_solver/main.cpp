@@ -1,8 +1,9 @@
 // pd_solver: the peridynamic (linearized LPS, paper eq. 2–5, docs/design.md §2) side of
 // the optimization-based PD–FEM coupling. It solves
 //   −L_LPS[u](x) = b(x) in ω,   u = g in η_D,   u = ν_n in η_c      (paper eq. 8)
-// on material points of a regular lattice, with families within the horizon δ,
-// bonds crossing prenotch rectangles omitted, and K_FF factorized once.
+// on material points of a regular lattice (or a mesh's centroids), with
+// families within the horizon δ, bonds crossing prenotch rectangles omitted,
+// and K_FF solved by the path of [pd] solver ("auto" by default: solver_path.hpp).
 //
 // Usage:
 //   pd_solver standalone SCENE [--run-dir D] [--constraints FILE]
