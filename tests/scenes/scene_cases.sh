@@ -258,5 +258,44 @@ PY
     lists_every_file "$work/noplots"
     pass "deformed.png and history.png in $secs s of CPU, every file of the run folder described; no matplotlib or --no-plots: listing only" ;;
 
+  plate_slit)
+    # The worked example of docs/scenes.md: the coupled plate with a central
+    # slit (configs/plate_slit.toml) against its pure-PD twin
+    # (configs/plate_slit_pd.toml: the whole plate on the same lattice, the
+    # same slit and grip data). Test edit: change_tolerance = 1e-2 (the
+    # scene's 1e-3 stopped after 107 evaluations, 1e-2 after 26; measured
+    # crack opening at the centre -0.10 % and -0.20 % from pure PD). The
+    # crack opening: the jump of u_y between the lattice rows y = +-h/2,
+    # averaged through the thickness, at the two columns x = +-h/2 next to
+    # the slit's centre. Acceptance: within 2 % of pure PD, as documented.
+    scene=$(test_copy "$root/configs/plate_slit.toml" plate-slit 's/^objective_tolerance = .*/&\nchange_tolerance = 1e-2/')
+    grep -q '^change_tolerance = 1e-2' "$scene" || fail "could not set coordinator.change_tolerance"
+    run "$root/configs/plate_slit_pd.toml" "$work/slit_pd" --no-plots
+    run "$scene" "$work/slit" --no-plots
+    check_log "$work/slit" "started coordinator" "started nonlocal" "started local"
+    cut_pd=$(sed -n 's/.*pd.bond_filters\[0\]: \([0-9]*\) directed bonds cut.*/\1/p' "$work/slit_pd/standalone.log")
+    cut_cp=$(sed -n 's/.*pd.bond_filters\[0\]: \([0-9]*\) directed bonds cut.*/\1/p' "$work/slit/nonlocal.log")
+    [[ -n $cut_pd && $cut_pd == "$cut_cp" ]] || fail "the slit cuts $cut_cp bonds coupled, $cut_pd pure PD: not the same slit"
+    /usr/bin/python3 - "$work/slit/pd_solution.h5" "$work/slit_pd/pd_solution.h5" <<'PY' || fail "crack openings differ by more than 2 %"
+import sys
+import h5py
+import numpy as np
+h = 1.0 / 3.0  # lattice spacing of both scenes
+def opening(path):
+    with h5py.File(path, "r") as f:
+        x, u = f["mesh/coordinates"][()], f["fields/displacement"][()]
+    near = np.isclose(np.abs(x[:, 0]), h / 2, atol=1e-6)
+    up = near & np.isclose(x[:, 1], h / 2, atol=1e-6)
+    lo = near & np.isclose(x[:, 1], -h / 2, atol=1e-6)
+    if up.sum() == 0 or up.sum() != lo.sum():
+        sys.exit(f"{path}: no lattice rows at y = +-h/2 next to the centre")
+    return u[up, 1].mean() - u[lo, 1].mean()
+coupled, pure = opening(sys.argv[1]), opening(sys.argv[2])
+d = coupled / pure - 1
+print(f"crack opening at the centre: coupled {coupled:.6e} mm, pure PD {pure:.6e} mm, difference {100 * d:+.3f} %")
+sys.exit(0 if abs(d) <= 0.02 else 1)
+PY
+    pass "plate_slit: coupled crack opening within 2 % of pure PD ($cut_pd directed bonds cut by the slit in both)" ;;
+
   *) echo "usage: $0 CASE"; exit 2 ;;
 esac
