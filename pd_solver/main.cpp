@@ -11,7 +11,10 @@
 //       Pure PD run: η_D from the scene's dirichlet regions; η_c from FILE (a
 //       pd_constraints.csv of a coupled run: displacements as Dirichlet data,
 //       or force densities applied as body force there) or from [exact] u.
-//   pd_solver check SCENE            validate the scene, allocate nothing big
+//   pd_solver check SCENE [--role R] [--write-overlap-cloud FILE]
+//       validate the scene and set up what a run sets up short of the matrix:
+//       points, η_c's width, families, bond filters (no factorization, no bus)
+//   pd_solver --help                 every command and its options
 //   pd_solver serve SCENE [...]      take part in a coupled run (participant SDK)
 // With pd.solver = "petsc_matrix_free" or "mumps" (a PETSc build) standalone
 // is an MPI program: scripts/mpirun-private -n N pd_solver standalone SCENE;
@@ -44,7 +47,9 @@ namespace {
 obm::cli::Parser standaloneCommandLine() {
   obm::cli::Parser parser("pd_solver",
                           "pd_solver standalone SCENE [--run-dir DIR] [--constraints FILE] "
-                          "[--constraint-mode displacement|force]");
+                          "[--constraint-mode displacement|force]\n"
+                          "  standalone  the PD problem alone (a scene of mode \"nonlocal\", no bus): η_D from the "
+                          "scene, η_c from FILE or [exact] u; outputs in DIR");
   parser.command("standalone", {"SCENE"});
   parser.text("--run-dir", "DIR", ".", "where the outputs go");
   parser.text("--constraints", "FILE", "", "volume constraints of η_c (a pd_constraints.csv); default pd.constraints_file");
@@ -206,15 +211,33 @@ void standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_
   obm::pd::writeOutputs(run_dir, problem, u);
 }
 
+// check: what a run sets up before it assembles (points, regions, η_c's
+// width, families and bond filters), by the same code. A distributed path is
+// checked with the serial bond loop (matrix_free): it builds the same
+// families, and check runs on one process without PETSc.
+std::unique_ptr<obm::pd::NonlocalProblem> checkedProblem(obm::pd::Discretization discretization) {
+  if (discretization.settings.solver->distributed()) {
+    obm::log::info() << "check: families on one process (pd.solver's ranks build the same, at run time)";
+    for (const obm::pd::SolverPathEntry& entry : obm::pd::solverPaths())
+      if (entry.name == "matrix_free") {
+        obm::scene::Table defaults("check", "pd", nullptr, nullptr);
+        discretization.settings.solver = entry.read(defaults);
+      }
+  }
+  auto problem = std::make_unique<obm::pd::NonlocalProblem>(std::move(discretization),
+                                                            &obm::log::stream(obm::log::Level::kInfo));
+  problem->setup();
+  return problem;
+}
+
 std::unique_ptr<obm::sdk::Participant> makeParticipant(obm::scene::Scene& scene,
                                                        const obm::sdk::RunContext& context) {
-  // check: points and regions are validated (cheap), families are not built.
   // A scene of mode "nonlocal" is a standalone run: checked as one, since it
   // has no overlap to couple (scripts/obm check of configs/pd_whole_bar.toml).
   if (context.check_only && scene.hasSection("scene")) {
     auto head = scene.requireSection("scene");
     if (head.has("mode") && head.text("mode") == "nonlocal") {
-      obm::pd::readDiscretization(scene, obm::pd::RunMode::kStandalone);
+      checkedProblem(obm::pd::readDiscretization(scene, obm::pd::RunMode::kStandalone));
       return nullptr;
     }
   }
@@ -226,17 +249,36 @@ std::unique_ptr<obm::sdk::Participant> makeParticipant(obm::scene::Scene& scene,
                            "lattice_fft) run on one process, not on " + std::to_string(launchedRanks()) +
                            " MPI ranks; use \"petsc_matrix_free\" or \"mumps\", or start pd_solver without "
                            "--np-nonlocal");
-  if (context.check_only) return nullptr;
+  // check: the participant set up short of its matrix, for the SDK to check
+  // its description (role, overlap cloud) as serve would.
+  if (context.check_only)
+    return std::make_unique<obm::pd::PdParticipant>(checkedProblem(std::move(discretization)), context.run_dir);
   auto problem = std::make_unique<obm::pd::NonlocalProblem>(std::move(discretization),
                                                             &obm::log::stream(obm::log::Level::kInfo));
   problem->run();
   return std::make_unique<obm::pd::PdParticipant>(std::move(problem), context.run_dir);
 }
 
+// Every command: standalone (here) and participantMain's check and serve.
+std::string programUsage() {
+  return standaloneCommandLine().usage() + "\n" + obm::sdk::participantUsage("pd_solver");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc >= 2 && std::string(argv[1]) == "standalone") {
+  const std::string command = argc >= 2 ? argv[1] : "";
+  if (command == "--help" || command == "-h") {
+    std::cout << programUsage() << std::endl;
+    return 0;
+  }
+  if (command != "standalone" && command != "check" && command != "serve") {
+    obm::log::setProgram("pd_solver");
+    obm::log::error() << (command.empty() ? "missing command" : "unknown command '" + command + "'")
+                      << " (commands: standalone, check, serve)\n" << programUsage();
+    return obm::exitCodeFor(obm::ConfigError(command));
+  }
+  if (command == "standalone") {
     obm::log::setProgram("pd_solver");
     try {
       return standalone(argc, argv);

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "obm/errors.hpp"
+#include "obm/pd/control_width.hpp"
 #include "obm/log.hpp"
 #include "obm/timing.hpp"
 #include "obm/support/norms.hpp"
@@ -73,6 +74,10 @@ void NonlocalProblem::setup() {
         << overlap_points_.size() << "), h = " << s.spacing << ", delta = " << s.horizon;
     log(out.str());
   }
+  // Before the families: a refusal here costs nothing to build. Every rank
+  // measures (and refuses) alike; rank 0 warns for all.
+  if (const std::string warning = checkControlWidth(p, s); !warning.empty() && path_->rank() == 0)
+    obm::log::warning() << warning;
   const Stopwatch family_time;
   path_->build();
   logFamilies(family_time.seconds());

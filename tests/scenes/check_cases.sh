@@ -43,7 +43,7 @@ check_refuses() {
   grep -m 1 -E '^[a-z_]+( rank [0-9]+)?: error: ' "$out.check" | sed 's/^[^:]*: error: //' >"$out.error"
   [[ -s $out.error ]] || fail "no program error in the check's output: $(cat "$out.check")"
   grep -qF -- "$(<"$out.error")" <<<"$last" || fail "the last line does not carry the refusal: $last"
-  grep -qiE 'factoriz|assembled K|solved in' "$out.check" && fail "check factorized or solved: $(grep -iE 'factoriz|assembled K|solved in' "$out.check")"
+  grep -qiE 'factorization in|LLT of K_FF in|assembled K|solved in' "$out.check" && fail "check factorized or solved: $(grep -iE 'factorization in|LLT of K_FF in|assembled K|solved in' "$out.check")"
   echo "check: $(<"$out.error")"
 }
 # run_fails_alike OUT SCENE [obm options]: a run of SCENE fails, and its
@@ -166,11 +166,11 @@ case ${1:-} in
 
   valid_scenes)
     # Coupled (PD-FE, FE-FE swap) and one-model scenes pass, none factorized.
-    for scene in linear_patch swap_fe_fe fe_standalone_bar pd_standalone_patch; do
+    for scene in linear_patch swap_fe_fe fe_whole_bar pd_whole_bar; do
       out="$work/$scene"
       timeout 60 "$obm" check "$root/configs/$scene.toml" >"$out" 2>&1 || fail "$scene.toml refused: $(tail -n 3 "$out")"
       [[ $(tail -n 1 "$out") == "obm: $root/configs/$scene.toml is valid" ]] || fail "$scene: last line $(tail -n 1 "$out")"
-      grep -qiE 'factoriz|solved in' "$out" && fail "$scene: check factorized or solved"
+      grep -qiE 'factorization in|LLT of K_FF in|solved in' "$out" && fail "$scene: check factorized or solved"
     done
     # The coupled ones: the local side located the nonlocal side's cloud.
     for scene in linear_patch swap_fe_fe; do

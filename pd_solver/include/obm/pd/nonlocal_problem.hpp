@@ -31,7 +31,9 @@ class NonlocalProblem {
   NonlocalProblem(Discretization discretization, std::ostream* log);
   ~NonlocalProblem();
 
-  // Families, filters and the load-carrying check (before any factorization).
+  // η_c's width (obm/pd/control_width.hpp), families, filters and the
+  // load-carrying check (before any factorization): all that `pd_solver check`
+  // builds.
   void setup();
   // What the path's first solve needs: the direct path's rows of K for F
   // and K_FF, a CG path's preconditioner.
