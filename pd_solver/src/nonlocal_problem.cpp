@@ -5,6 +5,7 @@
 
 #include "obm/errors.hpp"
 #include "obm/pd/control_width.hpp"
+#include "obm/pd/surface_effect.hpp"
 #include "obm/log.hpp"
 #include "obm/timing.hpp"
 #include "obm/support/norms.hpp"
@@ -77,6 +78,8 @@ void NonlocalProblem::setup() {
   // Before the families: a refusal here costs nothing to build. Every rank
   // measures (and refuses) alike; rank 0 warns for all.
   if (const std::string warning = checkControlWidth(p, s); !warning.empty() && path_->rank() == 0)
+    obm::log::warning() << warning;
+  if (const std::string warning = surfaceEffectWarning(p, s); !warning.empty() && path_->rank() == 0)
     obm::log::warning() << warning;
   const Stopwatch family_time;
   path_->build();

@@ -24,7 +24,8 @@ endif()
 # What a new user meets first (check_cases.sh): every --help, and obm check
 # refusing what a run would refuse, with the run's words. Seconds each.
 set(OBM_CHECK_CASES help_obm help_obm_run help_obm_check help_pd_solver help_fe_solver help_coordinator
-    unknown_option fe_hole bond_filter_outside local_bin_pd_solver eta_c_thin eta_c_narrow valid_scenes)
+    unknown_option fe_hole bond_filter_outside local_bin_pd_solver eta_c_thin eta_c_narrow valid_scenes
+    surface_thin surface_thick)
 foreach(case ${OBM_CHECK_CASES})
   add_test(NAME check.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_cases.sh ${case})

@@ -180,5 +180,39 @@ case ${1:-} in
     grep -q "^pd_solver: families: " "$work/linear_patch" || fail "pd_solver's check built no families"
     pass "valid scenes pass check, with families built and the overlap located, nothing factorized" ;;
 
+  surface_thin | surface_thick)
+    # The same PD plate (δ/h = 3, smooth, full volumes), 2δ or 8δ thick: the
+    # thin one is warned with the measured excess (docs/surface_effects.md:
+    # c = 0.206, so 10.4 % at 6 layers, 1.99δ), the thick one (2.6 %) is not.
+    layers=6; [[ $1 == surface_thick ]] && layers=24
+    cat >"$work/plate.toml" <<TOML
+[scene]
+name = "plate"
+mode = "nonlocal"
+[material]
+youngs_modulus = 100.0
+poisson_ratio = 0.25
+[pd]
+spacing = 1.0
+horizon = 3.015
+[[pd.boxes]]
+min = [-18.0, -24.0, 0.0]
+max = [18.0, 24.0, $layers.0]
+[[pd.regions]]
+kind = "dirichlet"
+where = "abs(x) > 18 - 2*delta"
+u = ["1e-3*x", "-0.25e-3*y", "0"]
+TOML
+    out=$("$pd_solver" check "$work/plate.toml" 2>&1) || fail "check refused the plate: $out"
+    if [[ $1 == surface_thin ]]; then
+      grep -qF "the PD body is 6 thick along z (1.99 δ): a PD plate that thin carries about 10.4 % more stress" <<<"$out" \
+        || fail "no surface-effect warning for the thin plate: $out"
+      grep -qF "below 5 % it takes 4.1 δ" <<<"$out" || fail "the warning does not say how thick is enough: $out"
+      pass "a 2δ plate is warned of its surface effect (10.4 %)"
+    else
+      grep -q "the PD body is" <<<"$out" && fail "a surface-effect warning for an 8δ plate: $out"
+      pass "an 8δ plate is not warned"
+    fi ;;
+
   *) echo "unknown case '${1:-}'"; exit 2 ;;
 esac
