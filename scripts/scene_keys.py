@@ -74,8 +74,11 @@ def merge(notes, tsv, program):
             if kind and (not entry["kind"] or entry["kind"].startswith("(")):
                 entry["kind"] = kind
             entry["optional"] |= optional == "optional"
-            if fallback and not entry["fallback"]:
-                entry["fallback"] = shortest(fallback)
+            if fallback:
+                entry.setdefault("fallbacks", set()).add(shortest(fallback))
+                # A default computed from the scene (a tolerance in units of h) differs between scenes.
+                entry["fallback"] = (shortest(fallback) if len(entry["fallbacks"]) == 1
+                                     else "(computed from the scene)")
             if len(choices) > len(entry["choices"]):
                 entry["choices"] = choices
             if not kind.startswith("("):

@@ -41,9 +41,11 @@ std::string readersOf(const std::string& key) {
 // A key of another path would be silently ignored by this one.
 void refuseOtherPathsKeys(scene::Table& pd, const SolverPathEntry& chosen) {
   for (const SolverPathEntry& other : registry())
-    for (const PathKey& k : other.keys)
+    for (const PathKey& k : other.keys) {
       if (pd.has(k.key) && !reads(chosen, k.key))
         pd.fail(k.key, "applies to solver = " + readersOf(k.key) + " only" + (k.why.empty() ? "" : " (" + k.why + ")"));
+      if (!reads(chosen, k.key)) pd.declare(k.key, "(with solver = " + readersOf(k.key) + ")");
+    }
 }
 
 }  // namespace
