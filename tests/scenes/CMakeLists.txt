@@ -2,7 +2,7 @@
 # processes by scripts/obm over a private bus; each asserts measured numbers.
 set(OBM_SCENE_CASES linear_patch traction_conversion prenotched_bar compact_tension
     quadratic_convergence swap_fe_fe prenotched_bar_optimum prenotched_bar_default linear_patch_lattice_fft
-    linear_patch_rigid_motions run_outputs plate_slit)
+    linear_patch_rigid_motions run_outputs plate_slit prenotched_bar_methods)
 foreach(case ${OBM_SCENE_CASES})
   add_test(NAME scenes.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scene_cases.sh ${case})

@@ -136,6 +136,31 @@ case ${1:-} in
     below "$g" 1e-9 || fail "|g|/|g0| = $g at the least-squares result, above 1e-9: not the minimizer"
     pass "$name: minimizer reached, |g|/|g0| = $g, J*/J0 = $(value "$out.summary" J_over_J0_best)" ;;
 
+  prenotched_bar_methods)
+    # Every method stops by the same rule on the test-size bar: lbfgs (the
+    # paper's) and cgls after the substitution start settle by the field
+    # change (exit 0), and the change the rule reads moves over their own
+    # iterates, not only over the start's.
+    for method in lbfgs cgls; do
+      scene=$(test_copy "$root/configs/prenotched_bar.toml" "bar-$method" "s/^\[coordinator\]$/&\nmethod = \"$method\"\nmax_evaluations = 100/")
+      run "$scene" "$work/$method"
+      grep -q "^obm: finished" "$work/$method.console" || fail "$method did not stop by its rule: $(tail -n 1 "$work/$method.console")"
+      grep -q "the coupled field settled" "$work/$method/coordinator.log" || fail "$method: not stopped by the field change"
+      /usr/bin/python3 - "$work/$method/history.csv" "$method" <<'PY' || fail "$method: field_change did not move over its iterates"
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+change = [float(r["field_change"]) for r in rows]
+# The substitution start ends where the rule restarts: the change is 1 again
+# until the method's own window has filled (before the fix, the start's last
+# value stood to the end of the run).
+start_end = next(k for k in range(1, len(change)) if change[k] == 1 and change[k - 1] < 1)
+print(f"{sys.argv[2]}: {len(rows) - 1} evaluations; field_change {change[start_end - 1]:.3g} at the start's end, "
+      f"then {change[start_end:]}")
+sys.exit(0 if len(rows) - 1 <= 100 and change[-1] <= 1e-3 and change[-1] != change[start_end - 1] else 1)
+PY
+    done
+    pass "lbfgs and cgls settle by the field-change rule on the bar" ;;
+
   prenotched_bar_default)
     # The default method (cgls from the substitution start) against the exact
     # minimizer (least_squares), both with the whole-bar pure-PD reference
