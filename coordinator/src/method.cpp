@@ -130,25 +130,6 @@ MethodRegistry& MethodRegistry::global() {
   return registry;
 }
 
-void MethodRegistry::add(MethodKind kind) {
-  if (kind.name.empty() || kind.name == "auto" || find(kind.name))
-    throw std::logic_error("coordinator method '" + kind.name + "' registered twice or under a reserved name");
-  if (!kind.read || !kind.make) throw std::logic_error("coordinator method '" + kind.name + "' lacks read or make");
-  kinds_.push_back(std::move(kind));
-}
-
-const MethodKind* MethodRegistry::find(std::string_view name) const {
-  for (const auto& kind : kinds_)
-    if (kind.name == name) return &kind;
-  return nullptr;
-}
-
-std::vector<std::string> MethodRegistry::names() const {
-  std::vector<std::string> names;
-  for (const auto& kind : kinds_) names.push_back(kind.name);
-  return names;
-}
-
 std::string resolveMethodName(const Settings& settings, const CouplingProblem& problem) {
   if (settings.method != "auto") return settings.method;
   return problem.gradientSource() == GradientSource::kNone && !problem.canSubstitute() ? "lbfgs" : "subspace";

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "coupling_problem.hpp"
+#include "obm/registry.hpp"
 #include "obm/scene.hpp"
 #include "recorder.hpp"
 #include "settings.hpp"
@@ -124,17 +125,11 @@ struct MethodKind {
   std::function<std::unique_ptr<Method>(const MethodOptions&)> make;
 };
 
-class MethodRegistry {
+class MethodRegistry : public Registry<MethodKind> {
  public:
+  MethodRegistry() : Registry("coordinator method", {"auto"}) {}
   // The methods the coordinator ships, registered on first use.
   static MethodRegistry& global();
-  void add(MethodKind kind);  // a second kind of the same name is refused
-  const MethodKind* find(std::string_view name) const;
-  std::vector<std::string> names() const;  // in the order they were added
-  const std::vector<MethodKind>& kinds() const { return kinds_; }
-
- private:
-  std::vector<MethodKind> kinds_;
 };
 
 // The built-in methods, one registration function each (subspace.cpp,

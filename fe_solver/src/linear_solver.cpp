@@ -24,25 +24,6 @@ LinearSolverRegistry& LinearSolverRegistry::global() {
   return registry;
 }
 
-void LinearSolverRegistry::add(LinearSolverKind kind) {
-  if (kind.name.empty() || find(kind.name))
-    throw std::logic_error("FE solver '" + kind.name + "' registered twice or without a name");
-  if (!kind.read || !kind.make) throw std::logic_error("FE solver '" + kind.name + "' lacks read or make");
-  kinds_.push_back(std::move(kind));
-}
-
-const LinearSolverKind* LinearSolverRegistry::find(std::string_view name) const {
-  for (const auto& kind : kinds_)
-    if (kind.name == name) return &kind;
-  return nullptr;
-}
-
-std::vector<std::string> LinearSolverRegistry::names() const {
-  std::vector<std::string> names;
-  for (const auto& kind : kinds_) names.push_back(kind.name);
-  return names;
-}
-
 LinearSolverChoice readLinearSolver(scene::Table& fe, const LinearSolverRegistry& registry) {
   const std::string name = fe.choice("solver", registry.names(), "cholmod");
   LinearSolverChoice choice;

@@ -17,6 +17,7 @@
 #include <utility>
 #include <vector>
 
+#include "obm/registry.hpp"
 #include "obm/scene.hpp"
 
 namespace obm::fe {
@@ -65,18 +66,12 @@ struct LinearSolverKind {
   std::function<std::unique_ptr<LinearSystem>(const ElasticProblem&, const LinearSolverOptions&)> make;
 };
 
-class LinearSolverRegistry {
+class LinearSolverRegistry : public Registry<LinearSolverKind> {
  public:
+  LinearSolverRegistry() : Registry("FE solver") {}
   // The paths fe_solver ships, registered on first use; a program (or a test)
   // may add its own before it reads a scene.
   static LinearSolverRegistry& global();
-  void add(LinearSolverKind kind);  // a second kind of the same name is refused
-  const LinearSolverKind* find(std::string_view name) const;
-  std::vector<std::string> names() const;  // in the order they were added
-  const std::vector<LinearSolverKind>& kinds() const { return kinds_; }
-
- private:
-  std::vector<LinearSolverKind> kinds_;
 };
 
 // The chosen path and its options, read from [fe]: `solver` (default
