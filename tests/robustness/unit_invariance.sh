@@ -18,20 +18,28 @@ root=$(cd "$here/../.." && pwd)
 work=$1 method=${2:-lbfgs}
 fail() { echo "FAIL: $*"; exit 1; }
 # The exact minimizer costs one forward solve per control, so its comparison
-# runs on the bar at half the resolution (PD h = 1 mm with η_c one layer,
-# |x| > 4; FE 16 × 8 × 4 per half: 462 controls instead of 3222); L-BFGS's
-# keeps the test bar.
-coarser='s/^spacing = 0\.5$/spacing = 1.0/; s/^horizon = 1\.0075$/horizon = 2.015/;
-         s/^spacing = 0\.0005$/spacing = 0.001/; s/^horizon = 0\.0010075$/horizon = 0.002015/;
+# runs on the bar at half the resolution (PD h = 1 mm, δ = 1.5h, η_c two
+# layers, |x| > 3, as wide as set-up requires (δ) and more; FE 16 × 8 × 4 per
+# half from |x| = 1, Γ_c there, the overlap |x| > 1, so that its 768 values
+# decide the 654 controls, instead of 3222); L-BFGS's keeps the test bar.
+coarser='s/^spacing = 0\.5$/spacing = 1.0/; s/^horizon = 1\.0075$/horizon = 1.5/;
+         s/^spacing = 0\.0005$/spacing = 0.001/; s/^horizon = 0\.0010075$/horizon = 0.0015/;
          s/divisions = \[32, 16, 8\]/divisions = [16, 8, 4]/;
-         s/^where = "abs(x) >= 3\.5"$/where = "abs(x) >= 4.0"/; s/^where = "abs(x) >= 0\.0035"$/where = "abs(x) >= 0.004"/'
+         s/^where = "abs(x) >= 3\.5"$/where = "abs(x) >= 3.0"/; s/^where = "abs(x) >= 0\.0035"$/where = "abs(x) >= 0.003"/'
+wider_overlap='s/^where = "abs(x) > 2"$/where = "abs(x) > 1"/; s/^where = "abs(x) > 0\.002"$/where = "abs(x) > 0.001"/;
+         s/^max = \[-2\.0, 4\.0, 2\.0\]$/max = [-1.0, 4.0, 2.0]/; s/^min = \[2\.0, -4\.0, -2\.0\]$/min = [1.0, -4.0, -2.0]/;
+         s/^max = \[-0\.002, 0\.004, 0\.002\]$/max = [-0.001, 0.004, 0.002]/; s/^min = \[0\.002, -0\.004, -0\.002\]$/min = [0.001, -0.004, -0.002]/;
+         s/^where = { x = \[-2\.0, 2\.0\] }$/where = { x = [-1.0, 1.0] }/; s/^where = { x = \[-0\.002, 0\.002\] }$/where = { x = [-0.001, 0.001] }/'
 for u in mm m; do
   scene="$work/bar_$u.toml"
   sed "s/^\[coordinator\]$/&\nmethod = \"$method\"/" "$here/bar_$u.toml" >"$scene"
   if [[ $method == least_squares ]]; then
     sed -i "$coarser" "$scene"
-    [[ $(grep -cE '^(spacing = (1\.0|0\.001)|horizon = (2\.015|0\.002015))$|divisions = \[16, 8, 4\]|^where = "abs\(x\) >= (4\.0|0\.004)"$' "$scene") == 5 ]] \
+    [[ $(grep -cE '^(spacing = (1\.0|0\.001)|horizon = (1\.5|0\.0015))$|divisions = \[16, 8, 4\]|^where = "abs\(x\) >= (3\.0|0\.003)"$' "$scene") == 5 ]] \
       || fail "could not coarsen $scene"
+    sed -i "$wider_overlap" "$scene"
+    [[ $(grep -cE '^where = "abs\(x\) > (1|0\.001)"$|^(max = \[-|min = \[)(1\.0|0\.001), |^where = \{ x = \[-(1\.0|0\.001), ' "$scene") == 4 ]] \
+      || fail "could not widen the overlap of $scene"
   fi
   grep -q "^method = \"$method\"" "$scene" || fail "could not set coordinator.method in $scene"
   timeout 150 "$root/scripts/obm" run "$scene" --out "$work/$u" --run-id units$u >"$work/$u.console" 2>&1 \
