@@ -13,6 +13,7 @@ the notes; a key another solver path would read is declared by the reader
 of the path chosen ("(with solver = ...)"). A key added in code appears here
 as soon as one of those scenes reaches it.
 """
+import concurrent.futures
 import glob
 import os
 import subprocess
@@ -37,21 +38,30 @@ def scenes():
     return found
 
 
+def run_check(build, folder, job):
+    """One program's check of one scene; the file of its notes (None if none)."""
+    n, scene, program, binary, extra = job
+    out = os.path.join(folder, f"{n}-{program}-{'-'.join(extra)}.tsv")
+    env = dict(os.environ, OBM_SCENE_KEYS_FILE=out, OBM_LOG_LEVEL="error")
+    try:
+        subprocess.run([os.path.join(build, binary), "check", scene, *extra], env=env, cwd=folder,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
+    except subprocess.TimeoutExpired:
+        print(f"scene_keys: {program} check {scene} took more than 120 s; its keys are left out", file=sys.stderr)
+    return (out, program) if os.path.exists(out) else None
+
+
 def run_checks(build):
     notes = {}  # (table, key) -> dict
+    jobs = [(n, scene, program, binary, extra) for n, scene in enumerate(scenes())
+            for program, binary, extra in PROGRAMS]
     with tempfile.TemporaryDirectory() as folder:
-        for n, scene in enumerate(scenes()):
-            for program, binary, extra in PROGRAMS:
-                out = os.path.join(folder, f"{n}-{program}-{len(extra)}-{extra[-1] if extra else ''}.tsv")
-                env = dict(os.environ, OBM_SCENE_KEYS_FILE=out, OBM_LOG_LEVEL="error")
-                try:
-                    subprocess.run([os.path.join(build, binary), "check", scene, *extra], env=env, cwd=folder,
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
-                except subprocess.TimeoutExpired:
-                    print(f"scene_keys: {program} check {scene} took more than 120 s; its keys are left out",
-                          file=sys.stderr)
-                if os.path.exists(out):
-                    merge(notes, out, program)
+        # Two at a time (the machines have two cores); merged in a fixed order.
+        with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+            results = list(pool.map(lambda job: run_check(build, folder, job), jobs))
+        for result in results:
+            if result:
+                merge(notes, *result)
     return notes
 
 
