@@ -26,6 +26,7 @@
 #include <sstream>
 #include <string>
 #ifdef OBM_HAVE_PETSC
+#include "obm/numbers.hpp"
 #include "obm/pd/distributed_operator.hpp"
 #endif
 
@@ -124,7 +125,7 @@ class DistributedSession {
     const std::vector<double> peaks = obm::pd::peakMemoryPerRank(PETSC_COMM_WORLD);
     std::ostringstream line;
     line << "peak memory per rank (MiB):";
-    for (double bytes : peaks) line << " " << bytes / 1048576.0;
+    for (double bytes : peaks) line << " " << bytes / obm::kBytesPerMiB;
     obm::log::info() << line.str();
 #endif
   }

@@ -1,25 +1,19 @@
 #include "obm/fe/locator.hpp"
 
-#include <nanoflann.hpp>
-
 #include <sstream>
 
 #include "obm/errors.hpp"
 #include "obm/fe/element.hpp"
+#include "obm/support/point_tree.hpp"
 
 namespace obm::fe {
 
+// The elements' centroids in a kd-tree (obm/support/point_tree.hpp).
 struct PointLocator::Index {
-  std::vector<std::array<double, 3>> centroids;
-  size_t kdtree_get_point_count() const { return centroids.size(); }
-  double kdtree_get_pt(size_t i, size_t k) const { return centroids[i][k]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const {
-    return false;
-  }
-  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Index>,
-                                                   Index, 3, size_t>;
-  std::unique_ptr<Tree> tree;
+  using Centroids = std::vector<std::array<double, 3>>;
+  Centroids centroids;
+  support::PointsAdaptor<Centroids> adaptor{centroids};
+  std::unique_ptr<support::PointTree<Centroids>> tree;
 };
 
 PointLocator::PointLocator(const Mesh& mesh) : mesh_(mesh), index_(std::make_unique<Index>()) {
@@ -37,7 +31,8 @@ PointLocator::PointLocator(const Mesh& mesh) : mesh_(mesh), index_(std::make_uni
   // Any element that contains a point has its centroid within its own
   // radius of it, hence within the largest radius (plus a margin for tolerance).
   search_radius_ *= 1.01;
-  index_->tree = std::make_unique<Index::Tree>(3, *index_, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  index_->tree = std::make_unique<support::PointTree<Index::Centroids>>(3, index_->adaptor,
+                                                                        nanoflann::KDTreeSingleIndexAdaptorParams(10));
   index_->tree->buildIndex();
 }
 

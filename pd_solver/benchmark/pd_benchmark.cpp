@@ -18,6 +18,7 @@
 
 #include <omp.h>
 
+#include "obm/numbers.hpp"
 #include "obm/cli.hpp"
 #include "obm/errors.hpp"
 #include "obm/log.hpp"
@@ -117,7 +118,7 @@ int runCase(int n, const std::string& solver) {
   // |u| to 15 digits: the answer itself, to compare builds and paths by.
   std::printf("| %s | %d^3 | %.0f | %zu | %.0f | %.3f | %.3f | %.3f | %.3f | %zu | %.1f | %.0f | %.0f | %.15e |\n",
               solver.c_str(), n, points, 3 * free_points, bonds, t_families, t_assemble, t_factorize,
-              t_solve, problem.lastIterations(), peak / 1048576.0, peak / points, peak / bonds, u.norm());
+              t_solve, problem.lastIterations(), peak / obm::kBytesPerMiB, peak / points, peak / bonds, u.norm());
   return 0;
 }
 

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "obm/numbers.hpp"
 #include "obm/errors.hpp"
 #include "obm/log.hpp"
 #include "obm/pd/output.hpp"
@@ -92,7 +93,7 @@ void writeOutputs(const std::filesystem::path& run_dir, const NonlocalProblem& p
   for (auto& [name, value] : problem.errors(u)) obm::log::info() << name << " = " << value;
   double max_u = 0;
   for (size_t i = 0; i < problem.points().size(); ++i) max_u = std::max(max_u, u.segment<3>(3 * i).norm());
-  obm::log::info() << "max |u| = " << max_u << ", peak memory " << peakMemoryBytes() / 1048576.0 << " MiB";
+  obm::log::info() << "max |u| = " << max_u << ", peak memory " << peakMemoryBytes() / kBytesPerMiB << " MiB";
 }
 
 }  // namespace obm::pd

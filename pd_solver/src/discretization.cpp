@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "obm/errors.hpp"
+#include "obm/numbers.hpp"
 #include "obm/expression.hpp"
 #include "obm/pd/family.hpp"
 #include "obm/pd/lattice.hpp"
@@ -216,11 +217,11 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   if (mesh_file.empty())
     if (const std::string refusal = s.solver->latticeRefusal(s, lattice_dims); !refusal.empty())
       pd.fail("spacing", refusal);
-  if (bytes > s.memory_limit_gib * 1073741824.0 || n_estimate > 2e9) {
+  if (bytes > s.memory_limit_gib * kBytesPerGiB || n_estimate > 2e9) {
     std::ostringstream msg;
     msg << "about " << n_estimate << " points with δ/h = " << s.horizon / s.spacing;
     msg << s.solver->memoryDetail(s, lattice_dims);
-    msg << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
+    msg << " would need about " << bytes / kBytesPerGiB << " GiB (limit memory_limit_gib = "
         << s.memory_limit_gib << "); use a larger spacing or a smaller body" << s.solver->lighterAdvice();
     pd.fail("spacing", msg.str());
   }
@@ -364,10 +365,10 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   if (p.count(Region::kFree) == 0)
     pd.fail("regions", "no free point is left: every point is dirichlet or control");
   if (const double bytes = estimateMemoryBytes(double(count), s, p.count(Region::kFree), p.lattice.dims);
-      bytes > s.memory_limit_gib * 1073741824.0) {
+      bytes > s.memory_limit_gib * kBytesPerGiB) {
     std::ostringstream msg;
     msg << count << " points (" << p.count(Region::kFree) << " free) with δ/h = " << s.horizon / s.spacing
-        << " would need about " << bytes / 1073741824.0 << " GiB (limit memory_limit_gib = "
+        << " would need about " << bytes / kBytesPerGiB << " GiB (limit memory_limit_gib = "
         << s.memory_limit_gib << "); use a larger spacing or a smaller body" << s.solver->lighterAdvice();
     pd.fail("spacing", msg.str());
   }

@@ -6,6 +6,7 @@
 
 #include "bond_loop_path.hpp"
 #include "builtin_solver_paths.hpp"
+#include "obm/numbers.hpp"
 #include "obm/errors.hpp"
 #include "obm/support/cholmod_condition.hpp"
 #include "obm/timing.hpp"
@@ -70,7 +71,7 @@ std::string DirectPath::prepare() {
   std::ostringstream out;
   out << "assembled K rows of F: " << k_rows_.nonZeros() << " nonzeros, K_FF " << 3 * nf << " x " << 3 * nf
       << " with " << k_ff_.nonZeros() << " nonzeros in its lower triangle ("
-      << double(k_ff_.nonZeros()) * 12.0 / 1048576.0 << " MiB) in " << assembly_time.seconds() << " s";
+      << double(k_ff_.nonZeros()) * 12.0 / kBytesPerMiB << " MiB) in " << assembly_time.seconds() << " s";
   return out.str();
 }
 
@@ -87,7 +88,7 @@ std::string DirectPath::factorize() {
         "regions thinner than the horizon");
   stats_.rcond = cholmodRcondEstimate(*cholesky_);
   std::ostringstream out;
-  out << "CHOLMOD supernodal LLT of K_FF in " << seconds << " s, peak memory " << peakMemoryBytes() / 1048576.0
+  out << "CHOLMOD supernodal LLT of K_FF in " << seconds << " s, peak memory " << peakMemoryBytes() / kBytesPerMiB
       << " MiB; condition estimates: CHOLMOD rcond " << stats_.rcond;
   if (condition_estimate_) {
     const Stopwatch estimate_time;

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "builtin_solver_paths.hpp"
+#include "obm/numbers.hpp"
 #include "obm/errors.hpp"
 #ifdef OBM_HAVE_PETSC
 #include "conjugate_gradient.hpp"
@@ -73,7 +74,7 @@ std::string DistributedPath::prepare() {
   out << (method_ == Method::kMumpsCholesky
               ? "MUMPS Cholesky factorization of the distributed K_FF (MPIAIJ)"
               : "PETSc CG on the distributed shell operator, 3x3 block-Jacobi preconditioner")
-      << " set up in " << time.seconds() << " s, peak memory of rank 0 " << peakMemoryBytes() / 1048576.0 << " MiB";
+      << " set up in " << time.seconds() << " s, peak memory of rank 0 " << peakMemoryBytes() / kBytesPerMiB << " MiB";
   return out.str();
 }
 

@@ -8,6 +8,7 @@
 #include "builtin_solver_paths.hpp"
 #include "conjugate_gradient.hpp"
 #include "floating_piece.hpp"
+#include "obm/numbers.hpp"
 #include "obm/pd/lattice.hpp"
 #include "obm/pd/lattice_operator.hpp"
 #include "obm/timing.hpp"
@@ -64,7 +65,7 @@ std::string LatticeFftPath::prepare() {
       << (preconditioner_ == PreconditionerKind::kReflected
               ? "reflected preconditioner (per component, cosine/sine transforms with the faces' conditions)"
               : "circulant preconditioner (periodic bulk operator on a padded grid)")
-      << " in " << time.seconds() << " s, peak memory " << peakMemoryBytes() / 1048576.0 << " MiB";
+      << " in " << time.seconds() << " s, peak memory " << peakMemoryBytes() / kBytesPerMiB << " MiB";
   return out.str();
 }
 
@@ -80,7 +81,7 @@ class LatticeFftOptions : public SolverOptions {
   std::string memoryDetail(const Settings& settings, const std::array<long long, 3>& dims) const override {
     std::ostringstream msg;
     msg << " on a lattice of " << dims[0] << " x " << dims[1] << " x " << dims[2] << " cells (FFT grids "
-        << latticeFftGridBytes(dims, stencilRadius(settings), circulant()) / 1073741824.0 << " GiB)";
+        << latticeFftGridBytes(dims, stencilRadius(settings), circulant()) / kBytesPerGiB << " GiB)";
     return msg.str();
   }
   std::unique_ptr<SolverPath> makePath(PathContext context) const override {

@@ -6,6 +6,7 @@
 #include "bond_loop_path.hpp"
 #include "builtin_solver_paths.hpp"
 #include "conjugate_gradient.hpp"
+#include "obm/numbers.hpp"
 #include "obm/timing.hpp"
 
 namespace obm::pd {
@@ -23,7 +24,7 @@ class MatrixFreePath : public BondLoopPath {
     cg_ = std::make_unique<FreeCg>(context(), stiffness());
     std::ostringstream out;
     out << "matrix-free operator: no matrix assembled, 3x3 block-Jacobi preconditioner, peak memory "
-        << peakMemoryBytes() / 1048576.0 << " MiB";
+        << peakMemoryBytes() / kBytesPerMiB << " MiB";
     return out.str();
   }
 

@@ -1,25 +1,15 @@
 #pragma once
-// A nanoflann kd-tree over PD points, shared by the family build and the
-// field evaluation. Private to pd_core: nanoflann is not part of its interface.
-#include <nanoflann.hpp>
-
+// The kd-tree over PD points (obm/support/point_tree.hpp), shared by the
+// family build, the field evaluation and the η_c width. Private to pd_core:
+// nanoflann is not part of its interface.
 #include <vector>
 
 #include "obm/pd/discretization.hpp"
+#include "obm/support/point_tree.hpp"
 
 namespace obm::pd {
 
-struct PointsAdaptor {
-  const std::vector<Vec3>& x;
-  size_t kdtree_get_point_count() const { return x.size(); }
-  double kdtree_get_pt(size_t i, size_t k) const { return x[i][k]; }
-  template <class Bbox>
-  bool kdtree_get_bbox(Bbox&) const {
-    return false;
-  }
-};
-
-using PointTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointsAdaptor>,
-                                                      PointsAdaptor, 3, size_t>;
+using PointsAdaptor = support::PointsAdaptor<std::vector<Vec3>>;
+using PointTree = support::PointTree<std::vector<Vec3>>;
 
 }  // namespace obm::pd

@@ -5,6 +5,7 @@
 #include <optional>
 #include <sstream>
 
+#include "obm/numbers.hpp"
 #include "obm/pd/solver_path.hpp"
 
 namespace obm::pd {
@@ -33,10 +34,10 @@ std::string refusal(const SolverOptions& path, const Settings& settings, const S
   if (shape.lattice)
     if (std::string why = path.latticeRefusal(settings, shape.lattice_dims); !why.empty()) return why;
   const double bytes = path.memoryBytes(settings, {shape.points, size_t(shape.points), shape.lattice_dims});
-  if (bytes <= settings.memory_limit_gib * 1073741824.0) return "";
+  if (bytes <= settings.memory_limit_gib * kBytesPerGiB) return "";
   std::ostringstream msg;
   msg.precision(3);
-  msg << "about " << bytes / 1073741824.0 << " GiB, above memory_limit_gib = " << settings.memory_limit_gib;
+  msg << "about " << bytes / kBytesPerGiB << " GiB, above memory_limit_gib = " << settings.memory_limit_gib;
   return msg.str();
 }
 
@@ -74,7 +75,7 @@ std::vector<Rule> autoRules(scene::Table& pd, const Settings& settings, const Sc
   const double factor_gib =
       direct_allowed ? optionsToWeigh(direct, pd, keys)
                                ->memoryBytes(settings, {shape.points, size_t(shape.points), shape.lattice_dims}) /
-                           1073741824.0
+                           kBytesPerGiB
                      : 0;
   std::ostringstream factor;
   factor.precision(3);
