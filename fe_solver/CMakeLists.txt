@@ -9,6 +9,7 @@ target_link_libraries(fe_core PUBLIC obm_common Eigen3::Eigen obm_suitesparse
   PRIVATE obm_solver_support ${GMSH_LIBRARY} obm_hdf5)
 
 target_link_libraries(fe_core PUBLIC obm_protocol)
+target_compile_definitions(fe_core PRIVATE OBM_VERSION="${PROJECT_VERSION}")  # announced in the hello
 # The distributed solvers ([fe] solver = "cg_amg" or "mumps") when PETSc is there.
 if(OBM_HAVE_PETSC)
   target_link_libraries(fe_core PUBLIC obm::petsc PRIVATE obm_petsc_support)

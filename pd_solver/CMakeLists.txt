@@ -16,6 +16,7 @@ target_link_libraries(pd_benchmark PRIVATE pd_core)
 add_library(pd_participant STATIC participant/pd_participant.cpp)
 target_include_directories(pd_participant PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/participant)
 target_link_libraries(pd_participant PUBLIC pd_core obm_protocol)
+target_compile_definitions(pd_participant PRIVATE OBM_VERSION="${PROJECT_VERSION}")  # announced in the hello
 add_executable(pd_solver main.cpp)
 target_link_libraries(pd_solver PRIVATE pd_participant)
 

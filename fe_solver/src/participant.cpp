@@ -83,7 +83,7 @@ sdk::Description FeParticipant::describe() {
   d.role = role_ == FeRole::kNonlocal ? sdk::Role::kNonlocal : sdk::Role::kLocal;
   d.name = role_ == FeRole::kNonlocal ? "fe_solver (nonlocal role)" : "fe_solver";
   if (role_ == FeRole::kNonlocal) d.cloud = own_cloud_;
-  d.version = "0.1.0";
+  d.version = OBM_VERSION;  // the project's (CMakeLists.txt)
   d.control_count = problem_->controlCount();
   d.has_adjoint = true;
   // Control sites: the Γ_c nodes; their lumped volume stands for the area

@@ -17,7 +17,7 @@ sdk::Description PdParticipant::describe() {
   sdk::Description d;
   d.role = sdk::Role::kNonlocal;
   d.name = "pd_solver";
-  d.version = "0.1.0";
+  d.version = OBM_VERSION;  // the project's (CMakeLists.txt)
   d.control_count = problem_->controlCount();
   d.has_adjoint = true;
   for (size_t i : problem_->overlapPoints()) {
