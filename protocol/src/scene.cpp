@@ -64,6 +64,7 @@ class KeyCatalog {
     static KeyCatalog catalog;
     return catalog;
   }
+  bool enabled() const { return enabled_; }
   // "fe.dirichlet[2]" is the table "fe.dirichlet[]" of the reference.
   // `weak`: the kind only when nothing better is known (a declared key).
   void note(const std::string& table, std::string_view key, const std::string& kind,
@@ -97,8 +98,10 @@ class KeyCatalog {
   std::map<std::pair<std::string, std::string>, KeyNote> notes_;
 };
 
+// A default as the reference shows it; nothing is formatted unless notes are taken.
 template <class T>
 std::string shown(const T& value) {
+  if (!KeyCatalog::instance().enabled()) return std::string();
   std::ostringstream out;
   out << toml::value<T>(value);
   return out.str();
@@ -310,7 +313,7 @@ std::vector<double> Table::numbers(std::string_view key, size_t expected_size) {
 
 std::vector<double> Table::numbers(std::string_view key, std::vector<double> fallback,
                                    size_t expected_size) {
-  {
+  if (KeyCatalog::instance().enabled()) {
     toml::array shown_fallback;
     for (double v : fallback) shown_fallback.push_back(v);
     std::ostringstream out;
