@@ -9,21 +9,19 @@
 
 #include <filesystem>
 #include <fstream>
-#include <future>
 #include <memory>
 #include <sstream>
 #include <string>
 
 #include "affine_model.hpp"
+#include "in_memory_participant.hpp"
 #include "coupling_problem.hpp"
 #include "method.hpp"
 #include "obm/coordinator_link.hpp"
 #include "obm/errors.hpp"
 #include "obm/participant.hpp"
 #include "obm/scene.hpp"
-#include "protocol/heartbeat.hpp"
 #include "protocol/memory_transport.hpp"
-#include "protocol/participant_server.hpp"
 #include "recorder.hpp"
 #include "settings.hpp"
 
@@ -103,17 +101,7 @@ constexpr const char* kRunId = "methods";
 // stopping rule's window (5 accepted iterates) has filled.
 constexpr int kOverlapPoints = 40, kNonlocalControls = 40, kLocalControls = 36;
 
-protocol::TransportOptions fastOptions() {
-  protocol::TransportOptions options;
-  options.run_id = kRunId;
-  options.heartbeat_timeout = 3.0;
-  options.retry_interval = 0.05;
-  options.first_retry = 0.02;
-  options.request_timeout = 5.0;
-  options.setup_timeout = 5.0;
-  options.setup_report_interval = 0.2;
-  return options;
-}
+protocol::TransportOptions fastOptions() { return obm::testing::fastTransportOptions(kRunId); }
 
 class AffineSide : public sdk::Participant {
  public:
@@ -150,35 +138,7 @@ class AffineSide : public sdk::Participant {
   const obm::testing::AffineModel& model_;
 };
 
-class ParticipantThread {
- public:
-  ParticipantThread(std::shared_ptr<protocol::MemoryBus> bus, Role role, const obm::testing::AffineModel& model,
-                    int64_t pid)
-      : participant_(role, model), description_(participant_.describe()) {
-    settings_.transport = fastOptions();
-    settings_.identity = sdk::Identity::ofThisProcess("affine");
-    settings_.identity.pid = pid;
-    connection_ = bus->factory()(1);
-    const std::string role_name = sdk::roleName(role);
-    heartbeat_ = std::make_unique<protocol::HeartbeatThread>(
-        bus->factory(), protocol::Channels{kRunId}.fromPeer(role_name), kRunId, role_name, 0.1);
-    server_ = std::make_unique<sdk::Server>(participant_, description_, settings_, *connection_, *heartbeat_);
-    result_ = std::async(std::launch::async, [this] { return server_->run(); });
-  }
-  ~ParticipantThread() {
-    if (result_.valid()) result_.wait();
-  }
-  int finish() { return result_.get(); }
-
- private:
-  AffineSide participant_;
-  sdk::Description description_;
-  sdk::ServeSettings settings_;
-  std::unique_ptr<protocol::Transport> connection_;
-  std::unique_ptr<protocol::HeartbeatThread> heartbeat_;
-  std::unique_ptr<sdk::Server> server_;
-  std::future<int> result_;
-};
+using ParticipantThread = obm::testing::InMemoryParticipant<AffineSide>;
 
 std::string sceneText(const std::string& method, const std::string& method_table = "") {
   return "[scene]\nname = \"methods\"\n[participant]\n[coordinator]\nmethod = \"" + method +
@@ -223,8 +183,8 @@ CoupledOutcome runCoupled(const std::string& scene_text, const MethodRegistry& r
   std::filesystem::create_directories(run_dir);
 
   auto bus = protocol::MemoryBus::create();
-  ParticipantThread nonlocal(bus, Role::kNonlocal, model, 11);
-  ParticipantThread local(bus, Role::kLocal, model, 12);
+  ParticipantThread nonlocal(bus, kRunId, "affine", 11, Role::kNonlocal, model);
+  ParticipantThread local(bus, kRunId, "affine", 12, Role::kLocal, model);
   protocol::CoordinatorLink link(fastOptions(), bus->factory());
   const std::vector<Role> roles = {Role::kNonlocal, Role::kLocal};
   auto peers = link.awaitParticipants(roles);

@@ -22,7 +22,7 @@ target_compile_definitions(wire_tests PRIVATE OBM_LCM_SCHEMA="${PROJECT_SOURCE_D
 add_executable(protocol_link_tests protocol_link_test.cpp)
 target_link_libraries(protocol_link_tests PRIVATE obm_protocol GTest::gtest_main)
 target_include_directories(protocol_link_tests PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src
-                           ${PROJECT_BINARY_DIR}/protocol/lcmtypes)
+                           ${PROJECT_BINARY_DIR}/protocol/lcmtypes ${PROJECT_SOURCE_DIR}/tests/participants)
 target_compile_definitions(protocol_link_tests PRIVATE OBM_FRAMEWORK_SCENE="${CMAKE_CURRENT_SOURCE_DIR}/affine.toml")
 gtest_discover_tests(protocol_link_tests)
 

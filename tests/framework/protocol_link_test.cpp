@@ -15,6 +15,7 @@
 #include "obm/errors.hpp"
 #include "obm/log.hpp"
 #include "obm/participant.hpp"
+#include "in_memory_participant.hpp"
 #include "protocol/heartbeat.hpp"
 #include "protocol/memory_transport.hpp"
 #include "protocol/participant_server.hpp"
@@ -27,17 +28,7 @@ namespace {
 
 constexpr const char* kRunId = "unit";
 
-protocol::TransportOptions fastOptions() {
-  protocol::TransportOptions options;
-  options.run_id = kRunId;
-  options.heartbeat_timeout = 3.0;
-  options.retry_interval = 0.05;
-  options.first_retry = 0.02;
-  options.request_timeout = 5.0;
-  options.setup_timeout = 5.0;
-  options.setup_report_interval = 0.2;
-  return options;
-}
+protocol::TransportOptions fastOptions() { return obm::testing::fastTransportOptions(kRunId); }
 
 // d = 2 ν + 1 at every overlap value (3 controls, one overlap point).
 class DoublingParticipant : public sdk::Participant {
@@ -74,39 +65,11 @@ class DoublingParticipant : public sdk::Participant {
   Role role_;
 };
 
-// One participant process: its server and heartbeat on the shared bus, run
-// on a thread of its own.
-class ParticipantProcess {
+// One participant process on the shared bus (tests/participants/in_memory_participant.hpp).
+class ParticipantProcess : public obm::testing::InMemoryParticipant<DoublingParticipant> {
  public:
   ParticipantProcess(std::shared_ptr<protocol::MemoryBus> bus, Role role, const std::string& program, int64_t pid)
-      : participant_(role), description_(participant_.describe()) {
-    settings_.transport = fastOptions();
-    settings_.identity = sdk::Identity::ofThisProcess(program);
-    settings_.identity.pid = pid;  // two "processes" in one test process
-    connection_ = bus->factory()(1);
-    const std::string role_name = sdk::roleName(role);
-    heartbeat_ = std::make_unique<protocol::HeartbeatThread>(
-        bus->factory(), protocol::Channels{kRunId}.fromPeer(role_name), kRunId, role_name, 0.1);
-    server_ = std::make_unique<sdk::Server>(participant_, description_, settings_, *connection_, *heartbeat_);
-    result_ = std::async(std::launch::async, [this] { return server_->run(); });
-  }
-  ~ParticipantProcess() {
-    if (result_.valid()) result_.wait();
-  }
-  // The server's exit code, or its exception rethrown.
-  int finish() { return result_.get(); }
-  const sdk::ServerStats& stats() const { return server_->stats(); }  // after finish()
-  const sdk::Identity& identity() const { return settings_.identity; }
-  DoublingParticipant& participant() { return participant_; }
-
- private:
-  DoublingParticipant participant_;
-  sdk::Description description_;
-  sdk::ServeSettings settings_;
-  std::unique_ptr<protocol::Transport> connection_;
-  std::unique_ptr<protocol::HeartbeatThread> heartbeat_;
-  std::unique_ptr<sdk::Server> server_;
-  std::future<int> result_;
+      : InMemoryParticipant(std::move(bus), kRunId, program, pid, role) {}
 };
 
 // Every reply of `kind` on `channel` published so far that answers `request_seq`.
@@ -271,9 +234,9 @@ TEST(ProtocolLink, CoordinatorSaysWhomItWaitsFor) {
   auto options = fastOptions();
   options.setup_timeout = 0.7;
   protocol::CoordinatorLink link(options, bus->factory());
-  testing::internal::CaptureStdout();
+  ::testing::internal::CaptureStdout();
   EXPECT_THROW(link.awaitParticipants({Role::kNonlocal, Role::kLocal}), TimeoutError);
-  const std::string out = testing::internal::GetCapturedStdout();
+  const std::string out = ::testing::internal::GetCapturedStdout();
   EXPECT_NE(out.find("still waiting for the local participant after"), std::string::npos) << out;
   EXPECT_NE(out.find("of the 0.7 s set-up timeout (nothing heard from it yet)"), std::string::npos) << out;
   EXPECT_EQ(out.find("still waiting for the nonlocal participant"), std::string::npos) << out;
@@ -283,10 +246,10 @@ TEST(ProtocolLink, CoordinatorSaysWhomItWaitsFor) {
 
 TEST(ParticipantMain, ServeWithoutRoleIsRefusedNamingIt) {
   const char* argv[] = {"pd_solver", "serve", "scene.toml", "--run-id", "x"};
-  testing::internal::CaptureStderr();
+  ::testing::internal::CaptureStderr();
   const int code = sdk::participantMain(5, const_cast<char**>(argv), "pd_solver",
                                         [](scene::Scene&, const sdk::RunContext&) { return nullptr; });
-  const std::string err = testing::internal::GetCapturedStderr();
+  const std::string err = ::testing::internal::GetCapturedStderr();
   EXPECT_EQ(code, static_cast<int>(ExitCode::kConfig));
   EXPECT_NE(err.find("missing --role: give nonlocal or local"), std::string::npos) << err;
 }
@@ -302,15 +265,15 @@ CheckOutput check(std::vector<std::string> options) {
   arguments.insert(arguments.end(), options.begin(), options.end());
   std::vector<char*> argv;
   for (auto& a : arguments) argv.push_back(a.data());
-  testing::internal::CaptureStdout();
-  testing::internal::CaptureStderr();
+  ::testing::internal::CaptureStdout();
+  ::testing::internal::CaptureStderr();
   const int code = sdk::participantMain(static_cast<int>(argv.size()), argv.data(), "pd_solver",
                                         [](scene::Scene&, const sdk::RunContext&) {
                                           obm::log::info() << "read the regions";
                                           obm::log::warning() << "an overlap point lies on a face";
                                           return std::unique_ptr<sdk::Participant>();
                                         });
-  CheckOutput result{code, testing::internal::GetCapturedStdout(), testing::internal::GetCapturedStderr()};
+  CheckOutput result{code, ::testing::internal::GetCapturedStdout(), ::testing::internal::GetCapturedStderr()};
   obm::log::setLevel(obm::log::Level::kInfo);  // the level is the process's: leave it as the other tests expect
   return result;
 }
