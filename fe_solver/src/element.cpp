@@ -45,15 +45,53 @@ QuadratureRule gaussHexRule(int order) {
   return rule;
 }
 
+namespace {
+// Gauss–Legendre nodes and weights on [0, 1] with n = 1..4 points.
+void gaussOnUnitInterval(int n, std::vector<double>& x, std::vector<double>& w) {
+  std::vector<double> t, v;
+  switch (n) {
+    case 1: t = {0.0}; v = {2.0}; break;
+    case 2: t = {-1 / std::sqrt(3.0), 1 / std::sqrt(3.0)}; v = {1.0, 1.0}; break;
+    case 3: t = {-std::sqrt(0.6), 0.0, std::sqrt(0.6)}; v = {5.0 / 9, 8.0 / 9, 5.0 / 9}; break;
+    default: {
+      const double r = std::sqrt(6.0 / 5.0), a = std::sqrt(3.0 / 7.0 - 2.0 / 7.0 * r),
+                   b = std::sqrt(3.0 / 7.0 + 2.0 / 7.0 * r);
+      const double wa = (18 + std::sqrt(30.0)) / 36, wb = (18 - std::sqrt(30.0)) / 36;
+      t = {-b, -a, a, b};
+      v = {wb, wa, wa, wb};
+    }
+  }
+  x.clear();
+  w.clear();
+  for (size_t i = 0; i < t.size(); ++i) {
+    x.push_back(0.5 * (1 + t[i]));
+    w.push_back(0.5 * v[i]);
+  }
+}
+}  // namespace
+
 QuadratureRule tetRule(int order) {
   QuadratureRule rule;
   if (order <= 1) {
     rule.points.push_back(Eigen::Vector3d::Constant(0.25));
     rule.weights.push_back(1.0 / 6.0);
-  } else {
+  } else if (order == 2) {
     const double a = 0.5854101966249685, b = 0.1381966011250105;
     rule.points = {{b, b, b}, {a, b, b}, {b, a, b}, {b, b, a}};
     rule.weights.assign(4, 1.0 / 24.0);
+  } else {
+    // The unit cube collapsed onto the simplex, ξ = u, η = (1 - u) v,
+    // ζ = (1 - u)(1 - v) w, with Jacobian (1 - u)² (1 - v): n Gauss points
+    // per direction integrate degree 2n - 3 exactly (the Jacobian takes two).
+    std::vector<double> x, w;
+    gaussOnUnitInterval(order, x, w);
+    for (size_t i = 0; i < x.size(); ++i)
+      for (size_t j = 0; j < x.size(); ++j)
+        for (size_t k = 0; k < x.size(); ++k) {
+          const double u = x[i], v = x[j], s = x[k];
+          rule.points.push_back({u, (1 - u) * v, (1 - u) * (1 - v) * s});
+          rule.weights.push_back(w[i] * w[j] * w[k] * (1 - u) * (1 - u) * (1 - v));
+        }
   }
   return rule;
 }

@@ -57,6 +57,64 @@ struct BoxSpec {
   std::array<int, 3> divisions{0, 0, 0};  // 0: from the target size
 };
 
+// [fe.mesh.grading]: tetrahedra of size `fine` inside a box, growing
+// linearly to `coarse` over `distance` outside it (gmsh's Box size field), so
+// that the far field costs a few elements where the overlap needs many.
+struct Grading {
+  std::array<double, 3> lo{}, hi{};
+  double fine = 0, coarse = 0, distance = 0;
+};
+
+std::optional<Grading> readGrading(scene::Table& mesh_table) {
+  std::optional<scene::Table> table = mesh_table.subtable("grading");
+  if (!table) return std::nullopt;
+  Grading g;
+  const std::vector<double> lo = table->numbers("min", 3), hi = table->numbers("max", 3);
+  for (int k = 0; k < 3; ++k) {
+    g.lo[k] = lo[k];
+    g.hi[k] = hi[k];
+    if (!(hi[k] > lo[k])) table->fail("max", "every component must exceed min");
+  }
+  g.fine = table->positiveNumber("fine");
+  g.coarse = table->positiveNumber("coarse");
+  if (g.coarse < g.fine) table->fail("coarse", "must be at least fine (" + std::to_string(g.fine) + ")");
+  g.distance = table->positiveNumber("distance");
+  table->finish();
+  return g;
+}
+
+void applyGrading(const Grading& g) {
+  const int field = gmsh::model::mesh::field::add("Box");
+  gmsh::model::mesh::field::setNumber(field, "VIn", g.fine);
+  gmsh::model::mesh::field::setNumber(field, "VOut", g.coarse);
+  const char* lo_names[3] = {"XMin", "YMin", "ZMin"};
+  const char* hi_names[3] = {"XMax", "YMax", "ZMax"};
+  for (int k = 0; k < 3; ++k) {
+    gmsh::model::mesh::field::setNumber(field, lo_names[k], g.lo[k]);
+    gmsh::model::mesh::field::setNumber(field, hi_names[k], g.hi[k]);
+  }
+  gmsh::model::mesh::field::setNumber(field, "Thickness", g.distance);
+  gmsh::model::mesh::field::setAsBackgroundMesh(field);
+  // The field alone decides: sizes from points, curvature or the boundary
+  // would otherwise win where they are smaller.
+  gmsh::option::setNumber("Mesh.MeshSizeExtendFromBoundary", 0);
+  gmsh::option::setNumber("Mesh.MeshSizeFromPoints", 0);
+  gmsh::option::setNumber("Mesh.MeshSizeFromCurvature", 0);
+  gmsh::option::setNumber("Mesh.MeshSizeMax", g.coarse);
+  gmsh::option::setNumber("Mesh.MeshSizeMin", g.fine);
+}
+
+// Meshes the model's volumes, of order 1 or 2 (gmsh places the new nodes on
+// the geometry, so curved boundaries are followed; order-2 hexahedra are the
+// complete 27-node ones).
+void generateVolumeMesh(int order) {
+  gmsh::model::mesh::generate(3);
+  if (order == 2) {
+    gmsh::option::setNumber("Mesh.SecondOrderIncomplete", 0);
+    gmsh::model::mesh::setOrder(2);
+  }
+}
+
 std::array<int, 3> readDivisions(scene::Table& table, std::string_view key) {
   std::vector<double> d = table.numbers(key, 3);
   std::array<int, 3> out{};
@@ -70,12 +128,29 @@ std::array<int, 3> readDivisions(scene::Table& table, std::string_view key) {
 
 // Refuses, before gmsh allocates anything, a box mesh whose element count
 // would exhaust memory (about 2 KiB per element through meshing, assembly and
-// the factor, measured in docs/fe_benchmark.md at 100k elements).
+// the factor, measured in docs/fe_benchmark.md at 100k elements). A graded
+// mesh counts its fine box at the fine size and the transition layer at the
+// mean of both sizes, the rest at the coarse size.
 void refuseHugeBoxMesh(const scene::Table& table, const std::vector<BoxSpec>& boxes,
-                       const std::string& element, double size) {
+                       const std::string& element, double size, const std::optional<Grading>& grading) {
   constexpr double kMaxElements = 5e6;
+  auto overlapVolume = [](const BoxSpec& box, std::array<double, 3> lo, std::array<double, 3> hi) {
+    double volume = 1;
+    for (int k = 0; k < 3; ++k) volume *= std::max(0.0, std::min(box.hi[k], hi[k]) - std::max(box.lo[k], lo[k]));
+    return volume;
+  };
   double elements = 0;
   for (const BoxSpec& box : boxes) {
+    if (grading) {
+      const Grading& g = *grading;
+      std::array<double, 3> outer_lo = g.lo, outer_hi = g.hi;
+      for (int k = 0; k < 3; ++k) outer_lo[k] -= g.distance, outer_hi[k] += g.distance;
+      const double all = overlapVolume(box, box.lo, box.hi), fine = overlapVolume(box, g.lo, g.hi);
+      const double layer = overlapVolume(box, outer_lo, outer_hi) - fine, middle = 0.5 * (g.fine + g.coarse);
+      elements += 6 * (fine / std::pow(g.fine, 3) + layer / std::pow(middle, 3) +
+                       (all - fine - layer) / std::pow(g.coarse, 3));
+      continue;
+    }
     double cells = 1;
     for (int k = 0; k < 3; ++k)
       cells *= box.divisions[k] > 0 ? box.divisions[k] : std::ceil((box.hi[k] - box.lo[k]) / size);
@@ -86,7 +161,7 @@ void refuseHugeBoxMesh(const scene::Table& table, const std::vector<BoxSpec>& bo
     out << "about " << std::scientific << std::setprecision(2) << elements << " " << element
         << " elements would be generated (limit " << kMaxElements
         << "): increase the size or reduce the divisions";
-    table.fail(size > 0 ? "size" : "box", out.str());
+    table.fail(grading ? "grading" : size > 0 ? "size" : "box", out.str());
   }
 }
 
@@ -172,8 +247,9 @@ std::string printable(std::string_view text) {
   return out + (text.size() > 40 ? "..." : "");
 }
 
-// Why the file cannot be a mesh whose counts gmsh may trust, if it cannot.
-std::optional<std::string> mshCountProblem(const std::filesystem::path& path) {
+// Why the file cannot be a mesh whose counts gmsh may trust, if it cannot;
+// `element_count` gets the count its $Elements header claims.
+std::optional<std::string> mshCountProblem(const std::filesystem::path& path, std::uintmax_t& element_count) {
   std::error_code error;
   const std::uintmax_t file_size = std::filesystem::file_size(path, error);
   if (error) return "cannot read its size: " + error.message();
@@ -291,6 +367,7 @@ std::optional<std::string> mshCountProblem(const std::filesystem::path& path) {
     }
     if (values.size() < wanted) return "the file ends inside the " + std::string(section.marker) + " header";
     const std::uintmax_t count = values.back();
+    if (!section.nodes) element_count = count;
     const std::uintmax_t per_record = minRecordBytes(format, section.nodes);
     const char* what = section.nodes ? "nodes" : "elements";
     std::ostringstream out;
@@ -309,13 +386,53 @@ std::optional<std::string> mshCountProblem(const std::filesystem::path& path) {
   return std::nullopt;
 }
 
+// gmsh 4.8 keeps one element type per entity: the elements of another type
+// in the same entity of a .msh (hand-made or merged files) are silently left
+// out of its lists, and getElementsByType writes past its arrays. Such a file
+// has more elements than gmsh lists: refused, naming the types it mixes.
+void refuseDroppedElements(const std::string& source, std::uintmax_t file_element_count) {
+  std::vector<int> types;
+  std::vector<std::vector<size_t>> tags, nodes;
+  gmsh::model::mesh::getElements(types, tags, nodes);
+  std::uintmax_t listed = 0;
+  for (const auto& t : tags) listed += t.size();
+  if (listed >= file_element_count) return;
+  std::ostringstream out;
+  out << source << ": gmsh lists " << listed << " of the file's " << file_element_count
+      << " elements: an entity mixes element types or orders (for instance P1 tetrahedron and P2 tetrahedron "
+         "elements in one volume); one element type (and order) per mesh: one of "
+      << supportedElementList();
+  throw ConfigError(out.str());
+}
+
 // Copies the gmsh mesh of all volumes into `mesh` (node tags → 0-based indices).
 void extractMesh(Mesh& mesh, const std::string& source) {
+  // Element lists by entity and type (getElements): getElementsByType writes
+  // past its arrays when an entity mixes types (refuseDroppedElements).
+  gmsh::vectorpair volumes;
+  gmsh::model::getEntities(volumes, 3);
   std::vector<int> types;
-  gmsh::model::mesh::getElementTypes(types, 3);
+  std::map<int, std::pair<std::vector<size_t>, std::vector<size_t>>> elements_of_volume;  // tags, nodes
+  for (auto [dim, tag] : volumes) {
+    std::vector<int> entity_types;
+    std::vector<std::vector<size_t>> element_tags, element_nodes;
+    gmsh::model::mesh::getElements(entity_types, element_tags, element_nodes, dim, tag);
+    for (size_t i = 0; i < entity_types.size(); ++i) {
+      if (std::find(types.begin(), types.end(), entity_types[i]) == types.end()) types.push_back(entity_types[i]);
+      elements_of_volume[tag] = {std::move(element_tags[i]), std::move(element_nodes[i])};
+    }
+  }
   if (types.empty()) throw ConfigError(source + ": the mesh has no volume elements");
-  if (types.size() > 1)
-    throw ConfigError(source + ": mixed volume element types; use one of: " + supportedElementList());
+  if (types.size() > 1) {
+    std::string found;
+    for (int t : types) {
+      std::optional<ElementType> known = elementTypeFromGmsh(t);
+      found += (found.empty() ? "" : " and ") +
+               (known ? std::string(elementInfo(*known).name) : "gmsh type " + std::to_string(t));
+    }
+    throw ConfigError(source + ": the mesh mixes " + found +
+                      " elements; one element type (and order) per mesh: one of " + supportedElementList());
+  }
   std::optional<ElementType> type = elementTypeFromGmsh(types[0]);
   if (!type)
     throw ConfigError(source + ": gmsh element type " + std::to_string(types[0]) +
@@ -327,14 +444,13 @@ void extractMesh(Mesh& mesh, const std::string& source) {
   std::unordered_map<size_t, int> index;
   // Only nodes used by volume elements become FE nodes (geometry points and
   // isolated nodes would be rigid, unconstrained dofs).
-  gmsh::vectorpair volumes;
-  gmsh::model::getEntities(volumes, 3);
   std::unordered_map<size_t, std::array<double, 3>> position;
   for (size_t i = 0; i < node_tags.size(); ++i)
     position[node_tags[i]] = {coords[3 * i], coords[3 * i + 1], coords[3 * i + 2]};
   for (auto [dim, tag] : volumes) {
-    std::vector<size_t> element_tags, element_nodes;
-    gmsh::model::mesh::getElementsByType(types[0], element_tags, element_nodes, tag);
+    const auto found = elements_of_volume.find(tag);
+    if (found == elements_of_volume.end()) continue;
+    const auto& [element_tags, element_nodes] = found->second;
     for (size_t t : element_nodes) {
       auto [it, inserted] = index.emplace(t, static_cast<int>(mesh.nodes.size()));
       if (inserted) mesh.nodes.push_back(position.at(t));
@@ -455,9 +571,16 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
   std::string element = "tet";
   double size = 0;
   std::vector<BoxSpec> boxes;
+  const double order_value = table.number("order", 1);
+  if (order_value != 1 && order_value != 2)
+    table.fail("order", "the element order is 1 (P1 tetrahedra, Q1 hexahedra) or 2 (P2, Q2)");
+  const int order = static_cast<int>(order_value);
+  const std::optional<Grading> grading = readGrading(table);
   if (!box_tables.empty()) {
     element = table.choice("element", {"tet", "hex"}, "tet");
-    bool needs_size = element == "tet";
+    if (grading && element == "hex")
+      table.fail("grading", "grades tetrahedra only; the box hexahedra are structured (use divisions)");
+    bool needs_size = element == "tet" && !grading;
     for (scene::Table& t : box_tables) {
       BoxSpec box;
       std::vector<double> lo = t.numbers("min", 3), hi = t.numbers("max", 3);
@@ -469,14 +592,16 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
       if (t.has("divisions")) {
         if (element == "tet") t.fail("divisions", "only for element = \"hex\"; use " + where + ".size");
         box.divisions = readDivisions(t, "divisions");
-      } else {
+      } else if (!grading) {
         needs_size = true;
       }
       t.finish();
       boxes.push_back(box);
     }
+    if (grading && table.has("size"))
+      table.fail("size", "give either size or [" + where + ".grading], whose fine and coarse sizes replace it");
     size = needs_size ? table.positiveNumber("size") : table.number("size", 0.0);
-    refuseHugeBoxMesh(table, boxes, element, size);
+    refuseHugeBoxMesh(table, boxes, element, size, grading);
   } else {
     size = table.number("size", 0.0);  // optional: Mesh.MeshSizeMax for a .geo
   }
@@ -511,13 +636,15 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
       if (!std::filesystem::exists(path))
         table.fail("file", "mesh file '" + path.string() + "' does not exist");
       std::string ext = path.extension().string();
+      std::uintmax_t file_element_count = 0;
       if (ext != ".geo" && ext != ".msh")
         table.fail("file", "expected a .geo or .msh file, found '" + path.string() + "'");
       if (ext == ".msh")
-        if (std::optional<std::string> problem = mshCountProblem(path))
+        if (std::optional<std::string> problem = mshCountProblem(path, file_element_count))
           table.fail("file", "'" + path.string() + "': " + *problem);
       for (const auto& [name, value] : parameters) gmsh::onelab::setNumber("Parameters/" + name, {value});
       gmsh::open(path.string());
+      if (ext == ".msh") refuseDroppedElements(path.string(), file_element_count);
       if (!parameters.empty() && ext != ".geo")
         table.fail("parameters", "only for a .geo file, not '" + path.string() + "'");
       std::vector<int> types;
@@ -528,9 +655,13 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
           gmsh::option::setNumber("Mesh.MeshSizeMax", size);
           gmsh::option::setNumber("Mesh.MeshSizeMin", 0.25 * size);
         }
-        gmsh::model::mesh::generate(3);
-      } else if (size > 0) {
-        table.fail("size", "'" + path.string() + "' already holds a mesh; size applies only to geometry (.geo) files");
+        if (grading) applyGrading(*grading);
+        generateVolumeMesh(order);
+      } else {
+        const char* key = size > 0 ? "size" : grading ? "grading" : table.has("order") ? "order" : nullptr;
+        if (key)
+          table.fail(key, "'" + path.string() + "' already holds a mesh; " + key +
+                              " applies only to geometry (.geo) files and boxes");
       }
     } else {
       source = where + ".box";
@@ -547,11 +678,13 @@ Mesh readMesh(scene::Table& table, const std::filesystem::path& scene_dir) {
       gmsh::model::occ::synchronize();
       if (element == "hex") {
         setStructuredHex(boxes, size);
+      } else if (grading) {
+        applyGrading(*grading);
       } else {
         gmsh::option::setNumber("Mesh.MeshSizeMax", size);
         gmsh::option::setNumber("Mesh.MeshSizeMin", 0.5 * size);
       }
-      gmsh::model::mesh::generate(3);
+      generateVolumeMesh(order);
     }
     extractMesh(mesh, source);
   } catch (const Error&) {

@@ -15,7 +15,13 @@ void writeSolution(const ElasticProblem& problem, const Eigen::VectorXd& u,
   std::vector<double> xyz(3 * nn), disp(u.data(), u.data() + u.size());
   for (size_t a = 0; a < nn; ++a)
     for (int k = 0; k < 3; ++k) xyz[3 * a + k] = mesh.nodes[a][k];
-  std::vector<long long> topology(mesh.connectivity.begin(), mesh.connectivity.end());
+  // XDMF lists a quadratic element's nodes in VTK's order, not gmsh's.
+  std::vector<long long> topology(mesh.connectivity.size());
+  withElement(mesh.type, [&](auto element) {
+    using E = decltype(element);
+    for (size_t e = 0; e < ne; ++e)
+      for (int a = 0; a < E::kNodes; ++a) topology[e * E::kNodes + a] = mesh.element(e)[E::kXdmfNodeOrder[a]];
+  });
   std::vector<int> node_tags = problem.nodeTags(), region(mesh.cell_region);
   std::vector<double> strain(6 * ne), stress(6 * ne);
   const Matrix6 D = elasticityMatrix(problem.material());

@@ -1,6 +1,6 @@
 # FE solver unit tests: elements, patch and convergence tests, adjoint, bad input.
 foreach(name fe_element_test fe_mesh_test fe_solution_test fe_input_test fe_nonlocal_role_test fe_linear_solver_test
-    fe_msh_file_test)
+    fe_msh_file_test fe_quadratic_test)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE fe_core obm_hdf5 GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE OBM_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../../configs")
@@ -9,6 +9,8 @@ endforeach()
 
 # Writes meshes with gmsh itself, in every MSH format.
 target_link_libraries(fe_msh_file_test PRIVATE ${GMSH_LIBRARY})
+# Reads gmsh's own node tables of the quadratic elements.
+target_link_libraries(fe_quadratic_test PRIVATE ${GMSH_LIBRARY})
 
 # The distributed solvers (PETSc): GoogleTests on one rank and, through
 # scripts/mpirun-private, on two; and fe_solver standalone under mpirun

@@ -3,9 +3,9 @@
 // σ = λ tr(ε) I + 2 μ ε, K_e = ∫_e Bᵀ D B. Voigt order xx, yy, zz, yz, xz, xy
 // with engineering shear strains.
 //
-// Every element type is one traits struct (Tet4, Hex8 below) listed in
-// ElementTypes: node count, boundary faces, gmsh and XDMF names, quadrature
-// orders, shape functions and the reference centroid. Everything else (mesh
+// Every element type is one traits struct (Tet4, Hex8, Tet10, Hex27 below)
+// listed in ElementTypes: node count, boundary faces, gmsh and XDMF names,
+// quadrature orders, shape functions and the reference centroid. Everything else (mesh
 // extraction, boundary faces, assembly, tractions, strain recovery, point
 // location, output) is written once against the traits and reaches the right
 // type through withElement(). Adding an element type is adding its traits
@@ -25,7 +25,7 @@
 
 namespace obm::fe {
 
-enum class ElementType { kTet4, kHex8 };
+enum class ElementType { kTet4, kHex8, kTet10, kHex27 };
 
 // ---------------------------------------------------------------------------
 // Face elements: the boundary faces of the volume elements, with their own
@@ -87,12 +87,124 @@ struct Quad4 {
   }
 };
 
+// The 1-D quadratic Lagrange polynomials on [-1, 1] with nodes -1, 0, 1,
+// selected by the node's coordinate c, and their derivatives: the factors of
+// the tensor-product elements Quad9 and Hex27.
+constexpr double lagrange2(double c, double t) {
+  return c < 0 ? 0.5 * t * (t - 1) : c > 0 ? 0.5 * t * (t + 1) : 1 - t * t;
+}
+constexpr double lagrange2Derivative(double c, double t) { return c < 0 ? t - 0.5 : c > 0 ? t + 0.5 : -2 * t; }
+
+// Six-node triangle: the vertices as Tri3, then the midpoints of the edges
+// 0-1, 1-2, 2-0 (gmsh's order).
+struct Tri6 {
+  static constexpr int kNodes = 6;
+  static constexpr int kGmshType = 9;
+  using Values = Eigen::Matrix<double, kNodes, 1>;
+  using Gradients = Eigen::Matrix<double, kNodes, 2>;
+  static Values shapeValues(const Eigen::Vector2d& s) {
+    const double l0 = 1 - s(0) - s(1), l1 = s(0), l2 = s(1);
+    return (Values() << l0 * (2 * l0 - 1), l1 * (2 * l1 - 1), l2 * (2 * l2 - 1), 4 * l0 * l1, 4 * l1 * l2,
+            4 * l2 * l0)
+        .finished();
+  }
+  static Gradients shapeGradients(const Eigen::Vector2d& s) {
+    const double l0 = 1 - s(0) - s(1), l1 = s(0), l2 = s(1);
+    Gradients G;
+    G << -(4 * l0 - 1), -(4 * l0 - 1), 4 * l1 - 1, 0, 0, 4 * l2 - 1, 4 * (l0 - l1), -4 * l1, 4 * l2, 4 * l1,
+        -4 * l2, 4 * (l0 - l2);
+    return G;
+  }
+  // Six points, exact for degree 4: quadratic shape functions times a
+  // quadratic traction, or a linear one on a curved face.
+  static constexpr int kRulePoints = 6;
+  static FaceRule<kRulePoints> rule() {
+    const double a = 0.445948490915965, b = 0.091576213509771;
+    const double wa = 0.5 * 0.223381589678011, wb = 0.5 * 0.109951743655322;
+    return {{Eigen::Vector2d(a, a), Eigen::Vector2d(1 - 2 * a, a), Eigen::Vector2d(a, 1 - 2 * a),
+             Eigen::Vector2d(b, b), Eigen::Vector2d(1 - 2 * b, b), Eigen::Vector2d(b, 1 - 2 * b)},
+            {wa, wa, wa, wb, wb, wb}};
+  }
+};
+
+// Nine-node quadrangle on [-1,1]²: corners as Quad4, then the midpoints of
+// the edges 0-1, 1-2, 2-3, 3-0, then the centre (gmsh's order).
+struct Quad9 {
+  static constexpr int kNodes = 9;
+  static constexpr int kGmshType = 10;
+  static constexpr double kNodeCoordinates[9][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}, {0, -1},
+                                                    {1, 0},   {0, 1},  {-1, 0}, {0, 0}};
+  using Values = Eigen::Matrix<double, kNodes, 1>;
+  using Gradients = Eigen::Matrix<double, kNodes, 2>;
+  static Values shapeValues(const Eigen::Vector2d& p) {
+    Values N;
+    for (int a = 0; a < kNodes; ++a)
+      N(a) = lagrange2(kNodeCoordinates[a][0], p(0)) * lagrange2(kNodeCoordinates[a][1], p(1));
+    return N;
+  }
+  static Gradients shapeGradients(const Eigen::Vector2d& p) {
+    Gradients G;
+    for (int a = 0; a < kNodes; ++a) {
+      const double* c = kNodeCoordinates[a];
+      G(a, 0) = lagrange2Derivative(c[0], p(0)) * lagrange2(c[1], p(1));
+      G(a, 1) = lagrange2(c[0], p(0)) * lagrange2Derivative(c[1], p(1));
+    }
+    return G;
+  }
+  // 3×3 Gauss: exact for biquintic integrands.
+  static constexpr int kRulePoints = 9;
+  static FaceRule<kRulePoints> rule() {
+    const double g = std::sqrt(0.6), x[3] = {-g, 0, g}, w[3] = {5.0 / 9, 8.0 / 9, 5.0 / 9};
+    FaceRule<kRulePoints> r;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        r.points[3 * i + j] = Eigen::Vector2d(x[i], x[j]);
+        r.weights[3 * i + j] = w[i] * w[j];
+      }
+    return r;
+  }
+};
+
+// The faces of a quadratic element from its linear parent's faces: each
+// face's corners, then the node at the midpoint of each edge (corner k to
+// corner k + 1), then, for a quadrangle, the node at its centre. Nodes are
+// found by their reference coordinates, so the face tables cannot disagree
+// with the node table.
+template <int Nodes, size_t Faces, size_t Corners, size_t FaceNodes>
+constexpr std::array<std::array<int, FaceNodes>, Faces> quadraticFaces(
+    const std::array<std::array<int, Corners>, Faces>& corners, const double (&coordinates)[Nodes][3]) {
+  auto nodeAt = [&](const std::array<double, 3>& x) {
+    for (int a = 0; a < Nodes; ++a)
+      if (coordinates[a][0] == x[0] && coordinates[a][1] == x[1] && coordinates[a][2] == x[2]) return a;
+    return -1;
+  };
+  std::array<std::array<int, FaceNodes>, Faces> faces{};
+  for (size_t f = 0; f < Faces; ++f) {
+    size_t next = 0;
+    for (size_t k = 0; k < Corners; ++k) faces[f][next++] = corners[f][k];
+    for (size_t k = 0; k < Corners; ++k) {
+      const double* p = coordinates[corners[f][k]];
+      const double* q = coordinates[corners[f][(k + 1) % Corners]];
+      faces[f][next++] = nodeAt({0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]), 0.5 * (p[2] + q[2])});
+    }
+    if (next < FaceNodes) {
+      std::array<double, 3> centre{};
+      for (size_t k = 0; k < Corners; ++k)
+        for (int d = 0; d < 3; ++d) centre[d] += coordinates[corners[f][k]][d] / static_cast<double>(Corners);
+      faces[f][next++] = nodeAt(centre);
+    }
+  }
+  return faces;
+}
+
 // ---------------------------------------------------------------------------
 // Volume elements. Each has:
 //   kType, kName, kNodes, kGmshType, kXdmfTopology
 //   Face, kFaces (local nodes of each face, ordered for the outward normal)
 //   kStiffnessOrder, kLoadOrder: quadrature orders (see volumeRule)
 //   kAffine: the isoparametric map is affine (one Newton step inverts it)
+//   kXdmfNodeOrder: the element's nodes in XDMF's order (VTK's, which
+//     ParaView reads), as indices into gmsh's order
 //   shapeValues(ξ), shapeGradients(ξ) (rows a, columns ξ), referenceCentroid(),
 //   outside(ξ): how far ξ lies outside the reference element (≤ 0 inside)
 //   rulePoints(order): the reference quadrature points and weights
@@ -104,7 +216,9 @@ struct QuadratureRule {
 
 // Tensor Gauss–Legendre rule on [-1,1]³ with `order` points per direction (1, 2 or 3).
 QuadratureRule gaussHexRule(int order);
-// On the reference tetrahedron: 1 (centroid) or, for order ≥ 2, 4 points (degree 2).
+// On the reference tetrahedron, by order: 1 the centroid (degree 1), 2 four
+// points (degree 2), 3 and 4 the collapsed Gauss rules of 3³ and 4³ points
+// (degree 3 and 5).
 QuadratureRule tetRule(int order);
 
 // P1 tetrahedron on the unit reference simplex.
@@ -120,6 +234,7 @@ struct Tet4 {
   static constexpr int kStiffnessOrder = 1;  // exact: B is constant
   static constexpr int kLoadOrder = 2;
   static constexpr bool kAffine = true;
+  static constexpr std::array<int, kNodes> kXdmfNodeOrder = {0, 1, 2, 3};
   using Values = Eigen::Matrix<double, kNodes, 1>;
   using Gradients = Eigen::Matrix<double, kNodes, 3>;
   static Values shapeValues(const Eigen::Vector3d& xi) {
@@ -148,6 +263,7 @@ struct Hex8 {
   static constexpr int kStiffnessOrder = 2;  // 2×2×2 Gauss: full integration
   static constexpr int kLoadOrder = 2;
   static constexpr bool kAffine = false;
+  static constexpr std::array<int, kNodes> kXdmfNodeOrder = {0, 1, 2, 3, 4, 5, 6, 7};
   static constexpr double kNodeSigns[8][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1},
                                               {-1, -1, 1},  {1, -1, 1},  {1, 1, 1},  {-1, 1, 1}};
   using Values = Eigen::Matrix<double, kNodes, 1>;
@@ -175,8 +291,111 @@ struct Hex8 {
   static QuadratureRule rule(int order) { return gaussHexRule(order); }
 };
 
+// P2 tetrahedron (10 nodes) on the unit reference simplex: the vertices as
+// Tet4, then the midpoints of the edges 0-1, 1-2, 2-0, 3-0, 3-2, 3-1 (gmsh's
+// order). Isoparametric, so a curved boundary (gmsh's order-2 mesh of a hole)
+// is followed; its map is then not affine.
+struct Tet10 {
+  static constexpr ElementType kType = ElementType::kTet10;
+  static constexpr const char* kName = "P2 tetrahedron";
+  static constexpr int kNodes = 10;
+  static constexpr int kGmshType = 11;
+  static constexpr const char* kXdmfTopology = "Tetrahedron_10";
+  using Face = Tri6;
+  static constexpr double kNodeCoordinates[10][3] = {{0, 0, 0},   {1, 0, 0},   {0, 1, 0},     {0, 0, 1},
+                                                     {0.5, 0, 0}, {0.5, 0.5, 0}, {0, 0.5, 0}, {0, 0, 0.5},
+                                                     {0, 0.5, 0.5}, {0.5, 0, 0.5}};
+  // The two vertices of each edge node 4..9.
+  static constexpr int kEdges[6][2] = {{0, 1}, {1, 2}, {2, 0}, {3, 0}, {3, 2}, {3, 1}};
+  static constexpr auto kFaces = quadraticFaces<kNodes, 4, 3, 6>(Tet4::kFaces, kNodeCoordinates);
+  static constexpr int kStiffnessOrder = 2;  // degree 2: exact for straight sides (B linear)
+  static constexpr int kLoadOrder = 4;       // degree 5: quadratic N times a cubic load
+  static constexpr bool kAffine = false;
+  // VTK's quadratic tetrahedron: edges 0-1, 1-2, 2-0, 0-3, 1-3, 2-3.
+  static constexpr std::array<int, kNodes> kXdmfNodeOrder = {0, 1, 2, 3, 4, 5, 6, 7, 9, 8};
+  using Values = Eigen::Matrix<double, kNodes, 1>;
+  using Gradients = Eigen::Matrix<double, kNodes, 3>;
+  static Eigen::Vector4d barycentric(const Eigen::Vector3d& xi) { return {1 - xi.sum(), xi(0), xi(1), xi(2)}; }
+  static Eigen::Matrix<double, 4, 3> barycentricGradients() {
+    return (Eigen::Matrix<double, 4, 3>() << -1, -1, -1, 1, 0, 0, 0, 1, 0, 0, 0, 1).finished();
+  }
+  static Values shapeValues(const Eigen::Vector3d& xi) {
+    const Eigen::Vector4d L = barycentric(xi);
+    Values N;
+    for (int a = 0; a < 4; ++a) N(a) = L(a) * (2 * L(a) - 1);
+    for (int k = 0; k < 6; ++k) N(4 + k) = 4 * L(kEdges[k][0]) * L(kEdges[k][1]);
+    return N;
+  }
+  static Gradients shapeGradients(const Eigen::Vector3d& xi) {
+    const Eigen::Vector4d L = barycentric(xi);
+    const Eigen::Matrix<double, 4, 3> dL = barycentricGradients();
+    Gradients G;
+    for (int a = 0; a < 4; ++a) G.row(a) = (4 * L(a) - 1) * dL.row(a);
+    for (int k = 0; k < 6; ++k) {
+      const int i = kEdges[k][0], j = kEdges[k][1];
+      G.row(4 + k) = 4 * (L(j) * dL.row(i) + L(i) * dL.row(j));
+    }
+    return G;
+  }
+  static Eigen::Vector3d referenceCentroid() { return Eigen::Vector3d::Constant(0.25); }
+  static double outside(const Eigen::Vector3d& xi) { return Tet4::outside(xi); }
+  static QuadratureRule rule(int order) { return tetRule(order); }
+};
+
+// Q2 hexahedron (27 nodes, the complete tensor product) on [-1,1]³: the
+// corners as Hex8, the midpoints of the edges 0-1, 0-3, 0-4, 1-2, 1-5, 2-3,
+// 2-6, 3-7, 4-5, 4-7, 5-6, 6-7, the centres of the faces z = -1, y = -1,
+// x = -1, x = 1, y = 1, z = 1, then the centre (gmsh's order 2 hexahedron;
+// the 20-node serendipity element is its incomplete variant).
+struct Hex27 {
+  static constexpr ElementType kType = ElementType::kHex27;
+  static constexpr const char* kName = "Q2 hexahedron";
+  static constexpr int kNodes = 27;
+  static constexpr int kGmshType = 12;
+  static constexpr const char* kXdmfTopology = "Hexahedron_27";
+  using Face = Quad9;
+  static constexpr double kNodeCoordinates[27][3] = {
+      {-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1}, {-1, -1, 1}, {1, -1, 1}, {1, 1, 1},
+      {-1, 1, 1},   {0, -1, -1}, {-1, 0, -1}, {-1, -1, 0}, {1, 0, -1}, {1, -1, 0}, {0, 1, -1},
+      {1, 1, 0},    {-1, 1, 0}, {0, -1, 1},  {-1, 0, 1},  {1, 0, 1},  {0, 1, 1},  {0, 0, -1},
+      {0, -1, 0},   {-1, 0, 0}, {1, 0, 0},   {0, 1, 0},   {0, 0, 1},  {0, 0, 0}};
+  static constexpr auto kFaces = quadraticFaces<kNodes, 6, 4, 9>(Hex8::kFaces, kNodeCoordinates);
+  static constexpr int kStiffnessOrder = 3;  // 3×3×3 Gauss: full integration
+  static constexpr int kLoadOrder = 3;
+  static constexpr bool kAffine = false;
+  // VTK's triquadratic hexahedron: edges 0-1, 1-2, 2-3, 3-0, 4-5, 5-6, 6-7,
+  // 7-4, 0-4, 1-5, 2-6, 3-7; faces x = -1, x = 1, y = -1, y = 1, z = -1, z = 1.
+  static constexpr std::array<int, kNodes> kXdmfNodeOrder = {0,  1,  2,  3,  4,  5,  6,  7,  8,
+                                                             11, 13, 9,  16, 18, 19, 17, 10, 12,
+                                                             14, 15, 22, 23, 21, 24, 20, 25, 26};
+  using Values = Eigen::Matrix<double, kNodes, 1>;
+  using Gradients = Eigen::Matrix<double, kNodes, 3>;
+  static Values shapeValues(const Eigen::Vector3d& xi) {
+    Values N;
+    for (int a = 0; a < kNodes; ++a) {
+      const double* c = kNodeCoordinates[a];
+      N(a) = lagrange2(c[0], xi(0)) * lagrange2(c[1], xi(1)) * lagrange2(c[2], xi(2));
+    }
+    return N;
+  }
+  static Gradients shapeGradients(const Eigen::Vector3d& xi) {
+    Gradients G;
+    for (int a = 0; a < kNodes; ++a) {
+      const double* c = kNodeCoordinates[a];
+      const double lx = lagrange2(c[0], xi(0)), ly = lagrange2(c[1], xi(1)), lz = lagrange2(c[2], xi(2));
+      G(a, 0) = lagrange2Derivative(c[0], xi(0)) * ly * lz;
+      G(a, 1) = lx * lagrange2Derivative(c[1], xi(1)) * lz;
+      G(a, 2) = lx * ly * lagrange2Derivative(c[2], xi(2));
+    }
+    return G;
+  }
+  static Eigen::Vector3d referenceCentroid() { return Eigen::Vector3d::Zero(); }
+  static double outside(const Eigen::Vector3d& xi) { return Hex8::outside(xi); }
+  static QuadratureRule rule(int order) { return gaussHexRule(order); }
+};
+
 // Every element type; the position of each in the list is its ElementType value.
-using ElementTypes = std::tuple<Tet4, Hex8>;
+using ElementTypes = std::tuple<Tet4, Hex8, Tet10, Hex27>;
 
 // Calls f(E{}) with the traits E of `type` (every E must give f's result the same type).
 template <class F, size_t I = 0>
