@@ -8,15 +8,20 @@
 # pure-PD run, at the PD points of the coupled region, split into near the
 # notch (|x| < 2) and far from it (2 < |x| < 5); plus the two models' own
 # difference without the notch (whole PD against whole FE, same points).
-#   scripts/study_long_bar.sh [OUT] [--h "0.5 0.3333333333333333 0.25"]
+#   scripts/study_long_bar.sh [OUT] [--h "0.5 0.3333333333333333 0.25"] [--coupled SCENE]
+# --coupled: another coupled scene of the same bar (default configs/long_bar.toml;
+# configs/long_bar_q2.toml has quadratic FE of fixed size); its [pd] lines
+# follow h, its FE mesh is taken as it is unless it has the default's divisions.
 # Writes OUT/long_bar.csv and OUT/long_bar.md. Opt-in: minutes to an hour.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 out=${1:-$root/runs/long-bar-$(date +%Y%m%d-%H%M%S)}; shift || true
 levels="0.5 0.3333333333333333 0.25"
+coupled_scene=$root/configs/long_bar.toml
 while (( $# )); do
   case $1 in
     --h) levels=$2; shift 2 ;;
+    --coupled) coupled_scene=$(realpath "$2"); shift 2 ;;
     *) echo "unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -47,7 +52,7 @@ for h in $levels; do
   sed "$edit; s/divisions = \[32, 24, 12\]/divisions = [$(((21 * n + 1) / 2)), $((8 * n)), $((4 * n))]/; s/divisions = \[48, 24, 12\]/divisions = [$((16 * n)), $((8 * n)), $((4 * n))]/" \
     "$root/configs/fe_long_bar.toml" >"$out/fe-$level.toml"
   sed "$edit; s/divisions = \[32, 24, 12\]/divisions = [$(((21 * n + 1) / 2)), $((8 * n)), $((4 * n))]/; s/divisions = \[18, 24, 12\]/divisions = [$((6 * n)), $((8 * n)), $((4 * n))]/" \
-    "$root/configs/long_bar.toml" >"$out/coupled-$level.toml"
+    "$coupled_scene" >"$out/coupled-$level.toml"
   timed "$level" "$h" pure_pd "$out/pd-$level.toml"
   timed "$level" "$h" pure_pd_nonotch "$out/pd_nonotch-$level.toml"
   timed "$level" "$h" pure_fe "$out/fe-$level.toml"
