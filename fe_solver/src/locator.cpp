@@ -50,8 +50,11 @@ Eigen::SparseMatrix<double> PointLocator::evaluationOperator(const std::vector<d
     for (size_t i = 0; i < count; ++i) {
       Eigen::Vector3d x(coordinates[3 * i], coordinates[3 * i + 1], coordinates[3 * i + 2]);
       matches.clear();
+      // Nearest centroids first: the element holding the point is almost
+      // always among the first few, so few inverse maps (Newton on the
+      // quadratic and Q1 maps) are made before the loop stops.
       index_->tree->radiusSearch(x.data(), search_radius_ * search_radius_, matches,
-                                 nanoflann::SearchParams(32, 0, false));
+                                 nanoflann::SearchParams(32, 0, true));
       size_t best = SIZE_MAX;
       LocalPoint best_point;
       best_point.outside = 1e300;

@@ -162,8 +162,14 @@ std::vector<double> FeParticipant::evaluate(const std::vector<double>& points) {
   // Each rank evaluates the points in its own elements; every point lies in
   // exactly one element, so the sum over the ranks adds one value and zeros:
   // the same on every rank, and the same as a serial run.
-  const SparseMatrix S = locator_->evaluationOperator(points, problem_->locateTolerance(),
-                                                      [this](size_t e) { return problem_->ownsElement(e); });
+  // A coupled run asks at the same points (the other side's control sites)
+  // again and again: their operator is built once.
+  if (points != evaluated_points_) {
+    evaluation_ = locator_->evaluationOperator(points, problem_->locateTolerance(),
+                                               [this](size_t e) { return problem_->ownsElement(e); });
+    evaluated_points_ = points;
+  }
+  const SparseMatrix& S = evaluation_;
   std::vector<double> values(points.size(), 0.0);
   for (int i = 0; i < S.outerSize(); ++i)
     for (SparseMatrix::InnerIterator it(S, i); it; ++it)

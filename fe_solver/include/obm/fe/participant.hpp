@@ -54,6 +54,8 @@ class FeParticipant : public sdk::Participant {
   std::unique_ptr<PointLocator> locator_;
   SparseMatrix s3_;  // S_l ⊗ I_3: 3 N_o × 3 N_l
   Eigen::VectorXd last_u_;  // nodal field of the last forward()
+  std::vector<double> evaluated_points_;  // the points of the last evaluate(), and their operator
+  SparseMatrix evaluation_;
   bool has_cloud_ = false;
   std::vector<double> volumes_;
   Eigen::VectorXd exact_nodal_;  // [exact] u at the nodes, when given
