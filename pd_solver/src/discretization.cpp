@@ -62,6 +62,13 @@ bool Rectangle::cuts(const Vec3& x_i, const Vec3& x_j) const {
   return a >= -kEdge && a <= 1 + kEdge && b >= -kEdge && b <= 1 + kEdge;
 }
 
+void Settings::deriveQuadratureAndConstants() {
+  quadrature_rule = Quadrature{quadrature, horizon, spacing};
+  constants = material.constants();
+  constants["h"] = spacing;
+  constants["delta"] = horizon;
+}
+
 size_t PointCloud::count(Region r) const {
   size_t n = 0;
   for (Region q : region) n += q == r;
@@ -108,6 +115,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   s.quadrature =
       pd.choice("quadrature", {"full", "partial"}, "full") == "full" ? QuadratureKind::kFull
                                                                      : QuadratureKind::kPartial;
+  s.deriveQuadratureAndConstants();
   readInfluenceExpression(pd, scene.fileName(), s);
   s.solver = readSolver(pd);  // null for "auto": chosen below, from the scene's shape
   s.cg_tolerance = pd.positiveNumber("cg_tolerance", 1e-12);
@@ -123,9 +131,7 @@ Discretization readDiscretization(scene::Scene& scene, RunMode mode, bool build_
   s.reference_tolerance = pd.positiveNumber("reference_tolerance", s.spacing / 1000);
   const int reference_line = pd.lineOf("reference");
 
-  std::map<std::string, double> constants = s.material.constants();
-  constants["h"] = s.spacing;
-  constants["delta"] = s.horizon;
+  const std::map<std::string, double>& constants = s.constants;
   pd.checkExpressions("force_where", constants);  // evaluated only after the solve (output.cpp)
 
   auto box_tables = pd.tables("boxes");

@@ -90,7 +90,7 @@ DistributedLpsOperator::DistributedLpsOperator(const PointCloud& points, const S
 
   // The piece: owned points, then every point within 2·reach of one (cells
   // of that width: such a point lies in a neighbouring cell of an owned one).
-  const double reach = Quadrature{settings.quadrature, settings.horizon, settings.spacing}.reach();
+  const double reach = settings.quadrature_rule.reach();
   const double cell = 2 * reach * (1 + 1e-9);
   auto cellOf = [&](const Vec3& p) {
     return std::make_tuple(std::llround(std::floor(p[0] / cell)), std::llround(std::floor(p[1] / cell)),

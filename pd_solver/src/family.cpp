@@ -86,7 +86,7 @@ void readInfluenceExpression(scene::Table& pd, const std::string& file, Settings
   s.influence_source = file + ":" + std::to_string(pd.lineOf("influence_expression")) + ": pd.influence_expression";
   // A text that does not parse is refused here, naming influence_source.
   const InfluenceFunction omega(s);
-  const double reach = Quadrature{s.quadrature, s.horizon, s.spacing}.reach();
+  const double reach = s.quadrature_rule.reach();
   constexpr int kSamples = 4096;
   bool positive = false;
   for (int k = 1; k <= kSamples; ++k) {
@@ -120,7 +120,7 @@ double Quadrature::fraction(double r) const {
 Family buildFamilies(const PointCloud& points, const Settings& settings, size_t counted) {
   const size_t n = points.size();
   const InfluenceFunction influence(settings);
-  const Quadrature quadrature{settings.quadrature, settings.horizon, settings.spacing};
+  const Quadrature& quadrature = settings.quadrature_rule;
   // A hair of tolerance so that round-off in lattice coordinates does not
   // decide membership; δ = 3.015h keeps lattice distances away from δ anyway.
   const double radius = quadrature.reach() * (1 + 1e-12);

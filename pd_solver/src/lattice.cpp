@@ -8,8 +8,7 @@
 namespace obm::pd {
 
 int stencilRadius(const Settings& settings) {
-  const Quadrature quadrature{settings.quadrature, settings.horizon, settings.spacing};
-  return int(std::floor(quadrature.reach() * (1 + 1e-12) / settings.spacing));
+  return int(std::floor(settings.quadrature_rule.reach() * (1 + 1e-12) / settings.spacing));
 }
 
 Stencil buildStencil(const Settings& settings) {
@@ -18,7 +17,7 @@ Stencil buildStencil(const Settings& settings) {
                       " gives a lattice stencil of more than 65536 offsets (a cube of side 2·reach/h + 1 = " +
                       std::to_string(2 * stencilRadius(settings) + 1) + "); use a smaller horizon or a larger spacing");
   const InfluenceFunction influence(settings);
-  const Quadrature quadrature{settings.quadrature, settings.horizon, settings.spacing};
+  const Quadrature& quadrature = settings.quadrature_rule;
   const double h = settings.spacing;
   const double radius = quadrature.reach() * (1 + 1e-12);
   const int reach = stencilRadius(settings);

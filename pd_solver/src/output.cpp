@@ -158,10 +158,8 @@ std::vector<double> applyConstraints(Discretization& discretization, const Volum
   std::map<std::tuple<long long, long long, long long>, size_t> rows;
   for (size_t r = 0; r < constraints.x.size(); ++r) rows[key(constraints.x[r])] = r;
   PointCloud& p = discretization.points;
-  std::map<std::string, double> constants = discretization.settings.material.constants();
-  constants["h"] = h;
-  constants["delta"] = discretization.settings.horizon;
-  const Expression force_where(discretization.settings.force_where, constants, "pd.force_where");
+  const Expression force_where(discretization.settings.force_where, discretization.settings.constants,
+                               "pd.force_where");
   std::vector<double> nu;
   size_t missing = 0;
   Vec3 first_missing = Vec3::Zero();

@@ -111,6 +111,7 @@ TEST(LpsConsistency, QuadraticFieldConvergesForDefaultQuadrature) {
       d.settings.quadrature = std::string(c.quadrature) == "full" ? QuadratureKind::kFull
                                                                   : QuadratureKind::kPartial;
       d.settings.material = obm::Material::fromLame(lambda, mu);
+      d.settings.deriveQuadratureAndConstants();
       const double radius = 2 * (delta + h) + 1e-9;
       const int k_max = int(std::ceil(radius / h));
       for (int iz = -k_max; iz <= k_max; ++iz)

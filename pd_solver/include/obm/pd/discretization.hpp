@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -54,6 +55,19 @@ struct Rectangle {
   bool cuts(const Vec3& x_i, const Vec3& x_j) const;
 };
 
+// Quadrature weight V_ij = V_j · fraction(|ξ|). Depending on |ξ| only keeps
+// V_i·V_ij = V_j·V_ji on a uniform lattice (symmetry of K, docs/design.md §2).
+struct Quadrature {
+  QuadratureKind kind = QuadratureKind::kFull;
+  double horizon = 1;
+  double spacing = 1;
+  // Search radius: δ, or δ + h/2 when cells cut by the horizon sphere count.
+  double reach() const;
+  // Full: 1 inside δ. Partial: the fraction of a cell of width h centred at
+  // |ξ| that lies inside δ, linear across [δ − h/2, δ + h/2].
+  double fraction(double r) const;
+};
+
 struct Settings {
   double spacing = 0;  // h
   double horizon = 0;  // δ
@@ -88,6 +102,15 @@ struct Settings {
   std::vector<Cylinder> cylinder_holes;
   std::vector<Rectangle> bond_filters;
   Material material;
+  // Built once from the values above (deriveQuadratureAndConstants) and
+  // passed down: the quadrature rule of every family and lattice stencil, and
+  // the constants the scene's expressions see (the material's, h and delta).
+  Quadrature quadrature_rule;
+  std::map<std::string, double> constants;
+  // Sets quadrature_rule and constants from spacing, horizon, quadrature and
+  // material: readDiscretization does once they are read; settings filled in
+  // by hand call it before they are used.
+  void deriveQuadratureAndConstants();
 };
 
 // The regular lattice the points were taken from ([[pd.boxes]]): cell

@@ -48,19 +48,6 @@ class InfluenceFunction {
 // positive. Fills s.influence_expression and s.influence_source.
 void readInfluenceExpression(scene::Table& pd, const std::string& file, Settings& s);
 
-// Quadrature weight V_ij = V_j · fraction(|ξ|). Depending on |ξ| only keeps
-// V_i·V_ij = V_j·V_ji on a uniform lattice (symmetry of K, docs/design.md §2).
-struct Quadrature {
-  QuadratureKind kind = QuadratureKind::kFull;
-  double horizon = 1;
-  double spacing = 1;
-  // Search radius: δ, or δ + h/2 when cells cut by the horizon sphere count.
-  double reach() const;
-  // Full: 1 inside δ. Partial: the fraction of a cell of width h centred at
-  // |ξ| that lies inside δ, linear across [δ − h/2, δ + h/2].
-  double fraction(double r) const;
-};
-
 struct Family {
   std::vector<int64_t> offsets;     // N + 1
   std::vector<int32_t> neighbours;  // sorted within each family
