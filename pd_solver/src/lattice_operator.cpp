@@ -25,6 +25,14 @@ Eigen::Matrix3d full(const Sym& s) {
 
 Sym packed(const Eigen::Matrix3d& m) { return {m(0, 0), m(1, 1), m(2, 2), m(0, 1), m(0, 2), m(1, 2)}; }
 
+// The 3×3 at frequency z of a symmetric field stored as six spectra (β̂, the
+// preconditioner's (Ŝ + σI)⁻¹).
+Eigen::Matrix3d fullAt(const std::array<std::vector<double>, 6>& parts, size_t z) {
+  Sym s;
+  for (int c = 0; c < 6; ++c) s[size_t(c)] = parts[size_t(c)][z];
+  return full(s);
+}
+
 void initialiseFftwThreads() {
   static std::once_flag once;
   std::call_once(once, [] { fftw_init_threads(); });
@@ -83,6 +91,27 @@ struct LatticeLpsOperator::Fft {
   // Destroys spectrum[k].
   void toGrid(int k) const { fftw_execute_dft_c2r(backward, spectrum[size_t(k)], real[size_t(k)]); }
   void clear(int k) const { std::fill(real[size_t(k)], real[size_t(k)] + real_count, 0.0); }
+  // The same on grids (spectra) 0 … count − 1.
+  void clearGrids(int count) const {
+    for (int k = 0; k < count; ++k) clear(k);
+  }
+  void toSpectra(int count) const {
+    for (int k = 0; k < count; ++k) toSpectrum(k);
+  }
+  void toGrids(int count) const {
+    for (int k = 0; k < count; ++k) toGrid(k);
+  }
+  // The real (part 0) or imaginary (part 1) parts of spectra 0, 1, 2 at
+  // frequency z: one vector field's transform there; and their update.
+  Vec3 vectorAt(long long z, int part) const {
+    return Vec3(spectrum[0][z][part], spectrum[1][z][part], spectrum[2][z][part]);
+  }
+  void setVectorAt(long long z, const Vec3& re, const Vec3& im) const {
+    for (int c = 0; c < 3; ++c) {
+      spectrum[size_t(c)][z][0] = re[c];
+      spectrum[size_t(c)][z][1] = im[c];
+    }
+  }
   size_t index(long long ix, long long iy, long long iz) const {
     return size_t(ix + size[0] * (iy + size[1] * iz));
   }
@@ -229,10 +258,8 @@ void LatticeLpsOperator::buildCirculantPreconditioner() {
   const double m0 = stencil_.m;
   const double dilatation_scale = 3 * dilatation_modulus_ * volume_ / (m0 * m0);
   auto symbol = [&](size_t z) {
-    Sym b;
-    for (int c = 0; c < 6; ++c) b[size_t(c)] = f.bond[size_t(c)][z];
     const Vec3 g(f.dilatation[0][z], f.dilatation[1][z], f.dilatation[2][z]);
-    return Eigen::Matrix3d((2 / m0) * (beta_sum - full(b)) + dilatation_scale * g * g.transpose());
+    return Eigen::Matrix3d((2 / m0) * (beta_sum - fullAt(f.bond, z)) + dilatation_scale * g * g.transpose());
   };
   // The shift: the symbol's smallest eigenvalue at the lowest frequency
   // along the longest grid direction, about the smallest eigenvalue of K_FF
@@ -259,13 +286,13 @@ void LatticeLpsOperator::buildCirculantPreconditioner() {
 void LatticeLpsOperator::dilatationInto(const Eigen::VectorXd& u, Eigen::VectorXd& theta) const {
   const Fft& f = *fft_;
   const long long n = (long long)points_.size();
-  for (int c = 0; c < 3; ++c) f.clear(c);
+  f.clearGrids(3);
 #pragma omp parallel for schedule(static)
   for (long long i = 0; i < n; ++i) {
     const size_t g = grid_index_[size_t(i)];
     for (int c = 0; c < 3; ++c) f.real[size_t(c)][g] = u[3 * i + c];
   }
-  for (int c = 0; c < 3; ++c) f.toSpectrum(c);
+  f.toSpectra(3);
   // θ̂ = Σ_c i Im ĝ_c û_c
   fftw_complex* theta_hat = f.spectrum[3];
 #pragma omp parallel for schedule(static)
@@ -315,7 +342,7 @@ void LatticeLpsOperator::applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y)
   // t_j = (3K − 5G) V θ_j / m_j and q_j = (1/m₀ + 1/m_j) u_j on the grids.
   Eigen::VectorXd& t = t_;
   t.resize(n);
-  for (int c = 0; c < 4; ++c) f.clear(c);
+  f.clearGrids(4);
 #pragma omp parallel for schedule(static)
   for (long long i = 0; i < n; ++i) {
     const double inv_m = inverse_m_[size_t(i)];
@@ -324,25 +351,17 @@ void LatticeLpsOperator::applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y)
     for (int c = 0; c < 3; ++c) f.real[size_t(c)][g] = (inverse_m0 + inv_m) * u[3 * i + c];
     f.real[3][g] = t[i];
   }
-  for (int c = 0; c < 4; ++c) f.toSpectrum(c);
+  f.toSpectra(4);
   // ŷ = −β̂ q̂ − i Im ĝ t̂
 #pragma omp parallel for schedule(static)
   for (long long z = 0; z < (long long)f.half_count; ++z) {
-    Sym b;
-    for (int c = 0; c < 6; ++c) b[size_t(c)] = f.bond[size_t(c)][size_t(z)];
-    const Eigen::Matrix3d beta = full(b);
-    const Vec3 q_re(f.spectrum[0][z][0], f.spectrum[1][z][0], f.spectrum[2][z][0]);
-    const Vec3 q_im(f.spectrum[0][z][1], f.spectrum[1][z][1], f.spectrum[2][z][1]);
+    const Eigen::Matrix3d beta = fullAt(f.bond, size_t(z));
+    const Vec3 q_re = f.vectorAt(z, 0), q_im = f.vectorAt(z, 1);
     const double t_re = f.spectrum[3][z][0], t_im = f.spectrum[3][z][1];
     const Vec3 g(f.dilatation[0][size_t(z)], f.dilatation[1][size_t(z)], f.dilatation[2][size_t(z)]);
-    const Vec3 y_re = -beta * q_re + g * t_im;
-    const Vec3 y_im = -beta * q_im - g * t_re;
-    for (int c = 0; c < 3; ++c) {
-      f.spectrum[size_t(c)][z][0] = y_re[c];
-      f.spectrum[size_t(c)][z][1] = y_im[c];
-    }
+    f.setVectorAt(z, -beta * q_re + g * t_im, -beta * q_im - g * t_re);
   }
-  for (int c = 0; c < 3; ++c) f.toGrid(c);
+  f.toGrids(3);
   const double scale = 1.0 / double(f.real_count);
   y.resize(3 * n);
 #pragma omp parallel for schedule(dynamic, 256)
@@ -402,27 +421,19 @@ void LatticeLpsOperator::circulantInverse(const Eigen::VectorXd& r, const std::v
                                           Eigen::VectorXd& z) const {
   const Fft& f = *preconditioner_fft_;
   const long long n = (long long)rows.size();
-  for (int c = 0; c < 3; ++c) f.clear(c);
+  f.clearGrids(3);
 #pragma omp parallel for schedule(static)
   for (long long k = 0; k < n; ++k) {
     const size_t g = preconditioner_index_[rows[size_t(k)]];
     for (int c = 0; c < 3; ++c) f.real[size_t(c)][g] = r[3 * k + c];
   }
-  for (int c = 0; c < 3; ++c) f.toSpectrum(c);
+  f.toSpectra(3);
 #pragma omp parallel for schedule(static)
   for (long long q = 0; q < (long long)f.half_count; ++q) {
-    Sym p;
-    for (int c = 0; c < 6; ++c) p[size_t(c)] = f.preconditioner[size_t(c)][size_t(q)];
-    const Eigen::Matrix3d inverse = full(p);
-    const Vec3 re(f.spectrum[0][q][0], f.spectrum[1][q][0], f.spectrum[2][q][0]);
-    const Vec3 im(f.spectrum[0][q][1], f.spectrum[1][q][1], f.spectrum[2][q][1]);
-    const Vec3 zr = inverse * re, zi = inverse * im;
-    for (int c = 0; c < 3; ++c) {
-      f.spectrum[size_t(c)][q][0] = zr[c];
-      f.spectrum[size_t(c)][q][1] = zi[c];
-    }
+    const Eigen::Matrix3d inverse = fullAt(f.preconditioner, size_t(q));
+    f.setVectorAt(q, inverse * f.vectorAt(q, 0), inverse * f.vectorAt(q, 1));
   }
-  for (int c = 0; c < 3; ++c) f.toGrid(c);
+  f.toGrids(3);
   const double scale = 1.0 / double(f.real_count);
   z.resize(3 * n);
 #pragma omp parallel for schedule(static)
