@@ -49,7 +49,7 @@ add_custom_target(obm_lcm_types DEPENDS ${OBM_LCM_HEADERS} ${OBM_MESSAGE_TABLE})
 
 add_library(obm_protocol STATIC
   src/protocol/bus.cpp src/protocol/authentication.cpp src/protocol/wire.cpp src/protocol/heartbeat.cpp
-  src/protocol/participant_main.cpp src/protocol/follower.cpp src/protocol/coordinator_link.cpp)
+  src/protocol/calls.cpp src/protocol/participant_main.cpp src/protocol/follower.cpp src/protocol/coordinator_link.cpp)
 add_library(obm::protocol ALIAS obm_protocol)
 add_dependencies(obm_protocol obm_lcm_types)
 target_include_directories(obm_protocol PRIVATE ${OBM_LCM_OUT} ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -13,6 +13,7 @@
 #include "obm/log.hpp"
 #include "obm/timing.hpp"
 #include "protocol/bus.hpp"
+#include "protocol/calls.hpp"
 #include "protocol/heartbeat.hpp"
 #include "protocol/wire.hpp"
 
@@ -395,55 +396,32 @@ struct CoordinatorLink::Impl {
     pending.clear();
     return replies;
   }
-  // One request per role, filled by `fill(request, values)`, all sent at once;
-  // returns the replies by role.
-  template <class Request, class Fill>
-  std::map<Role, std::vector<uint8_t>> requestAll(const PerRole& values, MessageKind reply_kind,
-                                                  Fill fill) {
+  // One call to every role of `arguments` at once (protocol/calls.hpp): the
+  // requests filled from each role's argument, the replies checked.
+  template <class Request, class Argument>
+  std::map<Role, typename calls::ReplyTo<Request>::type> call(const std::map<Role, Argument>& arguments) {
+    using Reply = typename calls::ReplyTo<Request>::type;
     std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>> requests;
     std::map<Role, int64_t> seqs;
-    for (const auto& [role, v] : values) {
+    for (const auto& [role, argument] : arguments) {
       Request request;
       request.header = makeHeader(options.run_id, ++seq, "coordinator");
-      fill(request, v);
-      requests[role] = {reply_kind, encode(request)};
+      calls::fill(request, addressee(role), argument);
+      requests[role] = {KindOf<Reply>::value, encode(request)};
       seqs[role] = request.header.seq;
     }
-    return exchange(requests, seqs);
-  }
-
-  // One batched forward request per role, checked: the decoded replies.
-  std::map<Role, obm_lcm::forward_reply_t> forwardReplies(const CoordinatorLink::Batch& batch) {
-    std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>> requests;
-    std::map<Role, int64_t> seqs;
-    for (const auto& [role, vectors] : batch) {
-      obm_lcm::forward_request_t request;
-      request.header = makeHeader(options.run_id, ++seq, "coordinator");
-      request.vector_count = static_cast<int32_t>(vectors.size());
-      for (const auto& v : vectors) {
-        if (v.size() != peers.at(role).control_count)
-          throw ProtocolError("forward: " + std::to_string(v.size()) + " controls for " + who(role) + ", which has " +
-                              std::to_string(peers.at(role).control_count));
-        request.controls.insert(request.controls.end(), v.begin(), v.end());
-      }
-      request.control_count = static_cast<int32_t>(request.controls.size());
-      requests[role] = {MessageKind::kForwardReply, encode(request)};
-      seqs[role] = request.header.seq;
-    }
-    std::map<Role, obm_lcm::forward_reply_t> replies;
+    std::map<Role, Reply> replies;
     for (auto& [role, bytes] : exchange(requests, seqs)) {
-      auto reply = decode<obm_lcm::forward_reply_t>(bytes.data(), bytes.size());
-      const size_t vectors = batch.at(role).size();
-      const size_t expected = 3 * peers.at(Role::kNonlocal).cloud.size();
-      if (reply.vector_count != static_cast<int32_t>(vectors) || reply.values.size() != vectors * expected)
-        throw ProtocolError(who(role) + " returned " + std::to_string(reply.values.size()) + " overlap values for " +
-                            std::to_string(vectors) + " control vectors; the overlap cloud needs " +
-                            std::to_string(expected) + " per vector");
-      if (auto bad = checkFinite(reply.values, "overlap value"); !bad.empty())
-        throw ProtocolError(who(role) + " returned a non-finite forward result: " + bad);
+      auto reply = decode<Reply>(bytes.data(), bytes.size());
+      calls::check(reply, addressee(role), arguments.at(role));
       replies[role] = std::move(reply);
     }
     return replies;
+  }
+
+  calls::Addressee addressee(Role role) const {
+    const auto nonlocal = peers.find(Role::kNonlocal);
+    return {peers.at(role), who(role), nonlocal == peers.end() ? 0 : 3 * nonlocal->second.cloud.size()};
   }
 };
 
@@ -496,30 +474,16 @@ std::map<Role, PeerInfo> CoordinatorLink::awaitParticipants(const std::vector<Ro
 }
 
 void CoordinatorLink::setup(const std::vector<Role>& roles, const sdk::OverlapCloud& cloud) {
-  Impl& s = *impl_;
-  std::map<Role, std::pair<MessageKind, std::vector<uint8_t>>> requests;
-  std::map<Role, int64_t> seqs;
-  for (Role role : roles) {
-    obm_lcm::setup_request_t request;
-    request.header = makeHeader(s.options.run_id, ++s.seq, "coordinator");
-    if (role == Role::kLocal) {
-      request.coordinates = cloud.coordinates;
-      request.weights = cloud.weights;
-    }
-    request.overlap_count = static_cast<int32_t>(request.weights.size());
-    request.coordinate_count = static_cast<int32_t>(request.coordinates.size());
-    requests[role] = {MessageKind::kSetupReply, encode(request)};
-    seqs[role] = request.header.seq;
-  }
-  s.exchange(requests, seqs);
+  std::map<Role, sdk::OverlapCloud> clouds;
+  for (Role role : roles) clouds[role] = role == Role::kLocal ? cloud : sdk::OverlapCloud{};
+  impl_->call<obm_lcm::setup_request_t>(clouds);
 }
 
 std::map<Role, sdk::ForwardResult> CoordinatorLink::forward(const PerRole& controls) {
   Batch batch;
   for (const auto& [role, values] : controls) batch[role] = {values};
   std::map<Role, sdk::ForwardResult> results;
-  auto replies = impl_->forwardReplies(batch);
-  for (auto& [role, reply] : replies) {
+  for (auto& [role, reply] : impl_->call<obm_lcm::forward_request_t>(batch)) {
     sdk::ForwardResult result;
     result.overlap_values = std::move(reply.values);
     for (size_t i = 0; i < reply.diagnostic_names.size(); ++i)
@@ -531,7 +495,7 @@ std::map<Role, sdk::ForwardResult> CoordinatorLink::forward(const PerRole& contr
 
 CoordinatorLink::Batch CoordinatorLink::forwardBatch(const Batch& controls) {
   Batch values;
-  for (auto& [role, reply] : impl_->forwardReplies(controls)) {
+  for (auto& [role, reply] : impl_->call<obm_lcm::forward_request_t>(controls)) {
     const size_t per_vector = reply.values.size() / controls.at(role).size();
     for (size_t v = 0; v < controls.at(role).size(); ++v)
       values[role].emplace_back(reply.values.begin() + static_cast<long>(v * per_vector),
@@ -541,65 +505,23 @@ CoordinatorLink::Batch CoordinatorLink::forwardBatch(const Batch& controls) {
 }
 
 PerRole CoordinatorLink::evaluate(const PerRole& points) {
-  Impl& s = *impl_;
-  for (const auto& [role, coordinates] : points) {
-    if (!s.peers.at(role).can_evaluate)
-      throw ProtocolError(s.who(role) + " cannot evaluate its field at points (it did not announce can_evaluate)");
-    if (coordinates.empty() || coordinates.size() % 3 != 0)
-      throw ProtocolError("evaluate: " + std::to_string(coordinates.size()) + " coordinates are not 3 per point");
-  }
-  auto replies = s.requestAll<obm_lcm::evaluate_request_t>(
-      points, MessageKind::kEvaluateReply, [](auto& request, const std::vector<double>& values) {
-        request.point_coordinates = values;
-        request.point_coordinate_count = static_cast<int32_t>(values.size());
-        request.point_count = static_cast<int32_t>(values.size() / 3);
-      });
   PerRole fields;
-  for (auto& [role, bytes] : replies) {
-    auto reply = decode<obm_lcm::evaluate_reply_t>(bytes.data(), bytes.size());
-    if (reply.field_values.size() != points.at(role).size())
-      throw ProtocolError(s.who(role) + " returned " + std::to_string(reply.field_values.size()) +
-                          " field values for " + std::to_string(points.at(role).size() / 3) + " points");
-    if (auto bad = checkFinite(reply.field_values, "field value"); !bad.empty())
-      throw ProtocolError(s.who(role) + " returned a non-finite field: " + bad);
+  for (auto& [role, reply] : impl_->call<obm_lcm::evaluate_request_t>(points))
     fields[role] = std::move(reply.field_values);
-  }
   return fields;
 }
 
 PerRole CoordinatorLink::adjoint(const PerRole& seeds) {
-  Impl& s = *impl_;
-  auto replies = s.requestAll<obm_lcm::adjoint_request_t>(
-      seeds, MessageKind::kAdjointReply, [](auto& request, const std::vector<double>& values) {
-        request.vector_count = 1;
-        request.seed = values;
-        request.seed_count = static_cast<int32_t>(values.size());
-      });
+  Batch batch;
+  for (const auto& [role, seed] : seeds) batch[role] = {seed};
   PerRole gradients;
-  for (auto& [role, bytes] : replies) {
-    auto reply = decode<obm_lcm::adjoint_reply_t>(bytes.data(), bytes.size());
-    if (reply.vector_count != 1 || reply.gradient.size() != s.peers.at(role).control_count)
-      throw ProtocolError(s.who(role) + " returned a gradient of " +
-                          std::to_string(reply.gradient.size()) + " entries but announced " +
-                          std::to_string(s.peers.at(role).control_count) + " controls");
-    if (auto bad = checkFinite(reply.gradient, "gradient"); !bad.empty())
-      throw ProtocolError(s.who(role) + " returned a non-finite adjoint: " + bad);
-    gradients[role] = std::move(reply.gradient);
-  }
+  for (auto& [role, reply] : impl_->call<obm_lcm::adjoint_request_t>(batch)) gradients[role] = std::move(reply.gradient);
   return gradients;
 }
 
 void CoordinatorLink::finalize(const PerRole& controls) {
-  Impl& s = *impl_;
-  auto replies = s.requestAll<obm_lcm::finalize_request_t>(
-      controls, MessageKind::kFinalizeReply, [](auto& request, const std::vector<double>& values) {
-        request.optimal_controls = values;
-        request.optimal_control_count = static_cast<int32_t>(values.size());
-      });
-  for (auto& [role, bytes] : replies) {
-    auto reply = decode<obm_lcm::finalize_reply_t>(bytes.data(), bytes.size());
-    obm::log::info() << s.who(role) << " wrote its outputs to " << reply.outputs;
-  }
+  for (auto& [role, reply] : impl_->call<obm_lcm::finalize_request_t>(controls))
+    obm::log::info() << impl_->who(role) << " wrote its outputs to " << reply.outputs;
 }
 
 void CoordinatorLink::announceDone() {

@@ -6,42 +6,48 @@
 #include <cstring>
 #include <optional>
 #include <stdexcept>
+#include <tuple>
+#include <type_traits>
 
 #include "obm/errors.hpp"
 #include "obm/log.hpp"
 #include "obm/ranks.hpp"
+#include "protocol/calls.hpp"
 
 namespace obm::sdk {
 namespace ranks_protocol {
 namespace {
 
+// The Participant virtuals no request makes itself (the SDK calls describe(),
+// the default batches call forward() and adjoint()), as rows of
+// OBM_PARTICIPANT_CALLS without a request (stem "-"): with the calls, every
+// virtual is relayed from its row's signature.
+#define OBM_SDK_METHODS(X)                                                                        \
+  X(-, describe, Description, (), ())                                                             \
+  X(-, forward, ForwardResult, (const std::vector<double>& controls), (controls))                 \
+  X(-, adjoint, std::vector<double>, (const std::vector<double>& seed), (seed))
+#define OBM_RELAYED_METHODS(X) OBM_SDK_METHODS(X) OBM_PARTICIPANT_CALLS(X)
+
+// What a message asks the followers to do: build, stop, release, or one of
+// the relayed methods (Method::forward is forward()).
 enum class Method : std::uint8_t {
   kBuild = 1,
-  kDescribe,
-  kReceiveOverlapCloud,
-  kForward,
-  kAdjoint,
-  kForwardBatch,
-  kAdjointBatch,
-  kEvaluate,
-  kFinalize,
   kStop,
   kRelease,
+#define OBM_METHOD(stem, method, ...) method,
+  OBM_RELAYED_METHODS(OBM_METHOD)
+#undef OBM_METHOD
 };
 
 const char* methodName(Method method) {
   switch (method) {
     case Method::kBuild: return "the factory";
-    case Method::kDescribe: return "describe()";
-    case Method::kReceiveOverlapCloud: return "receiveOverlapCloud()";
-    case Method::kForward: return "forward()";
-    case Method::kAdjoint: return "adjoint()";
-    case Method::kForwardBatch: return "forwardBatch()";
-    case Method::kAdjointBatch: return "adjointBatch()";
-    case Method::kEvaluate: return "evaluate()";
-    case Method::kFinalize: return "finalize()";
     case Method::kStop: return "stop";
     case Method::kRelease: return "the participant's destructor";
+#define OBM_METHOD_NAME(stem, method, ...) \
+  case Method::method: return #method "()";
+      OBM_RELAYED_METHODS(OBM_METHOD_NAME)
+#undef OBM_METHOD_NAME
   }
   return "an unknown call";
 }
@@ -66,9 +72,18 @@ class Writer {
     for (const auto& v : vectors) numbers(v);
     return *this;
   }
+  // A relayed method's arguments, each as its type is written.
+  template <class... Arguments>
+  Writer& with(const Arguments&... values) {
+    (argument(values), ...);
+    return *this;
+  }
   const std::vector<unsigned char>& bytes() const { return bytes_; }
 
  private:
+  void argument(const std::vector<double>& values) { numbers(values); }
+  void argument(const std::vector<std::vector<double>>& vectors) { batch(vectors); }
+  void argument(const OverlapCloud& cloud) { numbers(cloud.coordinates).numbers(cloud.weights); }
   Writer& raw(const void* data, size_t size) {
     const size_t at = bytes_.size();
     bytes_.resize(at + size);
@@ -103,6 +118,18 @@ class Reader {
     std::vector<std::vector<double>> vectors(length(1));
     for (auto& v : vectors) v = numbers();
     return vectors;
+  }
+  // A relayed method's argument of type T, as Writer::with() wrote it.
+  template <class T>
+  T argument() {
+    if constexpr (std::is_same_v<T, std::vector<double>>) return numbers();
+    else if constexpr (std::is_same_v<T, std::vector<std::vector<double>>>) return batch();
+    else if constexpr (std::is_same_v<T, OverlapCloud>) {
+      OverlapCloud cloud;
+      cloud.coordinates = numbers();
+      cloud.weights = numbers();
+      return cloud;
+    } else static_assert(sizeof(T) == 0, "a relayed argument type needs its Writer::argument() and this case");
   }
 
  private:
@@ -145,38 +172,14 @@ class LeadingParticipant final : public Participant {
     inner_.reset();
   }
 
-  Description describe() override {
-    leader_.announce(Writer(Method::kDescribe).bytes());
-    return leader_.make("describe()", [&] { return inner_->describe(); });
+  // Every relayed method: its arguments to the followers, then the call here.
+#define OBM_RELAY(stem, method, result, parameters, arguments)                    \
+  result method parameters override {                                             \
+    leader_.announce(Writer(Method::method).with arguments.bytes());              \
+    return leader_.make(#method "()", [&] { return inner_->method arguments; });  \
   }
-  void receiveOverlapCloud(const OverlapCloud& cloud) override {
-    leader_.announce(Writer(Method::kReceiveOverlapCloud).numbers(cloud.coordinates).numbers(cloud.weights).bytes());
-    leader_.make("receiveOverlapCloud()", [&] { inner_->receiveOverlapCloud(cloud); return 0; });
-  }
-  ForwardResult forward(const std::vector<double>& controls) override {
-    leader_.announce(Writer(Method::kForward).numbers(controls).bytes());
-    return leader_.make("forward()", [&] { return inner_->forward(controls); });
-  }
-  std::vector<double> adjoint(const std::vector<double>& seed) override {
-    leader_.announce(Writer(Method::kAdjoint).numbers(seed).bytes());
-    return leader_.make("adjoint()", [&] { return inner_->adjoint(seed); });
-  }
-  std::vector<ForwardResult> forwardBatch(const std::vector<std::vector<double>>& controls) override {
-    leader_.announce(Writer(Method::kForwardBatch).batch(controls).bytes());
-    return leader_.make("forwardBatch()", [&] { return inner_->forwardBatch(controls); });
-  }
-  std::vector<std::vector<double>> adjointBatch(const std::vector<std::vector<double>>& seeds) override {
-    leader_.announce(Writer(Method::kAdjointBatch).batch(seeds).bytes());
-    return leader_.make("adjointBatch()", [&] { return inner_->adjointBatch(seeds); });
-  }
-  std::vector<double> evaluate(const std::vector<double>& points) override {
-    leader_.announce(Writer(Method::kEvaluate).numbers(points).bytes());
-    return leader_.make("evaluate()", [&] { return inner_->evaluate(points); });
-  }
-  void finalize(const std::vector<double>& optimal_controls) override {
-    leader_.announce(Writer(Method::kFinalize).numbers(optimal_controls).bytes());
-    leader_.make("finalize()", [&] { inner_->finalize(optimal_controls); return 0; });
-  }
+  OBM_RELAYED_METHODS(OBM_RELAY)
+#undef OBM_RELAY
 
  private:
   std::unique_ptr<Participant> inner_;
@@ -205,6 +208,14 @@ RunContext readBuild(Reader& message) {
   const auto level = static_cast<obm::log::Level>(message.integer());
   obm::log::setLevel(level == obm::log::Level::kInfo ? obm::log::Level::kWarning : level);
   return context;
+}
+
+// A follower's call of `method` with the arguments the message carries.
+template <class Result, class... Parameters>
+void replay(Participant& participant, Result (Participant::*method)(Parameters...), Reader& message) {
+  // Braces read the arguments in order.
+  std::tuple<std::decay_t<Parameters>...> arguments{message.argument<std::decay_t<Parameters>>()...};
+  std::apply([&](const auto&... values) { (participant.*method)(values...); }, arguments);
 }
 
 }  // namespace
@@ -248,20 +259,12 @@ int follow(const std::string& program_name, const ParticipantFactory& factory, R
           participant = factory(*scene, context);
           break;
         }
-        case Method::kDescribe: participant->describe(); break;
-        case Method::kReceiveOverlapCloud: {
-          OverlapCloud cloud;
-          cloud.coordinates = message.numbers();
-          cloud.weights = message.numbers();
-          participant->receiveOverlapCloud(cloud);
-          break;
-        }
-        case Method::kForward: participant->forward(message.numbers()); break;
-        case Method::kAdjoint: participant->adjoint(message.numbers()); break;
-        case Method::kForwardBatch: participant->forwardBatch(message.batch()); break;
-        case Method::kAdjointBatch: participant->adjointBatch(message.batch()); break;
-        case Method::kEvaluate: participant->evaluate(message.numbers()); break;
-        case Method::kFinalize: participant->finalize(message.numbers()); break;
+#define OBM_REPLAY(stem, method, ...)                       \
+  case Method::method:                                      \
+    replay(*participant, &Participant::method, message);    \
+    break;
+        OBM_RELAYED_METHODS(OBM_REPLAY)
+#undef OBM_REPLAY
         case Method::kRelease: participant.reset(); break;
         case Method::kStop: return static_cast<int>(message.integer());
         default: throw ProtocolError("rank 0 announced an unknown call (" + std::to_string(bytes[0]) + ")");

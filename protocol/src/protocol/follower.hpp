@@ -12,6 +12,7 @@
 //   adjointBatch | evaluate | finalize   any number, as rank 0 makes them
 //   stop(exit code)                 always last
 #include <string>
+#include <type_traits>
 
 #include "obm/participant.hpp"
 #include "obm/ranks.hpp"
@@ -38,9 +39,14 @@ class Leader {
   template <class Call>
   auto make(const char* method, Call&& call) {
     interrupted_call_ = method;
-    auto result = call();
-    interrupted_call_.clear();
-    return result;
+    if constexpr (std::is_void_v<decltype(call())>) {
+      call();
+      interrupted_call_.clear();
+    } else {
+      auto result = call();
+      interrupted_call_.clear();
+      return result;
+    }
   }
 
  private:

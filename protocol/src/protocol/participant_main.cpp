@@ -48,12 +48,6 @@ std::vector<double> Participant::evaluate(const std::vector<double>&) {
 
 namespace {
 
-// A request that fails validation (sizes, finite values): fatal during the
-// handshake, rejected with a logged reason after it.
-struct InvalidRequest : ProtocolError {
-  using ProtocolError::ProtocolError;
-};
-
 using protocol::MessageKind;
 using Clock = std::chrono::steady_clock;
 
@@ -87,13 +81,13 @@ Identity Identity::ofThisProcess(const std::string& program) {
 
 Server::Server(Participant& participant, const Description& description, const ServeSettings& settings,
                protocol::Transport& bus, protocol::HeartbeatThread& heartbeat)
-    : participant_(participant),
-      description_(description),
+    : description_(description),
       settings_(settings),
       bus_(bus),
       heartbeat_(heartbeat),
       channels_{settings.transport.run_id},
       role_(roleName(description.role)),
+      state_{participant, description, settings.run_dir},
       trace_(std::getenv("OBM_TRACE") != nullptr) {
   bus_.subscribe(channels_.toPeer(role_),
                  [this](const std::string&, const uint8_t* d, size_t n) { onRequest(d, n); });
@@ -108,7 +102,7 @@ int Server::run() {
   auto last_hello = Clock::time_point{};
   last_coordinator_ = Clock::now();
   while (!done_) {
-    if (!accepted_ && secondsSince(last_hello) > transport.retry_interval) {
+    if (!state_.accepted && secondsSince(last_hello) > transport.retry_interval) {
       sendHello();
       last_hello = Clock::now();
     }
@@ -118,7 +112,7 @@ int Server::run() {
       throw TimeoutError("the coordinator has been silent for " + std::to_string(silent) +
                          " s (heartbeat timeout " + std::to_string(transport.heartbeat_timeout) + " s): exiting" +
                          protocol::refusedByTheBus(bus_));
-    if (!accepted_ && secondsSince(started) > transport.setup_timeout)
+    if (!state_.accepted && secondsSince(started) > transport.setup_timeout)
       throw TimeoutError("no coordinator accepted this participant");
   }
   heartbeat_.setState("done");
@@ -177,7 +171,7 @@ bool Server::acceptHeader(const obm_lcm::header_t& header, const char* what) {
                        std::to_string(protocol::kProtocolVersion);
     // The version is settled by the handshake; afterwards another version
     // can only be a corrupt or foreign message: rejected, not fatal.
-    if (!accepted_) throw ProtocolError(text);
+    if (!state_.accepted) throw ProtocolError(text);
     reject(std::string("a ") + what + ": " + text);
     return false;
   }
@@ -190,7 +184,7 @@ void Server::onCoordinator(const uint8_t* data, size_t size) {
   try {
     if (kind == MessageKind::kHeartbeat) {
       auto beat = protocol::decode<obm_lcm::heartbeat_t>(data, size);
-      if (acceptHeader(beat.header, "heartbeat") && beat.state == "done" && finalized_) done_ = true;
+      if (acceptHeader(beat.header, "heartbeat") && beat.state == "done" && state_.finalized) done_ = true;
     } else if (kind == MessageKind::kError) {
       auto error = protocol::decode<obm_lcm::error_t>(data, size);
       if (acceptHeader(error.header, "error")) throw StoppedByPeer("the coordinator stopped the run: " + error.message);
@@ -214,10 +208,10 @@ void Server::onRequest(const uint8_t* data, size_t size) {
   } catch (const protocol::MalformedMessage& e) {
     // Dropped with its reason; the coordinator will send the request again.
     return reject(e.what());
-  } catch (const InvalidRequest& e) {
+  } catch (const protocol::calls::InvalidRequest& e) {
     // After the handshake the coordinator checks every size itself: a request
     // that fails our checks is corrupt or foreign (robust.bus_noise), not the run's.
-    if (accepted_) return reject(e.what());
+    if (state_.accepted) return reject(e.what());
     throw;
   }
   if (reply.empty()) return;  // ignored, or answered again from the cache
@@ -227,161 +221,28 @@ void Server::onRequest(const uint8_t* data, size_t size) {
 
 // The encoded reply to one request; empty when there is nothing (more) to send.
 std::vector<uint8_t> Server::answer(MessageKind kind, const uint8_t* data, size_t size) {
-  switch (kind) {
-      case MessageKind::kSetupRequest: {
-        auto request = protocol::decode<obm_lcm::setup_request_t>(data, size);
-        if (!acceptHeader(request.header, "setup request")) return {};
-        if (replayed(request.header.seq)) return {};
-        const Stopwatch compute;
-        if (request.coordinate_count != 3 * request.overlap_count)
-          throw ProtocolError("setup request: coordinate count is not 3 x overlap count");
-        for (const auto& check : {protocol::checkFinite(request.coordinates, "coordinates"),
-                                  protocol::checkFinite(request.weights, "weights")})
-          if (!check.empty()) throw ProtocolError("setup request: " + check);
-        if (description_.role == Role::kLocal) {
-          OverlapCloud cloud{request.coordinates, request.weights};
-          log("received the overlap cloud: " + std::to_string(cloud.size()) + " points");
-          participant_.receiveOverlapCloud(cloud);
-          overlap_values_ = 3 * cloud.size();
-        } else {
-          overlap_values_ = 3 * description_.cloud.size();
-        }
-        accepted_ = true;
-        obm_lcm::setup_reply_t answer;
-        answer.header = header();
-        answer.request_seq = request.header.seq;
-        answer.compute_seconds = compute.seconds();
-        ++stats_.computed;
-        return protocol::encode(answer);
-      }
-      case MessageKind::kForwardRequest: {
-        auto request = protocol::decode<obm_lcm::forward_request_t>(data, size);
-        if (!acceptHeader(request.header, "forward request")) return {};
-        if (replayed(request.header.seq)) return {};
-        const auto batch = splitBatch(request.controls, request.vector_count, description_.control_count,
-                                      "forward request", "controls");
-        for (const auto& controls : batch) checkControls(controls, "forward request");
-        const Stopwatch compute;
-        std::vector<ForwardResult> results = participant_.forwardBatch(batch);
-        if (results.size() != batch.size())
-          throw ProtocolError("forwardBatch() returned " + std::to_string(results.size()) + " results for " +
-                              std::to_string(batch.size()) + " control vectors");
-        obm_lcm::forward_reply_t answer;
-        answer.header = header();
-        answer.request_seq = request.header.seq;
-        answer.vector_count = request.vector_count;
-        for (auto& result : results) {
-          if (result.overlap_values.size() != overlap_values_)
-            throw ProtocolError("forward() returned " + std::to_string(result.overlap_values.size()) +
-                                " values, the overlap needs " + std::to_string(overlap_values_));
-          answer.values.insert(answer.values.end(), result.overlap_values.begin(), result.overlap_values.end());
-        }
-        answer.value_count = static_cast<int32_t>(answer.values.size());
-        for (auto& [name, value] : results.back().diagnostics) {
-          answer.diagnostic_names.push_back(name);
-          answer.diagnostic_values.push_back(value);
-        }
-        answer.diagnostic_count = static_cast<int32_t>(answer.diagnostic_names.size());
-        answer.compute_seconds = compute.seconds();
-        has_field_ = true;
-        ++stats_.computed;
-        return protocol::encode(answer);
-      }
-      case MessageKind::kAdjointRequest: {
-        auto request = protocol::decode<obm_lcm::adjoint_request_t>(data, size);
-        if (!acceptHeader(request.header, "adjoint request")) return {};
-        if (replayed(request.header.seq)) return {};
-        const auto seeds = splitBatch(request.seed, request.vector_count, overlap_values_, "adjoint request", "seed values");
-        if (auto bad = protocol::checkFinite(request.seed, "seed"); !bad.empty())
-          throw InvalidRequest("adjoint request: " + bad);
-        const Stopwatch compute;
-        obm_lcm::adjoint_reply_t answer;
-        answer.header = header();
-        answer.request_seq = request.header.seq;
-        answer.vector_count = request.vector_count;
-        for (const auto& gradient : participant_.adjointBatch(seeds)) {
-          if (gradient.size() != description_.control_count)
-            throw ProtocolError("adjoint() returned " + std::to_string(gradient.size()) + " values for " +
-                                std::to_string(description_.control_count) + " controls");
-          answer.gradient.insert(answer.gradient.end(), gradient.begin(), gradient.end());
-        }
-        answer.gradient_count = static_cast<int32_t>(answer.gradient.size());
-        answer.compute_seconds = compute.seconds();
-        ++stats_.computed;
-        return protocol::encode(answer);
-      }
-      case MessageKind::kEvaluateRequest: {
-        auto request = protocol::decode<obm_lcm::evaluate_request_t>(data, size);
-        if (!acceptHeader(request.header, "evaluate request")) return {};
-        if (replayed(request.header.seq)) return {};
-        if (request.point_count <= 0 || request.point_coordinate_count != 3 * request.point_count)
-          throw InvalidRequest("evaluate request carries " + std::to_string(request.point_coordinate_count) +
-                               " coordinates for " + std::to_string(request.point_count) + " points");
-        if (auto bad = protocol::checkFinite(request.point_coordinates, "point coordinates"); !bad.empty())
-          throw InvalidRequest("evaluate request: " + bad);
-        if (!description_.can_evaluate)
-          throw ProtocolError("an evaluate request came, but this participant announced can_evaluate = false");
-        if (!has_field_) throw ProtocolError("an evaluate request came before any forward request: there is no field yet");
-        const Stopwatch compute;
-        obm_lcm::evaluate_reply_t answer;
-        answer.header = header();
-        answer.request_seq = request.header.seq;
-        answer.field_values = participant_.evaluate(request.point_coordinates);
-        if (answer.field_values.size() != request.point_coordinates.size())
-          throw ProtocolError("evaluate() returned " + std::to_string(answer.field_values.size()) +
-                              " values for " + std::to_string(request.point_count) + " points");
-        if (auto bad = protocol::checkFinite(answer.field_values, "evaluated field"); !bad.empty())
-          throw NumericalError("evaluate(): " + bad);
-        answer.field_value_count = static_cast<int32_t>(answer.field_values.size());
-        answer.compute_seconds = compute.seconds();
-        ++stats_.computed;
-        return protocol::encode(answer);
-      }
-      case MessageKind::kFinalizeRequest: {
-        auto request = protocol::decode<obm_lcm::finalize_request_t>(data, size);
-        if (!acceptHeader(request.header, "finalize request")) return {};
-        if (replayed(request.header.seq)) return {};
-        // Outputs are written once: a second finalize is not the run's.
-        if (finalized_) throw InvalidRequest("a second finalize request (seq " + std::to_string(request.header.seq) + ")");
-        checkControls(request.optimal_controls, "finalize request");
-        const Stopwatch compute;
-        participant_.finalize(request.optimal_controls);
-        finalized_ = true;
-        log("finalized; outputs in " + settings_.run_dir.string());
-        obm_lcm::finalize_reply_t answer;
-        answer.header = header();
-        answer.request_seq = request.header.seq;
-        answer.outputs = settings_.run_dir.string();
-        answer.compute_seconds = compute.seconds();
-        ++stats_.computed;
-        return protocol::encode(answer);
-      }
-    default:
-      reject(std::string("an unexpected ") + protocol::kindName(kind));
-      return {};
-  }
+#define OBM_ANSWER_CALL(stem, ...)                                                 \
+  if (kind == protocol::KindOf<obm_lcm::stem##_request_t>::value)                  \
+    return answerCall<obm_lcm::stem##_request_t>(data, size);
+  OBM_PARTICIPANT_CALLS(OBM_ANSWER_CALL)
+#undef OBM_ANSWER_CALL
+  reject(std::string("an unexpected ") + protocol::kindName(kind));
+  return {};
 }
 
-// A batched request's flat array as its vectors; the counts must agree.
-std::vector<std::vector<double>> Server::splitBatch(const std::vector<double>& flat, int32_t vector_count,
-                                                    size_t per_vector, const std::string& what,
-                                                    const std::string& items) {
-  if (vector_count < 1 || flat.size() != static_cast<size_t>(vector_count) * per_vector)
-    throw InvalidRequest(what + " carries " + std::to_string(flat.size()) + " " + items + " for " +
-                         std::to_string(vector_count) + " vectors; this participant takes " +
-                         std::to_string(per_vector) + " per vector");
-  std::vector<std::vector<double>> batch;
-  for (int32_t v = 0; v < vector_count; ++v)
-    batch.emplace_back(flat.begin() + static_cast<long>(v * per_vector),
-                       flat.begin() + static_cast<long>((v + 1) * per_vector));
-  return batch;
-}
-
-void Server::checkControls(const std::vector<double>& controls, const std::string& what) {
-  if (controls.size() != description_.control_count)
-    throw InvalidRequest(what + " carries " + std::to_string(controls.size()) + " controls, this participant has " +
-                         std::to_string(description_.control_count));
-  if (auto bad = protocol::checkFinite(controls, "controls"); !bad.empty()) throw InvalidRequest(what + ": " + bad);
+// What every call's answer shares around the call's own (protocol/calls.cpp).
+template <class Request>
+std::vector<uint8_t> Server::answerCall(const uint8_t* data, size_t size) {
+  const auto request = protocol::decode<Request>(data, size);
+  if (!acceptHeader(request.header, protocol::kindName(protocol::KindOf<Request>::value))) return {};
+  if (replayed(request.header.seq)) return {};
+  const Stopwatch compute;
+  auto reply = protocol::calls::answer(state_, request);
+  reply.header = header();
+  reply.request_seq = request.header.seq;
+  reply.compute_seconds = compute.seconds();
+  ++stats_.computed;
+  return protocol::encode(reply);
 }
 
 // Acknowledges the request at once (so that the coordinator stops resending

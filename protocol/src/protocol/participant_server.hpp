@@ -13,6 +13,7 @@
 
 #include "obm/participant.hpp"
 #include "obm/transport.hpp"
+#include "protocol/calls.hpp"
 #include "protocol/heartbeat.hpp"
 #include "protocol/wire.hpp"
 
@@ -65,14 +66,12 @@ class Server {
   void onCoordinator(const uint8_t* data, size_t size);
   void onRequest(const uint8_t* data, size_t size);
   std::vector<uint8_t> answer(protocol::MessageKind kind, const uint8_t* data, size_t size);
+  template <class Request>
+  std::vector<uint8_t> answerCall(const uint8_t* data, size_t size);
   void reject(const std::string& reason);
-  std::vector<std::vector<double>> splitBatch(const std::vector<double>& flat, int32_t vector_count,
-                                              size_t per_vector, const std::string& what, const std::string& items);
-  void checkControls(const std::vector<double>& controls, const std::string& what);
   bool replayed(int64_t request_seq);
   void remember(int64_t request_seq, const std::vector<uint8_t>& reply);
 
-  Participant& participant_;
   const Description& description_;
   const ServeSettings& settings_;
   protocol::Transport& bus_;
@@ -83,10 +82,7 @@ class Server {
   ServerStats stats_;
   int64_t seq_ = 0;
   int64_t seq_of_last_request_ = 0;
-  size_t overlap_values_ = 0;
-  bool accepted_ = false;
-  bool finalized_ = false;
-  bool has_field_ = false;  // a forward() ran: evaluate() has a field to sample
+  protocol::calls::Answering state_;  // what the calls' answers use and change
   bool done_ = false;
   Clock::time_point last_coordinator_;
   const bool trace_;  // log every request received (OBM_TRACE)
