@@ -133,6 +133,7 @@ int run(const Options& o, Settings& settings, scene::Scene& scene) {
     obm::log::info() << "overlap cloud of " << nonlocal.cloud.size() << " points handed to the local participant";
 
     CouplingProblem problem(link, nonlocal, local, chooseGradient(settings, nonlocal, local));
+    problem.setInexactSolves(settings.solve_tolerance_factor, settings.loosest_solve_tolerance);
     std::vector<double> initial(problem.controlCount(), 0.0);
     std::optional<Scales> resumed_scales;
     Spent spent;

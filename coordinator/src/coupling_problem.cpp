@@ -31,16 +31,37 @@ CouplingProblem::CouplingProblem(protocol::CoordinatorLink& link, const protocol
 }
 
 std::map<Role, sdk::ForwardResult> CouplingProblem::forward(const protocol::PerRole& controls) {
+  adaptSolveTolerance();
   for (const auto& [role, v] : controls) ++forward_solves_[role == Role::kNonlocal ? 0 : 1];
   return link_.forward(controls);
 }
 
+void CouplingProblem::noteIterate(const Evaluation& iterate) {
+  if (!(iterate.displacement_scale > 0) || iterate.d_nonlocal.size() != iterate.d_local.size()) return;
+  std::vector<double> difference(iterate.d_nonlocal.size());
+  for (size_t k = 0; k < difference.size(); ++k) difference[k] = iterate.d_nonlocal[k] - iterate.d_local[k];
+  best_mismatch_ = std::min(best_mismatch_, rms(difference) / iterate.displacement_scale);
+}
+
+void CouplingProblem::adaptSolveTolerance() {
+  if (solve_tolerance_factor_ <= 0) return;
+  double wanted = std::min(loosest_solve_tolerance_, solve_tolerance_factor_ * best_mismatch_);
+  wanted = std::pow(10.0, std::floor(std::log10(wanted)));  // one request per decade, not per iterate
+  if (wanted == requested_tolerance_) return;
+  link_.setSolveTolerance({{Role::kNonlocal, wanted}, {Role::kLocal, wanted}});
+  obm::log::info() << "inexact solves: the participants' iterative solves stop at relative residual " << wanted
+                   << " (the models differ by " << best_mismatch_ << " of the displacement scale)";
+  requested_tolerance_ = wanted;
+}
+
 protocol::PerRole CouplingProblem::adjoint(const protocol::PerRole& seeds) {
+  adaptSolveTolerance();
   for (const auto& [role, v] : seeds) ++adjoint_solves_[role == Role::kNonlocal ? 0 : 1];
   return link_.adjoint(seeds);
 }
 
 protocol::CoordinatorLink::Batch CouplingProblem::overlapValuesBatch(const protocol::CoordinatorLink::Batch& controls) {
+  adaptSolveTolerance();
   for (const auto& [role, vectors] : controls)
     forward_solves_[role == Role::kNonlocal ? 0 : 1] += static_cast<long>(vectors.size());  // a batch of k counts k
   return link_.forwardBatch(controls);

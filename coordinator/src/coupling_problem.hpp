@@ -74,6 +74,14 @@ class CouplingProblem {
   long adjointSolves() const { return std::max(adjoint_solves_[0], adjoint_solves_[1]); }
   // A resumed run continues the counts of the run it resumes (Recorder::Spent).
   void countEarlierSolves(long forward, long adjoint);
+  // An accepted iterate (the Recorder's rows): its mismatch sets the
+  // tolerance of the inexact solves that follow.
+  void noteIterate(const Evaluation& iterate);
+  // Inexact solves (Settings::solve_tolerance_factor); factor 0: off.
+  void setInexactSolves(double factor, double loosest) {
+    solve_tolerance_factor_ = factor;
+    loosest_solve_tolerance_ = loosest;
+  }
 
  private:
   std::vector<double> finiteDifferenceGradient(sdk::Role role, const std::vector<double>& controls,
@@ -81,6 +89,9 @@ class CouplingProblem {
 
   std::map<sdk::Role, sdk::ForwardResult> forward(const protocol::PerRole& controls);
   protocol::PerRole adjoint(const protocol::PerRole& seeds);
+  // Before every forward and adjoint request: asks the participants for the
+  // solve tolerance the best mismatch so far calls for, when it moved a decade.
+  void adaptSolveTolerance();
 
   protocol::CoordinatorLink& link_;
   std::vector<double> weights_;  // Ṽ_i, one per overlap point
@@ -91,6 +102,9 @@ class CouplingProblem {
   GradientSource gradient_source_;
   sdk::OverlapCloud nonlocal_sites_, local_sites_;  // may be empty
   bool can_substitute_ = false;
+  double solve_tolerance_factor_ = 0, loosest_solve_tolerance_ = 0;
+  double best_mismatch_ = 1;        // rms(d_n − d_l) / displacement scale, the least so far
+  double requested_tolerance_ = 0;  // what the participants were last asked for (0: their own)
 };
 
 // Central finite differences of J against the assembled gradient along a few

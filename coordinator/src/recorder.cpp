@@ -68,6 +68,7 @@ void Recorder::record(const Evaluation& iterate, double scaled_gradient_norm) {
 }
 
 void Recorder::writeRow(const Evaluation& e, double grad_norm) {
+  problem_.noteIterate(e);
   const double wall = clock_.seconds();
   const double J0 = scales_.J0, g0 = scales_.g0;
   const double change = change_rule_.lastChange();

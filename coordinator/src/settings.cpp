@@ -91,6 +91,12 @@ void readCoordinator(scene::Table& c, const MethodRegistry& registry, Settings& 
   s.gradient = c.choice("gradient", {"auto", "adjoint", "finite_difference", "none"}, s.gradient);
   s.without_adjoint = c.choice("without_adjoint", {"finite_difference", "derivative_free"}, s.without_adjoint);
   s.gradient_tolerance = c.positiveNumber("gradient_tolerance", s.gradient_tolerance);
+  s.solve_tolerance_factor = c.nonNegativeNumber("solve_tolerance_factor", s.solve_tolerance_factor);
+  s.loosest_solve_tolerance = c.positiveNumber("loosest_solve_tolerance", s.loosest_solve_tolerance);
+  if (s.loosest_solve_tolerance > 1e-2)
+    c.fail("loosest_solve_tolerance", "must be at most 1e-2: a looser solve is no solve");
+  if (c.has("loosest_solve_tolerance") && s.solve_tolerance_factor == 0)
+    c.fail("loosest_solve_tolerance", "only with solve_tolerance_factor > 0 (inexact solves are off)");
   s.objective_tolerance = c.positiveNumber("objective_tolerance", s.objective_tolerance);
   s.max_evaluations = c.positiveInteger("max_evaluations", s.max_evaluations);
   s.check_gradient = c.flag("check_gradient", s.check_gradient);

@@ -50,6 +50,14 @@ struct Settings {
   std::string gradient = "auto";  // auto | adjoint | finite_difference | none
   std::string without_adjoint = "finite_difference";  // what "auto" falls back to
   double gradient_tolerance = 1e-10;  // |g| / |g0|
+  // Inexact solves: before each request the participants' iterative solves
+  // are loosened to the relative residual
+  //   min(loosest_solve_tolerance, solve_tolerance_factor · m),
+  // m = rms(d_n − d_l) / displacement scale of the best evaluation so far,
+  // rounded down to a power of ten; 0 (the default): every solve to the
+  // participant's own tolerance. The outputs are solved to it in any case.
+  double solve_tolerance_factor = 0;
+  double loosest_solve_tolerance = 1e-6;
   double objective_tolerance = 1e-18;  // J / J0
   // The budget: forward solves per side, those of the run a resumed run
   // continues included (the exact minimizer's columns are not limited by it).

@@ -80,7 +80,15 @@ std::vector<double> PdParticipant::evaluate(const std::vector<double>& points) {
 }
 
 void PdParticipant::finalize(const std::vector<double>& optimal_controls) {
+  problem_->relaxTolerance(0);  // the outputs are solved to pd.cg_tolerance, whatever the run asked before
   writeOutputs(run_dir_, *problem_, problem_->solve(optimal_controls));
+}
+
+double PdParticipant::setSolveTolerance(double solve_tolerance) {
+  const double applied = problem_->relaxTolerance(solve_tolerance);
+  obm::log::debug() << "solves now stop at relative residual "
+                    << (applied > 0 ? std::to_string(applied) : "pd.cg_tolerance");
+  return applied;
 }
 
 void writeOutputs(const std::filesystem::path& run_dir, const NonlocalProblem& problem,

@@ -23,6 +23,7 @@ class PdParticipant : public sdk::Participant {
   std::vector<double> evaluate(const std::vector<double>& points) override;
   // Solves for ν*, writes pd_solution.h5/.xdmf and pd_constraints.csv.
   void finalize(const std::vector<double>& optimal_controls) override;
+  double setSolveTolerance(double solve_tolerance) override;
 
  private:
   sdk::ForwardResult resultFor(const Eigen::VectorXd& u);  // overlap values and diagnostics of u

@@ -29,7 +29,7 @@ void FreeCg::applyFreeRows(const Eigen::VectorXd& v_free, Eigen::VectorXd& out) 
 
 Eigen::VectorXd FreeCg::solve(const Eigen::VectorXd& rhs, Eigen::VectorXd* start, const char* purpose,
                               const Preconditioner& precondition, SolveStats& stats) const {
-  const double tolerance = context_.settings.cg_tolerance;
+  const double tolerance = this->tolerance();
   const long long max_iterations = context_.settings.cg_max_iterations;
   const double rhs_norm = rhs.norm();
   stats.iterations = 0;
@@ -95,7 +95,9 @@ Eigen::VectorXd FreeCg::solve(const Eigen::VectorXd& rhs, Eigen::VectorXd* start
     p = z + (rz_new / rz) * p;
     rz = rz_new;
   }
-  throw NumericalError("matrix-free CG did not reach pd.cg_tolerance = " + std::to_string(tolerance) + " in " +
+  throw NumericalError("matrix-free CG did not reach " +
+                       std::string(relaxed_ > 0 ? "the requested tolerance " : "pd.cg_tolerance = ") +
+                       std::to_string(tolerance) + " in " +
                        std::to_string(max_iterations) + " iterations (relative residual " +
                        std::to_string(r.norm() / rhs_norm) + ")");
 }

@@ -18,7 +18,15 @@ class FreeCg {
   using Preconditioner = std::function<void(const Eigen::VectorXd& r, Eigen::VectorXd& z)>;
   FreeCg(const PathContext& context, const StiffnessOperator& stiffness) : context_(context), stiffness_(stiffness) {}
 
-  // Stops at |r| ≤ pd.cg_tolerance |rhs| whatever the start. `start` (may be
+  // The tolerance of the following solves: pd.cg_tolerance, or a looser one
+  // the coordinator asked for (inexact solves); 0 restores pd.cg_tolerance.
+  double relax(double relative_residual) {
+    relaxed_ = relative_residual > context_.settings.cg_tolerance ? relative_residual : 0.0;
+    return tolerance();
+  }
+  double tolerance() const { return relaxed_ > 0 ? relaxed_ : context_.settings.cg_tolerance; }
+
+  // Stops at |r| ≤ tolerance() |rhs| whatever the start. `start` (may be
   // null) is the warm start, replaced by the answer. Iterations and the
   // final residual go to `stats`, the solve's line to the context's log.
   Eigen::VectorXd solve(const Eigen::VectorXd& rhs, Eigen::VectorXd* start, const char* purpose,
@@ -34,6 +42,7 @@ class FreeCg {
 
   const PathContext& context_;
   const StiffnessOperator& stiffness_;
+  double relaxed_ = 0;  // 0: pd.cg_tolerance
   mutable Eigen::VectorXd full_work_, product_work_;  // 3N
 };
 

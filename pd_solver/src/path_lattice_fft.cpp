@@ -34,6 +34,7 @@ class LatticeFftPath : public SolverPath {
   }
   std::string operatorSummary() const override;
   std::string prepare() override;
+  double relaxTolerance(double relative_residual) override { return cg_->relax(relative_residual); }
   Eigen::VectorXd solve(const Eigen::VectorXd& rhs, Eigen::VectorXd* start, const char* purpose) override {
     const auto transform = [this](const Eigen::VectorXd& r, Eigen::VectorXd& z) {
       lattice_->precondition(r, context().free_points, z);

@@ -28,6 +28,7 @@ class MatrixFreePath : public BondLoopPath {
     return out.str();
   }
 
+  double relaxTolerance(double relative_residual) override { return cg_->relax(relative_residual); }
   Eigen::VectorXd solve(const Eigen::VectorXd& rhs, Eigen::VectorXd* start, const char* purpose) override {
     const auto block_jacobi = [this](const Eigen::VectorXd& r, Eigen::VectorXd& z) {
       z.resize(r.size());

@@ -1,7 +1,7 @@
 # Integration tests: the real programs over a private bus (scripts/obm).
 set(OBM_FRAMEWORK_CASES exact_optimum cgls lbfgs budget_exhausted lossy_bus participant_killed wrong_version foreign_run_id
     wrong_control_count non_finite derivative_free no_adjoint_fallback gradient_check bad_scenes method_tables
-    least_squares least_squares_nonlinear)
+    least_squares least_squares_nonlinear inexact_solves)
 foreach(case ${OBM_FRAMEWORK_CASES})
   add_test(NAME framework.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/framework_cases.sh ${case})

@@ -178,6 +178,24 @@ case ${1:-} in
     no_orphans mtab1
     pass "method tables read, flat keys deprecated and named" ;;
 
+  inexact_solves)
+    # The coordinator asks the participants to loosen their solves to
+    # min(loosest, factor x mismatch), once per decade; the affine models keep
+    # differing by about their own size (J*/J0 = 0.54), so one request at
+    # the loosest tolerance is all, and the exact affine answers still give
+    # the closed-form optimum.
+    scene=$(make_scene inexact 'coordinator|solve_tolerance_factor = 0.1' 'coordinator|loosest_solve_tolerance = 1e-2')
+    run "$scene" "$work/out" --run-id inexact1 || fail "run failed: $(tail -n 3 "$work/out.console")"
+    for side in nonlocal local; do
+      requests=$(grep -c "solve tolerance requested: 0.01$" "$work/out/$side.log")
+      (( requests == 1 )) || fail "the $side side got $requests accuracy requests of 0.01, expected 1"
+    done
+    grep -q "inexact solves: the participants' iterative solves stop at relative residual 0.01" \
+      "$work/out/coordinator.log" || fail "the coordinator does not say which tolerance it asked for"
+    check_optimum "$scene" "$work/out" 1e-8
+    no_orphans inexact1
+    pass "one accuracy request to each side; the optimum is unchanged" ;;
+
   bad_scenes)
     status=0
     expect() {  # name expected-message toml-text
@@ -209,6 +227,12 @@ case ${1:-} in
       "${base/\[bus\]/[coordinator.subspace]${nl}memory = 2${nl}${nl}[bus]}"
     expect unknown_method_table "coordinator.newton: unknown key" "${base/\[bus\]/[coordinator.newton]${nl}memory = 2${nl}${nl}[bus]}"
     expect rigid_not_flag "coordinator.rigid_motions" "${base/gradient_tolerance = 1e-11/rigid_motions = 3}"
+    expect negative_solve_factor "coordinator.solve_tolerance_factor: must be a finite number, not negative" \
+      "${base/gradient_tolerance = 1e-11/solve_tolerance_factor = -1e-4}"
+    expect loose_solves "coordinator.loosest_solve_tolerance: must be at most 1e-2" \
+      "${base/gradient_tolerance = 1e-11/solve_tolerance_factor = 1e-4${nl}loosest_solve_tolerance = 0.5}"
+    expect loosest_without_factor "coordinator.loosest_solve_tolerance: only with solve_tolerance_factor > 0" \
+      "${base/gradient_tolerance = 1e-11/loosest_solve_tolerance = 1e-7}"
     (( status == 0 )) || fail "some malformed scenes were not refused with the right message"
     pass "malformed scenes refused by check, each naming the key" ;;
 

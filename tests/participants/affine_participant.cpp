@@ -73,6 +73,12 @@ class AffineParticipant : public obm::sdk::Participant {
   }
 
   void finalize(const std::vector<double>&) override {}
+  // Its answers are exact whatever is asked; it reports the request so that
+  // a test sees the coordinator's accuracy requests arrive.
+  double setSolveTolerance(double solve_tolerance) override {
+    std::cerr << "affine_participant: solve tolerance requested: " << solve_tolerance << std::endl;
+    return solve_tolerance;
+  }
 
  private:
   void injectFault() {

@@ -56,6 +56,9 @@ class CoordinatorLink {
   // coordinates each); only for roles that announced can_evaluate.
   PerRole evaluate(const PerRole& points);
   void finalize(const PerRole& controls);
+  // Each listed role's solves from now on stop at that relative residual
+  // where it is looser than the role's own (0: its own); returns what each applied.
+  std::map<sdk::Role, double> setSolveTolerance(const std::map<sdk::Role, double>& tolerances);
 
   // Tells the participants that the run is over (after finalize) or aborted.
   void announceDone();

@@ -9,8 +9,9 @@
 //   2. describe()                 once, announces role, sizes, capabilities.
 //   3. receiveOverlapCloud(cloud) once, local role only: the points where
 //      forward() must return values.
-//   4. forward(controls) / adjoint(seed) / evaluate(points), any number of
-//      times, any order; evaluate() always follows a forward().
+//   4. forward(controls) / adjoint(seed) / evaluate(points) /
+//      setSolveTolerance(t), any number of times, any order; evaluate()
+//      always follows a forward().
 //   5. finalize(optimal_controls) once: write outputs. Then the program exits 0.
 // Any obm::Error thrown from these is sent to the coordinator as an error
 // message naming the cause, and the program exits non-zero.
@@ -81,6 +82,12 @@ class Participant {
   // obm::ConfigError naming the point when one lies outside the body.
   virtual std::vector<double> evaluate(const std::vector<double>& points);
   virtual void finalize(const std::vector<double>& optimal_controls) = 0;
+  // The coordinator's accuracy request (any time after the set-up): solve
+  // the following forward() and adjoint() systems to `solve_tolerance`
+  // relative residual where that is looser than your own tolerance; 0: your
+  // own again. Returns the tolerance the solves now stop at. The default
+  // keeps the participant's own (right for direct solves) and returns 0.
+  virtual double setSolveTolerance(double /*solve_tolerance*/) { return 0; }
 };
 
 // What a participant's factory gets besides the scene.

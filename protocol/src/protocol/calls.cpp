@@ -214,4 +214,27 @@ void fill(obm_lcm::finalize_request_t& request, const Addressee&, const std::vec
 // The reply names where the outputs went (the CoordinatorLink logs it).
 void check(const obm_lcm::finalize_reply_t&, const Addressee&, const std::vector<double>&) {}
 
+// ---- accuracy: how exactly the following solves need to be made --------------
+
+obm_lcm::accuracy_reply_t answer(Answering& state, const obm_lcm::accuracy_request_t& request) {
+  if (!(request.solve_tolerance >= 0 && request.solve_tolerance < 1))
+    throw InvalidRequest("accuracy request: solve tolerance " + std::to_string(request.solve_tolerance) +
+                         " is not in [0, 1)");
+  obm_lcm::accuracy_reply_t reply;
+  reply.applied_tolerance = state.participant.setSolveTolerance(request.solve_tolerance);
+  return reply;
+}
+
+void fill(obm_lcm::accuracy_request_t& request, const Addressee&, double solve_tolerance) {
+  if (!(solve_tolerance >= 0 && solve_tolerance < 1))
+    throw ProtocolError("accuracy: solve tolerance " + std::to_string(solve_tolerance) + " is not in [0, 1)");
+  request.solve_tolerance = solve_tolerance;
+}
+
+void check(const obm_lcm::accuracy_reply_t& reply, const Addressee& from, double) {
+  if (!(reply.applied_tolerance >= 0 && reply.applied_tolerance < 1))
+    throw ProtocolError(from.who + " reports the solve tolerance " + std::to_string(reply.applied_tolerance) +
+                        ", not in [0, 1)");
+}
+
 }  // namespace obm::protocol::calls

@@ -27,7 +27,8 @@
   X(adjoint, adjointBatch, std::vector<std::vector<double>>, (const std::vector<std::vector<double>>& seeds), \
     (seeds))                                                                                            \
   X(evaluate, evaluate, std::vector<double>, (const std::vector<double>& points), (points))              \
-  X(finalize, finalize, void, (const std::vector<double>& optimal_controls), (optimal_controls))
+  X(finalize, finalize, void, (const std::vector<double>& optimal_controls), (optimal_controls))          \
+  X(accuracy, setSolveTolerance, double, (double solve_tolerance), (solve_tolerance))
 
 // A row's parenthesized parameters without their parentheses.
 #define OBM_CALL_PARAMETERS(...) __VA_ARGS__

@@ -524,6 +524,13 @@ void CoordinatorLink::finalize(const PerRole& controls) {
     obm::log::info() << impl_->who(role) << " wrote its outputs to " << reply.outputs;
 }
 
+std::map<Role, double> CoordinatorLink::setSolveTolerance(const std::map<Role, double>& tolerances) {
+  std::map<Role, double> applied;
+  for (auto& [role, reply] : impl_->call<obm_lcm::accuracy_request_t>(tolerances))
+    applied[role] = reply.applied_tolerance;
+  return applied;
+}
+
 void CoordinatorLink::announceDone() {
   Impl& s = *impl_;
   s.heartbeat.setState("done");

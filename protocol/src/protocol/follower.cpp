@@ -81,6 +81,7 @@ class Writer {
   const std::vector<unsigned char>& bytes() const { return bytes_; }
 
  private:
+  void argument(double value) { raw(&value, sizeof value); }
   void argument(const std::vector<double>& values) { numbers(values); }
   void argument(const std::vector<std::vector<double>>& vectors) { batch(vectors); }
   void argument(const OverlapCloud& cloud) { numbers(cloud.coordinates).numbers(cloud.weights); }
@@ -122,7 +123,11 @@ class Reader {
   // A relayed method's argument of type T, as Writer::with() wrote it.
   template <class T>
   T argument() {
-    if constexpr (std::is_same_v<T, std::vector<double>>) return numbers();
+    if constexpr (std::is_same_v<T, double>) {
+      double value;
+      raw(&value, sizeof value);
+      return value;
+    } else if constexpr (std::is_same_v<T, std::vector<double>>) return numbers();
     else if constexpr (std::is_same_v<T, std::vector<std::vector<double>>>) return batch();
     else if constexpr (std::is_same_v<T, OverlapCloud>) {
       OverlapCloud cloud;

@@ -16,7 +16,7 @@
 
 namespace obm::protocol {
 
-inline constexpr int32_t kProtocolVersion = 3;
+inline constexpr int32_t kProtocolVersion = 4;
 
 // Every message type, once, from the schema: OBM_MESSAGE_TYPES(X) lists
 // X(kind, lcm-gen type, name in messages, fields as obm_messages.lcm declares

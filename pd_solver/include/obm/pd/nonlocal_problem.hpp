@@ -84,6 +84,8 @@ class NonlocalProblem {
   // CG of the last solve (0 with a factor): iterations, and the final
   // |r|/|rhs| of its recurrence. Each CG solve also logs both in one line.
   size_t lastIterations() const { return path_->stats().iterations; }
+  // Inexact solves (the coordinator's accuracy request): SolverPath::relaxTolerance.
+  double relaxTolerance(double relative_residual) { return path_->relaxTolerance(relative_residual); }
   double lastRelativeResidual() const { return path_->stats().relative_residual; }
   // A factor's rcond, and κ(K_FF) when asked (0 on the paths without them).
   double rcondEstimate() const { return path_->stats().rcond; }

@@ -108,6 +108,11 @@ class SolverPath {
   // be null), replaced by the answer. `purpose` ("forward", "adjoint") heads
   // the path's log line of the solve.
   virtual Eigen::VectorXd solve(const Eigen::VectorXd& rhs, Eigen::VectorXd* start, const char* purpose) = 0;
+  // The coordinator's accuracy request: the following solves stop at this
+  // relative residual where it is looser than pd.cg_tolerance (0: that
+  // again). Returns the tolerance the solves now stop at; a path that solves
+  // exactly (a factor) or cannot loosen its solves keeps 0.
+  virtual double relaxTolerance(double /*relative_residual*/) { return 0; }
   // Several right-hand sides at once (columns), where that is cheaper than
   // one after another (a factor: BLAS 3).
   virtual bool solvesBlocks() const { return false; }
