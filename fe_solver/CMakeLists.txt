@@ -15,7 +15,7 @@ if(OBM_HAVE_PETSC)
   target_link_libraries(fe_core PUBLIC obm::petsc PRIVATE obm_petsc_support)
 endif()
 add_executable(fe_solver main.cpp)
-target_link_libraries(fe_solver PRIVATE fe_core)
+target_link_libraries(fe_solver PRIVATE fe_core obm_solver_support)
 
 add_executable(fe_benchmark benchmark.cpp)
 target_link_libraries(fe_benchmark PRIVATE fe_core)

@@ -36,6 +36,7 @@
 #include "obm/cli.hpp"
 #include "obm/errors.hpp"
 #include "obm/log.hpp"
+#include "obm/support/blas_threads.hpp"
 #include "obm/fe/parallel.hpp"
 #include "obm/fe/participant.hpp"
 #include "obm/participant.hpp"
@@ -104,6 +105,7 @@ int main(int argc, char** argv) {
     obm::fe::parallel::finalize();
     return status;
   }
+  if (command == "serve") obm::log::info() << obm::support::useOneBlasThreadWhenServing();
   const obm::sdk::ParticipantFactory factory =
       [](obm::scene::Scene& scene, const obm::sdk::RunContext& context) -> std::unique_ptr<obm::sdk::Participant> {
     // check without --role validates the local side.

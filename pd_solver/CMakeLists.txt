@@ -18,7 +18,7 @@ target_include_directories(pd_participant PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/par
 target_link_libraries(pd_participant PUBLIC pd_core obm_protocol)
 target_compile_definitions(pd_participant PRIVATE OBM_VERSION="${PROJECT_VERSION}")  # announced in the hello
 add_executable(pd_solver main.cpp)
-target_link_libraries(pd_solver PRIVATE pd_participant)
+target_link_libraries(pd_solver PRIVATE pd_participant obm_solver_support)
 
 # The distributed solvers (petsc_matrix_free, mumps; docs/parallel.md).
 if(OBM_HAVE_PETSC)

@@ -41,6 +41,7 @@
 #include "obm/pd/nonlocal_problem.hpp"
 #include "obm/pd/output.hpp"
 #include "obm/pd/solver_path.hpp"
+#include "obm/support/blas_threads.hpp"
 #include "pd_participant.hpp"
 
 namespace {
@@ -287,6 +288,10 @@ int main(int argc, char** argv) {
       obm::log::error() << e.what();
       return obm::exitCodeFor(e);
     }
+  }
+  if (command == "serve") {
+    obm::log::setProgram("pd_solver");
+    obm::log::info() << obm::support::useOneBlasThreadWhenServing();
   }
 #ifdef OBM_HAVE_PETSC
   if (launchedRanks() >= 1) {
