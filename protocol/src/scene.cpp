@@ -173,6 +173,25 @@ void Table::record(std::string_view key, toml::node&& value) {
   if (resolved_) resolved_->insert_or_assign(key, std::move(value));
 }
 
+template <class T>
+T Table::requiredValue(std::string_view key, const std::string& kind, const std::string& expected) {
+  note(key, kind);
+  const toml::node* node = lookup(key, true);
+  if (!node->is<T>()) fail(key, "expected " + expected + ", found " + typeName(*node));
+  T value = node->value<T>().value();
+  record(key, toml::value<T>(value));
+  return value;
+}
+
+bool Table::takesFallback(std::string_view key, const std::string& kind, const std::string& shown_fallback,
+                          toml::node&& fallback) {
+  note(key, kind, shown_fallback);
+  if (has(key)) return false;
+  lookup(key, false);
+  record(key, std::move(fallback));
+  return true;
+}
+
 double Table::number(std::string_view key) {
   note(key, "number");
   const toml::node* node = lookup(key, true);
@@ -184,69 +203,28 @@ double Table::number(std::string_view key) {
 }
 
 double Table::number(std::string_view key, double fallback) {
-  note(key, "number", shown(fallback));
-  if (!has(key)) {
-    lookup(key, false);
-    record(key, toml::value<double>(fallback));
-    return fallback;
-  }
+  if (takesFallback(key, "number", shown(fallback), toml::value<double>(fallback))) return fallback;
   return number(key);
 }
 
-long long Table::integer(std::string_view key) {
-  note(key, "integer");
-  const toml::node* node = lookup(key, true);
-  if (!node->is_integer()) fail(key, "expected an integer, found " + typeName(*node));
-  long long value = node->value<long long>().value();
-  record(key, toml::value<int64_t>(value));
-  return value;
-}
+long long Table::integer(std::string_view key) { return requiredValue<int64_t>(key, "integer", "an integer"); }
 
 long long Table::integer(std::string_view key, long long fallback) {
-  note(key, "integer", shown(int64_t(fallback)));
-  if (!has(key)) {
-    lookup(key, false);
-    record(key, toml::value<int64_t>(fallback));
-    return fallback;
-  }
+  if (takesFallback(key, "integer", shown(int64_t(fallback)), toml::value<int64_t>(fallback))) return fallback;
   return integer(key);
 }
 
-std::string Table::text(std::string_view key) {
-  note(key, "string");
-  const toml::node* node = lookup(key, true);
-  if (!node->is_string()) fail(key, "expected a string, found " + typeName(*node));
-  std::string value = node->value<std::string>().value();
-  record(key, toml::value<std::string>(value));
-  return value;
-}
+std::string Table::text(std::string_view key) { return requiredValue<std::string>(key, "string", "a string"); }
 
 std::string Table::text(std::string_view key, std::string fallback) {
-  note(key, "string", shown(fallback));
-  if (!has(key)) {
-    lookup(key, false);
-    record(key, toml::value<std::string>(fallback));
-    return fallback;
-  }
+  if (takesFallback(key, "string", shown(fallback), toml::value<std::string>(fallback))) return fallback;
   return text(key);
 }
 
-bool Table::flag(std::string_view key) {
-  note(key, "true/false");
-  const toml::node* node = lookup(key, true);
-  if (!node->is_boolean()) fail(key, "expected true or false, found " + typeName(*node));
-  bool value = node->value<bool>().value();
-  record(key, toml::value<bool>(value));
-  return value;
-}
+bool Table::flag(std::string_view key) { return requiredValue<bool>(key, "true/false", "true or false"); }
 
 bool Table::flag(std::string_view key, bool fallback) {
-  note(key, "true/false", shown(fallback));
-  if (!has(key)) {
-    lookup(key, false);
-    record(key, toml::value<bool>(fallback));
-    return fallback;
-  }
+  if (takesFallback(key, "true/false", shown(fallback), toml::value<bool>(fallback))) return fallback;
   return flag(key);
 }
 

@@ -104,6 +104,14 @@ class Table {
             const std::string& choices = "") const;
   void noteChoices(std::string_view key, const std::vector<std::string>& choices) const;
   void record(std::string_view key, toml::node&& value);
+  // A required key of TOML type T, read, noted and recorded; `expected` names
+  // T in the error ("an integer").
+  template <class T>
+  T requiredValue(std::string_view key, const std::string& kind, const std::string& expected);
+  // Notes an optional key with its fallback; when the table lacks the key,
+  // records `fallback` in its place and says true.
+  bool takesFallback(std::string_view key, const std::string& kind, const std::string& shown_fallback,
+                     toml::node&& fallback);
   std::string where(std::string_view key) const;
   // "scene.toml:12:9: fe.dirichlet[0].value[1]", at the character `offset` of
   // the string `node` when it can be told, else where the string starts.
