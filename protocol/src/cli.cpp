@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <iostream>
 #include <sstream>
 
 #include "obm/errors.hpp"
@@ -26,6 +27,19 @@ std::string numberText(double value) {
   std::ostringstream out;
   out << value;
   return out.str();
+}
+
+// An option that takes a value: required when it has no default.
+Option valueOption(const std::string& name, ValueType type, const std::string& placeholder,
+                   std::optional<std::string> default_value, const std::string& help) {
+  Option o;
+  o.name = name;
+  o.type = type;
+  o.placeholder = placeholder;
+  o.required = !default_value;
+  o.default_value = std::move(default_value);
+  o.help = help;
+  return o;
 }
 
 std::string rangeText(const Option& option) {
@@ -82,48 +96,27 @@ Parser& Parser::option(Option option) {
 
 Parser& Parser::text(const std::string& name, const std::string& placeholder,
                      std::optional<std::string> default_value, const std::string& help) {
-  Option o;
-  o.name = name;
-  o.placeholder = placeholder;
-  o.required = !default_value;
-  o.default_value = std::move(default_value);
-  o.help = help;
-  return option(std::move(o));
+  return option(valueOption(name, ValueType::kString, placeholder, std::move(default_value), help));
 }
 
 Parser& Parser::number(const std::string& name, const std::string& placeholder, std::optional<double> default_value,
                        const std::string& help) {
-  Option o;
-  o.name = name;
-  o.type = ValueType::kNumber;
-  o.placeholder = placeholder;
-  o.required = !default_value;
-  if (default_value) o.default_value = numberText(*default_value);
-  o.help = help;
-  return option(std::move(o));
+  std::optional<std::string> default_text;
+  if (default_value) default_text = numberText(*default_value);
+  return option(valueOption(name, ValueType::kNumber, placeholder, std::move(default_text), help));
 }
 
 Parser& Parser::integer(const std::string& name, const std::string& placeholder, std::optional<long> default_value,
                         const std::string& help) {
-  Option o;
-  o.name = name;
-  o.type = ValueType::kInteger;
-  o.placeholder = placeholder;
-  o.required = !default_value;
-  if (default_value) o.default_value = std::to_string(*default_value);
-  o.help = help;
-  return option(std::move(o));
+  std::optional<std::string> default_text;
+  if (default_value) default_text = std::to_string(*default_value);
+  return option(valueOption(name, ValueType::kInteger, placeholder, std::move(default_text), help));
 }
 
 Parser& Parser::choice(const std::string& name, std::vector<std::string> choices,
                        std::optional<std::string> default_value, const std::string& help) {
-  Option o;
-  o.name = name;
-  o.placeholder = joined(choices, "|");
+  Option o = valueOption(name, ValueType::kString, joined(choices, "|"), std::move(default_value), help);
   o.choices = std::move(choices);
-  o.required = !default_value;
-  o.default_value = std::move(default_value);
-  o.help = help;
   return option(std::move(o));
 }
 
@@ -292,6 +285,12 @@ void addLogLevelOption(Parser& parser) {
 
 void applyLogLevel(const Parsed& parsed) {
   if (parsed.given("--log-level")) log::setLevel(log::parseLevel(parsed.text("--log-level"), "--log-level"));
+}
+
+bool printedUsage(const Parser& parser, const Parsed& parsed) {
+  if (!parsed.helpRequested()) return false;
+  std::cout << parser.usage() << std::endl;
+  return true;
 }
 
 }  // namespace obm::cli

@@ -110,4 +110,8 @@ class Parser {
 void addLogLevelOption(Parser& parser);
 void applyLogLevel(const Parsed& parsed);
 
+// Prints the usage on stdout when the command line asked for --help; true
+// then, and the program has nothing more to do.
+bool printedUsage(const Parser& parser, const Parsed& parsed);
+
 }  // namespace obm::cli
