@@ -205,10 +205,7 @@ int main(int argc, char** argv) {
   try {
     const cli::Parser parser = commandLine();
     const cli::Parsed parsed = parser.parse(argc, argv);
-    if (parsed.helpRequested()) {
-      std::cout << parser.usage() << std::endl;
-      return 0;
-    }
+    if (cli::printedUsage(parser, parsed)) return 0;
     cli::applyLogLevel(parsed);
     const Options o = options(parsed);
     scene::Scene scene = scene::Scene::load(o.scene);

@@ -55,10 +55,7 @@ int main(int argc, char** argv) {
   std::string output, only;
   try {
     const obm::cli::Parsed options = parser.parse(argc, argv);
-    if (options.helpRequested()) {
-      std::cout << parser.usage() << std::endl;
-      return 0;
-    }
+    if (obm::cli::printedUsage(parser, options)) return 0;
     max_seconds = options.number("--max-seconds");
     factorization = options.text("--factorization");
     only = options.text("--only") == "all" ? "" : options.text("--only");

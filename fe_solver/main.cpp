@@ -61,10 +61,7 @@ int standalone(int argc, char** argv) {
   try {
     const obm::cli::Parser parser = standaloneCommandLine();
     const obm::cli::Parsed options = parser.parse(argc, argv);
-    if (options.helpRequested()) {
-      std::cout << parser.usage() << std::endl;
-      return 0;
-    }
+    if (obm::cli::printedUsage(parser, options)) return 0;
     obm::cli::applyLogLevel(options);
     // Several ranks need MPI from the start; one rank only for a PETSc solver
     // (ElasticProblem initializes it then).

@@ -140,10 +140,7 @@ int standalone(int argc, char** argv) {
   // 1. Options.
   const obm::cli::Parser parser = standaloneCommandLine();
   const obm::cli::Parsed options = parser.parse(argc, argv);
-  if (options.helpRequested()) {
-    std::cout << parser.usage() << std::endl;
-    return 0;
-  }
+  if (obm::cli::printedUsage(parser, options)) return 0;
   obm::cli::applyLogLevel(options);
   const std::filesystem::path scene_file = options.positional(0);
   const std::filesystem::path run_dir = options.text("--run-dir");

@@ -132,10 +132,7 @@ int main(int argc, char** argv) {
   try {
     const std::vector<std::string> words(argv + 1, argv + argc);
     const obm::cli::Parsed options = parser.parse(words.empty() ? std::vector<std::string>{"series"} : words);
-    if (options.helpRequested()) {
-      std::cout << parser.usage() << std::endl;
-      return 0;
-    }
+    if (obm::cli::printedUsage(parser, options)) return 0;
     auto lattice = [&] {
       const long n = std::strtol(options.positional(0).c_str(), nullptr, 10);
       if (n < 1) throw obm::ConfigError("N must be a positive lattice size, not '" + options.positional(0) + "'");

@@ -469,10 +469,7 @@ int participantMain(int argc, char** argv, const std::string& program_name,
   CommandLine line;
   try {
     const cli::Parsed parsed = parser.parse(argc, argv);
-    if (parsed.helpRequested()) {
-      std::cout << parser.usage() << std::endl;
-      return 0;
-    }
+    if (cli::printedUsage(parser, parsed)) return 0;
     line = parse(parsed);
   } catch (const std::exception& e) {
     obm::log::error() << e.what();
