@@ -23,6 +23,22 @@ namespace {
 
 using support::petsc::check;
 
+// Brings the ghost entries of `ghosted` up to date from their owners, then
+// hands `read` its local form: the owned entries, then the ghosts. `name`
+// ("u", "theta") tells the vector apart in errors.
+template <class Read>
+void readWithGhosts(Vec ghosted, const std::string& name, Read&& read) {
+  check(VecGhostUpdateBegin(ghosted, INSERT_VALUES, SCATTER_FORWARD), ("VecGhostUpdateBegin(" + name + ")").c_str());
+  check(VecGhostUpdateEnd(ghosted, INSERT_VALUES, SCATTER_FORWARD), ("VecGhostUpdateEnd(" + name + ")").c_str());
+  Vec local;
+  const PetscScalar* values;
+  check(VecGhostGetLocalForm(ghosted, &local), ("VecGhostGetLocalForm(" + name + ")").c_str());
+  check(VecGetArrayRead(local, &values), "VecGetArrayRead");
+  read(values);
+  check(VecRestoreArrayRead(local, &values), "VecRestoreArrayRead");
+  check(VecGhostRestoreLocalForm(ghosted, &local), ("VecGhostRestoreLocalForm(" + name + ")").c_str());
+}
+
 // Runs `local` on every rank; if it throws on any rank, every rank throws:
 // the rank's own error, or one saying that another rank failed (so that no
 // rank waits in a collective the others never reach).
@@ -213,19 +229,11 @@ void DistributedLpsOperator::multiply(Vec x, Vec y, bool free_rows_only) const {
       if (!piece_free_[l]) owned[3 * l] = owned[3 * l + 1] = owned[3 * l + 2] = 0;
     check(VecRestoreArray(u_ghosted_, &owned), "VecRestoreArray");
   }
-  check(VecGhostUpdateBegin(u_ghosted_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateBegin(u)");
-  check(VecGhostUpdateEnd(u_ghosted_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateEnd(u)");
-  {
-    Vec local;
-    const PetscScalar* values;
-    check(VecGhostGetLocalForm(u_ghosted_, &local), "VecGhostGetLocalForm(u)");
-    check(VecGetArrayRead(local, &values), "VecGetArrayRead");
+  readWithGhosts(u_ghosted_, "u", [&](const PetscScalar* values) {
     for (size_t l = 0; l < piece_.size(); ++l)
       if (slot_[l] >= 0)
         for (int c = 0; c < 3; ++c) u_piece_[Eigen::Index(3 * l + c)] = values[3 * slot_[l] + c];
-    check(VecRestoreArrayRead(local, &values), "VecRestoreArrayRead");
-    check(VecGhostRestoreLocalForm(u_ghosted_, &local), "VecGhostRestoreLocalForm(u)");
-  }
+  });
   // 2. θ of the owned points, then θ ghosts (width δ).
   local_->dilatationRows(u_piece_, owned_, theta_piece_);
   {
@@ -234,17 +242,9 @@ void DistributedLpsOperator::multiply(Vec x, Vec y, bool free_rows_only) const {
     for (size_t l = 0; l < owned_; ++l) owned[l] = theta_piece_[Eigen::Index(l)];
     check(VecRestoreArray(theta_ghosted_, &owned), "VecRestoreArray");
   }
-  check(VecGhostUpdateBegin(theta_ghosted_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateBegin(theta)");
-  check(VecGhostUpdateEnd(theta_ghosted_, INSERT_VALUES, SCATTER_FORWARD), "VecGhostUpdateEnd(theta)");
-  {
-    Vec local;
-    const PetscScalar* values;
-    check(VecGhostGetLocalForm(theta_ghosted_, &local), "VecGhostGetLocalForm(theta)");
-    check(VecGetArrayRead(local, &values), "VecGetArrayRead");
+  readWithGhosts(theta_ghosted_, "theta", [&](const PetscScalar* values) {
     for (size_t g = 0; g < ghosts_.size(); ++g) theta_piece_[ghosts_[g]] = values[owned_ + g];
-    check(VecRestoreArrayRead(local, &values), "VecRestoreArrayRead");
-    check(VecGhostRestoreLocalForm(theta_ghosted_, &local), "VecGhostRestoreLocalForm(theta)");
-  }
+  });
   // 3. The owned rows.
   local_->applyRows(u_piece_, theta_piece_, owned_, y_piece_);
   PetscScalar* out;
