@@ -112,26 +112,28 @@ def read_key(path):
     return key
 
 
+def refused(message):
+    """Says `message` on stderr; the exit status of a refused command line or log."""
+    print(message, file=sys.stderr)
+    return 2
+
+
 def main(argv):
     args = [a for a in argv[1:] if a != "--events"]
     key = None
     if "--key" in args:
         at = args.index("--key")
         if at + 1 >= len(args):
-            print(__doc__, file=sys.stderr)
-            return 2
+            return refused(__doc__)
         try:
             key = read_key(args[at + 1])
         except OSError as e:
-            print(f"lcmlog_summary: cannot read key file {args[at + 1]}: {e.strerror}", file=sys.stderr)
-            return 2
+            return refused(f"lcmlog_summary: cannot read key file {args[at + 1]}: {e.strerror}")
         except ValueError as e:
-            print(f"lcmlog_summary: {e}", file=sys.stderr)
-            return 2
+            return refused(f"lcmlog_summary: {e}")
         del args[at:at + 2]
     if len(args) != 1:
-        print(__doc__, file=sys.stderr)
-        return 2
+        return refused(__doc__)
     path = args[0]
     names = type_names()
     def kind_of(channel, data):
@@ -155,11 +157,9 @@ def main(argv):
                 kinds[kind] = kinds.get(kind, 0) + 1
                 per_channel[channel] = (count + 1, size + len(data), kinds)
     except OSError as e:
-        print(f"lcmlog_summary: cannot read {path}: {e.strerror}", file=sys.stderr)
-        return 2
+        return refused(f"lcmlog_summary: cannot read {path}: {e.strerror}")
     except NotAnEventLog as e:
-        print(f"lcmlog_summary: {e}", file=sys.stderr)
-        return 2
+        return refused(f"lcmlog_summary: {e}")
     if not per_channel:
         print(f"{path}: no messages")
         return 0
