@@ -90,19 +90,13 @@ void Bus::onMessage(const lcm::ReceiveBuffer* buffer, const std::string& channel
                           << "; further ones are counted, not logged";
     return;
   }
-  {
-    std::lock_guard lock(mutex_);
-    queue_.push_back({channel, std::vector<uint8_t>(data + envelope::kHeaderSize, data + buffer->data_size),
-                      std::chrono::steady_clock::now()});
-  }
-  arrived_.notify_one();
+  arrivals_.push(channel, std::vector<uint8_t>(data + envelope::kHeaderSize, data + buffer->data_size));
 }
 
 void Bus::receive() {
   while (!stop_) {
     if (lcm_.handleTimeout(50) < 0) {
-      receive_failed_ = true;
-      arrived_.notify_one();
+      arrivals_.fail();
       return;
     }
   }
@@ -126,19 +120,11 @@ void Bus::publish(const std::string& channel, const std::vector<uint8_t>& bytes)
 
 bool Bus::poll(double seconds) {
   if (!receiver_.joinable() && !handlers_.empty()) receiver_ = std::thread([this] { receive(); });
-  Message message;
-  {
-    std::unique_lock lock(mutex_);
-    arrived_.wait_for(lock, std::chrono::duration<double>(std::max(0.0, seconds)),
-                      [this] { return !queue_.empty() || receive_failed_; });
-    if (receive_failed_) throw ProtocolError("LCM failed while receiving");
-    if (queue_.empty()) return false;
-    message = std::move(queue_.front());
-    queue_.pop_front();
-  }
-  current_arrival_ = message.arrived;
-  auto it = handlers_.find(message.channel);
-  if (it != handlers_.end()) it->second(message.channel, message.bytes.data(), message.bytes.size());
+  std::optional<Arrival> arrival = arrivals_.take(seconds);
+  if (arrivals_.failed()) throw ProtocolError("LCM failed while receiving");
+  if (!arrival) return false;
+  current_arrival_ = arrival->arrived;
+  dispatch(handlers_, *arrival);
   return true;
 }
 

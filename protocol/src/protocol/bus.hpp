@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "obm/transport.hpp"
+#include "protocol/arrival_queue.hpp"
 #include "protocol/authentication.hpp"
 
 namespace obm::protocol {
@@ -50,11 +51,6 @@ class Bus : public Transport {
   std::chrono::steady_clock::time_point arrivalOfCurrentMessage() const override { return current_arrival_; }
 
  private:
-  struct Message {
-    std::string channel;
-    std::vector<uint8_t> bytes;
-    std::chrono::steady_clock::time_point arrived;
-  };
   void onMessage(const lcm::ReceiveBuffer* buffer, const std::string& channel);
   void receive();
   bool dropThisOne();
@@ -69,11 +65,9 @@ class Bus : public Transport {
   std::mutex publish_mutex_;  // sequence numbers leave in the order they were given
   std::chrono::steady_clock::time_point current_arrival_;
 
-  std::mutex mutex_;
-  std::condition_variable arrived_;
-  std::deque<Message> queue_;
+  std::mutex mutex_;  // guards the drop decision and its count
+  ArrivalQueue arrivals_;
   std::atomic<bool> stop_{false};
-  std::atomic<bool> receive_failed_{false};
   std::thread receiver_;
 };
 

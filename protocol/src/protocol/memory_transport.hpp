@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "obm/transport.hpp"
+#include "protocol/arrival_queue.hpp"
 
 namespace obm::protocol {
 
@@ -58,42 +59,21 @@ class MemoryBus : public std::enable_shared_from_this<MemoryBus> {
       bus_->deliver(channel, bytes);
     }
     bool poll(double seconds) override {
-      Queued message;
-      {
-        std::unique_lock lock(mutex_);
-        arrived_.wait_for(lock, std::chrono::duration<double>(std::max(0.0, seconds)),
-                          [this] { return !queue_.empty(); });
-        if (queue_.empty()) return false;
-        message = std::move(queue_.front());
-        queue_.pop_front();
-      }
-      current_arrival_ = message.arrived;
-      auto it = handlers_.find(message.channel);
-      if (it != handlers_.end()) it->second(message.channel, message.bytes.data(), message.bytes.size());
+      std::optional<Arrival> arrival = arrivals_.take(seconds);
+      if (!arrival) return false;
+      current_arrival_ = arrival->arrived;
+      dispatch(handlers_, *arrival);
       return true;
     }
     long dropped() const override { return 0; }
     std::chrono::steady_clock::time_point arrivalOfCurrentMessage() const override { return current_arrival_; }
 
-    void enqueue(const std::string& channel, const std::vector<uint8_t>& bytes) {
-      {
-        std::lock_guard lock(mutex_);
-        queue_.push_back({channel, bytes, std::chrono::steady_clock::now()});
-      }
-      arrived_.notify_one();
-    }
+    void enqueue(const std::string& channel, const std::vector<uint8_t>& bytes) { arrivals_.push(channel, bytes); }
 
    private:
-    struct Queued {
-      std::string channel;
-      std::vector<uint8_t> bytes;
-      std::chrono::steady_clock::time_point arrived;
-    };
     std::shared_ptr<MemoryBus> bus_;
     std::map<std::string, Handler> handlers_;
-    std::mutex mutex_;
-    std::condition_variable arrived_;
-    std::deque<Queued> queue_;
+    ArrivalQueue arrivals_;
     std::chrono::steady_clock::time_point current_arrival_;
   };
 
