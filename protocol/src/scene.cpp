@@ -265,15 +265,19 @@ long long Table::nonNegativeInteger(std::string_view key, long long fallback) {
   return value;
 }
 
-std::vector<double> Table::numbers(std::string_view key, size_t expected_size) {
-  note(key, expected_size ? std::to_string(expected_size) + " numbers" : "array of numbers");
+const toml::array& Table::requiredArray(std::string_view key, size_t expected_size, const std::string& items) {
+  note(key, expected_size ? std::to_string(expected_size) + " " + items : "array of " + items);
   const toml::node* node = lookup(key, true);
   const toml::array* array = node->as_array();
-  if (!array) fail(key, "expected an array of numbers, found " + typeName(*node));
+  if (!array) fail(key, "expected an array of " + items + ", found " + typeName(*node));
   if (array->empty()) fail(key, "must not be empty");
   if (expected_size && array->size() != expected_size)
-    fail(key, "expected " + std::to_string(expected_size) + " numbers, found " +
-                  std::to_string(array->size()));
+    fail(key, "expected " + std::to_string(expected_size) + " " + items + ", found " + std::to_string(array->size()));
+  return *array;
+}
+
+std::vector<double> Table::numbers(std::string_view key, size_t expected_size) {
+  const toml::array* array = &requiredArray(key, expected_size, "numbers");
   std::vector<double> values;
   toml::array resolved;
   for (size_t i = 0; i < array->size(); ++i) {
@@ -309,14 +313,7 @@ std::vector<double> Table::numbers(std::string_view key, std::vector<double> fal
 }
 
 std::vector<std::string> Table::texts(std::string_view key, size_t expected_size) {
-  note(key, expected_size ? std::to_string(expected_size) + " strings" : "array of strings");
-  const toml::node* node = lookup(key, true);
-  const toml::array* array = node->as_array();
-  if (!array) fail(key, "expected an array of strings, found " + typeName(*node));
-  if (array->empty()) fail(key, "must not be empty");
-  if (expected_size && array->size() != expected_size)
-    fail(key, "expected " + std::to_string(expected_size) + " strings, found " +
-                  std::to_string(array->size()));
+  const toml::array* array = &requiredArray(key, expected_size, "strings");
   std::vector<std::string> values;
   toml::array resolved;
   for (size_t i = 0; i < array->size(); ++i) {

@@ -108,6 +108,9 @@ class Table {
   // T in the error ("an integer").
   template <class T>
   T requiredValue(std::string_view key, const std::string& kind, const std::string& expected);
+  // A required array of `expected_size` items (0: of any size but not empty),
+  // noted and checked; `items` names them in messages ("numbers").
+  const toml::array& requiredArray(std::string_view key, size_t expected_size, const std::string& items);
   // Notes an optional key with its fallback; when the table lacks the key,
   // records `fallback` in its place and says true.
   bool takesFallback(std::string_view key, const std::string& kind, const std::string& shown_fallback,
