@@ -232,38 +232,37 @@ struct CoordinatorLink::Impl {
                      << (*role == Role::kNonlocal ? ", " + std::to_string(hello.overlap_count) + " overlap points" : "");
   }
 
+  // A message of type T from `role`, decoded and its header accepted; none
+  // when it is malformed or not for this run (then rejected).
+  template <class T>
+  std::optional<T> accepted(Role role, const uint8_t* data, size_t size, const char* what) {
+    T message;
+    try {
+      message = decode<T>(data, size);
+    } catch (const MalformedMessage& e) {
+      reject(role, e.what());
+      return std::nullopt;
+    }
+    if (!acceptHeader(role, message.header, what)) return std::nullopt;
+    return message;
+  }
+
   void onReply(Role role, const uint8_t* data, size_t size) {
     auto kind = kindOf(data, size);
     if (!kind) return reject(role, "a message of unknown type from " + who(role));
     if (*kind == MessageKind::kHeartbeat) {
-      try {
-        auto beat = decode<obm_lcm::heartbeat_t>(data, size);
-        if (acceptHeader(role, beat.header, "heartbeat")) peer_state[role] = beat.state;
-      } catch (const MalformedMessage& e) {
-        reject(role, e.what());
-      }
+      if (auto beat = accepted<obm_lcm::heartbeat_t>(role, data, size, "heartbeat")) peer_state[role] = beat->state;
       return;
     }
     if (*kind == MessageKind::kError) {
-      obm_lcm::error_t error;
-      try {
-        error = decode<obm_lcm::error_t>(data, size);
-      } catch (const MalformedMessage& e) {
-        return reject(role, e.what());
-      }
-      if (acceptHeader(role, error.header, "error")) rethrowPeerError(who(role), error);
+      if (auto error = accepted<obm_lcm::error_t>(role, data, size, "error")) rethrowPeerError(who(role), *error);
       return;
     }
     auto it = pending.find(role);
     if (*kind == MessageKind::kAck) {
-      obm_lcm::ack_t ack;
-      try {
-        ack = decode<obm_lcm::ack_t>(data, size);
-      } catch (const MalformedMessage& e) {
-        return reject(role, e.what());
-      }
-      if (!acceptHeader(role, ack.header, "acknowledgement")) return;
-      if (it != pending.end() && it->second.seq == ack.received_seq && !it->second.acked) {
+      const auto ack = accepted<obm_lcm::ack_t>(role, data, size, "acknowledgement");
+      if (!ack) return;
+      if (it != pending.end() && it->second.seq == ack->received_seq && !it->second.acked) {
         it->second.acked = true;
         it->second.acked_after = secondsSince(it->second.first_sent);
         ++stats.acknowledged;
