@@ -119,14 +119,7 @@ void MethodTable::fail(const std::string& name, const std::string& message) {
 }
 
 MethodRegistry& MethodRegistry::global() {
-  static MethodRegistry registry = [] {
-    MethodRegistry built_in;
-    built_in.add(subspaceMethod());
-    built_in.add(cglsMethod());
-    built_in.add(lbfgsMethod());
-    built_in.add(leastSquaresMethod());
-    return built_in;
-  }();
+  static MethodRegistry registry({subspaceMethod(), cglsMethod(), lbfgsMethod(), leastSquaresMethod()});
   return registry;
 }
 

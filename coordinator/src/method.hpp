@@ -127,7 +127,8 @@ struct MethodKind {
 
 class MethodRegistry : public Registry<MethodKind> {
  public:
-  MethodRegistry() : Registry("coordinator method", {"auto"}) {}
+  explicit MethodRegistry(std::vector<MethodKind> kinds = {})
+      : Registry("coordinator method", {"auto"}, std::move(kinds)) {}
   // The methods the coordinator ships, registered on first use.
   static MethodRegistry& global();
 };

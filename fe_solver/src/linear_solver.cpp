@@ -14,13 +14,7 @@
 namespace obm::fe {
 
 LinearSolverRegistry& LinearSolverRegistry::global() {
-  static LinearSolverRegistry registry = [] {
-    LinearSolverRegistry built_in;
-    built_in.add(cholmodSolver());
-    built_in.add(cgAmgSolver());
-    built_in.add(mumpsSolver());
-    return built_in;
-  }();
+  static LinearSolverRegistry registry({cholmodSolver(), cgAmgSolver(), mumpsSolver()});
   return registry;
 }
 

@@ -16,8 +16,11 @@ class Registry {
  public:
   // `what` names the choice in errors ("coordinator method"); `reserved`
   // are words of the scene key that are no kind ("auto").
-  explicit Registry(std::string what, std::vector<std::string> reserved = {})
-      : what_(std::move(what)), reserved_(std::move(reserved)) {}
+  // `kinds` are added in their order.
+  explicit Registry(std::string what, std::vector<std::string> reserved = {}, std::vector<Kind> kinds = {})
+      : what_(std::move(what)), reserved_(std::move(reserved)) {
+    for (Kind& kind : kinds) add(std::move(kind));
+  }
 
   void add(Kind kind) {
     bool taken = kind.name.empty() || find(kind.name);

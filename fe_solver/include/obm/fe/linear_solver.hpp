@@ -68,7 +68,7 @@ struct LinearSolverKind {
 
 class LinearSolverRegistry : public Registry<LinearSolverKind> {
  public:
-  LinearSolverRegistry() : Registry("FE solver") {}
+  explicit LinearSolverRegistry(std::vector<LinearSolverKind> kinds = {}) : Registry("FE solver", {}, std::move(kinds)) {}
   // The paths fe_solver ships, registered on first use; a program (or a test)
   // may add its own before it reads a scene.
   static LinearSolverRegistry& global();
