@@ -64,24 +64,31 @@ LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& s
   const size_t n = points.size();
 
   const size_t filters = settings.bond_filters.size();
+  // One point's family as a thread builds it: the neighbours, the stencil
+  // entry of each, and the bonds each filter cut (counted across points).
+  struct FamilyRow {
+    explicit FamilyRow(size_t filters) : cut_count(filters, 0) {}
+    std::vector<int32_t> neighbours;
+    std::vector<int> stencil_index;
+    std::vector<size_t> cut_count;
+  };
   // The neighbours of point i, in stencil order (increasing site, hence
-  // increasing point index); `stencil_index` receives the stencil entry of each.
-  auto familyOf = [&](size_t i, std::vector<int32_t>& row, std::vector<int>& stencil_index,
-                      std::vector<size_t>& cut_count) {
-    row.clear();
-    stencil_index.clear();
+  // increasing point index).
+  auto familyOf = [&](size_t i, FamilyRow& row) {
+    row.neighbours.clear();
+    row.stencil_index.clear();
     for (size_t q = 0; q < stencil.size(); ++q) {
       const int32_t j = sites.neighbour(i, stencil.offset[q]);
       if (j < 0) continue;
       bool cut = false;
       for (size_t f = 0; f < filters; ++f)
         if (settings.bond_filters[f].cuts(points.x[i], points.x[size_t(j)])) {
-          ++cut_count[f];
+          ++row.cut_count[f];
           cut = true;
         }
       if (cut) continue;
-      row.push_back(j);
-      stencil_index.push_back(int(q));
+      row.neighbours.push_back(j);
+      row.stencil_index.push_back(int(q));
     }
   };
 
@@ -94,20 +101,19 @@ LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& s
   // Pass 1: sizes, m and fullness (each point writes only its own entries).
 #pragma omp parallel
   {
-    std::vector<int32_t> row;
-    std::vector<int> index;
-    std::vector<size_t> cuts(filters, 0);
+    FamilyRow row(filters);
 #pragma omp for schedule(static)
     for (size_t i = 0; i < n; ++i) {
-      familyOf(i, row, index, cuts);
+      familyOf(i, row);
       double m = 0;
-      for (int q : index) m += stencil.weight[size_t(q)] * stencil.xi[size_t(q)].squaredNorm();
-      family.m[i] = row.size() == stencil.size() ? stencil.m : m;
-      result.full[i] = row.size() == stencil.size();
-      family.offsets[i + 1] = (compact && result.full[i]) ? 0 : int64_t(row.size());
+      for (int q : row.stencil_index) m += stencil.weight[size_t(q)] * stencil.xi[size_t(q)].squaredNorm();
+      const bool full = row.neighbours.size() == stencil.size();
+      family.m[i] = full ? stencil.m : m;
+      result.full[i] = full;
+      family.offsets[i + 1] = (compact && result.full[i]) ? 0 : int64_t(row.neighbours.size());
     }
 #pragma omp critical
-    for (size_t f = 0; f < filters; ++f) family.cut_by_filter[f] += cuts[f];
+    for (size_t f = 0; f < filters; ++f) family.cut_by_filter[f] += row.cut_count[f];
   }
   for (size_t f = 0; f < filters; ++f)
     if (family.cut_by_filter[f] == 0)
@@ -124,17 +130,15 @@ LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& s
   // Pass 2: the bonds themselves.
 #pragma omp parallel
   {
-    std::vector<int32_t> row;
-    std::vector<int> index;
-    std::vector<size_t> cuts(filters, 0);
+    FamilyRow row(filters);
 #pragma omp for schedule(static)
     for (size_t i = 0; i < n; ++i) {
       if (family.offsets[i + 1] == family.offsets[i]) continue;
-      familyOf(i, row, index, cuts);
-      for (size_t b = 0; b < row.size(); ++b) {
-        family.neighbours[size_t(family.offsets[i]) + b] = row[b];
-        family.weight[size_t(family.offsets[i]) + b] = stencil.weight[size_t(index[b])];
-        result.stencil_index[size_t(family.offsets[i]) + b] = uint16_t(index[b]);
+      familyOf(i, row);
+      for (size_t b = 0; b < row.neighbours.size(); ++b) {
+        family.neighbours[size_t(family.offsets[i]) + b] = row.neighbours[b];
+        family.weight[size_t(family.offsets[i]) + b] = stencil.weight[size_t(row.stencil_index[b])];
+        result.stencil_index[size_t(family.offsets[i]) + b] = uint16_t(row.stencil_index[b]);
       }
     }
   }
