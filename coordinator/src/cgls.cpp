@@ -150,19 +150,15 @@ OptimizationResult CglsMethod::run(CoupledRun& run, const std::vector<double>& i
 }  // namespace
 
 MethodKind cglsMethod() {
-  MethodKind kind;
-  kind.name = "cgls";
-  kind.summary = "conjugate gradients on the normal equations, after the substitution start";
-  kind.keys = {"substitution_sweeps", "diagnose_iterates"};
-  kind.flat_names = {{"substitution_sweeps", "substitution_sweeps"}, {"diagnose_iterates", "diagnose_iterates"}};
-  kind.read = [](MethodTable& source) {
-    auto options = std::make_shared<CglsOptions>();
-    options->substitution_sweeps = source.positiveInteger("substitution_sweeps", options->substitution_sweeps);
-    options->diagnose_iterates = source.flag("diagnose_iterates", options->diagnose_iterates);
-    return std::shared_ptr<const MethodOptions>(options);
-  };
-  kind.make = makerOf<CglsMethod, CglsOptions>("cgls");
-  return kind;
+  return builtInMethod<CglsMethod, CglsOptions>(
+      "cgls", "conjugate gradients on the normal equations, after the substitution start",
+      {"substitution_sweeps", "diagnose_iterates"},
+      {{"substitution_sweeps", "substitution_sweeps"}, {"diagnose_iterates", "diagnose_iterates"}},
+      [](MethodTable& source, CglsOptions& options) {
+        options.substitution_sweeps =
+            source.positiveInteger("substitution_sweeps", options.substitution_sweeps);
+        options.diagnose_iterates = source.flag("diagnose_iterates", options.diagnose_iterates);
+      });
 }
 
 }  // namespace obm::coordinator

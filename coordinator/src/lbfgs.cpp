@@ -250,22 +250,19 @@ OptimizationResult LbfgsMethod::run(CoupledRun& run, const std::vector<double>& 
 }  // namespace
 
 MethodKind lbfgsMethod() {
-  MethodKind kind;
-  kind.name = "lbfgs";
-  kind.summary = "NLopt L-BFGS (the paper's method) after the substitution start; BOBYQA without gradients";
-  kind.keys = {"memory", "substitution_sweeps", "step_tolerance"};
-  kind.flat_names = {{"memory", "lbfgs_memory"},
-                     {"substitution_sweeps", "substitution_sweeps"},
-                     {"step_tolerance", "step_tolerance"}};
-  kind.read = [](MethodTable& source) {
-    auto options = std::make_shared<LbfgsOptions>();
-    options->memory = source.positiveInteger("memory", options->memory);
-    options->substitution_sweeps = source.positiveInteger("substitution_sweeps", options->substitution_sweeps);
-    options->step_tolerance = source.positiveNumber("step_tolerance", options->step_tolerance);
-    return std::shared_ptr<const MethodOptions>(options);
-  };
-  kind.make = makerOf<LbfgsMethod, LbfgsOptions>("lbfgs");
-  return kind;
+  return builtInMethod<LbfgsMethod, LbfgsOptions>(
+      "lbfgs",
+      "NLopt L-BFGS (the paper's method) after the substitution start; BOBYQA without gradients",
+      {"memory", "substitution_sweeps", "step_tolerance"},
+      {{"memory", "lbfgs_memory"},
+       {"substitution_sweeps", "substitution_sweeps"},
+       {"step_tolerance", "step_tolerance"}},
+      [](MethodTable& source, LbfgsOptions& options) {
+        options.memory = source.positiveInteger("memory", options.memory);
+        options.substitution_sweeps =
+            source.positiveInteger("substitution_sweeps", options.substitution_sweeps);
+        options.step_tolerance = source.positiveNumber("step_tolerance", options.step_tolerance);
+      });
 }
 
 }  // namespace obm::coordinator

@@ -328,23 +328,18 @@ OptimizationResult LeastSquaresMethod::run(CoupledRun& run, const std::vector<do
 }  // namespace
 
 MethodKind leastSquaresMethod() {
-  MethodKind kind;
-  kind.name = "least_squares";
-  kind.summary = "the exact minimizer: dense ∂d/∂ν by forward solves, then one QR";
-  kind.keys = {"memory_gib", "rcond", "batch_size"};
-  kind.flat_names = {{"memory_gib", "least_squares_memory_gib"},
-                     {"rcond", "least_squares_rcond"},
-                     {"batch_size", "batch_size"}};
-  kind.read = [](MethodTable& source) {
-    auto options = std::make_shared<LeastSquaresOptions>();
-    options->memory_gib = source.positiveNumber("memory_gib", options->memory_gib);
-    options->rcond = source.positiveNumber("rcond", options->rcond);
-    if (options->rcond >= 1) source.fail("rcond", "must be below 1");
-    options->batch_size = source.positiveInteger("batch_size", options->batch_size);
-    return std::shared_ptr<const MethodOptions>(options);
-  };
-  kind.make = makerOf<LeastSquaresMethod, LeastSquaresOptions>("least_squares");
-  return kind;
+  return builtInMethod<LeastSquaresMethod, LeastSquaresOptions>(
+      "least_squares", "the exact minimizer: dense ∂d/∂ν by forward solves, then one QR",
+      {"memory_gib", "rcond", "batch_size"},
+      {{"memory_gib", "least_squares_memory_gib"},
+       {"rcond", "least_squares_rcond"},
+       {"batch_size", "batch_size"}},
+      [](MethodTable& source, LeastSquaresOptions& options) {
+        options.memory_gib = source.positiveNumber("memory_gib", options.memory_gib);
+        options.rcond = source.positiveNumber("rcond", options.rcond);
+        if (options.rcond >= 1) source.fail("rcond", "must be below 1");
+        options.batch_size = source.positiveInteger("batch_size", options.batch_size);
+      });
 }
 
 }  // namespace obm::coordinator

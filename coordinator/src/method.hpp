@@ -174,4 +174,24 @@ std::function<std::unique_ptr<Method>(const MethodOptions&)> makerOf(std::string
   };
 }
 
+// The registration of a built-in method M: `read_into` reads the method's
+// table into options that start from Options' defaults.
+template <class M, class Options>
+MethodKind builtInMethod(std::string name, std::string summary, std::vector<std::string> keys,
+                         std::map<std::string, std::string> flat_names,
+                         std::function<void(MethodTable&, Options&)> read_into) {
+  MethodKind kind;
+  kind.name = name;
+  kind.summary = std::move(summary);
+  kind.keys = std::move(keys);
+  kind.flat_names = std::move(flat_names);
+  kind.read = [read_into = std::move(read_into)](MethodTable& source) {
+    auto options = std::make_shared<Options>();
+    read_into(source, *options);
+    return std::shared_ptr<const MethodOptions>(options);
+  };
+  kind.make = makerOf<M, Options>(std::move(name));
+  return kind;
+}
+
 }  // namespace obm::coordinator

@@ -271,23 +271,24 @@ std::pair<std::vector<double>, Evaluation> substitutionStart(CoupledRun& run, lo
 }
 
 MethodKind subspaceMethod() {
-  MethodKind kind;
-  kind.name = "subspace";
-  kind.summary = "J minimized over the span of every evaluated point, new points by substitution and gradient steps";
-  kind.keys = {"gradient_every", "diagnose_every", "memory", "rigid_motions"};
-  kind.flat_names = {{"gradient_every", "gradient_every"}, {"diagnose_every", "diagnose_every"},
-                     {"memory", "subspace_memory"}, {"rigid_motions", "rigid_motions"}};
-  kind.read = [](MethodTable& source) {
-    auto options = std::make_shared<SubspaceOptions>();
-    options->gradient_every = source.nonNegativeInteger("gradient_every", options->gradient_every);
-    options->diagnose_every = source.nonNegativeInteger("diagnose_every", options->diagnose_every);
-    options->memory = source.positiveInteger("memory", options->memory);
-    if (options->memory < 4) source.fail("memory", "must be at least 4");
-    options->rigid_motions = source.flag("rigid_motions", options->rigid_motions);
-    return std::shared_ptr<const MethodOptions>(options);
-  };
-  kind.make = makerOf<SubspaceMethod, SubspaceOptions>("subspace");
-  return kind;
+  return builtInMethod<SubspaceMethod, SubspaceOptions>(
+      "subspace",
+      "J minimized over the span of every evaluated point, new points by substitution and gradient "
+      "steps",
+      {"gradient_every", "diagnose_every", "memory", "rigid_motions"},
+      {{"gradient_every", "gradient_every"},
+       {"diagnose_every", "diagnose_every"},
+       {"memory", "subspace_memory"},
+       {"rigid_motions", "rigid_motions"}},
+      [](MethodTable& source, SubspaceOptions& options) {
+        options.gradient_every =
+            source.nonNegativeInteger("gradient_every", options.gradient_every);
+        options.diagnose_every =
+            source.nonNegativeInteger("diagnose_every", options.diagnose_every);
+        options.memory = source.positiveInteger("memory", options.memory);
+        if (options.memory < 4) source.fail("memory", "must be at least 4");
+        options.rigid_motions = source.flag("rigid_motions", options.rigid_motions);
+      });
 }
 
 }  // namespace obm::coordinator
