@@ -35,6 +35,7 @@ struct CglsOptions : MethodOptions {
   bool diagnose_iterates = true;
 };
 
+// Declared as every method is (least_squares.cpp alike): the class, then its run() reading the run's parts.
 class CglsMethod : public MethodWithOptions<CglsOptions> {
  public:
   using MethodWithOptions::MethodWithOptions;

@@ -250,6 +250,7 @@ OptimizationResult LbfgsMethod::run(CoupledRun& run, const std::vector<double>& 
 }  // namespace
 
 MethodKind lbfgsMethod() {
+  // A table of this method's names and keys; least_squares.cpp's is alike in shape only.
   return builtInMethod<LbfgsMethod, LbfgsOptions>(
       "lbfgs",
       "NLopt L-BFGS (the paper's method) after the substitution start; BOBYQA without gradients",

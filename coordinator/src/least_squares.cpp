@@ -120,6 +120,7 @@ struct LeastSquaresOptions : MethodOptions {
   long batch_size = 32;   // control vectors per batched forward request
 };
 
+// Declared as every method is (cgls.cpp alike): the class, then its run() reading the run's parts.
 class LeastSquaresMethod : public MethodWithOptions<LeastSquaresOptions> {
  public:
   using MethodWithOptions::MethodWithOptions;
@@ -328,6 +329,7 @@ OptimizationResult LeastSquaresMethod::run(CoupledRun& run, const std::vector<do
 }  // namespace
 
 MethodKind leastSquaresMethod() {
+  // A table of this method's names and keys; lbfgs.cpp's is alike in shape only.
   return builtInMethod<LeastSquaresMethod, LeastSquaresOptions>(
       "least_squares", "the exact minimizer: dense ∂d/∂ν by forward solves, then one QR",
       {"memory_gib", "rcond", "batch_size"},

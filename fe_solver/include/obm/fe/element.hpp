@@ -295,6 +295,7 @@ struct Hex8 {
 // Tet4, then the midpoints of the edges 0-1, 1-2, 2-0, 3-0, 3-2, 3-1 (gmsh's
 // order). Isoparametric, so a curved boundary (gmsh's order-2 mesh of a hole)
 // is followed; its map is then not affine.
+// Alike in shape to Hex8 and Hex27 on purpose: every element is a traits struct of the same static members.
 struct Tet10 {
   static constexpr ElementType kType = ElementType::kTet10;
   static constexpr const char* kName = "P2 tetrahedron";
@@ -347,6 +348,7 @@ struct Tet10 {
 // 2-6, 3-7, 4-5, 4-7, 5-6, 6-7, the centres of the faces z = -1, y = -1,
 // x = -1, x = 1, y = 1, z = 1, then the centre (gmsh's order 2 hexahedron;
 // the 20-node serendipity element is its incomplete variant).
+// Alike in shape to Tet10 on purpose: every element is a traits struct of the same static members.
 struct Hex27 {
   static constexpr ElementType kType = ElementType::kHex27;
   static constexpr const char* kName = "Q2 hexahedron";

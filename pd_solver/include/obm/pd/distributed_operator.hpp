@@ -55,6 +55,7 @@ class DistributedLpsOperator : public StiffnessOperator {
   // family building and load-carrying check do.
   DistributedLpsOperator(const PointCloud& points, const Settings& settings, const std::vector<char>& free_mask,
                          MPI_Comm communicator);
+  // Alike in shape to LatticeLpsOperator's: both declare the StiffnessOperator interface they implement.
   ~DistributedLpsOperator() override;
   DistributedLpsOperator(const DistributedLpsOperator&) = delete;
   DistributedLpsOperator& operator=(const DistributedLpsOperator&) = delete;

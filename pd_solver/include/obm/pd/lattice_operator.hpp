@@ -27,6 +27,7 @@ class LatticeLpsOperator : public StiffnessOperator {
   // ConfigError for a bond filter that cuts no bond, NumericalError for
   // points that cannot carry load (checkLoadCarrying).
   LatticeLpsOperator(const PointCloud& points, const Settings& settings);
+  // Alike in shape to DistributedLpsOperator's: both declare the StiffnessOperator interface they implement.
   ~LatticeLpsOperator() override;
   LatticeLpsOperator(const LatticeLpsOperator&) = delete;
   LatticeLpsOperator& operator=(const LatticeLpsOperator&) = delete;
