@@ -173,6 +173,25 @@ void Table::record(std::string_view key, toml::node&& value) {
   if (resolved_) resolved_->insert_or_assign(key, std::move(value));
 }
 
+template <class T>
+T Table::requiredValue(std::string_view key, const std::string& kind, const std::string& expected) {
+  note(key, kind);
+  const toml::node* node = lookup(key, true);
+  if (!node->is<T>()) fail(key, "expected " + expected + ", found " + typeName(*node));
+  T value = node->value<T>().value();
+  record(key, toml::value<T>(value));
+  return value;
+}
+
+bool Table::takesFallback(std::string_view key, const std::string& kind, const std::string& shown_fallback,
+                          toml::node&& fallback) {
+  note(key, kind, shown_fallback);
+  if (has(key)) return false;
+  lookup(key, false);
+  record(key, std::move(fallback));
+  return true;
+}
+
 double Table::number(std::string_view key) {
   note(key, "number");
   const toml::node* node = lookup(key, true);
@@ -184,69 +203,28 @@ double Table::number(std::string_view key) {
 }
 
 double Table::number(std::string_view key, double fallback) {
-  note(key, "number", shown(fallback));
-  if (!has(key)) {
-    lookup(key, false);
-    record(key, toml::value<double>(fallback));
-    return fallback;
-  }
+  if (takesFallback(key, "number", shown(fallback), toml::value<double>(fallback))) return fallback;
   return number(key);
 }
 
-long long Table::integer(std::string_view key) {
-  note(key, "integer");
-  const toml::node* node = lookup(key, true);
-  if (!node->is_integer()) fail(key, "expected an integer, found " + typeName(*node));
-  long long value = node->value<long long>().value();
-  record(key, toml::value<int64_t>(value));
-  return value;
-}
+long long Table::integer(std::string_view key) { return requiredValue<int64_t>(key, "integer", "an integer"); }
 
 long long Table::integer(std::string_view key, long long fallback) {
-  note(key, "integer", shown(int64_t(fallback)));
-  if (!has(key)) {
-    lookup(key, false);
-    record(key, toml::value<int64_t>(fallback));
-    return fallback;
-  }
+  if (takesFallback(key, "integer", shown(int64_t(fallback)), toml::value<int64_t>(fallback))) return fallback;
   return integer(key);
 }
 
-std::string Table::text(std::string_view key) {
-  note(key, "string");
-  const toml::node* node = lookup(key, true);
-  if (!node->is_string()) fail(key, "expected a string, found " + typeName(*node));
-  std::string value = node->value<std::string>().value();
-  record(key, toml::value<std::string>(value));
-  return value;
-}
+std::string Table::text(std::string_view key) { return requiredValue<std::string>(key, "string", "a string"); }
 
 std::string Table::text(std::string_view key, std::string fallback) {
-  note(key, "string", shown(fallback));
-  if (!has(key)) {
-    lookup(key, false);
-    record(key, toml::value<std::string>(fallback));
-    return fallback;
-  }
+  if (takesFallback(key, "string", shown(fallback), toml::value<std::string>(fallback))) return fallback;
   return text(key);
 }
 
-bool Table::flag(std::string_view key) {
-  note(key, "true/false");
-  const toml::node* node = lookup(key, true);
-  if (!node->is_boolean()) fail(key, "expected true or false, found " + typeName(*node));
-  bool value = node->value<bool>().value();
-  record(key, toml::value<bool>(value));
-  return value;
-}
+bool Table::flag(std::string_view key) { return requiredValue<bool>(key, "true/false", "true or false"); }
 
 bool Table::flag(std::string_view key, bool fallback) {
-  note(key, "true/false", shown(fallback));
-  if (!has(key)) {
-    lookup(key, false);
-    record(key, toml::value<bool>(fallback));
-    return fallback;
-  }
+  if (takesFallback(key, "true/false", shown(fallback), toml::value<bool>(fallback))) return fallback;
   return flag(key);
 }
 
@@ -287,15 +265,19 @@ long long Table::nonNegativeInteger(std::string_view key, long long fallback) {
   return value;
 }
 
-std::vector<double> Table::numbers(std::string_view key, size_t expected_size) {
-  note(key, expected_size ? std::to_string(expected_size) + " numbers" : "array of numbers");
+const toml::array& Table::requiredArray(std::string_view key, size_t expected_size, const std::string& items) {
+  note(key, expected_size ? std::to_string(expected_size) + " " + items : "array of " + items);
   const toml::node* node = lookup(key, true);
   const toml::array* array = node->as_array();
-  if (!array) fail(key, "expected an array of numbers, found " + typeName(*node));
+  if (!array) fail(key, "expected an array of " + items + ", found " + typeName(*node));
   if (array->empty()) fail(key, "must not be empty");
   if (expected_size && array->size() != expected_size)
-    fail(key, "expected " + std::to_string(expected_size) + " numbers, found " +
-                  std::to_string(array->size()));
+    fail(key, "expected " + std::to_string(expected_size) + " " + items + ", found " + std::to_string(array->size()));
+  return *array;
+}
+
+std::vector<double> Table::numbers(std::string_view key, size_t expected_size) {
+  const toml::array* array = &requiredArray(key, expected_size, "numbers");
   std::vector<double> values;
   toml::array resolved;
   for (size_t i = 0; i < array->size(); ++i) {
@@ -331,14 +313,7 @@ std::vector<double> Table::numbers(std::string_view key, std::vector<double> fal
 }
 
 std::vector<std::string> Table::texts(std::string_view key, size_t expected_size) {
-  note(key, expected_size ? std::to_string(expected_size) + " strings" : "array of strings");
-  const toml::node* node = lookup(key, true);
-  const toml::array* array = node->as_array();
-  if (!array) fail(key, "expected an array of strings, found " + typeName(*node));
-  if (array->empty()) fail(key, "must not be empty");
-  if (expected_size && array->size() != expected_size)
-    fail(key, "expected " + std::to_string(expected_size) + " strings, found " +
-                  std::to_string(array->size()));
+  const toml::array* array = &requiredArray(key, expected_size, "strings");
   std::vector<std::string> values;
   toml::array resolved;
   for (size_t i = 0; i < array->size(); ++i) {
