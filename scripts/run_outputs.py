@@ -70,14 +70,14 @@ def plots(run):
     except ImportError as e:
         print(f"obm: no plots: {e.name} is not installed (scripts/install-deps.sh installs python3-{e.name})")
         return
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    import plot_scene
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "studies"))
+    import obm_study
 
     wanted = []
-    if any(os.path.exists(os.path.join(run, f)) for f, _ in plot_scene.FIELD_FILES):
-        wanted.append(("deformed.png", plot_scene.deformed))
+    if any(os.path.exists(os.path.join(run, f)) for f, _ in obm_study.FIELD_FILES):
+        wanted.append(("deformed.png", obm_study.deformed))
     if os.path.exists(os.path.join(run, "history.csv")):
-        wanted.append(("history.png", plot_scene.history))
+        wanted.append(("history.png", obm_study.history))
     written = []
     for png, plot in wanted:
         try:

@@ -7,7 +7,7 @@
 set -uo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 source "$here/../case_lib.sh" scenes
-post="/usr/bin/python3 $root/scripts/plot_scene.py"
+post="/usr/bin/python3 $root/scripts/studies/plot_scene.py"
 
 # test_copy SRC NAME 'sed expression'...: a copy of a scene with edits, in $work.
 # Relative file names (a .geo) are made absolute: the copy lives in $work,
@@ -203,7 +203,7 @@ PY
   quadratic_convergence)
     # Test size: two levels at δ = 0.1, h = δ/2 and δ/3 (the script's
     # default is four levels); acceptance on the volume-weighted norm.
-    "$root/scripts/study_convergence.sh" "$work/conv" 0.05 0.0333333333333333 | tee "$work/conv.out" \
+    "$root/scripts/studies/study_convergence.sh" --out "$work/conv" --h "0.05 0.0333333333333333" | tee "$work/conv.out" \
       || fail "study failed"
     [[ -s $work/conv/convergence.png ]] || fail "no convergence.png"
     rn=$(awk '/^rate nonlocal_weighted/ {print $NF}' "$work/conv.out")

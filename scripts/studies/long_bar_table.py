@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Table of scripts/study_long_bar.sh: long_bar_table.py OUT LEVELS.
+"""Table of scripts/studies/study_long_bar.sh: long_bar_table.py --out DIR --levels N.
 
 Errors are relative l2 over PD points (equal volumes on a lattice), split
 into near the notch (|x| < 2, PD only) and the overlap (2 < |x| < 5):
@@ -13,6 +13,7 @@ field interpolated trilinearly at the run's points; the notch plane x = 0 lies
 between lattice planes at every level, so no interpolation crosses it), and
 long_bar.png plots that error against wall time.
 """
+import argparse
 import csv
 import os
 import subprocess
@@ -21,23 +22,18 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import plot_scene  # noqa: E402
-from plot_work_precision import fe_at  # noqa: E402
+import obm_study  # noqa: E402
+from obm_study import fe_at  # noqa: E402
 
 
-def matched(run, ref):
-    """The run's PD field and the reference's at the run's points."""
-    a, b = plot_scene.load_pd(run), plot_scene.load_pd(ref)
-    index = {tuple(np.round(p, 6)): i for i, p in enumerate(b["points"])}
-    rows = [index[tuple(np.round(p, 6))] for p in a["points"]]
-    return a["points"], a["displacement"], b["displacement"][rows]
+matched = obm_study.matched_pd
 
 
 def split(points, u, ref):
     ax = np.abs(points[:, 0])
     out = []
     for mask in (ax < 2, (ax > 2) & (ax < 5)):
-        out.append(float(np.linalg.norm(u[mask] - ref[mask]) / np.linalg.norm(ref[mask])))
+        out.append(obm_study.relative_l2(u[mask], ref[mask]))
     return out
 
 
@@ -63,9 +59,7 @@ def adjoint_solves(run):
 
 
 def plot(out, table):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = obm_study.pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     for ax, where in zip(axes, ("near", "overlap")):
         for case, marker in (("pure PD", "o"), ("coupled", "s"), ("pure FE", "^")):
@@ -88,7 +82,7 @@ def plot(out, table):
 
 def main(out, levels):
     runs = {(r["level"], r["case"]): r for r in csv.DictReader(open(f"{out}/runs.csv"))}
-    finest = finest_at(plot_scene.load_pd(f"{out}/pure_pd-{levels}"))
+    finest = finest_at(obm_study.load_pd(f"{out}/pure_pd-{levels}"))
 
     def vs_finest(points, u):
         return split(points, u, finest(points))
@@ -99,11 +93,11 @@ def main(out, levels):
         h = float(runs[(L, "coupled")]["h"])
         pts, uc, uref = matched(f"{out}/coupled-{L}", f"{out}/pure_pd-{L}")
         coupled = split(pts, uc, uref)
-        ref_nn = plot_scene.load_pd(f"{out}/pure_pd_nonotch-{L}")
+        ref_nn = obm_study.load_pd(f"{out}/pure_pd_nonotch-{L}")
         near5 = np.abs(ref_nn["points"][:, 0]) < 5
         ufe = fe_at(f"{out}/pure_fe-{L}", "fe", ref_nn["points"][near5])
         own = split(ref_nn["points"][near5], ufe, ref_nn["displacement"][near5])
-        ref = plot_scene.load_pd(f"{out}/pure_pd-{L}")
+        ref = obm_study.load_pd(f"{out}/pure_pd-{L}")
         near5n = np.abs(ref["points"][:, 0]) < 5
         pure_fe = split(ref["points"][near5n], fe_at(f"{out}/pure_fe-{L}", "fe", ref["points"][near5n]),
                         ref["displacement"][near5n])
@@ -141,4 +135,10 @@ def main(out, levels):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]))
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", metavar="DIR", help="the folder of study_long_bar.sh's runs")
+    parser.add_argument("--levels", metavar="N", help="how many levels it ran (the finest is the reference)")
+    args = obm_study.parse_args(parser, ("out", "levels"))
+    if not args.out or not args.levels:
+        parser.error("--out DIR and --levels N are required")
+    main(args.out, int(args.levels))

@@ -1,13 +1,25 @@
 #!/usr/bin/python3
 """Table, observed rates and a Figure-3-like PNG from study_convergence.sh's CSV.
-   plot_convergence.py convergence.csv convergence.png
+   plot_convergence.py --out DIR     (reads DIR/convergence.csv, writes DIR/convergence.png)
 Prints one line per level and the rates between levels and on average
 (least squares in log-log); the volume-weighted norm is the meaningful one."""
+import argparse
+import os
 import sys
 
 import numpy as np
 
-d = np.genfromtxt(sys.argv[1], delimiter=",", names=True)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import obm_study  # noqa: E402
+
+parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+parser.add_argument("--out", metavar="DIR", help="the study's folder")
+args = obm_study.parse_args(parser, ("csv", "png"))  # the old call: CSV PNG
+if not args.out and not getattr(args, "csv", None):
+    parser.error("--out DIR is required")
+csv_file = getattr(args, "csv", None) or os.path.join(args.out, "convergence.csv")
+png = getattr(args, "png", None) or os.path.join(args.out or os.path.dirname(csv_file), "convergence.png")
+d = np.genfromtxt(csv_file, delimiter=",", names=True)
 d = np.atleast_1d(d)
 print(f"{'h':>10} {'err_n l2':>11} {'err_n vol':>11} {'err_l l2':>11} {'err_l vol':>11} {'evals':>6} {'time_s':>8}")
 for r in d:
@@ -20,9 +32,7 @@ for k in ["nonlocal_l2", "nonlocal_weighted", "local_l2", "local_weighted"]:
         mean = np.polyfit(np.log(d["h"]), np.log(d[k]), 1)[0]
         rates[k] = mean
         print(f"rate {k}: per level {' '.join(f'{s:.2f}' for s in step)}; <rate> = {mean:.2f}")
-import matplotlib
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
+plt = obm_study.pyplot()
 fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
 for ax, side, title in [(axes[0], "nonlocal", "nonlocal (PD)"), (axes[1], "local", "local (FE)")]:
     for norm, style in [("weighted", "o-"), ("l2", "s--")]:
@@ -38,5 +48,5 @@ for ax, side, title in [(axes[0], "nonlocal", "nonlocal (PD)"), (axes[1], "local
     ax.legend(fontsize=8)
 fig.suptitle("coupled quadratic patch, δ fixed, h -> 0")
 fig.tight_layout()
-fig.savefig(sys.argv[2], dpi=130)
-print(f"wrote {sys.argv[2]}")
+fig.savefig(png, dpi=130)
+print(f"wrote {png}")

@@ -5,21 +5,36 @@
 # (plain ℓ2 as paper eq. 13 and volume-weighted), L-BFGS evaluations and wall
 # time, then the observed rates; writes convergence.png (like Figure 3,
 # volume-weighted and ℓ2) and convergence.csv into OUT.
-#   scripts/study_convergence.sh [OUT] [h1 h2 ...]
-# Default h = δ/2 … δ/4 (five levels). OBM_CONVERGENCE_SECTION=W shrinks the
-# cross-section from the paper's [0,1]² to [0,W]² (the exact field (x², 0, 0)
-# depends on x only, the lateral faces keep their exact volume constraints 2δ
-# deep): a quicker study of the same rates with fewer free points.
+#   scripts/studies/study_convergence.sh [--out DIR] [--h "h1 h2 ..."] [--section W]
+# --out: default runs/convergence-DATE. --h: default δ/2 … δ/4 (five levels).
+# --section W shrinks the cross-section from the paper's [0,1]² to [0,W]²
+# (the exact field (x², 0, 0) depends on x only, the lateral faces keep their
+# exact volume constraints 2δ deep): a quicker study of the same rates with
+# fewer free points.
 set -euo pipefail
-root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-out=${1:-$root/runs/convergence-$(date +%Y%m%d-%H%M%S)}; shift || true
-levels=("$@"); (( ${#levels[@]} )) || levels=(0.05 0.04 0.0333333333333333 0.0285714285714286 0.025)
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+out="" levels=() section=${OBM_CONVERGENCE_SECTION:-1}
+[[ -z ${OBM_CONVERGENCE_SECTION:-} ]] || study_deprecated "OBM_CONVERGENCE_SECTION; use --section $section"
+while (( $# )); do
+  case $1 in
+    -h|--help) study_help; exit 0 ;;
+    --out) out=$2; shift 2 ;;
+    --h) read -ra levels <<<"$2"; shift 2 ;;
+    --section) section=$2; shift 2 ;;
+    -*) study_usage_error "unknown option $1" ;;
+    *) if [[ -z $out ]]; then study_deprecated "the positional OUT; use --out $1"; out=$1
+       else study_deprecated "the positional h; use --h \"h1 h2 ...\""; levels+=("$1"); fi
+       shift ;;
+  esac
+done
+out=${out:-$root/runs/convergence-$(date +%Y%m%d-%H%M%S)}
+(( ${#levels[@]} )) || levels=(0.05 0.04 0.0333333333333333 0.0285714285714286 0.025)
 mkdir -p "$out"
 echo "h,evaluations,wall_time_s,J_over_J0,nonlocal_l2,nonlocal_weighted,local_l2,local_weighted" >"$out/convergence.csv"
 for h in "${levels[@]}"; do
   scene="$out/level-$h.toml"
-  fe=$(/usr/bin/python3 -c "print(2*$h)")
-  /usr/bin/python3 - "$root/configs/quadratic_convergence.toml" "$scene" "$h" "$fe" "${OBM_CONVERGENCE_SECTION:-1}" <<'PY'
+  fe=$($python -c "print(2*$h)")
+  $python - "$root/configs/quadratic_convergence.toml" "$scene" "$h" "$fe" "$section" <<'PY'
 import re, sys
 src, dst, h, fe, w = sys.argv[1:]
 s = open(src).read()
@@ -38,10 +53,10 @@ if float(w) != 1.0:
     rep("z > 0.999999", f"z > {w} - 1e-6")
 open(dst, "w").write(s)
 PY
-  "$root/scripts/obm" run "$scene" --out "$out/run-$h" >"$out/run-$h.console" 2>&1 \
+  "$obm" run "$scene" --out "$out/run-$h" >"$out/run-$h.console" 2>&1 \
     || { echo "level h = $h failed: $(tail -n 2 "$out/run-$h.console")"; exit 1; }
-  /usr/bin/python3 "$root/scripts/plot_scene.py" summary "$out/run-$h" >"$out/run-$h.summary"
+  $python "$studies/plot_scene.py" summary "$out/run-$h" >"$out/run-$h.summary"
   v() { awk -v k="$1" '$1 == k {print $3}' "$out/run-$h.summary"; }
   echo "$h,$(v evaluations),$(v wall_time_s),$(v J_over_J0_best),$(v nonlocal.error_l2),$(v nonlocal.error_weighted),$(v local.error_l2),$(v local.error_weighted)" >>"$out/convergence.csv"
 done
-/usr/bin/python3 "$root/scripts/plot_convergence.py" "$out/convergence.csv" "$out/convergence.png"
+$python "$studies/plot_convergence.py" --out "$out"

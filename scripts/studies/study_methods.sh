@@ -4,26 +4,32 @@
 # the PD-region error against a whole-bar pure-PD reference on the same
 # lattice (configs/pd_whole_bar.toml) after at most 30 forward solves per
 # side and at the end, the solves, the stop, and wall time.
-#   scripts/study_methods.sh [OUT] [--h 0.5] [--hogs N] [--methods "subspace cgls"] [--exact-from DIR]
+#   scripts/studies/study_methods.sh [--out DIR] [--h 0.5] [--hogs N] [--methods "subspace cgls"] [--exact-from DIR]
+# --out: default runs/methods-DATE.
 # --hogs N runs N busy-looping processes alongside (a loaded machine);
 # --methods runs only those rows; --exact-from takes the two exact
-# minimizers' errors from an earlier OUT at the same h instead of solving them.
-# Writes OUT/methods.csv and OUT/methods.md.
+# minimizers' errors from an earlier --out DIR at the same h instead of solving them.
+# Writes DIR/methods.csv and DIR/methods.md.
 set -euo pipefail
-root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-out=${1:-$root/runs/methods-$(date +%Y%m%d-%H%M%S)}; shift || true
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+out=""
 h=0.5 hogs=0 methods="exact exact_reg subspace_noreg subspace cgls lbfgs lbfgs_zero" exact_from=""
 while (( $# )); do
   case $1 in
+    -h|--help) study_help; exit 0 ;;
+    --out) out=$2; shift 2 ;;
     --h) h=$2; shift 2 ;;
     --hogs) hogs=$2; shift 2 ;;
     --methods) methods=$2; shift 2 ;;
     --exact-from) exact_from=$2; shift 2 ;;
-    *) echo "unknown option $1" >&2; exit 2 ;;
+    -*) study_usage_error "unknown option $1" ;;
+    *) [[ -z $out ]] || study_usage_error "unexpected argument $1"
+       study_deprecated "the positional OUT; use --out $1"; out=$1; shift ;;
   esac
 done
+out=${out:-$root/runs/methods-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out"
-obm="$root/scripts/obm"
+obm="$obm"
 hog_pids=()
 cleanup() { for p in "${hog_pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
 trap cleanup EXIT
@@ -32,8 +38,8 @@ for _ in $(seq "$hogs"); do (while :; do :; done) & hog_pids+=($!); done
 sed "s/^spacing = .*/spacing = $h/" "$root/configs/pd_whole_bar.toml" >"$out/pd.toml"
 t0=$(date +%s.%N)
 "$obm" run "$out/pd.toml" --out "$out/pure_pd" >"$out/pure_pd.console" 2>&1
-echo "pure_pd,$(/usr/bin/python3 -c "print(f'{$(date +%s.%N) - $t0:.2f}')")" >"$out/wall.csv"
-w=$(/usr/bin/python3 -c "import math; print(round(18 - $h * math.floor(13 / $h + 1e-9), 9))")
+echo "pure_pd,$($python -c "print(f'{$(date +%s.%N) - $t0:.2f}')")" >"$out/wall.csv"
+w=$($python -c "import math; print(round(18 - $h * math.floor(13 / $h + 1e-9), 9))")
 base="$out/base.toml"
 sed "s/^spacing = .*/spacing = $h/; s/^size = .*/size = $h/; s#^horizon = .*#&\nreference = \"$out/pure_pd/pd_solution.h5\"#; s/^min = \[-5.0, -4.0, -2.0\]/min = [-$w, -4.0, -2.0]/; s/^max = \[5.0, 4.0, 2.0\]/max = [$w, 4.0, 2.0]/" \
   "$root/configs/prenotched_bar.toml" >"$base"
@@ -48,7 +54,7 @@ variant() {  # name 'key = value'...
   done
   local t0; t0=$(date +%s.%N)
   "$obm" run "$out/$name.toml" --out "$out/$name" >"$out/$name.console" 2>&1 || true
-  echo "$name,$(/usr/bin/python3 -c "print(f'{$(date +%s.%N) - $t0:.2f}')")" >>"$out/wall.csv"
+  echo "$name,$($python -c "print(f'{$(date +%s.%N) - $t0:.2f}')")" >>"$out/wall.csv"
   echo "$name: $(tail -n 1 "$out/$name.console")"
 }
 for m in $methods; do
@@ -64,7 +70,7 @@ for m in $methods; do
   esac
 done
 
-/usr/bin/python3 - "$out" "$h" "$hogs" "$exact_from" <<'PY'
+$python - "$out" "$h" "$hogs" "$exact_from" <<'PY'
 import csv, os, subprocess, sys
 out, h, hogs, exact_from = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
 key = "nonlocal.error_reference_l2_relative"

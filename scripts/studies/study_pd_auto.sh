@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# study_auto.sh: the scenes behind pd.solver = "auto" (docs/pd_benchmark.md,
+# study_pd_auto.sh: the scenes behind pd.solver = "auto" (docs/pd_benchmark.md,
 # "solver = auto"), each with no solver key and with the explicit paths, one
 # run after another, timed by /usr/bin/time -v (wall time, max RSS). Not a test.
 #
-#   pd_solver/benchmark/study_auto.sh BUILD_DIR OUT_DIR [SCENE...]
+#   scripts/studies/study_pd_auto.sh [--out DIR] [--scenes "SCENE ..."] [--repeats N]
 #
-# SCENE (default: all but the direct cube): cube30, cube30_direct, cube40,
+# --out: default runs/pd_auto. pd_solver is the build's (OBM_BUILD_DIR, else
+# build/). --scenes (default: all but the direct cube): cube30, cube30_direct, cube40,
 # mesh, bar, bar3. Standalone scenes run `pd_solver standalone` (no bus);
 # the coupled ones (bar, bar3) run through scripts/obm, which gives every
 # process a private network namespace.
@@ -19,16 +20,31 @@
 #   bar3    the same with pd.spacing = 1/3 (PD 8640 points, δ = 3 h) and a
 #           60 s heartbeat (its coordinator steps on the 5184-point overlap
 #           outlast the scene's 10 s)
-# Each case runs REPEATS times (default 3), one after another; the table
+# Each case runs --repeats times (default 3), one after another; the table
 # gives the median wall time and every run's.
 set -euo pipefail
-root=$(cd "$(dirname "$0")/../.." && pwd)
-build=$(cd "$1" && pwd)
-out=$2
-shift 2
-scenes=("$@")
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+out="" scenes=() repeats=${REPEATS:-3} old=()
+[[ -z ${REPEATS:-} ]] || study_deprecated "REPEATS; use --repeats $repeats"
+while (( $# )); do
+  case $1 in
+    -h|--help) study_help; exit 0 ;;
+    --out) out=$2; shift 2 ;;
+    --scenes) read -ra scenes <<<"$2"; shift 2 ;;
+    --repeats) repeats=$2; shift 2 ;;
+    -*) study_usage_error "unknown option $1" ;;
+    *) old+=("$1"); shift ;;
+  esac
+done
+if (( ${#old[@]} )); then  # the old call: BUILD_DIR OUT_DIR [SCENE...]
+  study_deprecated "positional arguments; use OBM_BUILD_DIR=${old[0]} $study --out DIR --scenes \"SCENE ...\""
+  build=$(cd "${old[0]}" && pwd)
+  [[ -z ${old[1]:-} ]] || out=${old[1]}
+  (( ${#old[@]} <= 2 )) || scenes=("${old[@]:2}")
+fi
+out=${out:-$root/runs/pd_auto}
 [[ ${#scenes[@]} -gt 0 ]] || scenes=(cube30 cube40 mesh bar bar3)
-pd_solver=$build/pd_solver/pd_solver
+pd_solver=$(study_program pd_solver)
 mkdir -p "$out"
 
 cube_scene() {  # FILE SPACING HORIZON SOLVER POINTS
@@ -43,8 +59,6 @@ cube_scene() {  # FILE SPACING HORIZON SOLVER POINTS
   } > "$1"
 }
 lattice=$'[[pd.boxes]]\nmin = [0.0, 0.0, 0.0]\nmax = [1.0, 1.0, 1.0]'
-
-repeats=${REPEATS:-3}
 
 wall_of() {  # TIMEFILE: seconds
   awk -F': ' '/Elapsed \(wall clock\)/ {print $2}' "$1" |
@@ -77,7 +91,7 @@ repeat() {  # NAME ASKED KIND SCENE_FILE
     if [[ $3 == standalone ]]; then
       /usr/bin/time -v -o "${times[-1]}" "$pd_solver" standalone "$4" --run-dir "$dir" > "$log" 2>&1 || return 1
     else
-      /usr/bin/time -v -o "${times[-1]}" "$root/scripts/obm" run "$4" --out "$dir" > "$log" 2>&1 || return 1
+      /usr/bin/time -v -o "${times[-1]}" "$obm" run "$4" --out "$dir" > "$log" 2>&1 || return 1
       log=$dir/nonlocal.log
     fi
   done
@@ -136,6 +150,6 @@ for scene in "${scenes[@]}"; do
         bar_scene "$out/${scene}_$path.toml" $path $spacing
         run_case "$scene" $path coupled "$out/${scene}_$path.toml"
       done ;;
-    *) echo "study_auto: unknown scene $scene" >&2; exit 2 ;;
+    *) echo "$study: unknown scene $scene" >&2; exit 2 ;;
   esac
 done

@@ -17,28 +17,34 @@
 #          pure FE = the whole cube with u = g on its faces.
 #   long bar — with --long-bar-h "H…" (opt-in: the finest level the issue of
 #          coupling's cost asks for, h = 1/6 with 691,200 whole-bar PD points,
-#          takes about half an hour): scripts/study_long_bar.sh in OUT/long_bar
+#          takes about half an hour): scripts/studies/study_long_bar.sh in DIR/long_bar
 #          (configs/long_bar.toml against pure PD on lattice_fft and pure FE;
-#          errors against the finest pure PD; OUT/long_bar/long_bar.md, .png).
+#          errors against the finest pure PD; DIR/long_bar/long_bar.md, .png).
 # Wall time = the whole `obm run` (set-up, factorization, optimization, output).
-#   scripts/study_work_precision.sh [OUT] [--bar-h "0.5 0.4"] [--quad-h "0.05 0.04"]
-#                                   [--long-bar-h "0.5 0.3333333333333333 0.25 0.16666666666666666"]
-# Writes OUT/work_precision.csv, OUT/work_precision.md (table), OUT/work_precision.png
-# and OUT/bar_error_vs_time.png (error against wall time of the finest coupled bar run).
+#   scripts/studies/study_work_precision.sh [--out DIR] [--bar-h "0.5 0.4"] [--quad-h "0.05 0.04"]
+#                                           [--long-bar-h "0.5 0.3333333333333333 0.25 0.16666666666666666"]
+# --out: default runs/work-precision-DATE. Writes DIR/work_precision.csv,
+# DIR/work_precision.md (table), DIR/work_precision.png and
+# DIR/bar_error_vs_time.png (error against wall time of the finest coupled bar run).
 set -euo pipefail
-root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-out=${1:-$root/runs/work-precision-$(date +%Y%m%d-%H%M%S)}; shift || true
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+out=""
 bar_h="0.5 0.4" quad_h="0.05 0.04" long_bar_h=""
 while (( $# )); do
   case $1 in
+    -h|--help) study_help; exit 0 ;;
+    --out) out=$2; shift 2 ;;
     --bar-h) bar_h=$2; shift 2 ;;
     --quad-h) quad_h=$2; shift 2 ;;
     --long-bar-h) long_bar_h=$2; shift 2 ;;
-    *) echo "unknown option $1" >&2; exit 2 ;;
+    -*) study_usage_error "unknown option $1" ;;
+    *) [[ -z $out ]] || study_usage_error "unexpected argument $1"
+       study_deprecated "the positional OUT; use --out $1"; out=$1; shift ;;
   esac
 done
+out=${out:-$root/runs/work-precision-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out"
-obm="$root/scripts/obm"
+obm="$obm"
 manifest="$out/manifest.csv"
 echo "case,h,method,run,wall_s" >"$manifest"
 
@@ -48,7 +54,7 @@ timed_run() {  # case h method scene
   t0=$(date +%s.%N)
   "$obm" run "$scene" --out "$run" >"$run.console" 2>&1 || { echo "$c $m h=$h failed: $(tail -n 2 "$run.console")" >&2; exit 1; }
   t1=$(date +%s.%N)
-  echo "$c,$h,$m,$run,$(/usr/bin/python3 -c "print(f'{$t1 - $t0:.3f}')")" >>"$manifest"
+  echo "$c,$h,$m,$run,$($python -c "print(f'{$t1 - $t0:.3f}')")" >>"$manifest"
   echo "$c h=$h $m: $(tail -n 1 "$run.console")"
 }
 
@@ -59,7 +65,7 @@ for h in $bar_h; do
   timed_run bar "$h" pure_pd "$pd"
   # The reference is the same lattice only if the PD box's half-width w
   # differs from the bar's 18 by whole spacings: w = 18 − h·floor(13/h) (5 at h = 0.5, 5.2 at 0.4).
-  w=$(/usr/bin/python3 -c "import math; print(round(18 - $h * math.floor(13 / $h + 1e-9), 9))")
+  w=$($python -c "import math; print(round(18 - $h * math.floor(13 / $h + 1e-9), 9))")
   sed "s/^spacing = .*/spacing = $h/; s/^size = .*/size = $h/; s/^gradient_tolerance = .*/&\nmax_evaluations = 600/; s#^horizon = .*#&\nreference = \"$out/bar-$h-pure_pd/pd_solution.h5\"#; s/^min = \[-5.0, -4.0, -2.0\]/min = [-$w, -4.0, -2.0]/; s/^max = \[5.0, 4.0, 2.0\]/max = [$w, 4.0, 2.0]/" \
     "$root/configs/prenotched_bar.toml" >"$cp"
   grep -q "^max = \[$w, 4.0, 2.0\]" "$cp" || { echo "could not set the PD box of $cp" >&2; exit 1; }
@@ -71,11 +77,11 @@ for h in $bar_h; do
 done
 
 for h in $quad_h; do
-  fe2=$(/usr/bin/python3 -c "print(2*$h)")
+  fe2=$($python -c "print(2*$h)")
   cp="$out/quad-$h-coupled.toml" pd="$out/quad-$h-pd.toml" fe="$out/quad-$h-fe.toml"
   sed "s/^spacing = .*/spacing = $h/; s/^size = .*/size = $fe2/" "$root/configs/quadratic_convergence.toml" >"$cp"
   # Pure PD: the whole cube, u = g in the layer of width 2δ along every face.
-  /usr/bin/python3 - "$cp" "$pd" "$fe" <<'PY'
+  $python - "$cp" "$pd" "$fe" <<'PY'
 import re, sys
 src, pd, fe = sys.argv[1:]
 text = open(src).read()
@@ -98,7 +104,7 @@ PY
   timed_run quad "$h" coupled "$cp"
 done
 
-/usr/bin/python3 "$root/scripts/plot_work_precision.py" "$out"
+$python "$studies/plot_work_precision.py" --out "$out"
 if [[ -n $long_bar_h ]]; then
-  "$root/scripts/study_long_bar.sh" "$out/long_bar" --h "$long_bar_h"
+  "$studies/study_long_bar.sh" --out "$out/long_bar" --h "$long_bar_h"
 fi

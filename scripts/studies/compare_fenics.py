@@ -2,7 +2,7 @@
 """fe_solver's quadratic tetrahedra against an independent FE code: FEniCS
 (DOLFIN 2019, Debian's python3-dolfin), P2 Lagrange, on the same mesh.
 
-    scripts/compare_fenics.py [--build DIR] [--out DIR] [--size H]
+    scripts/studies/compare_fenics.py [--out DIR] [--size H]
 
 A bar [0,2]×[0,1]×[0,1], clamped at x = 0, under a constant traction on
 x = 2 and a constant body force: loads that both codes integrate exactly
@@ -13,7 +13,7 @@ CHOLMOD, FEniCS with a direct LU; the mesh is the one fe_solver writes
 (fe_solution.h5: its nodes, and its P2 cells in XDMF's order, vertices first),
 read into DOLFIN as P1 cells whose P2 dofs sit at the same edge midpoints.
 Prints the largest nodal difference relative to the largest displacement;
-exit 1 when it exceeds 1e-10. Opt-in: scripts/compare_fenics.sh installs
+exit 1 when it exceeds 1e-10. Opt-in: scripts/studies/compare_fenics.sh installs
 python3-dolfin and builds first.
 """
 import argparse
@@ -24,7 +24,8 @@ import sys
 import h5py
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import obm_study  # noqa: E402
 E, NU = 200e3, 0.3
 TRACTION = (10.0, 5.0, -2.0)
 BODY_FORCE = (0.0, -3.0, 1.0)
@@ -57,13 +58,13 @@ value = ["{TRACTION[0]}", "{TRACTION[1]}", "{TRACTION[2]}"]
 """
 
 
-def run_fe_solver(build, out, size):
+def run_fe_solver(out, size):
     os.makedirs(out, exist_ok=True)
     scene_file = os.path.join(out, "fenics_comparison.toml")
     with open(scene_file, "w") as f:
         f.write(scene(size))
     run_dir = os.path.join(out, "fe_run")
-    subprocess.run([os.path.join(build, "fe_solver", "fe_solver"), "standalone", scene_file, "--run-dir", run_dir,
+    subprocess.run([obm_study.program("fe_solver"), "standalone", scene_file, "--run-dir", run_dir,
                     "--log-level", "warning"], check=True)
     with h5py.File(os.path.join(run_dir, "fe_solution.h5"), "r") as h5:
         return (np.array(h5["/mesh/coordinates"]), np.array(h5["/mesh/topology"]),
@@ -111,13 +112,17 @@ def solve_fenics(coordinates, cells):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--build", default=os.environ.get("OBM_BUILD_DIR", os.path.join(ROOT, "build")))
-    parser.add_argument("--out", default=os.path.join(ROOT, "build", "fenics_comparison"))
-    parser.add_argument("--size", type=float, default=0.25)
-    args = parser.parse_args()
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--build", help=argparse.SUPPRESS)  # deprecated: OBM_BUILD_DIR
+    parser.add_argument("--out", metavar="DIR", default=os.path.join(obm_study.build_dir(), "fenics_comparison"),
+                        help="where the scene and fe_solver's run go (default <build>/fenics_comparison)")
+    parser.add_argument("--size", type=float, default=0.25, metavar="H", help="the mesh size (default 0.25)")
+    args = obm_study.parse_args(parser, ())
+    if args.build:
+        print(f"{parser.prog}: deprecated: --build DIR; set OBM_BUILD_DIR={args.build}", file=sys.stderr)
+        os.environ["OBM_BUILD_DIR"] = args.build
 
-    coordinates, cells, u_fe = run_fe_solver(args.build, args.out, args.size)
+    coordinates, cells, u_fe = run_fe_solver(args.out, args.size)
     dof_xyz, values, V = solve_fenics(coordinates, cells)
     # Match each FEniCS dof's point to a fe_solver node (the same points to
     # round-off: vertices are copied, midpoints computed by both).

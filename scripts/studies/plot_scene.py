@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Post-processing of scene runs (numbers and PNGs), used by tests/scenes and
-the scene_*.sh / study_*.sh scripts. Reads the outputs of scripts/obm runs:
-history.csv, pd_solution.h5, fe_solution.h5, pd_constraints.csv.
+the studies (scripts/studies/). Reads the outputs of scripts/obm runs:
+history.csv, pd_solution.h5, fe_solution.h5, pd_constraints.csv. A command
+only: what other scripts share is in obm_study.py next to it.
 
   plot_scene.py summary RUN                 final J/J0, errors (key = value lines)
   plot_scene.py symmetry RUN AXIS ODD       mirror x_AXIS -> -x_AXIS; ODD = components that flip
@@ -18,30 +19,14 @@ history.csv, pd_solution.h5, fe_solution.h5, pd_constraints.csv.
 Errors are plotted in the volume-weighted norm sqrt(sum V_i |e_i|^2) unless
 the column says error_l2 (paper eq. 13).
 """
-import csv
+import os
 import sys
 
 import numpy as np
 
-
-def read_history(run):
-    with open(f"{run}/history.csv") as f:
-        rows = list(csv.DictReader(f))
-    return rows
-
-
-def load_pd(run):
-    import h5py
-    with h5py.File(f"{run}/pd_solution.h5", "r") as h:
-        fields = {k: h["fields"][k][()] for k in h["fields"].keys()}
-        return {"points": h["mesh/coordinates"][()], **fields}
-
-
-def load_fe(run, prefix="fe"):
-    import h5py
-    with h5py.File(f"{run}/{prefix}_solution.h5", "r") as h:
-        return {"x": h["mesh/coordinates"][()], "u": h["fields/displacement"][()],
-                "cells": h["mesh/topology"][()]}
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from obm_study import deformed, history, load_fe, load_pd, read_history  # noqa: E402
+import obm_study  # noqa: E402
 
 
 def summary(run):
@@ -59,7 +44,7 @@ def summary(run):
 
 def mirror_error(x, u, axis, odd):
     """max |u(x) - M u(Mx)| / max |u| over points whose mirror image exists."""
-    key = lambda p: tuple(np.round(p, 6))
+    key = obm_study.point_key
     index = {key(p): i for i, p in enumerate(x)}
     sign = np.ones(3)
     for c in odd:
@@ -104,134 +89,13 @@ def symmetry(run, axis, odd):
         print(f"{name}.mirror_pairs = {n}")
 
 
-# Fields a run can hold, each a set of points and their displacements.
-FIELD_FILES = (("pd_solution.h5", "PD points"), ("fe_solution.h5", "FE nodes"),
-               ("fe_nonlocal_solution.h5", "FE nodes (nonlocal side)"))
-MAX_PLOTTED_POINTS = 60000  # beyond, every k-th point: a scatter of millions takes minutes
-
-
-def fields(run):
-    """[(label, points, displacements)] of the field files the run wrote."""
-    import os
-    found = []
-    for name, label in FIELD_FILES:
-        if not os.path.exists(f"{run}/{name}"):
-            continue
-        if name == "pd_solution.h5":
-            pd = load_pd(run)
-            found.append((label, pd["points"], pd["displacement"]))
-        else:
-            fe = load_fe(run, name[:-len("_solution.h5")])
-            found.append((label, fe["x"], fe["u"]))
-    return found
-
-
-def magnification(found):
-    """A round factor that makes the largest displacement a tenth of the body's size."""
-    x = np.vstack([p for _, p, _ in found])
-    size = (x.max(axis=0) - x.min(axis=0)).max()
-    umax = max(np.abs(u).max() for _, _, u in found)
-    if umax == 0 or size == 0:
-        return 1.0
-    raw = 0.1 * size / umax
-    return float(f"{raw:.1g}")
-
-
-def ordinal(n):
-    """1st, 2nd, 3rd, 4th, ..., 11th, 12th, 13th, 21st, ..."""
-    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
-    return f"{n}{suffix}"
-
-
-def deformed(run, png, scale=None):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.colors import Normalize
-    found = fields(run)
-    if not found:
-        raise OSError(f"{run}: no pd_solution.h5, fe_solution.h5 or fe_nonlocal_solution.h5")
-    if scale is None:
-        scale = magnification(found)
-    thinned = ""
-    shown = []  # (label, deformed positions, |u|)
-    for label, x, u in found:
-        step = max(1, len(x) // MAX_PLOTTED_POINTS)
-        if step > 1:
-            thinned = f", every {ordinal(step)} point"
-        x, u = x[::step], u[::step]
-        shown.append((label, x + scale * u, np.linalg.norm(u, axis=1)))
-    # One colour scale for both models: the same |u| is the same colour
-    # whichever model carries it.
-    norm = Normalize(vmin=min(m.min() for _, _, m in shown), vmax=max(m.max() for _, _, m in shown))
-    # The canvas fitted to the body's XY extent (a square body, a square plot).
-    every = np.vstack([y for _, y, _ in shown])
-    width, height = np.ptp(every[:, 0]), np.ptp(every[:, 1])
-    aspect = height / width if width > 0 and height > 0 else 1.0
-    fig_width = 11.0 if aspect < 1 else max(5.0, 11.0 / aspect)
-    fig, ax = plt.subplots(figsize=(fig_width, min(9.0, max(3.0, fig_width * aspect * 0.9 + 1.2))))
-    sc = None
-    for label, y, mag in shown:
-        if label == "PD points":
-            s = ax.scatter(y[:, 0], y[:, 1], c=mag, norm=norm, s=4, cmap="viridis", edgecolors="k",
-                           linewidths=0.1, label=label)
-        else:
-            s = ax.scatter(y[:, 0], y[:, 1], c=mag, norm=norm, s=2, marker="s", cmap="viridis", label=label)
-        sc = sc or s
-    fig.colorbar(sc, ax=ax, label="|u| (both models)")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    ax.set_title(f"{run.rstrip('/').split('/')[-1]}: deformed shape, displacements x {scale:g} "
-                 f"(XY projection{thinned})")
-    ax.legend(loc="upper right", markerscale=3)
-    fig.tight_layout()
-    fig.savefig(png, dpi=130)
-    plt.close(fig)
-    print(f"wrote {png}")
-
-
-def is_error_column(name):
-    return name.endswith("error_weighted_relative") or name.endswith("relative_error_weighted") or \
-        name.endswith("error_reference_weighted_relative")
-
-
-def history(run, png):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    rows = read_history(run)
-    if not rows:
-        raise ValueError(f"{run}/history.csv has no rows")
-    t = np.array([float(r["wall_time_s"]) for r in rows])
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    # The errors are NaN where an iterate was not solved (diagnose_every):
-    # each series is drawn through its computed values only.
-    for k, style in [("J_over_J0", "k.-")] + [(k, ".-") for k in rows[0].keys() if is_error_column(k)]:
-        v = np.array([float(r[k]) for r in rows])
-        keep = np.isfinite(v) & (v > 0) & (t > 0)
-        if keep.any():
-            ax.loglog(t[keep], v[keep], style, lw=0.8, ms=3, label="J/J0" if k == "J_over_J0" else k)
-    ax.set_xlabel("wall time [s]")
-    ax.set_ylabel("relative error (volume-weighted) / J/J0")
-    ax.set_title(f"{run.rstrip('/').split('/')[-1]}: J and the errors against time", fontsize=9)
-    ax.grid(True, which="both", lw=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(png, dpi=130)
-    plt.close(fig)
-    print(f"wrote {png}")
-
-
 def read_constraints(run):
     data = np.loadtxt(f"{run}/pd_constraints.csv", delimiter=",", comments=("#", "x"))
     return data
 
 
 def constraints(run, png, where):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = obm_study.pyplot()
     d = read_constraints(run)
     x = d[:, 0]
     keep = eval(where, {"np": np}, {"x": x, "y": d[:, 1], "z": d[:, 2]})
@@ -255,7 +119,7 @@ def constraints(run, png, where):
 
 def compare(run_a, run_b):
     a, b = load_pd(run_a), load_pd(run_b)
-    key = lambda p: tuple(np.round(p, 6))
+    key = obm_study.point_key
     index = {key(p): i for i, p in enumerate(b["points"])}
     diff = 0.0
     n = 0
@@ -296,6 +160,9 @@ def swap(run, ref):
 
 
 if __name__ == "__main__":
+    if len(sys.argv) < 2 or sys.argv[1] in ("-h", "--help"):
+        print(__doc__)
+        sys.exit(0 if len(sys.argv) > 1 else 2)
     cmd, args = sys.argv[1], sys.argv[2:]
     if cmd == "summary":
         summary(args[0])

@@ -3,49 +3,52 @@
 # at 1 and 2 MPI ranks, and a large block over 2 ranks (docs/parallel.md).
 # Not part of the test suite (the large case takes minutes and GiBs).
 #
-#   scripts/study_pd_parallel.sh [BUILD_DIR] [OUT_DIR] [STRONG_N] [LARGE_N] [LARGE_TOLERANCE]
+#   scripts/studies/study_pd_parallel.sh [--out DIR] [--strong-n N] [--large-n N] [--large-tolerance T]
 #
-# The scene is pd_benchmark's block [0,N]³ (h = 1, δ = 3.015 h; N³ points at
-# cell centres) clamped on x < 2δ and loaded by a uniform body force: STRONG_N
+# --out: default runs/pd_parallel. pd_solver is the build's (OBM_BUILD_DIR,
+# else build/). The scene is pd_benchmark's block [0,N]³ (h = 1, δ = 3.015 h;
+# N³ points at cell centres) clamped on x < 2δ and loaded by a uniform body
+# force (scripts/studies/pd_parallel_block.toml, copied per run): --strong-n
 # (default 50: 125 000 points) at 1 and 2 ranks with the serial matrix_free
-# path beside them (STRONG_N = 0 skips them), then LARGE_N (default 100:
+# path beside them (0 skips them), then --large-n (default 100:
 # 1 000 000 points) on 2 ranks, CG to
-# LARGE_TOLERANCE (default 1e-10, as the others; a loose one measures the
+# --large-tolerance (default 1e-10, as the others; a loose one measures the
 # set-up, the memory and the cost per iteration in less time). Each run goes
 # through scripts/mpirun-private; the table gives wall time, the phases from
 # the log, CG iterations, the peak RSS of every rank and `uptime`'s load
 # average at the start of the run (the machine is shared).
 set -euo pipefail
-here=$(cd "$(dirname "$0")" && pwd)
-build=${1:-$here/../build}
-out=${2:-$here/../runs/pd_parallel}
-strong_n=${3:-50}
-large_n=${4:-100}
-large_tolerance=${5:-1e-10}
-solver_bin=$build/pd_solver/pd_solver
-[[ -x $solver_bin ]] || { echo "study_pd_parallel: $solver_bin not built" >&2; exit 2; }
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+out="" strong_n=50 large_n=100 large_tolerance=1e-10
+old=()
+while (( $# )); do
+  case $1 in
+    -h|--help) study_help; exit 0 ;;
+    --out) out=$2; shift 2 ;;
+    --strong-n) strong_n=$2; shift 2 ;;
+    --large-n) large_n=$2; shift 2 ;;
+    --large-tolerance) large_tolerance=$2; shift 2 ;;
+    -*) study_usage_error "unknown option $1" ;;
+    *) old+=("$1"); shift ;;
+  esac
+done
+if (( ${#old[@]} )); then  # the old call: BUILD_DIR [OUT_DIR] [STRONG_N] [LARGE_N] [LARGE_TOLERANCE]
+  (( ${#old[@]} <= 5 )) || study_usage_error "unexpected argument ${old[5]}"
+  study_deprecated "positional arguments; use OBM_BUILD_DIR=${old[0]} $study --out DIR --strong-n N --large-n N --large-tolerance T"
+  build=${old[0]}
+  [[ -z ${old[1]:-} ]] || out=${old[1]}
+  [[ -z ${old[2]:-} ]] || strong_n=${old[2]}
+  [[ -z ${old[3]:-} ]] || large_n=${old[3]}
+  [[ -z ${old[4]:-} ]] || large_tolerance=${old[4]}
+fi
+out=${out:-$root/runs/pd_parallel}
+solver_bin=$(study_program pd_solver)
 mkdir -p "$out"
 
 scene() {  # N SOLVER FILE TOLERANCE
-  cat > "$3" <<EOF
-[material]
-bulk_modulus = 140.0
-poisson_ratio = 0.3
-[pd]
-spacing = 1.0
-horizon = 3.015
-solver = "$2"
-cg_tolerance = $4
-memory_limit_gib = 20
-body_force = ["0", "0", "-1"]
-[[pd.boxes]]
-min = [0, 0, 0]
-max = [$1, $1, $1]
-[[pd.regions]]
-kind = "dirichlet"
-where = "x < 2*delta"
-u = ["0", "0", "0"]
-EOF
+  sed "s/^solver = .*/solver = \"$2\"/; s/^cg_tolerance = .*/cg_tolerance = $4/; s/^max = \[50, 50, 50\]$/max = [$1, $1, $1]/" \
+    "$studies/pd_parallel_block.toml" >"$3"
+  grep -q "^max = \[$1, $1, $1\]$" "$3" || { echo "$study: could not set the block of $3" >&2; exit 1; }
 }
 
 echo "| solver | points | ranks | CG tolerance | wall s | families s | setup s | solve s | CG iterations | s per iteration | peak RSS per rank MiB | load (1 min) |"
@@ -60,7 +63,7 @@ run() {  # N SOLVER RANKS TOLERANCE
   if [[ $solver == matrix_free ]]; then
     "$solver_bin" standalone "$out/$name.toml" --run-dir "$out/$name" > "$out/$name.log" 2>&1
   else
-    "$here/mpirun-private" -n "$ranks" "$solver_bin" standalone "$out/$name.toml" --run-dir "$out/$name" \
+    "$mpirun_private" -n "$ranks" "$solver_bin" standalone "$out/$name.toml" --run-dir "$out/$name" \
       > "$out/$name.log" 2>&1
   fi
   end=$(date +%s.%N)

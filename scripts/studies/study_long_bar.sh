@@ -8,25 +8,31 @@
 # pure-PD run, at the PD points of the coupled region, split into near the
 # notch (|x| < 2) and far from it (2 < |x| < 5); plus the two models' own
 # difference without the notch (whole PD against whole FE, same points).
-#   scripts/study_long_bar.sh [OUT] [--h "0.5 0.3333333333333333 0.25"] [--coupled SCENE]
+#   scripts/studies/study_long_bar.sh [--out DIR] [--h "0.5 0.3333333333333333 0.25"] [--coupled SCENE]
+# --out: default runs/long-bar-DATE.
 # --coupled: another coupled scene of the same bar (default configs/long_bar.toml;
 # configs/long_bar_q2.toml has quadratic FE of fixed size); its [pd] lines
 # follow h, its FE mesh is taken as it is unless it has the default's divisions.
-# Writes OUT/long_bar.csv and OUT/long_bar.md. Opt-in: minutes to an hour.
+# Writes DIR/long_bar.csv and DIR/long_bar.md. Opt-in: minutes to an hour.
 set -euo pipefail
-root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-out=${1:-$root/runs/long-bar-$(date +%Y%m%d-%H%M%S)}; shift || true
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+out=""
 levels="0.5 0.3333333333333333 0.25"
 coupled_scene=$root/configs/long_bar.toml
 while (( $# )); do
   case $1 in
+    -h|--help) study_help; exit 0 ;;
+    --out) out=$2; shift 2 ;;
     --h) levels=$2; shift 2 ;;
     --coupled) coupled_scene=$(realpath "$2"); shift 2 ;;
-    *) echo "unknown option $1" >&2; exit 2 ;;
+    -*) study_usage_error "unknown option $1" ;;
+    *) [[ -z $out ]] || study_usage_error "unexpected argument $1"
+       study_deprecated "the positional OUT; use --out $1"; out=$1; shift ;;
   esac
 done
+out=${out:-$root/runs/long-bar-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out"
-obm="$root/scripts/obm"
+obm="$obm"
 echo "level,h,case,wall_s,peak_rss_kib,forward_solves" >"$out/runs.csv"
 
 timed() {  # level h case scene
@@ -43,8 +49,8 @@ timed() {  # level h case scene
 level=0
 for h in $levels; do
   level=$((level + 1))
-  delta=$(/usr/bin/python3 -c "print(repr(3 * $h))")
-  n=$(/usr/bin/python3 -c "print(round(1 / $h))")
+  delta=$($python -c "print(repr(3 * $h))")
+  n=$($python -c "print(round(1 / $h))")
   edit="s/^spacing = .*/spacing = $h/; s/^horizon = .*/horizon = $delta/; s/^size = .*/size = $h/"
   sed "$edit" "$root/configs/pd_long_bar.toml" >"$out/pd-$level.toml"
   # Without the notch: the models' own difference.
@@ -58,4 +64,4 @@ for h in $levels; do
   timed "$level" "$h" pure_fe "$out/fe-$level.toml"
   timed "$level" "$h" coupled "$out/coupled-$level.toml"
 done
-/usr/bin/python3 "$root/scripts/long_bar_table.py" "$out" "$level"
+$python "$studies/long_bar_table.py" --out "$out" --levels "$level"

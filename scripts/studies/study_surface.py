@@ -5,7 +5,7 @@ field is affine, and linear elements reproduce it exactly), as a function of
 the plate's thickness t / δ, for the influence functions, both quadratures
 and two δ / h.
 
-    scripts/study_surface.py [--out DIR] [--quick]
+    scripts/studies/study_surface.py [--out DIR] [--quick]
 
 Each plate: L × W × t, its two ends |x| > L/2 − 2δ held by the affine field
 u = (ε x, −ν ε y, −ν ε (z − t/2)) of uniaxial stress (a PD volume constraint),
@@ -19,6 +19,7 @@ stress over the bulk's. Writes DIR/surface.csv and
 DIR/surface.md (the table of docs/surface_effects.md); every run is a
 `scripts/obm run` of a standalone PD scene (lattice FFT).
 """
+import argparse
 import csv
 import math
 import os
@@ -28,7 +29,9 @@ import sys
 import h5py
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from obm_study import ROOT  # noqa: E402
+import obm_study  # noqa: E402
 E, NU, STRAIN = 100.0, 0.25, 1e-3
 
 
@@ -87,9 +90,12 @@ def run_plate(out, name, text):
 
 
 def main():
-    args = sys.argv[1:]
-    out = args[args.index("--out") + 1] if "--out" in args else os.path.join(ROOT, "runs", "surface")
-    quick = "--quick" in args
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", metavar="DIR", default=os.path.join(ROOT, "runs", "surface"),
+                        help="where the runs and the table go (default runs/surface)")
+    parser.add_argument("--quick", action="store_true", help="a few plates only (one δ/h, one influence function)")
+    args = obm_study.parse_args(parser, ("out",))
+    out, quick = args.out, args.quick
     os.makedirs(out, exist_ok=True)
     ratios = [(2, 2.015), (3, 3.015)] if not quick else [(3, 3.015)]
     influences = ["smooth", "constant", "inverse_distance"] if not quick else ["smooth"]

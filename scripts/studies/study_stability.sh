@@ -2,33 +2,47 @@
 # Stability study: the coupled prenotched bar (h = 0.5 mm,
 # tests/robustness/bar_mm.toml) under stiff and extreme parameters, one run
 # per row through scripts/obm (private bus), then a markdown table
-# (scripts/stability_table.py) for docs/stability.md. Opt-in, not in the suite:
+# (scripts/studies/stability_table.py) for docs/stability.md. Opt-in, not in the suite:
 # about 20 runs of ~10–60 s each on 2 cores.
 #
-#   scripts/stability_study.sh [OUTDIR] [--rows ROW,ROW,...]   (default OUTDIR runs/stability)
+#   scripts/studies/study_stability.sh [--out DIR] [--rows ROW,ROW,...] [--method M]
+#                                      [--max-evaluations N] [--regularization W]
+# --out: default runs/stability.
 #
 # Rows: nu0 nu0.2 nu0.25 base(nu 0.3) nu0.45 nu0.49 nu0.499, tet0.3 tet0.49 (P1
 # tetrahedra), m1.5 m3.015 m4.015 m6.015 (delta/h; base is 2.015), K1 K1e6 K1e12
 # (bulk modulus in MPa; base 140e3), load1e-9 load1e3 (x the bar's 0.05 mm),
 # thin (overlap one lattice layer of free points, |x| = 2.25), thin_ctrl (one
 # layer inside the control region, |x| = 4.75), wide (overlap 4.5 horizons).
-# Every row is solved by STABILITY_METHOD (default least_squares: the exact
+# Every row is solved by --method (default least_squares: the exact
 # minimizer, so a row shows the physics and not how far L-BFGS got; lbfgs
-# runs STABILITY_MAX_EVALUATIONS evaluations, default 300; subspace, the
-# default method, as many forward solves at most). STABILITY_REGULARIZATION
-# sets coordinator.regularization (the Tikhonov weight) in every row.
+# runs --max-evaluations evaluations, default 300; subspace, the default
+# method, as many forward solves at most). --regularization sets
+# coordinator.regularization (the Tikhonov weight, default 0) in every row.
 set -uo pipefail
-here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
-root=$(dirname "$here")
-out=${1:-$root/runs/stability}
-[[ ${1:-} == --rows ]] && out=$root/runs/stability
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 rows="base nu0 nu0.2 nu0.25 nu0.45 nu0.49 nu0.499 tet0.3 tet0.49 m1.5 m3.015 m4.015 m6.015 K1 K1e6 K1e12 load1e-9 load1e3 thin thin_ctrl wide"
-while (( $# > 0 )); do
-  case $1 in --rows) rows=${2//,/ }; shift 2 ;; *) shift ;; esac
-done
+out=""
 budget=${STABILITY_MAX_EVALUATIONS:-300}
 method=${STABILITY_METHOD:-least_squares}
 regularization=${STABILITY_REGULARIZATION:-0}
+[[ -z ${STABILITY_MAX_EVALUATIONS:-} ]] || study_deprecated "STABILITY_MAX_EVALUATIONS; use --max-evaluations $budget"
+[[ -z ${STABILITY_METHOD:-} ]] || study_deprecated "STABILITY_METHOD; use --method $method"
+[[ -z ${STABILITY_REGULARIZATION:-} ]] || study_deprecated "STABILITY_REGULARIZATION; use --regularization $regularization"
+while (( $# > 0 )); do
+  case $1 in
+    -h|--help) study_help; exit 0 ;;
+    --out) out=$2; shift 2 ;;
+    --rows) rows=${2//,/ }; shift 2 ;;
+    --method) method=$2; shift 2 ;;
+    --max-evaluations) budget=$2; shift 2 ;;
+    --regularization) regularization=$2; shift 2 ;;
+    -*) study_usage_error "unknown option $1" ;;
+    *) [[ -z $out ]] || study_usage_error "unexpected argument $1"
+       study_deprecated "the positional OUTDIR; use --out $1"; out=$1; shift ;;
+  esac
+done
+out=${out:-$root/runs/stability}
 mkdir -p "$out/scenes"
 # Reference for the rows with the base's physics and lattice (base, K*, thin*,
 # wide): a pure-PD run of the whole notched bar (configs/pd_whole_bar.toml)
@@ -37,12 +51,12 @@ reference="$out/reference/pd_solution.h5"
 if [[ ! -f $reference ]]; then
   sed 's/^horizon = 1.0$/horizon = 1.0075/' "$root/configs/pd_whole_bar.toml" >"$out/scenes/reference.toml"
   rm -rf "$out/reference"
-  "$here/obm" run "$out/scenes/reference.toml" --out "$out/reference" >"$out/reference.console" 2>&1 \
+  "$obm" run "$out/scenes/reference.toml" --out "$out/reference" >"$out/reference.console" 2>&1 \
     || { echo "reference run failed: $(tail -n 1 "$out/reference.console")"; exit 1; }
 fi
 for row in $rows; do
   scene="$out/scenes/$row.toml"
-  python3 - "$root/tests/robustness/bar_mm.toml" "$scene" "$row" "$budget" "$reference" "$method" "$regularization" <<'PY' || { echo "cannot make row $row"; exit 2; }
+  $python - "$root/tests/robustness/bar_mm.toml" "$scene" "$row" "$budget" "$reference" "$method" "$regularization" <<'PY' || { echo "cannot make row $row"; exit 2; }
 import re, sys
 src, dst, row, budget, reference, method, regularization = sys.argv[1:]
 s = open(src).read()
@@ -88,7 +102,7 @@ open(dst, "w").write(s)
 PY
   rm -rf "$out/$row"
   SECONDS=0
-  timeout 900 "$here/obm" run "$scene" --out "$out/$row" --run-id "stab${row//[^A-Za-z0-9]/}" >"$out/$row.console" 2>&1
+  timeout 900 "$obm" run "$scene" --out "$out/$row" --run-id "stab${row//[^A-Za-z0-9]/}" >"$out/$row.console" 2>&1
   echo "$row: exit $? after ${SECONDS} s: $(tail -n 1 "$out/$row.console" | cut -c1-160)"
 done
-python3 "$here/stability_table.py" "$out" $rows | tee "$out/table.md"
+$python "$studies/stability_table.py" --out "$out" --rows "${rows// /,}" | tee "$out/table.md"

@@ -1,7 +1,7 @@
-#!/usr/bin/env python3
-"""Markdown table of a stability study (scripts/stability_study.sh).
+#!/usr/bin/python3
+"""Markdown table of a stability study (scripts/studies/study_stability.sh).
 
-    stability_table.py OUTDIR ROW...
+    stability_table.py --out DIR --rows ROW,ROW,...
 
 Per row, from the run folder: exit status and the launcher's last line, the
 coordinator's stop reason, evaluations and J/J0, PD size (points, bonds per
@@ -12,7 +12,10 @@ coordinator's condition estimate of the coupling's least-squares matrix A
 κ(AᵀA) = κ(A)² is what L-BFGS faces), and for
 rows that only rescale the problem (K*, load*) the deviation of the optimal
 controls from the base row's, rescaled (linearity: it should be round-off)."""
-import os, re, sys
+import argparse, os, re, sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import obm_study  # noqa: E402
 
 def read(path):
     try:
@@ -49,7 +52,13 @@ def reference_error(folder):
     return f"{float(first[i]):.2e} → {float(last[i]):.2e}"
 
 def main():
-    out, rows = sys.argv[1], sys.argv[2:]
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", metavar="DIR", help="the study's folder (one run folder per row)")
+    parser.add_argument("--rows", metavar="ROW,ROW,...", help="the rows, in the table's order")
+    args = obm_study.parse_args(parser, ("out", "rows*"))
+    if not args.out or not args.rows:
+        parser.error("--out DIR and --rows ROW,... are required")
+    out, rows = args.out, args.rows.replace(",", " ").split()
     base = controls(os.path.join(out, "base"))
     print("| row | exit | stop reason | evaluations | J/J0 | PD points, bonds/pt, K_FF nnz, CHOLMOD peak | FE factor s | κ(K_FF) ≥ PD, FE | κ(A) of the coupling (κ₁ of R) | rescaled controls vs base | rms ν_n, rms ν_l | PD error vs pure-PD reference (start → end) | last line |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -87,4 +96,5 @@ def main():
         stop = stop.replace("|", "\\|")
         print(f"| {row} | {'0' if ok else 'FAILED'} | {stop} | {evals} | {jj} | {pd_cell} | {fet.group(1)[:5] if fet else '—'} | {kappa_cell} | {kappa_a} | {dev} | {rms_split(folder)} | {reference_error(folder)} | {last[:110].replace('|', '/')} |")
 
-main()
+if __name__ == "__main__":
+    main()

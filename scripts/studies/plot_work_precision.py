@@ -1,7 +1,7 @@
 #!/usr/bin/python3
-"""Work-precision table and plot from the runs of scripts/study_work_precision.sh.
+"""Work-precision table and plot from the runs of scripts/studies/study_work_precision.sh.
 
-  plot_work_precision.py OUT
+  plot_work_precision.py --out DIR     (DIR: the study's folder)
 
 Errors are relative, volume-weighted: sqrt(sum V_i |e_i|^2 / sum V_i |u_ref,i|^2)
 (on a lattice V_i = h^3, so this equals the relative plain l2 norm, paper eq. 13).
@@ -12,6 +12,7 @@ Errors are relative, volume-weighted: sqrt(sum V_i |e_i|^2 / sum V_i |u_ref,i|^2
   quad: reference = the exact solution; errors reported by the solvers.
 Writes work_precision.csv, work_precision.md, work_precision.png, bar_error_vs_time.png.
 """
+import argparse
 import csv
 import os
 import sys
@@ -19,55 +20,8 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import plot_scene  # noqa: E402
-
-
-def p1_at(x, u, tets, points, candidates=24):
-    """The P1 field of a tetrahedral mesh at points (barycentric coordinates in
-    the tetrahedron that holds each point; NaN outside the mesh)."""
-    from scipy.spatial import cKDTree
-    corners = x[tets]                                   # (cells, 4, 3)
-    tree = cKDTree(corners.mean(axis=1))
-    _, near = tree.query(points, k=min(candidates, len(tets)))
-    out = np.full((len(points), 3), np.nan)
-    found = np.zeros(len(points), bool)
-    for j in range(near.shape[1]):
-        c = near[:, j]
-        t = corners[c]                                  # (points, 4, 3)
-        edges = np.transpose(t[:, 1:] - t[:, :1], (0, 2, 1))
-        lam = np.linalg.solve(edges, (points - t[:, 0])[..., None])[..., 0]
-        bary = np.column_stack([1 - lam.sum(axis=1), lam])
-        hit = ~found & (bary.min(axis=1) >= -1e-9)
-        out[hit] = np.einsum("pk,pkc->pc", bary[hit], u[tets[c[hit]]])
-        found |= hit
-    return out
-
-
-def fe_at(run, prefix, points):
-    """The FE field at points: P1 on tetrahedra, Q1 on a hex mesh made of
-    axis-aligned boxes (structured grids)."""
-    from scipy.interpolate import RegularGridInterpolator
-    fe = plot_scene.load_fe(run, prefix)
-    x, u = fe["x"], fe["u"]
-    if fe["cells"].shape[1] == 4:
-        return p1_at(x, u, fe["cells"], points)
-    out = np.full((len(points), 3), np.nan)
-    # the boxes of these scenes are separated along x (two halves) or one box
-    parts = [x[:, 0] < 0, x[:, 0] > 0] if (x[:, 0] < 0).any() and (np.abs(x[:, 0]) > 1e-9).all() else [np.ones(len(x), bool)]
-    for part in parts:
-        xp, up = x[part], u[part]
-        axes = [np.unique(np.round(xp[:, k], 9)) for k in range(3)]
-        grid = np.zeros(tuple(len(a) for a in axes) + (3,))
-        idx = [np.searchsorted(axes[k], np.round(xp[:, k], 9)) for k in range(3)]
-        grid[idx[0], idx[1], idx[2]] = up
-        inside = np.all([(points[:, k] >= axes[k][0] - 1e-9) & (points[:, k] <= axes[k][-1] + 1e-9) for k in range(3)], axis=0)
-        f = RegularGridInterpolator(axes, grid)
-        out[inside] = f(np.clip(points[inside], [a[0] for a in axes], [a[-1] for a in axes]))
-    return out
-
-
-def rel(e, ref, v):
-    return float(np.sqrt(np.sum(v[:, None] * e**2) / np.sum(v[:, None] * ref**2)))
+import obm_study  # noqa: E402
+from obm_study import fe_at, relative_weighted_l2 as rel  # noqa: E402
 
 
 def last_value(log, key):
@@ -86,15 +40,15 @@ def main(out):
         c, h, m, run, wall = r["case"], float(r["h"]), r["method"], r["run"], float(r["wall_s"])
         note = ""
         if c == "bar":
-            ref = plot_scene.load_pd(f"{out}/bar-{r['h']}-pure_pd")
+            ref = obm_study.load_pd(f"{out}/bar-{r['h']}-pure_pd")
             xr, ur, vr = ref["points"], ref["displacement"], ref["volume"]
             if m == "pure_pd":
                 err, note = 0.0, "reference"
             elif m == "pure_fe":
                 err, note = rel(fe_at(run, "fe", xr) - ur, ur, vr), "no notch in the FE mesh"
             else:
-                pd = plot_scene.load_pd(run)
-                key = lambda p: tuple(np.round(p, 6))
+                pd = obm_study.load_pd(run)
+                key = obm_study.point_key
                 at = {key(p): i for i, p in enumerate(pd["points"])}
                 u = fe_at(run, "fe", xr)
                 for j, p in enumerate(xr):
@@ -104,7 +58,7 @@ def main(out):
                 if np.isnan(u).any():
                     sys.exit("work-precision: reference points covered by neither model")
                 err = rel(u - ur, ur, vr)
-                hist = plot_scene.read_history(run)
+                hist = obm_study.read_history(run)
                 note = (f"{int(hist[-1]['evaluation'])} evaluations, J/J0 {min(float(x['J_over_J0']) for x in hist):.1e}; "
                         f"PD part alone {float(hist[-1]['nonlocal.error_reference_weighted_relative']):.2e}")
             table.append((c, h, m, err, wall, note))
@@ -114,7 +68,7 @@ def main(out):
             elif m == "pure_fe":
                 err = last_value(f"{run}/standalone.log", "error_weighted_relative")
             else:
-                hist = plot_scene.read_history(run)
+                hist = obm_study.read_history(run)
                 last = hist[-1]
                 err = float(last["nonlocal.error_weighted_relative"])
                 note = (f"local side {float(last['local.error_weighted_relative']):.2e}; {len(hist)} evaluations")
@@ -129,9 +83,7 @@ def main(out):
             f.write(f"| {t[0]} | {t[1]:.4g} | {t[2]} | {t[3]:.3e} | {t[4]:.1f} | {t[5]} |\n")
     print(open(f"{out}/work_precision.md").read())
 
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = obm_study.pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, c in zip(axes, ("bar", "quad")):
         for m, mark in (("coupled", "o-"), ("coupled_lsq", "D-"), ("pure_pd", "s--"), ("pure_fe", "^:")):
@@ -150,9 +102,14 @@ def main(out):
     bars = [r for r in rows if r["case"] == "bar" and r["method"] == "coupled"]  # the L-BFGS history
     if bars:
         finest = min(bars, key=lambda r: float(r["h"]))
-        plot_scene.history(finest["run"], f"{out}/bar_error_vs_time.png")
+        obm_study.history(finest["run"], f"{out}/bar_error_vs_time.png")
     print(f"wrote {out}/work_precision.png")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", required=False, metavar="DIR", help="the folder of study_work_precision.sh's runs")
+    args = obm_study.parse_args(parser, ("out",))
+    if not args.out:
+        parser.error("--out DIR is required")
+    main(args.out)

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# study_fe_parallel.sh [--big-size H] [--scaling-size H] [--out DIR]
+# scripts/studies/study_fe_parallel.sh [--out DIR] [--big-size H] [--scaling-size H]
 #
 # Opt-in study of the distributed FE solver (docs/parallel.md), not part
 # of the suite: minutes and several GB.
@@ -9,52 +9,37 @@
 #  2. An elasticity problem of more than 1,000,000 unknowns by CG + GAMG on
 #     1 and 2 ranks (hexahedra of --big-size, default 0.125 on the bar
 #     [-12,12] x [-4,4] x [-2,2]: about 1.24 M unknowns).
-# Each run goes through scripts/mpirun-private; the table (time of assembly,
+# --out: default runs/study_fe_parallel. The scenes are
+# configs/fe_standalone_bar.toml, edited. fe_solver is the build's
+# (OBM_BUILD_DIR, else build/). Each run goes through scripts/mpirun-private; the table (time of assembly,
 # preconditioner set-up and solve, CG iterations, peak RSS per rank and the
 # `uptime` load at the start of each run) goes to DIR/table.md.
 set -euo pipefail
-root=$(cd "$(dirname "$0")/.." && pwd)
-fe_solver=${FE_SOLVER:-$root/build/fe_solver/fe_solver}
-big_size=0.125 scaling_size=0.2 out=$root/runs/study_fe_parallel
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+big_size=0.125 scaling_size=0.2 out=""
 while [[ $# -gt 0 ]]; do
   case $1 in
+    -h|--help) study_help; exit 0 ;;
     --big-size) big_size=$2; shift 2 ;;
     --scaling-size) scaling_size=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
-    *) echo "study_fe_parallel.sh: unknown option $1" >&2; exit 2 ;;
+    *) study_usage_error "unknown option $1" ;;
   esac
 done
-[[ -x $fe_solver ]] || { echo "study_fe_parallel.sh: build fe_solver first ($fe_solver)" >&2; exit 2; }
+out=${out:-$root/runs/study_fe_parallel}
+[[ -z ${FE_SOLVER:-} ]] || study_deprecated "FE_SOLVER is not read any more; fe_solver is the build's (OBM_BUILD_DIR)"
+fe_solver=$(study_program fe_solver)
 mkdir -p "$out"
 
-# bar SCENE_FILE HALF_LENGTH SIZE: the standalone bar's boundary conditions.
+# bar SCENE_FILE HALF_LENGTH SIZE: configs/fe_standalone_bar.toml (the
+# standalone bar's boundary conditions) at half-length HALF_LENGTH, meshed
+# with hexahedra of SIZE, solved by CG + GAMG.
 bar() {
   local file=$1 half=$2 size=$3
-  cat >"$file" <<TOML
-[material]
-bulk_modulus = 140e3
-poisson_ratio = 0.3
-[fe]
-solver = "cg_amg"
-[fe.mesh]
-element = "hex"
-size = $size
-[[fe.mesh.box]]
-min = [-$half, -4.0, -2.0]
-max = [$half, 4.0, 2.0]
-[[fe.dirichlet]]
-where = { x = [-$half, $half] }
-components = ["x"]
-value = ["0.05 * x / $half"]
-[[fe.dirichlet]]
-where = { x = [-$half, $half], y = -4.0 }
-components = ["y"]
-value = ["0"]
-[[fe.dirichlet]]
-where = { x = [-$half, $half], z = -2.0 }
-components = ["z"]
-value = ["0"]
-TOML
+  sed "s/18\.0/$half/g; s#x / 18\"#x / $half\"#; s/^size = .*/size = $size/; s/^\[fe.mesh\]\$/[fe]\nsolver = \"cg_amg\"\n\n&/" \
+    "$root/configs/fe_standalone_bar.toml" >"$file"
+  grep -q "^max = \[$half, 4.0, 2.0\]" "$file" && grep -q "^solver = \"cg_amg\"" "$file" \
+    || { echo "$study: could not edit configs/fe_standalone_bar.toml into $file" >&2; exit 1; }
 }
 
 table=$out/table.md
@@ -70,7 +55,7 @@ run() {
   load=$(uptime | sed 's/.*load average: //')
   local start end
   start=$(date +%s.%N)
-  "$root/scripts/mpirun-private" -n "$ranks" "$fe_solver" standalone "$scene" --run-dir "$dir" >"$dir.log" 2>&1
+  "$mpirun_private" -n "$ranks" "$fe_solver" standalone "$scene" --run-dir "$dir" >"$dir.log" 2>&1
   end=$(date +%s.%N)
   local dofs assembly setup solve its before peak
   dofs=$(grep -o 'dofs: [0-9]* free' "$dir.log" | head -1 | grep -o '[0-9]*')
