@@ -9,7 +9,7 @@
 namespace obm::pd {
 namespace {
 
-// c of σ(t) = σ_bulk (1 + c δ / t), from scripts/study_surface.py: the mean
+// c of σ(t) = σ_bulk (1 + c δ / t), from scripts/studies/study_surface.py: the mean
 // of (σ(t)/σ_bulk − 1) t/δ over plates 2δ to 8δ thick (their spread: 0.01),
 // at δ/h = 2.015 and 3.015, docs/surface_effects.md.
 struct Coefficients {

@@ -1,6 +1,6 @@
 #pragma once
 // The PD model's surface effect, as measured (docs/surface_effects.md,
-// scripts/study_surface.py): near a free face a PD body is stiffer than the
+// scripts/studies/study_surface.py): near a free face a PD body is stiffer than the
 // local model it is calibrated to, and a thin body is stiffer as a whole.
 // Under the exact uniaxial field an intact PD plate of thickness t carries
 // (1 + c δ / t) times the stress of a thick one, with c set by the influence
