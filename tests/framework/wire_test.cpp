@@ -90,6 +90,14 @@ std::vector<uint8_t> sample(MessageKind kind) {
       obm_lcm::finalize_reply_t m; m.header = header; m.request_seq = 1; m.outputs = "/tmp"; m.compute_seconds = 1;
       return encode(m);
     }
+    case MessageKind::kAccuracyRequest: {
+      obm_lcm::accuracy_request_t m; m.header = header; m.solve_tolerance = 1e-6; return encode(m);
+    }
+    case MessageKind::kAccuracyReply: {
+      obm_lcm::accuracy_reply_t m; m.header = header; m.request_seq = 2; m.applied_tolerance = 1e-6;
+      m.compute_seconds = 0.001;
+      return encode(m);
+    }
     case MessageKind::kError: {
       obm_lcm::error_t m; m.header = header; m.kind = "config"; m.message = "bad"; return encode(m);
     }
