@@ -67,6 +67,7 @@ target_include_directories(obm_hdf5 INTERFACE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(obm_hdf5 INTERFACE ${HDF5_C_LIBRARIES})
 
 add_subdirectory(protocol)
+add_subdirectory(numerics)
 add_subdirectory(coordinator)
 add_subdirectory(pd_solver)
 add_subdirectory(fe_solver)

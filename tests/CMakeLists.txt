@@ -1,10 +1,10 @@
 include(GoogleTest)
 add_executable(common_tests unit/scene_test.cpp unit/condition_test.cpp unit/cli_test.cpp)
-target_link_libraries(common_tests PRIVATE obm_common obm_solver_support GTest::gtest_main)
+target_link_libraries(common_tests PRIVATE obm_common obm_numerics GTest::gtest_main)
 gtest_discover_tests(common_tests)
 
 add_executable(support_tests unit/support_test.cpp)
-target_link_libraries(support_tests PRIVATE obm_solver_support obm_hdf5 GTest::gtest_main)
+target_link_libraries(support_tests PRIVATE obm_numerics obm_hdf5 GTest::gtest_main)
 gtest_discover_tests(support_tests)
 
 add_executable(authentication_tests unit/authentication_test.cpp)

@@ -21,7 +21,7 @@
 #include "obm/errors.hpp"
 #include "obm/participant.hpp"
 #include "obm/scene.hpp"
-#include "protocol/memory_transport.hpp"
+#include "memory_transport.hpp"
 #include "recorder.hpp"
 #include "settings.hpp"
 

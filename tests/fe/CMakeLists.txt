@@ -24,7 +24,7 @@ if(OBM_HAVE_PETSC)
   set_tests_properties(fe_distributed_test_2_ranks PROPERTIES ENVIRONMENT OBM_LOG_LEVEL=warning TIMEOUT 300)
 
   add_executable(fe_solution_compare fe_solution_compare.cpp)
-  target_link_libraries(fe_solution_compare PRIVATE obm_solver_support)
+  target_link_libraries(fe_solution_compare PRIVATE obm_numerics)
   set(config_dir ${CMAKE_CURRENT_SOURCE_DIR}/../../configs)
   foreach(case "fe_standalone_bar;cg_amg;1" "fe_standalone_bar;cg_amg;2" "fe_standalone_bar;mumps;2"
       "linear_patch;cg_amg;1" "linear_patch;cg_amg;2" "linear_patch;mumps;1"

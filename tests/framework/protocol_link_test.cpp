@@ -16,10 +16,10 @@
 #include "obm/log.hpp"
 #include "obm/participant.hpp"
 #include "in_memory_participant.hpp"
-#include "protocol/heartbeat.hpp"
-#include "protocol/memory_transport.hpp"
-#include "protocol/participant_server.hpp"
-#include "protocol/wire.hpp"
+#include "heartbeat.hpp"
+#include "memory_transport.hpp"
+#include "participant_server.hpp"
+#include "wire.hpp"
 
 using namespace obm;
 using obm::sdk::Role;

@@ -11,7 +11,7 @@
 
 #include "obm/errors.hpp"
 #include "obm/ranks.hpp"
-#include "protocol/follower.hpp"
+#include "follower.hpp"
 
 namespace {
 

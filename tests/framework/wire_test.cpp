@@ -10,7 +10,7 @@
 #include <set>
 
 #include "obm/errors.hpp"
-#include "protocol/wire.hpp"
+#include "wire.hpp"
 
 using namespace obm::protocol;
 

@@ -8,9 +8,9 @@
 #include <utility>
 
 #include "obm/participant.hpp"
-#include "protocol/heartbeat.hpp"
-#include "protocol/memory_transport.hpp"
-#include "protocol/participant_server.hpp"
+#include "heartbeat.hpp"
+#include "memory_transport.hpp"
+#include "participant_server.hpp"
 
 namespace obm::testing {
 

@@ -30,7 +30,7 @@ set_tests_properties(PdSolverProgram.CheckPrenotchedBarScene PROPERTIES
 # at 1 and 2 ranks through scripts/mpirun-private (docs/parallel.md).
 if(OBM_HAVE_PETSC)
   add_executable(pd_distributed_tests pd_distributed_test.cpp)
-  target_link_libraries(pd_distributed_tests PRIVATE pd_core obm_petsc_support GTest::gtest)
+  target_link_libraries(pd_distributed_tests PRIVATE pd_core obm_numerics_petsc GTest::gtest)
   set(PD_MPIRUN ${PROJECT_SOURCE_DIR}/scripts/mpirun-private)
   foreach(ranks 1 2)
     add_test(NAME PdDistributed.GoogleTestsOn${ranks}Ranks

@@ -31,7 +31,7 @@
 #include <unordered_set>
 #include <vector>
 
-#include "protocol/authentication.hpp"
+#include "authentication.hpp"
 
 namespace {
 

@@ -31,7 +31,7 @@
 #include <thread>
 #include <vector>
 
-#include "protocol/authentication.hpp"
+#include "authentication.hpp"
 
 namespace {
 

@@ -1,7 +1,7 @@
 // The bus's authenticated envelope (protocol/authentication.hpp): what is
 // sealed under the run's key opens, what anyone changed, forged or replayed
 // does not, and an unusable key file is refused with its cause named.
-#include "protocol/authentication.hpp"
+#include "authentication.hpp"
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>

@@ -1,6 +1,6 @@
 // What each participant call means at both ends (protocol/calls.hpp): the
 // participant's answer, then the coordinator's request and its reply check.
-#include "protocol/calls.hpp"
+#include "calls.hpp"
 
 #include "obm/errors.hpp"
 #include "obm/log.hpp"

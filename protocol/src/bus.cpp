@@ -1,4 +1,4 @@
-#include "protocol/bus.hpp"
+#include "bus.hpp"
 
 #include <chrono>
 #include <cctype>

@@ -12,10 +12,10 @@
 #include "obm/errors.hpp"
 #include "obm/log.hpp"
 #include "obm/timing.hpp"
-#include "protocol/bus.hpp"
-#include "protocol/calls.hpp"
-#include "protocol/heartbeat.hpp"
-#include "protocol/wire.hpp"
+#include "bus.hpp"
+#include "calls.hpp"
+#include "heartbeat.hpp"
+#include "wire.hpp"
 
 namespace obm::protocol {
 namespace {

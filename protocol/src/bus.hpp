@@ -28,8 +28,8 @@
 #include <vector>
 
 #include "obm/transport.hpp"
-#include "protocol/arrival_queue.hpp"
-#include "protocol/authentication.hpp"
+#include "arrival_queue.hpp"
+#include "authentication.hpp"
 
 namespace obm::protocol {
 

@@ -13,9 +13,9 @@
 
 #include "obm/participant.hpp"
 #include "obm/transport.hpp"
-#include "protocol/calls.hpp"
-#include "protocol/heartbeat.hpp"
-#include "protocol/wire.hpp"
+#include "calls.hpp"
+#include "heartbeat.hpp"
+#include "wire.hpp"
 
 namespace obm::sdk {
 

@@ -19,10 +19,10 @@
 #include "obm/participant.hpp"
 #include "obm/timing.hpp"
 #include "obm/transport.hpp"
-#include "protocol/bus.hpp"
-#include "protocol/heartbeat.hpp"
-#include "protocol/participant_server.hpp"
-#include "protocol/wire.hpp"
+#include "bus.hpp"
+#include "heartbeat.hpp"
+#include "participant_server.hpp"
+#include "wire.hpp"
 
 namespace obm::sdk {
 

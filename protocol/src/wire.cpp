@@ -1,4 +1,4 @@
-#include "protocol/wire.hpp"
+#include "wire.hpp"
 
 #include <cmath>
 #include <algorithm>

@@ -1,9 +1,9 @@
-#include "protocol/heartbeat.hpp"
+#include "heartbeat.hpp"
 
 #include <chrono>
 
 #include "obm/log.hpp"
-#include "protocol/wire.hpp"
+#include "wire.hpp"
 
 namespace obm::protocol {
 

@@ -12,7 +12,7 @@
 
 #include "obm/coordinator_link.hpp"
 #include "obm/participant.hpp"
-#include "protocol/wire.hpp"
+#include "wire.hpp"
 
 // X(stem, method, result, parameters, arguments): the call whose messages are
 // obm_lcm::<stem>_request_t and <stem>_reply_t (its name in messages is the

@@ -1,6 +1,6 @@
 // participantMain() on several ranks: rank 0 serves the bus with the
 // ordinary participantMain(), the other ranks follow it (protocol/follower.hpp).
-#include "protocol/follower.hpp"
+#include "follower.hpp"
 
 #include <cstdint>
 #include <cstring>
@@ -12,7 +12,7 @@
 #include "obm/errors.hpp"
 #include "obm/log.hpp"
 #include "obm/ranks.hpp"
-#include "protocol/calls.hpp"
+#include "calls.hpp"
 
 namespace obm::sdk {
 namespace ranks_protocol {

@@ -1,4 +1,4 @@
-#include "protocol/authentication.hpp"
+#include "authentication.hpp"
 
 #include <fcntl.h>
 #include <openssl/core_names.h>

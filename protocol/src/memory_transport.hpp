@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "obm/transport.hpp"
-#include "protocol/arrival_queue.hpp"
+#include "arrival_queue.hpp"
 
 namespace obm::protocol {
 
