@@ -28,3 +28,34 @@ study_program() {
   [[ -x $path ]] || { echo "$study: $path is not built (scripts/build.sh; or set OBM_BUILD_DIR)" >&2; exit 2; }
   echo "$path"
 }
+
+# study_positional_out ARG: the old positional OUT (deprecated); a second
+# positional argument is a usage error.
+study_positional_out() {
+  [[ -z ${out:-} ]] || study_usage_error "unexpected argument $1"
+  study_deprecated "the positional OUT; use --out $1"
+  out=$1
+}
+
+# study_parse_options "NAME=VARIABLE ..." POSITIONAL ARGS...: a driver's flags.
+# Each --NAME VALUE sets VARIABLE, -h/--help prints the help, any other
+# option is a usage error, and each positional argument goes to the function
+# POSITIONAL (the old calling forms).
+study_parse_options() {
+  local spec=$1 positional=$2 pair variable
+  shift 2
+  while (( $# )); do
+    case $1 in
+      -h|--help) study_help; exit 0 ;;
+      --*)
+        variable=""
+        for pair in $spec; do [[ ${pair%%=*} == "${1#--}" ]] && variable=${pair#*=}; done
+        [[ -n $variable ]] || study_usage_error "unknown option $1"
+        (( $# >= 2 )) || study_usage_error "$1 needs a value"
+        printf -v "$variable" '%s' "$2"
+        shift 2 ;;
+      -*) study_usage_error "unknown option $1" ;;
+      *) "$positional" "$1"; shift ;;
+    esac
+  done
+}

@@ -135,6 +135,8 @@ def main(out, levels):
 
 
 if __name__ == "__main__":
+    # Alike in shape with stability_table.py's command line (argparse, --out
+    # and one required list); the flags and their meaning are each table's own.
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", metavar="DIR", help="the folder of study_long_bar.sh's runs")
     parser.add_argument("--levels", metavar="N", help="how many levels it ran (the finest is the reference)")

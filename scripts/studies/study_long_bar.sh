@@ -19,17 +19,8 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 out=""
 levels="0.5 0.3333333333333333 0.25"
 coupled_scene=$root/configs/long_bar.toml
-while (( $# )); do
-  case $1 in
-    -h|--help) study_help; exit 0 ;;
-    --out) out=$2; shift 2 ;;
-    --h) levels=$2; shift 2 ;;
-    --coupled) coupled_scene=$(realpath "$2"); shift 2 ;;
-    -*) study_usage_error "unknown option $1" ;;
-    *) [[ -z $out ]] || study_usage_error "unexpected argument $1"
-       study_deprecated "the positional OUT; use --out $1"; out=$1; shift ;;
-  esac
-done
+study_parse_options "out=out h=levels coupled=coupled_scene" study_positional_out "$@"
+coupled_scene=$(realpath "$coupled_scene")
 out=${out:-$root/runs/long-bar-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out"
 obm="$obm"

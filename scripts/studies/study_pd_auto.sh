@@ -24,18 +24,11 @@
 # gives the median wall time and every run's.
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
-out="" scenes=() repeats=${REPEATS:-3} old=()
+out="" scenes=() scene_list="" repeats=${REPEATS:-3} old=()
 [[ -z ${REPEATS:-} ]] || study_deprecated "REPEATS; use --repeats $repeats"
-while (( $# )); do
-  case $1 in
-    -h|--help) study_help; exit 0 ;;
-    --out) out=$2; shift 2 ;;
-    --scenes) read -ra scenes <<<"$2"; shift 2 ;;
-    --repeats) repeats=$2; shift 2 ;;
-    -*) study_usage_error "unknown option $1" ;;
-    *) old+=("$1"); shift ;;
-  esac
-done
+remember_old_argument() { old+=("$1"); }
+study_parse_options "out=out scenes=scene_list repeats=repeats" remember_old_argument "$@"
+[[ -z $scene_list ]] || read -ra scenes <<<"$scene_list"
 if (( ${#old[@]} )); then  # the old call: BUILD_DIR OUT_DIR [SCENE...]
   study_deprecated "positional arguments; use OBM_BUILD_DIR=${old[0]} $study --out DIR --scenes \"SCENE ...\""
   build=$(cd "${old[0]}" && pwd)

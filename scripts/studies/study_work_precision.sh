@@ -30,18 +30,7 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 out=""
 bar_h="0.5 0.4" quad_h="0.05 0.04" long_bar_h=""
-while (( $# )); do
-  case $1 in
-    -h|--help) study_help; exit 0 ;;
-    --out) out=$2; shift 2 ;;
-    --bar-h) bar_h=$2; shift 2 ;;
-    --quad-h) quad_h=$2; shift 2 ;;
-    --long-bar-h) long_bar_h=$2; shift 2 ;;
-    -*) study_usage_error "unknown option $1" ;;
-    *) [[ -z $out ]] || study_usage_error "unexpected argument $1"
-       study_deprecated "the positional OUT; use --out $1"; out=$1; shift ;;
-  esac
-done
+study_parse_options "out=out bar-h=bar_h quad-h=quad_h long-bar-h=long_bar_h" study_positional_out "$@"
 out=${out:-$root/runs/work-precision-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out"
 obm="$obm"
