@@ -35,7 +35,12 @@ class ArrivalQueue {
 
   // The receiver has stopped for good: take() returns at once from now on.
   void fail() {
-    failed_ = true;
+    {
+      // Under the lock, so that a take() between its check and its wait
+      // cannot miss the notification and sleep to its timeout.
+      std::lock_guard lock(mutex_);
+      failed_ = true;
+    }
     arrived_.notify_one();
   }
   bool failed() const { return failed_; }
