@@ -194,17 +194,7 @@ TEST(FeQuadratic, StiffnessHasExactlyTheRigidMotionsAsNullSpace) {
 
 namespace {
 
-const char* kLame = R"(
-[material]
-lambda = 109.62
-mu = 73.08
-)";
 
-const char* kWholeBoundaryExact = R"(
-[[fe.dirichlet]]
-where = { condition = "min(x, y, z) < 1e-9 || max(x, y, z) > 1 - 1e-9" }
-exact = true
-)";
 
 std::string quadraticCube(const std::string& element, const std::string& sizing) {
   return "[fe.mesh]\nelement = \"" + element + "\"\norder = 2\n" + sizing +

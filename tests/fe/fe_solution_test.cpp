@@ -16,22 +16,12 @@ using namespace obm::fe::testing;
 
 namespace {
 
-const char* kLame = R"(
-[material]
-lambda = 109.62
-mu = 73.08
-)";
 
 std::string cubeMesh(const std::string& element, double size) {
   return "[fe.mesh]\nelement = \"" + element + "\"\nsize = " + std::to_string(size) +
          "\n[[fe.mesh.box]]\nmin = [0.0, 0.0, 0.0]\nmax = [1.0, 1.0, 1.0]\n";
 }
 
-const char* kWholeBoundaryExact = R"(
-[[fe.dirichlet]]
-where = { condition = "min(x, y, z) < 1e-9 || max(x, y, z) > 1 - 1e-9" }
-exact = true
-)";
 
 std::string patchScene(const std::string& element, double size) {
   return std::string(kLame) + R"(

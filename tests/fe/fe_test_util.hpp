@@ -16,6 +16,18 @@ inline std::filesystem::path tempDir(const std::string& name) {
   return dir;
 }
 
+// The material of the unit-cube tests, and [exact] data on its whole boundary.
+inline constexpr const char* kLame = R"(
+[material]
+lambda = 109.62
+mu = 73.08
+)";
+inline constexpr const char* kWholeBoundaryExact = R"(
+[[fe.dirichlet]]
+where = { condition = "min(x, y, z) < 1e-9 || max(x, y, z) > 1 - 1e-9" }
+exact = true
+)";
+
 inline scene::Scene sceneFrom(const std::string& text) { return scene::Scene::parse(text, "test.toml"); }
 
 struct Solved {
