@@ -2,6 +2,9 @@
 
 #include "floating_piece.hpp"
 #include "obm/pd/lattice.hpp"
+#include "obm/pd/position_aware.hpp"
+
+#include <sstream>
 
 namespace obm::pd {
 
@@ -12,7 +15,20 @@ void BondLoopPath::build() {
   family_ = p.lattice.empty() ? buildFamilies(p, s)
                               : buildLatticeFamilies(p, s, buildStencil(s), LatticeSites(p), /*compact=*/false).family;
   checkLoadCarrying(p, family_);
-  operator_ = std::make_unique<LpsOperator>(p, family_, s.material);
+  if (s.surface_correction == SurfaceCorrection::kPositionAware) {
+    PositionAwareSummary summary;
+    const LpsBondWeights weights = positionAwareWeights(p, family_, s.horizon, &summary);
+    operator_ = std::make_unique<LpsOperator>(p, family_, s.material, &weights);
+    std::ostringstream line;
+    line << "position-aware LPS: influence functions corrected by up to " << 100 * summary.largest_dilatation_change
+         << " % (dilatation) and " << 100 * summary.largest_deviatoric_change << " % (deviatoric)";
+    if (summary.negative_deviatoric_bonds > 0)
+      line << "; " << summary.negative_deviatoric_bonds
+           << " bonds have a negative deviatoric weight (the energy may not be convex there)";
+    log(line.str());
+  } else {
+    operator_ = std::make_unique<LpsOperator>(p, family_, s.material);
+  }
 }
 
 void BondLoopPath::checkConnected() const {

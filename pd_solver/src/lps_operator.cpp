@@ -7,7 +7,8 @@
 
 namespace obm::pd {
 
-LpsOperator::LpsOperator(const PointCloud& points, const Family& family, const Material& material)
+LpsOperator::LpsOperator(const PointCloud& points, const Family& family, const Material& material,
+                         const LpsBondWeights* weights)
     : points_(points), family_(family) {
   const double K = material.bulk_modulus;
   const double G = material.shear_modulus;
@@ -44,6 +45,40 @@ LpsOperator::LpsOperator(const PointCloud& points, const Family& family, const M
       reverse_[b] = int64_t(found - family.neighbours.begin());
     }
   }
+  if (weights) buildCorrected(*weights, K);
+}
+
+// The general energy W_i = (K/2) θ² + G Σ σ (e − θ|ξ|/3)² V expands into
+// G Σ σ e² V (the bonds) + V_i [(K/2 + G s_i/9) θ² − (2G/3) θ φ] (the point),
+// s_i = Σ σ |ξ|² V, φ_i = Σ σ ξ·η V. Plain LPS has φ = 5θ/2, which folds
+// the point part into (3K − 5G) V θ²/6; corrected weights keep φ apart.
+void LpsOperator::buildCorrected(const LpsBondWeights& weights, double bulk_modulus) {
+  const double G = shear_modulus_;
+  const size_t n = family_.size();
+  if (weights.dilatation.size() != family_.bondCount() || weights.deviatoric.size() != family_.bondCount())
+    throw NumericalError("LpsOperator: the bond weights do not match the families' bonds");
+  weights_ = weights;
+  phi_coefficient_.resize(family_.bondCount());
+  phi_self_.assign(n, Vec3::Zero());
+  theta_phi_weight_.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    theta_self_[i].setZero();
+    double s = 0;
+    for (int64_t b = family_.begin(i); b < family_.end(i); ++b) {
+      const size_t j = size_t(family_.neighbours[b]);
+      const Vec3 xi = points_.x[j] - points_.x[i];
+      theta_coefficient_[b] = weights.dilatation[b] * xi;
+      theta_self_[i] -= theta_coefficient_[b];
+      phi_coefficient_[b] = weights.deviatoric[b] * xi;
+      phi_self_[i] -= phi_coefficient_[b];
+      s += weights.deviatoric[b] * xi.squaredNorm();
+      // G e² (V_i σ_ij V_ij + V_j σ_ji V_ji) per pair: its second derivative.
+      bond_stiffness_[b] = 2 * G * (points_.volume[i] * weights.deviatoric[b] +
+                                    points_.volume[j] * weights.deviatoric[size_t(reverse_[b])]);
+    }
+    theta_weight_[i] = points_.volume[i] * (bulk_modulus + 2 * G * s / 9);
+    theta_phi_weight_[i] = -2 * G * points_.volume[i] / 3;
+  }
 }
 
 Eigen::VectorXd LpsOperator::dilatation(const Eigen::VectorXd& u) const {
@@ -53,17 +88,26 @@ Eigen::VectorXd LpsOperator::dilatation(const Eigen::VectorXd& u) const {
 }
 
 void LpsOperator::dilatationRows(const Eigen::VectorXd& u, size_t rows, Eigen::VectorXd& theta) const {
+  contractRows(theta_coefficient_, theta_self_, u, rows, theta);
+}
+
+void LpsOperator::contractRows(const std::vector<Vec3>& coefficient, const std::vector<Vec3>& self,
+                               const Eigen::VectorXd& u, size_t rows, Eigen::VectorXd& out) const {
   const long long n = (long long)rows;
 #pragma omp parallel for schedule(static)
   for (long long i = 0; i < n; ++i) {
-    double t = theta_self_[size_t(i)].dot(u.segment<3>(3 * i));
+    double t = self[size_t(i)].dot(u.segment<3>(3 * i));
     for (int64_t b = family_.begin(size_t(i)); b < family_.end(size_t(i)); ++b)
-      t += theta_coefficient_[b].dot(u.segment<3>(3 * Eigen::Index(family_.neighbours[b])));
-    theta[i] = t;
+      t += coefficient[b].dot(u.segment<3>(3 * Eigen::Index(family_.neighbours[b])));
+    out[i] = t;
   }
 }
 
 void LpsOperator::applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const {
+  if (corrected()) {
+    applyCorrected(u, y);
+    return;
+  }
   // s_k = W_θ,k θ_k; the dilatation part is Dᵀ s.
   const Eigen::VectorXd theta = dilatation(u);
   y.resize(Eigen::Index(3 * family_.size()));
@@ -72,6 +116,8 @@ void LpsOperator::applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const 
 
 void LpsOperator::applyRows(const Eigen::VectorXd& u, const Eigen::VectorXd& theta, size_t rows,
                             Eigen::VectorXd& y) const {
+  if (corrected())
+    throw NumericalError("LpsOperator::applyRows: corrected weights need φ as well as θ (use applyInto)");
   const long long n = (long long)rows;
 #pragma omp parallel for schedule(static)
   for (long long i = 0; i < n; ++i) {
@@ -88,6 +134,56 @@ void LpsOperator::applyRows(const Eigen::VectorXd& u, const Eigen::VectorXd& the
     }
     y.segment<3>(3 * i) = yi;
   }
+}
+
+void LpsOperator::applyCorrected(const Eigen::VectorXd& u, Eigen::VectorXd& y) const {
+  const size_t n = family_.size();
+  Eigen::VectorXd theta(static_cast<Eigen::Index>(n)), phi(static_cast<Eigen::Index>(n));
+  contractRows(theta_coefficient_, theta_self_, u, n, theta);
+  contractRows(phi_coefficient_, phi_self_, u, n, phi);
+  // The point part is Dᵀ s_θ + Fᵀ s_φ with s_θ = W_θ θ + W_θφ φ, s_φ = W_θφ θ.
+  Eigen::VectorXd s_theta = Eigen::Map<const Eigen::VectorXd>(theta_weight_.data(), Eigen::Index(n)).cwiseProduct(theta);
+  const Eigen::VectorXd s_phi =
+      Eigen::Map<const Eigen::VectorXd>(theta_phi_weight_.data(), Eigen::Index(n)).cwiseProduct(theta);
+  s_theta += Eigen::Map<const Eigen::VectorXd>(theta_phi_weight_.data(), Eigen::Index(n)).cwiseProduct(phi);
+  y.resize(Eigen::Index(3 * n));
+  const long long rows = (long long)n;
+#pragma omp parallel for schedule(static)
+  for (long long i = 0; i < rows; ++i) {
+    const Vec3 ui = u.segment<3>(3 * i);
+    Vec3 yi = s_theta[i] * theta_self_[size_t(i)] + s_phi[i] * phi_self_[size_t(i)];
+    for (int64_t b = family_.begin(size_t(i)); b < family_.end(size_t(i)); ++b) {
+      const int32_t j = family_.neighbours[b];
+      const Vec3& e = bond_unit_[b];
+      yi -= bond_stiffness_[b] * e.dot(u.segment<3>(3 * Eigen::Index(j)) - ui) * e;
+      yi += s_theta[j] * theta_coefficient_[reverse_[b]] + s_phi[j] * phi_coefficient_[reverse_[b]];
+    }
+    y.segment<3>(3 * i) = yi;
+  }
+}
+
+double LpsOperator::energyByDefinition(const Eigen::VectorXd& u) const {
+  const LpsBondWeights plain = corrected() ? LpsBondWeights{} : plainLpsWeights(family_);
+  const LpsBondWeights& w = corrected() ? weights_ : plain;
+  const double K = (dilatation_modulus_ + 5 * shear_modulus_) / 3;
+  double energy = 0;
+  for (size_t i = 0; i < family_.size(); ++i) {
+    double theta = 0;
+    for (int64_t b = family_.begin(i); b < family_.end(i); ++b) {
+      const size_t j = size_t(family_.neighbours[b]);
+      theta += w.dilatation[b] * (points_.x[j] - points_.x[i]).dot(u.segment<3>(3 * j) - u.segment<3>(3 * i));
+    }
+    double deviatoric = 0;
+    for (int64_t b = family_.begin(i); b < family_.end(i); ++b) {
+      const size_t j = size_t(family_.neighbours[b]);
+      const Vec3 xi = points_.x[j] - points_.x[i];
+      const double extension = xi.normalized().dot(u.segment<3>(3 * j) - u.segment<3>(3 * i));
+      const double d = extension - theta * xi.norm() / 3;
+      deviatoric += w.deviatoric[b] * d * d;
+    }
+    energy += points_.volume[i] * (0.5 * K * theta * theta + shear_modulus_ * deviatoric);
+  }
+  return energy;
 }
 
 Eigen::VectorXd LpsOperator::forceDensityByBondLoop(const Eigen::VectorXd& u) const {
@@ -147,15 +243,30 @@ LpsOperator::RowMatrix LpsOperator::assemble(const std::vector<char>& row_mask) 
         block(a) += kb;
         block(size_t(family_.neighbours[e])) -= kb;
       }
-      auto addRow = [&](size_t row, const Vec3& d_ka) {
-        const Vec3 wd = theta_weight_[row] * d_ka;
-        block(row) += wd * theta_self_[row].transpose();
-        for (int64_t e = family_.begin(row); e < family_.end(row); ++e)
-          block(size_t(family_.neighbours[e])) += wd * theta_coefficient_[e].transpose();
-      };
-      addRow(a, theta_self_[a]);
-      for (int64_t e = family_.begin(a); e < family_.end(a); ++e)
-        addRow(size_t(family_.neighbours[e]), theta_coefficient_[reverse_[e]]);
+      if (corrected()) {
+        // Σ_k over the point functionals of k: W_θ d dᵀ + W_θφ (d fᵀ + f dᵀ).
+        auto addRow = [&](size_t row, const Vec3& d_ka, const Vec3& f_ka) {
+          const Vec3 wd = theta_weight_[row] * d_ka + theta_phi_weight_[row] * f_ka;
+          const Vec3 wf = theta_phi_weight_[row] * d_ka;
+          block(row) += wd * theta_self_[row].transpose() + wf * phi_self_[row].transpose();
+          for (int64_t e = family_.begin(row); e < family_.end(row); ++e)
+            block(size_t(family_.neighbours[e])) +=
+                wd * theta_coefficient_[e].transpose() + wf * phi_coefficient_[e].transpose();
+        };
+        addRow(a, theta_self_[a], phi_self_[a]);
+        for (int64_t e = family_.begin(a); e < family_.end(a); ++e)
+          addRow(size_t(family_.neighbours[e]), theta_coefficient_[reverse_[e]], phi_coefficient_[reverse_[e]]);
+      } else {
+        auto addRow = [&](size_t row, const Vec3& d_ka) {
+          const Vec3 wd = theta_weight_[row] * d_ka;
+          block(row) += wd * theta_self_[row].transpose();
+          for (int64_t e = family_.begin(row); e < family_.end(row); ++e)
+            block(size_t(family_.neighbours[e])) += wd * theta_coefficient_[e].transpose();
+        };
+        addRow(a, theta_self_[a]);
+        for (int64_t e = family_.begin(a); e < family_.end(a); ++e)
+          addRow(size_t(family_.neighbours[e]), theta_coefficient_[reverse_[e]]);
+      }
     }
     order.resize(columns.size());
     for (size_t q = 0; q < order.size(); ++q) order[q] = q;
@@ -177,12 +288,19 @@ LpsOperator::RowMatrix LpsOperator::assemble(const std::vector<char>& row_mask) 
 std::vector<Eigen::Matrix3d> LpsOperator::diagonalBlocks() const {
   const size_t n = family_.size();
   std::vector<Eigen::Matrix3d> blocks(n, Eigen::Matrix3d::Zero());
+  // A point functional's weight matrix [[W_θ, W_θφ], [W_θφ, 0]] on (d, f).
+  auto pointPart = [&](size_t i, const Vec3& d, const Vec3* f) -> Eigen::Matrix3d {
+    Eigen::Matrix3d part = theta_weight_[i] * d * d.transpose();
+    if (f) part += theta_phi_weight_[i] * (d * f->transpose() + *f * d.transpose());
+    return part;
+  };
+  const bool with_phi = corrected();
   for (size_t i = 0; i < n; ++i) {
-    blocks[i] += theta_weight_[i] * theta_self_[i] * theta_self_[i].transpose();
+    blocks[i] += pointPart(i, theta_self_[i], with_phi ? &phi_self_[i] : nullptr);
     for (int64_t b = family_.begin(i); b < family_.end(i); ++b) {
       const size_t j = size_t(family_.neighbours[b]);
       blocks[i] += bond_stiffness_[b] * bond_unit_[b] * bond_unit_[b].transpose();
-      blocks[j] += theta_weight_[i] * theta_coefficient_[b] * theta_coefficient_[b].transpose();
+      blocks[j] += pointPart(i, theta_coefficient_[b], with_phi ? &phi_coefficient_[b] : nullptr);
     }
   }
   return blocks;

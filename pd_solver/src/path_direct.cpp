@@ -101,6 +101,7 @@ std::string DirectPath::factorize() {
 class DirectOptions : public SolverOptions {
  public:
   explicit DirectOptions(bool condition_estimate) : SolverOptions("direct"), condition_estimate_(condition_estimate) {}
+  std::string surfaceCorrectionRefusal() const override { return ""; }  // the bond loop carries any weights
   double memoryBytes(const Settings& settings, const MemoryShape& shape) const override {
     return bondFamilyBytes(shape.points, settings) + assembledFactorBytes(shape.free_count, settings);
   }

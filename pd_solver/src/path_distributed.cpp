@@ -97,6 +97,9 @@ class DistributedOptions : public SolverOptions {
  public:
   DistributedOptions(std::string name, Method method) : SolverOptions(std::move(name)), method_(method) {}
   bool distributed() const override { return true; }
+  std::string surfaceCorrectionRefusal() const override {
+    return "a rank's ghost points lack the whole families their position-aware weights are computed from";
+  }
   double memoryBytes(const Settings& settings, const MemoryShape& shape) const override {
     const double families = bondFamilyBytes(shape.points, settings);
     return method_ == Method::kMumpsCholesky ? families + assembledFactorBytes(shape.free_count, settings) : families;

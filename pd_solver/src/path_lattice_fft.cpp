@@ -77,6 +77,10 @@ class LatticeFftOptions : public SolverOptions {
   explicit LatticeFftOptions(PreconditionerKind preconditioner)
       : SolverOptions("lattice_fft"), preconditioner_(preconditioner) {}
   bool needsLattice() const override { return true; }
+  std::string surfaceCorrectionRefusal() const override {
+    return "its convolution applies one kernel to every full point, and position-aware influence functions differ "
+           "from point to point";
+  }
   double memoryBytes(const Settings& settings, const MemoryShape& shape) const override;
   std::string latticeRefusal(const Settings& settings, const std::array<long long, 3>& dims) const override;
   std::string memoryDetail(const Settings& settings, const std::array<long long, 3>& dims) const override {

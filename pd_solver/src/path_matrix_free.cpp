@@ -45,6 +45,7 @@ class MatrixFreePath : public BondLoopPath {
 class MatrixFreeOptions : public SolverOptions {
  public:
   MatrixFreeOptions() : SolverOptions("matrix_free") {}
+  std::string surfaceCorrectionRefusal() const override { return ""; }  // the bond loop carries any weights
   double memoryBytes(const Settings& settings, const MemoryShape& shape) const override {
     return bondFamilyBytes(shape.points, settings);
   }

@@ -45,6 +45,9 @@ void readLatticeKeys(scene::Table& pd, const std::string& file, Settings& s) {
                                                                      : QuadratureKind::kPartial;
   s.deriveQuadratureAndConstants();
   readInfluenceExpression(pd, file, s);
+  s.surface_correction = pd.choice("surface_correction", {"none", "position_aware"}, "none") == "none"
+                             ? SurfaceCorrection::kNone
+                             : SurfaceCorrection::kPositionAware;
 }
 
 // The solver path with its stopping rule and memory limit, the constraints
@@ -173,6 +176,10 @@ void choosePathAndCheckMemory(SceneSettings& read, RunMode mode) {
     s.solver_choice = std::move(choice.reason);
     refuseMeshFor(pd, read.mesh_file, *s.solver);
   }
+  if (s.surface_correction != SurfaceCorrection::kNone)
+    if (const std::string why = s.solver->surfaceCorrectionRefusal(); !why.empty())
+      pd.fail("surface_correction", "\"position_aware\" is not available with solver = \"" + s.solver->name() +
+                                        "\": " + why + "; use \"direct\" or \"matrix_free\"");
   const double n_estimate = read.point_estimate;
   const double bytes = estimateMemoryBytes(n_estimate, s, 0, read.lattice_dims);
   if (lattice)

@@ -92,12 +92,17 @@ std::vector<Rule> autoRules(scene::Table& pd, const Settings& settings, const Sc
   // while the factor is small, paid once, it makes every one of them two
   // triangular solves.
   if (factor_pays) rules.push_back({"direct", factor.str() + ": factorized once, each of the run's solves is two triangular solves"});
-  if (shape.lattice) rules.push_back({"lattice_fft", cg_why + "; CG on the lattice FFT operator"});
-  rules.push_back({"matrix_free", cg_why + "; CG with the bond loop"});
+  // The FFT's one kernel cannot carry point-by-point influence functions.
+  const bool fft_allowed = settings.surface_correction == SurfaceCorrection::kNone;
+  if (shape.lattice && fft_allowed) rules.push_back({"lattice_fft", cg_why + "; CG on the lattice FFT operator"});
+  rules.push_back({"matrix_free", cg_why + "; CG with the bond loop" +
+                                      (shape.lattice && !fft_allowed
+                                           ? " (lattice_fft cannot carry pd.surface_correction)"
+                                           : "")});
   // A key of one path (condition_estimate, preconditioner) asks for that
   // path where the rule would not take it.
   for (const char* path : {"direct", "lattice_fft"})
-    if (!keys.empty() && std::none_of(rules.begin(), rules.end(), [&](const Rule& r) { return r.path == path; }))
+    if (!keys.empty() && (fft_allowed || std::string(path) != "lattice_fft") && std::none_of(rules.begin(), rules.end(), [&](const Rule& r) { return r.path == path; }))
       rules.push_back({path, "; the path that reads pd." + keys.front()});
   return rules;
 }

@@ -87,7 +87,10 @@ double bondsPerPoint(const Settings& settings) {
 double bondFamilyBytes(double points, const Settings& settings) {
   // Families: neighbour index + weight per directed bond, plus the D rows of
   // the dilatation (3 coefficients + index per bond).
-  return points * bondsPerPoint(settings) * (4 + 8 + 3 * 8 + 8);
+  // The position-aware weights add φ's row (3 coefficients) and the two
+  // weights, held by the path and by the operator.
+  const double corrected = settings.surface_correction == SurfaceCorrection::kNone ? 0 : 3 * 8 + 2 * 2 * 8;
+  return points * bondsPerPoint(settings) * (4 + 8 + 3 * 8 + 8 + corrected);
 }
 
 double assembledFactorBytes(size_t free_count, const Settings& settings) {

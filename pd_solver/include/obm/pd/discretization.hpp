@@ -22,6 +22,9 @@ enum class Region : int { kFree = 0, kDirichlet = 1, kControl = 2 };
 // ω(r) of pd.influence (family.hpp); kExpression: pd.influence_expression.
 enum class InfluenceKind { kConstant, kInverseDistance, kSmooth, kParabolicDecay, kGaussian, kExpression };
 enum class QuadratureKind { kFull, kPartial };
+// pd.surface_correction: plain LPS, or its position-aware influence functions
+// (obm/pd/position_aware.hpp, docs/surface_effects.md).
+enum class SurfaceCorrection { kNone, kPositionAware };
 // The solver path of [pd] solver with its own options (solver_path.hpp).
 class SolverOptions;
 // lattice_fft's CG preconditioner: per-component cosine/sine transforms with
@@ -79,6 +82,7 @@ struct Settings {
   std::string influence_expression;
   std::string influence_source = "pd.influence_expression";
   QuadratureKind quadrature = QuadratureKind::kFull;
+  SurfaceCorrection surface_correction = SurfaceCorrection::kNone;
   std::shared_ptr<const SolverOptions> solver;  // set by readDiscretization
   std::string solver_choice;  // why solver = "auto" chose that path; empty when the scene named it
   // The CG paths' stopping rule. Every path accepts these keys (scenes switch

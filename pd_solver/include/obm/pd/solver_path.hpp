@@ -60,6 +60,9 @@ class SolverOptions {
   // For a memory refusal: what the estimate is made of, and a lighter path.
   virtual std::string memoryDetail(const Settings&, const std::array<long long, 3>&) const { return ""; }
   virtual std::string lighterAdvice() const { return ""; }
+  // Why this path cannot carry pd.surface_correction's point-by-point
+  // influence functions, empty if it can (the bond-loop paths).
+  virtual std::string surfaceCorrectionRefusal() const { return "the path does not read pd.surface_correction"; }
   virtual std::unique_ptr<SolverPath> makePath(PathContext context) const = 0;
 
  private:
