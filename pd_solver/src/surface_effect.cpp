@@ -1,6 +1,7 @@
 #include "obm/pd/surface_effect.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <iomanip>
 #include <limits>
@@ -26,17 +27,62 @@ constexpr double kWarnAbove = 0.05;
 
 const char* axisName(int axis) { return axis == 0 ? "x" : axis == 1 ? "y" : "z"; }
 
+// The thinnest part of a lattice body: the shortest run of occupied cells
+// along a lattice axis, over every line of cells (an L-shaped body's arm, a
+// ligament beside a hole, where the bounding box sees only the whole).
+// A cell's run is the body's chord through it along that axis.
+void thinnestLatticeChord(const PointCloud& points, double spacing, SurfaceEffect& effect) {
+  const LatticeGrid& grid = points.lattice;
+  long long shortest = std::numeric_limits<long long>::max();
+  for (int axis = 0; axis < 3; ++axis) {
+    // Cell index with `axis` varying fastest: neighbours along it are consecutive keys.
+    const int a = axis, b = (axis + 1) % 3, c = (axis + 2) % 3;
+    std::vector<long long> keys(points.size());
+    for (size_t i = 0; i < points.size(); ++i) {
+      const auto cell = grid.cell(grid.site[i]);
+      keys[i] = cell[size_t(a)] + grid.dims[size_t(a)] * (cell[size_t(b)] + grid.dims[size_t(b)] * cell[size_t(c)]);
+    }
+    std::sort(keys.begin(), keys.end());
+    size_t start = 0;
+    for (size_t k = 1; k <= keys.size(); ++k) {
+      // A run ends at a gap, or where the line of cells ends (the next key starts another line).
+      const bool continues = k < keys.size() && keys[k] == keys[k - 1] + 1 && keys[k] % grid.dims[size_t(a)] != 0;
+      if (continues) continue;
+      const long long run = (long long)(k - start);
+      if (run < shortest) {
+        shortest = run;
+        effect.axis = axis;
+        const long long middle = keys[start + (k - start) / 2];
+        const long long along = middle % grid.dims[size_t(a)], rest = middle / grid.dims[size_t(a)];
+        std::array<long long, 3> cell{};
+        cell[size_t(a)] = along;
+        cell[size_t(b)] = rest % grid.dims[size_t(b)];
+        cell[size_t(c)] = rest / grid.dims[size_t(b)];
+        effect.where = grid.origin + spacing * Vec3(double(cell[0]) + 0.5, double(cell[1]) + 0.5, double(cell[2]) + 0.5);
+      }
+      start = k;
+    }
+  }
+  effect.thickness = double(shortest) * spacing;
+}
+
 }  // namespace
 
 SurfaceEffect surfaceEffect(const PointCloud& points, const Settings& settings) {
   SurfaceEffect effect;
   if (points.size() < 2 || !(settings.horizon > 0)) return effect;
-  Vec3 low = Vec3::Constant(std::numeric_limits<double>::max()), high = -low;
-  for (const Vec3& x : points.x) low = low.cwiseMin(x), high = high.cwiseMax(x);
-  // A lattice's points are cell centres: the body reaches half a cell beyond them.
-  const Vec3 extent = (high - low).array() + settings.spacing;
-  extent.minCoeff(&effect.axis);
-  effect.thickness = extent(effect.axis);
+  if (!points.lattice.empty()) {
+    thinnestLatticeChord(points, settings.spacing, effect);
+  } else {
+    // Element centroids have no lines of cells: the bounding box, which a
+    // curved or L-shaped mesh body's thinnest part can be thinner than.
+    Vec3 low = Vec3::Constant(std::numeric_limits<double>::max()), high = -low;
+    for (const Vec3& x : points.x) low = low.cwiseMin(x), high = high.cwiseMax(x);
+    const Vec3 extent = (high - low).array() + settings.spacing;
+    extent.minCoeff(&effect.axis);
+    effect.thickness = extent(effect.axis);
+    effect.where = (low + high) / 2;
+  }
 
   const Coefficients* row = nullptr;
   for (const Coefficients& c : kMeasured)
@@ -57,7 +103,10 @@ std::string surfaceEffectWarning(const PointCloud& points, const Settings& setti
   if (!(effect.thickness > 0) || effect.relative_excess <= kWarnAbove) return "";
   std::ostringstream text;
   text << std::setprecision(3) << "the PD body is " << effect.thickness << " thick along " << axisName(effect.axis)
-       << " (" << effect.thickness / settings.horizon << " δ): a PD plate that thin carries about " << std::fixed
+       << " (" << effect.thickness / settings.horizon << " δ";
+  if (!points.lattice.empty())
+    text << ", through (" << effect.where.x() << ", " << effect.where.y() << ", " << effect.where.z() << ")";
+  text << "): a PD plate that thin carries about " << std::fixed
        << std::setprecision(1) << 100 * effect.relative_excess
        << " % more stress than a thick one under the same uniaxial field (the surface effect, measured "
        << (effect.measured ? "for this influence function" : "for influence = \"smooth\"")

@@ -13,15 +13,16 @@
 namespace obm::pd {
 
 struct SurfaceEffect {
-  double thickness = 0;       // the body's smallest extent
+  double thickness = 0;       // the body's thinnest chord along a lattice axis (mesh points: its bounding box's)
   int axis = 0;               // along which (0 x, 1 y, 2 z)
+  Vec3 where = Vec3::Zero();  // a point of that chord (mesh points: the bounding box's centre)
   double relative_excess = 0;  // c δ / t: how much more stress than a thick body carries
   double coefficient = 0;      // c
   bool measured = true;        // c measured for this influence function (else the smooth one's)
 };
 
-// The body's thinnest direction and the surface effect there; thickness 0
-// when the points do not say (fewer than two points).
+// The body's thinnest part and the surface effect there; thickness 0 when
+// the points do not say (fewer than two points).
 SurfaceEffect surfaceEffect(const PointCloud& points, const Settings& settings);
 
 // The warning set-up gives when that excess is above 5 %, empty otherwise.

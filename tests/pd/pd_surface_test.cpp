@@ -1,8 +1,10 @@
-// Position-aware LPS (pd.surface_correction): the corrected influence
-// functions meet their constraints at every point, surfaces and corners
-// included; the operator built from them is the energy's Hessian (against
-// the energy's definition), symmetric, free of rigid-motion forces, and the
-// paths that cannot carry it refuse it by name.
+// Surfaces of a PD body. The thinnest part the surface-effect warning finds
+// (an arm of an L, a ligament beside a hole). Position-aware LPS
+// (pd.surface_correction): the corrected influence functions meet their
+// constraints at every point, surfaces and corners included; the operator
+// built from them is the energy's Hessian (against the energy's definition),
+// symmetric, free of rigid-motion forces, and the paths that cannot carry it
+// refuse it by name.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,6 +14,7 @@
 #include "obm/pd/lps_operator.hpp"
 #include "obm/pd/nonlocal_problem.hpp"
 #include "obm/pd/position_aware.hpp"
+#include "obm/pd/surface_effect.hpp"
 #include "pd_test_scenes.hpp"
 
 using namespace obm::pd;
@@ -215,4 +218,30 @@ TEST(PositionAware, FlatFamilyRefused) {
     EXPECT_NE(what.find("too flat"), std::string::npos) << what;
     EXPECT_NE(what.find("point 0"), std::string::npos) << what;
   }
+}
+
+// The thinnest chord, not the bounding box: an L whose arm is 2 thick in a
+// 10 × 10 × 6 box; a block whose hole leaves a ligament 1.5 wide.
+TEST(SurfaceEffect, FindsTheThinnestPartOfALatticeBody) {
+  const std::string head =
+      "[material]\nbulk_modulus = 140.0\npoisson_ratio = 0.25\n[pd]\nspacing = 0.5\nhorizon = 1.0075\n";
+  const std::string fixed = "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < 0.6\"\nu = [\"0\", \"0\", \"0\"]\n";
+  const Discretization l = pdtest::read(head +
+                                            "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [10, 4, 6]\n"
+                                            "[[pd.boxes]]\nmin = [0, 4, 0]\nmax = [2, 10, 6]\n" + fixed,
+                                        RunMode::kStandalone);
+  const SurfaceEffect arm = surfaceEffect(l.points, l.settings);
+  EXPECT_DOUBLE_EQ(arm.thickness, 2.0);
+  EXPECT_EQ(arm.axis, 0);
+  EXPECT_GT(arm.where.y(), 4.0);  // in the arm, not the foot
+  const std::string warning = surfaceEffectWarning(l.points, l.settings);
+  EXPECT_NE(warning.find("2 thick along x"), std::string::npos) << warning;
+  const Discretization holed = pdtest::read(head +
+                                                "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [10, 10, 10]\n"
+                                                "[[pd.holes]]\nshape = \"box\"\nmin = [3, 3, -1]\nmax = [8.5, 7, 11]\n" + fixed,
+                                            RunMode::kStandalone);
+  const SurfaceEffect ligament = surfaceEffect(holed.points, holed.settings);
+  EXPECT_DOUBLE_EQ(ligament.thickness, 1.5);
+  EXPECT_EQ(ligament.axis, 0);
+  EXPECT_GT(ligament.where.x(), 8.5);
 }
