@@ -3,7 +3,8 @@
 carries under the exact uniaxial field, against E ε (what FE carries: the
 field is affine, and linear elements reproduce it exactly), as a function of
 the plate's thickness t / δ, for the influence functions, both quadratures
-and two δ / h.
+and two δ / h; plain LPS and its position-aware correction
+(pd.surface_correction = "position_aware").
 
     scripts/studies/study_surface.py [--out DIR] [--quick]
 
@@ -17,7 +18,8 @@ through the plates of at least 2δ gives the bulk (no surface: what the
 lattice makes of the LPS moduli), and each plate's surface effect is its
 stress over the bulk's. Writes DIR/surface.csv and
 DIR/surface.md (the table of docs/surface_effects.md); every run is a
-`scripts/obm run` of a standalone PD scene (lattice FFT).
+`scripts/obm run` of a standalone PD scene (plain LPS on the lattice FFT,
+the corrected model on the bond loop, which is the path that carries it).
 """
 import argparse
 import csv
@@ -35,7 +37,10 @@ import obm_study  # noqa: E402
 E, NU, STRAIN = 100.0, 0.25, 1e-3
 
 
-def scene(t_layers, w_layers, l_layers, horizon, influence, quadrature):
+CORRECTIONS = ("none", "position_aware")
+
+
+def scene(t_layers, w_layers, l_layers, horizon, influence, quadrature, correction):
     h = 1.0
     L, W, t = l_layers * h, w_layers * h, t_layers * h
     return f"""[scene]
@@ -52,7 +57,8 @@ spacing = {h}
 horizon = {horizon}
 influence = "{influence}"
 quadrature = "{quadrature}"
-solver = "lattice_fft"
+solver = "{"lattice_fft" if correction == "none" else "matrix_free"}"
+surface_correction = "{correction}"
 cg_tolerance = 1e-12
 
 [[pd.boxes]]
@@ -105,28 +111,32 @@ def main():
     for m, horizon in ratios:
         for influence in influences:
             for quadrature in quadratures:
-                group = []
-                for k in thicknesses:
-                    t_layers, l_layers = k * m, 12 * m
-                    stresses = []
-                    for w in (16, 24):
-                        w_layers = w * m
-                        name = f"d{m}_{influence}_{quadrature}_t{k}_w{w}"
-                        folder = run_plate(out, name, scene(t_layers, w_layers, l_layers, horizon, influence,
-                                                            quadrature))
-                        stresses.append((w_layers, carried_stress(folder, w_layers * t_layers) / (E * STRAIN)))
-                    (w1, r1), (w2, r2) = stresses
-                    group.append(dict(delta_over_h=horizon, influence=influence, quadrature=quadrature,
-                                      t_over_delta=t_layers / horizon, ratio_w16=r1, ratio_w24=r2,
-                                      ratio_wide=(w2 * r2 - w1 * r1) / (w2 - w1)))
-                # The bulk: the wide plate's ratio against 1/t, a straight line through
-                # the plates of at least 2δ, at 1/t = 0 (the lattice's own
-                # discretization of the LPS moduli, no surface).
-                fit = [g for g in group if g["t_over_delta"] >= 1.9]
-                slope, bulk = np.polyfit([1 / g["t_over_delta"] for g in fit], [g["ratio_wide"] for g in fit], 1)
+                group = [dict(delta_over_h=horizon, influence=influence, quadrature=quadrature,
+                              t_over_delta=k * m / horizon) for k in thicknesses]
+                for correction in CORRECTIONS:
+                    prefix = "" if correction == "none" else "pa_"
+                    for g, k in zip(group, thicknesses):
+                        t_layers, l_layers = k * m, 12 * m
+                        stresses = []
+                        for w in (16, 24):
+                            w_layers = w * m
+                            name = f"d{m}_{influence}_{quadrature}_t{k}_w{w}" + ("" if correction == "none" else "_pa")
+                            folder = run_plate(out, name, scene(t_layers, w_layers, l_layers, horizon, influence,
+                                                                quadrature, correction))
+                            stresses.append((w_layers, carried_stress(folder, w_layers * t_layers) / (E * STRAIN)))
+                        (w1, r1), (w2, r2) = stresses
+                        g.update({prefix + "ratio_w16": r1, prefix + "ratio_w24": r2,
+                                  prefix + "ratio_wide": (w2 * r2 - w1 * r1) / (w2 - w1)})
+                    # The bulk: the wide plate's ratio against 1/t, a straight line through
+                    # the plates of at least 2δ, at 1/t = 0 (the lattice's own
+                    # discretization of the LPS moduli, no surface).
+                    fit = [g for g in group if g["t_over_delta"] >= 1.9]
+                    slope, bulk = np.polyfit([1 / g["t_over_delta"] for g in fit],
+                                             [g[prefix + "ratio_wide"] for g in fit], 1)
+                    for g in group:
+                        g[prefix + "bulk"] = bulk
+                        g[prefix + "surface"] = g[prefix + "ratio_wide"] / bulk - 1
                 for g in group:
-                    g["bulk"] = bulk
-                    g["surface"] = g["ratio_wide"] / bulk - 1
                     print({k: (f"{v:.4f}" if isinstance(v, float) else v) for k, v in g.items()}, flush=True)
                 rows += group
     with open(os.path.join(out, "surface.csv"), "w") as f:
@@ -137,11 +147,13 @@ def main():
     with open(os.path.join(out, "surface.md"), "w") as f:
         f.write(f"Load at the end: {load}\n\n")
         f.write("| δ/h | influence | quadrature | t/δ | σ_PD/(Eε), W = 16δ | W = 24δ | W → ∞ | bulk (t, W → ∞) "
-                "| thickness alone: σ(t)/σ_bulk − 1 |\n|---|---|---|---|---|---|---|---|---|\n")
+                "| thickness alone: σ(t)/σ_bulk − 1 | position-aware: W = 16δ | W → ∞ | bulk | thickness alone |\n"
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
         for r in rows:
             f.write(f"| {r['delta_over_h']} | {r['influence']} | {r['quadrature']} | {r['t_over_delta']:.2f} | "
                     f"{r['ratio_w16']:.4f} | {r['ratio_w24']:.4f} | {r['ratio_wide']:.4f} | {r['bulk']:.4f} | "
-                    f"{100 * r['surface']:+.1f} % |\n")
+                    f"{100 * r['surface']:+.1f} % | {r['pa_ratio_w16']:.4f} | {r['pa_ratio_wide']:.4f} | "
+                    f"{r['pa_bulk']:.4f} | {100 * r['pa_surface']:+.1f} % |\n")
     print(open(os.path.join(out, "surface.md")).read())
     return 0
 

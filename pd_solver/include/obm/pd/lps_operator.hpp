@@ -41,7 +41,7 @@ class LpsOperator : public StiffnessOperator {
   // Plain LPS. With `weights` (per directed bond, obm/pd/position_aware.hpp),
   // the general energy of their influence functions: its deviatoric part no
   // longer follows from θ, so K gains a second point functional
-  // φ_i = Σ σ_ij ξ·η V_ij coupled to θ_i (docs/design.md §2.9).
+  // φ_i = Σ σ_ij ξ·η V_ij coupled to θ_i (docs/design.md §2.12).
   LpsOperator(const PointCloud& points, const Family& family, const Material& material,
               const LpsBondWeights* weights = nullptr);
 

@@ -2,7 +2,7 @@
 // The influence functions of the LPS energy, per directed bond, and their
 // position-aware correction ([pd] surface_correction = "position_aware").
 //
-// The LPS energy at a point (docs/design.md §2.9) in its general form:
+// The LPS energy at a point (docs/design.md §2.12) in its general form:
 //   W_i = (K/2) θ_i² + G Σ_j σ_ij (e_ij − θ_i |ξ|/3)² V_ij,   θ_i = Σ_j ω_ij ξ·η V_ij.
 // Plain LPS takes ω_ij = 3 ω(|ξ|)/m_i and σ_ij = 15 ω(|ξ|)/(2 m_i): exact for
 // every affine field in a full family of the continuum, wrong near a free
