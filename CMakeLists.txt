@@ -71,6 +71,8 @@ add_subdirectory(numerics)
 add_subdirectory(coordinator)
 add_subdirectory(pd_solver)
 add_subdirectory(fe_solver)
+# Participants that drive third-party solvers (docs/calculix.md).
+add_subdirectory(participants/calculix)
 
 if(OBM_BUILD_TESTS)
   enable_testing()

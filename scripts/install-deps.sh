@@ -9,6 +9,7 @@ packages=(
   libopenmpi-dev openmpi-bin
   libeigen3-dev libsuitesparse-dev libnlopt-cxx-dev libhdf5-dev libfftw3-dev
   libgmsh-dev gmsh
+  calculix-ccx
   petsc-dev libssl-dev
   libtomlplusplus-dev libnanoflann-dev libmuparser-dev
   libopenblas0-pthread liblapack-dev

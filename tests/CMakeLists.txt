@@ -12,6 +12,6 @@ target_link_libraries(authentication_tests PRIVATE obm_protocol GTest::gtest_mai
 target_include_directories(authentication_tests PRIVATE ${PROJECT_SOURCE_DIR}/protocol/src)
 gtest_discover_tests(authentication_tests)
 
-foreach(part participants pd fe coordinator framework scenes robustness sdk layers docs)
+foreach(part participants pd fe coordinator framework scenes robustness sdk layers docs calculix)
   add_subdirectory(${part})
 endforeach()

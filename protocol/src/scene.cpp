@@ -525,7 +525,8 @@ Scene Scene::load(const std::filesystem::path& file) {
 
 const std::vector<std::string>& Scene::knownSections() {
   static const std::vector<std::string> sections = {
-      "scene", "material", "exact", "coordinator", "pd", "fe", "launcher", "bus", "participant"};
+      "scene", "material", "exact", "coordinator", "pd", "fe", "launcher", "bus", "participant",
+      "calculix"};  // ccx_participant's settings (participants/calculix)
   return sections;
 }
 
