@@ -26,16 +26,22 @@ std::filesystem::path tempDir(const std::string& name) {
   return dir;
 }
 
-// A 2 × 1 × 1 block held at x = 0, its controls on x = 2, a traction on
-// y = 1 and a body force, so that every kind of data reaches the deck.
-std::string blockScene(const std::string& element, int order, const std::string& calculix = "") {
+// A 2 × 1 × 1 block held at x = 0, its controls on x = 2, and (with loads)
+// a traction on y = 1 and a body force, so that every kind of data reaches
+// the deck.
+std::string blockScene(const std::string& element, int order, const std::string& calculix = "", bool loads = true) {
+  const std::string traction = R"(
+[[fe.traction]]
+where = { y = 1.0 }
+value = ["0.1 * x", "0", "0.2"]
+)";
   return R"(
 [material]
 youngs_modulus = 200.0
 poisson_ratio = 0.3
 
 [fe]
-body_force = ["0", "0", "-0.5"]
+)" + std::string(loads ? R"(body_force = ["0", "0", "-0.5"])" : "") + R"(
 
 [fe.mesh]
 element = ")" + element + R"("
@@ -49,11 +55,7 @@ max = [2.0, 1.0, 1.0]
 [[fe.dirichlet]]
 where = { x = 0.0 }
 value = ["0", "0.001 * y", "0"]
-
-[[fe.traction]]
-where = { y = 1.0 }
-value = ["0.1 * x", "0", "0.2"]
-
+)" + (loads ? traction : "") + R"(
 [fe.control]
 where = { x = 2.0 }
 )" + calculix;
@@ -168,28 +170,39 @@ TEST(CalculixDeck, RefusesTheTwentySevenNodeHexahedronByName) {
   }
 }
 
-// One forward's overlap values against fe_solver's on the same mesh: equal to
-// 1e-6 of their largest (ccx prints 7 significant digits: 5e-7 of each value).
-void expectForwardMatchesFeSolver(const std::string& element, int order) {
-  Pair p = makePair(element + std::to_string(order), blockScene(element, order));
+// One forward's overlap values against fe_solver's on the same mesh, as
+// ccx prints them (one run) or refined (three runs), with the loads or
+// without. As printed: within 1e-6 of their largest (7 significant digits,
+// 5e-7 of each value). Refined without loads: the residual is printed to 7
+// digits of itself, so the correction leaves about 5e-7 × 5e-7 of the field,
+// and the deck's 14 digits about 1e-14; 1e-10 leaves room for the
+// conditioning of the correction. With loads the residual at a loaded dof is
+// printed to 5e-7 of the load, and only the 1e-6 of the print holds.
+void expectForwardMatchesFeSolver(const std::string& element, int order, bool refine, bool loads, double tolerance) {
+  const std::string name = element + std::to_string(order) + (refine ? "_refined" : "_printed") + (loads ? "_loads" : "");
+  Pair p = makePair(name, blockScene(element, order, std::string("\n[calculix]\nrefine = ") + (refine ? "true" : "false") + "\n", loads));
   const std::vector<double> nu = smoothControls(*p.ccx);
   const size_t runs = p.ccx->ccxRuns();
   const std::vector<double> d_ccx = p.ccx->forward(nu).overlap_values;
-  EXPECT_EQ(p.ccx->ccxRuns(), runs + 1);
+  EXPECT_EQ(p.ccx->ccxRuns(), runs + (refine ? 3 : 1));
   const std::vector<double> d_fe = p.fe->forward(nu).overlap_values;
   const double relative = maxDifference(d_ccx, d_fe) / maxAbs(d_fe);
-  std::cout << element << " order " << order << ": " << p.ccx->problem().mesh().nodeCount()
+  std::cout << name << ": " << p.ccx->problem().mesh().nodeCount()
             << " nodes, max |d_ccx - d_fe| / max |d_fe| = " << relative << "\n";
-  EXPECT_LE(relative, 1e-6);
+  EXPECT_LE(relative, tolerance);
   EXPECT_GT(maxAbs(d_fe), 0);
   // evaluate() samples the same field.
   const std::vector<double> e_ccx = p.ccx->evaluate(p.cloud.coordinates);
   EXPECT_LE(maxDifference(e_ccx, d_ccx), 1e-15 * maxAbs(d_ccx));
 }
 
-TEST(CalculixForward, P1TetrahedraMatchFeSolver) { expectForwardMatchesFeSolver("tet", 1); }
-TEST(CalculixForward, Q1HexahedraMatchFeSolver) { expectForwardMatchesFeSolver("hex", 1); }
-TEST(CalculixForward, P2TetrahedraMatchFeSolver) { expectForwardMatchesFeSolver("tet", 2); }
+TEST(CalculixForward, P1TetrahedraAsPrintedMatchFeSolver) { expectForwardMatchesFeSolver("tet", 1, false, true, 1e-6); }
+TEST(CalculixForward, Q1HexahedraAsPrintedMatchFeSolver) { expectForwardMatchesFeSolver("hex", 1, false, true, 1e-6); }
+TEST(CalculixForward, P2TetrahedraAsPrintedMatchFeSolver) { expectForwardMatchesFeSolver("tet", 2, false, true, 1e-6); }
+TEST(CalculixForward, P1TetrahedraRefinedMatchFeSolver) { expectForwardMatchesFeSolver("tet", 1, true, false, 1e-10); }
+TEST(CalculixForward, Q1HexahedraRefinedMatchFeSolver) { expectForwardMatchesFeSolver("hex", 1, true, false, 1e-10); }
+TEST(CalculixForward, P2TetrahedraRefinedMatchFeSolver) { expectForwardMatchesFeSolver("tet", 2, true, false, 1e-10); }
+TEST(CalculixForward, RefinedWithLoadsMatchFeSolver) { expectForwardMatchesFeSolver("hex", 1, true, true, 1e-6); }
 
 TEST(CalculixForward, ABatchIsOneRunWithOneStepPerVector) {
   Pair p = makePair("batch", blockScene("hex", 1), /*with_fe=*/false);
@@ -197,11 +210,11 @@ TEST(CalculixForward, ABatchIsOneRunWithOneStepPerVector) {
                                                   smoothControls(*p.ccx, 0.5)};
   const size_t runs = p.ccx->ccxRuns();
   const auto results = p.ccx->forwardBatch(batch);
-  EXPECT_EQ(p.ccx->ccxRuns(), runs + 1);
+  EXPECT_EQ(p.ccx->ccxRuns(), runs + 3);  // the forward run and the two that refine it
   ASSERT_EQ(results.size(), 3u);
   for (size_t v = 0; v < batch.size(); ++v) {
     const std::vector<double> alone = p.ccx->forward(batch[v]).overlap_values;
-    EXPECT_LE(maxDifference(results[v].overlap_values, alone), 1e-6 * maxAbs(alone)) << "vector " << v;
+    EXPECT_LE(maxDifference(results[v].overlap_values, alone), 1e-12 * maxAbs(alone)) << "vector " << v;
   }
   // The field of evaluate() is the batch's last.
   p.ccx->forwardBatch(batch);

@@ -99,6 +99,8 @@ void writeDeck(std::ostream& out, const DeckModel& model, const std::vector<Step
     for (const DofValue& d : steps[s].loads) out << d.dof / 3 + 1 << ", " << d.dof % 3 + 1 << ", " << Number{d.value} << "\n";
     if (printed == Printed::kDisplacements)
       out << "*NODE PRINT, NSET=" << kAllNodes << "\nU\n";
+    else if (printed == Printed::kNodalForces)
+      out << "*NODE PRINT, NSET=" << kAllNodes << "\nRF\n";
     else if (!model.control_nodes.empty())
       out << "*NODE PRINT, NSET=" << kControlNodes << "\nRF\n";
     out << "*END STEP\n";

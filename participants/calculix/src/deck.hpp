@@ -42,6 +42,7 @@ struct Step {
 // What each step prints to the .dat file (7 significant digits).
 enum class Printed {
   kDisplacements,  // U of every node (node set NALL)
+  kNodalForces,    // RF of every node: K u (reaction plus load at a held node)
   kControlForces,  // RF of the nodes of Γ_c (node set NCONTROL)
 };
 

@@ -36,6 +36,7 @@ CalculixParticipant::CalculixParticipant(scene::Scene& scene, const sdk::RunCont
   ccx_.executable = resolveExecutable(section.text("executable", "ccx"), sceneDir(context.scene_file),
                                       executable_key);
   ccx_.timeout_seconds = section.positiveNumber("timeout", 600);
+  refine_ = section.flag("refine", true);
   section.finish();
 
   // fe_core reads [material] and [fe] as fe_solver does; built to be checked
@@ -69,9 +70,12 @@ CalculixParticipant::CalculixParticipant(scene::Scene& scene, const sdk::RunCont
       });
   for (int d : problem_->freeDofs())
     if (f(d) != 0) loads_.push_back({d, f(d)});
+  f_ = Eigen::VectorXd::Zero(f.size());
+  for (const DofValue& load : loads_) f_(load.dof) = load.value;
   std::filesystem::create_directories(work_folder_);
   obm::log::info() << "CalculiX element " + ccxElementFor(mesh.type).type + "; " + std::to_string(loads_.size()) +
-                          " loaded free dofs";
+                          " loaded free dofs; forward solves " +
+                          (refine_ ? "refined (3 ccx runs per batch)" : "as printed (7 digits, 1 ccx run per batch)");
 }
 
 sdk::Description CalculixParticipant::describe() {
@@ -127,8 +131,12 @@ void CalculixParticipant::runJob(const std::string& job, const std::vector<Step>
   std::filesystem::remove(work_folder_ / (job + ".dat"));
   const CcxRun run = runCcx(ccx_, work_folder_, job);
   ccx_seconds_ += run.seconds;
-  (printed == Printed::kDisplacements ? forward_runs_ : adjoint_runs_) += 1;
-  for (const std::string& warning : run.warnings) obm::log::warning() << "ccx (" + job + ".inp): " + warning;
+  (job == "forward" ? forward_runs_ : job == "adjoint" ? adjoint_runs_ : refinement_runs_) += 1;
+  for (const std::string& warning : run.warnings) {
+    // The residual run holds every dof on purpose: it asks for K u1 only.
+    if (job == "residual" && warning.find("no degrees of freedom") != std::string::npos) continue;
+    obm::log::warning() << "ccx (" + job + ".inp): " + warning;
+  }
   obm::log::info() << "ccx run " + std::to_string(ccxRuns()) + " (" + what + ", " + std::to_string(steps.size()) +
                           " step" + (steps.size() == 1 ? "" : "s") + "): " + seconds(run.seconds);
 }
@@ -152,22 +160,61 @@ std::vector<Eigen::VectorXd> CalculixParticipant::solveFields(const std::vector<
   }
   runJob("forward", steps, Printed::kDisplacements, "forward");
   forward_vectors_ += controls.size();
-  const fe::Mesh& mesh = problem_->mesh();
-  std::vector<int> all(mesh.nodeCount());
-  for (size_t a = 0; a < all.size(); ++a) all[a] = static_cast<int>(a);
-  const auto blocks = readNodeBlocks(work_folder_ / "forward.dat", "displacements", kAllNodes, all, steps.size());
-  std::vector<Eigen::VectorXd> fields;
-  for (size_t v = 0; v < blocks.size(); ++v) {
-    Eigen::VectorXd u = Eigen::Map<const Eigen::VectorXd>(blocks[v].data(), static_cast<Eigen::Index>(blocks[v].size()));
+  std::vector<Eigen::VectorXd> fields = readAllNodes("forward", "displacements", steps.size());
+  for (size_t v = 0; v < fields.size(); ++v)
     // The held dofs are known to every digit; ccx prints them to 7.
-    for (const DofValue& held : steps[v].held) u(held.dof) = held.value;
-    fields.push_back(std::move(u));
-  }
+    for (const DofValue& held : steps[v].held) fields[v](held.dof) = held.value;
+  if (refine_) refine(fields);
   return fields;
 }
 
+std::vector<Eigen::VectorXd> CalculixParticipant::readAllNodes(const std::string& job, const std::string& what,
+                                                               size_t steps) const {
+  std::vector<int> all(problem_->mesh().nodeCount());
+  for (size_t a = 0; a < all.size(); ++a) all[a] = static_cast<int>(a);
+  std::vector<Eigen::VectorXd> fields;
+  for (const std::vector<double>& block : readNodeBlocks(work_folder_ / (job + ".dat"), what, kAllNodes, all, steps))
+    fields.push_back(Eigen::Map<const Eigen::VectorXd>(block.data(), static_cast<Eigen::Index>(block.size())));
+  return fields;
+}
+
+void CalculixParticipant::refine(std::vector<Eigen::VectorXd>& fields) {
+  const auto& kinds = problem_->dofKinds();
+  // The nodal forces of the printed fields: every dof held at u1.
+  std::vector<Step> held_at_u1(fields.size());
+  for (size_t v = 0; v < fields.size(); ++v)
+    for (size_t d = 0; d < kinds.size(); ++d)
+      held_at_u1[v].held.push_back({static_cast<int>(d), fields[v](static_cast<Eigen::Index>(d))});
+  runJob("residual", held_at_u1, Printed::kNodalForces, "refinement: K u1 of the printed fields");
+  const std::vector<Eigen::VectorXd> forces = readAllNodes("residual", "forces", fields.size());
+  // The correction: K_FF e_F = f_F − (K u1)_F with every held dof at zero.
+  std::vector<Step> corrections(fields.size());
+  for (size_t v = 0; v < fields.size(); ++v)
+    for (size_t d = 0; d < kinds.size(); ++d) {
+      const auto i = static_cast<Eigen::Index>(d);
+      if (kinds[d] != fe::ElasticProblem::kFree) {
+        corrections[v].held.push_back({static_cast<int>(d), 0.0});
+      } else if (const double residual = f_(i) - forces[v](i); residual != 0) {
+        corrections[v].loads.push_back({static_cast<int>(d), residual});
+      }
+    }
+  runJob("correction", corrections, Printed::kDisplacements, "refinement: the correction for the residuals");
+  const std::vector<Eigen::VectorXd> e = readAllNodes("correction", "displacements", fields.size());
+  last_correction_ = 0;
+  for (size_t v = 0; v < fields.size(); ++v) {
+    double size = fields[v].cwiseAbs().maxCoeff(), change = 0;
+    for (int d : problem_->freeDofs()) {
+      fields[v](d) += e[v](d);
+      change = std::max(change, std::abs(e[v](d)));
+    }
+    if (size > 0) last_correction_ = std::max(last_correction_, change / size);
+  }
+}
+
 sdk::Diagnostics CalculixParticipant::runDiagnostics() const {
-  return {{"ccx_runs", static_cast<double>(ccxRuns())}, {"ccx_seconds", ccx_seconds_}};
+  sdk::Diagnostics diagnostics = {{"ccx_runs", static_cast<double>(ccxRuns())}, {"ccx_seconds", ccx_seconds_}};
+  if (refine_) diagnostics.emplace_back("ccx_correction_relative", last_correction_);
+  return diagnostics;
 }
 
 sdk::ForwardResult CalculixParticipant::forward(const std::vector<double>& controls) {
@@ -264,8 +311,9 @@ void CalculixParticipant::finalize(const std::vector<double>& optimal_controls) 
     for (int k = 0; k < 3; ++k) out << "," << optimal_controls[index[3 * node + k]];
     out << "\n";
   }
-  obm::log::info() << "ccx runs: " + std::to_string(forward_runs_) + " forward (" + std::to_string(forward_vectors_) +
-                          " control vectors, the final solve included), " + std::to_string(adjoint_runs_) +
+  obm::log::info() << "ccx runs: " + std::to_string(ccxRuns()) + " in all: " + std::to_string(forward_runs_) +
+                          " forward (" + std::to_string(forward_vectors_) + " control vectors, the final solve included), " +
+                          std::to_string(refinement_runs_) + " refining them, " + std::to_string(adjoint_runs_) +
                           " adjoint (" + std::to_string(adjoint_seeds_) + " seeds); " + seconds(ccx_seconds_) +
                           " in ccx";
   obm::log::info() << "wrote " + (run_dir_ / "fe_solution.xdmf").string();

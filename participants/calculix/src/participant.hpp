@@ -8,8 +8,16 @@
 //   adjoint: one run, one *STEP per seed, the seed as nodal loads on the free
 //            dofs and every Dirichlet dof held at zero; the gradient is the
 //            seed on Γ_c minus the forces ccx reports there
-//            (docs/design.md §2.8.1).
-// Scene section [calculix]: executable (default "ccx"), timeout (s, default 600).
+//            (docs/design.md §2.8.1);
+//   refinement of a forward (on by default): ccx prints 7 significant digits,
+//            so the printed field u1 is off by up to 5e-7 of itself. One run
+//            with every dof held at u1 prints the nodal forces K u1, whose
+//            free part is small where nothing is loaded and printed to 7
+//            digits of itself; the residual f_F − (K u1)_F loaded on the free
+//            dofs, every held dof at zero, gives the correction e (a third
+//            run), and u1 + e carries about 13 digits where no load acts.
+// Scene section [calculix]: executable (default "ccx"), timeout (s, default
+// 600), refine (default true).
 #include <Eigen/Sparse>
 #include <filesystem>
 #include <memory>
@@ -38,7 +46,7 @@ class CalculixParticipant : public sdk::Participant {
   void finalize(const std::vector<double>& optimal_controls) override;
 
   // For tests and the log: how many ccx runs so far, and their wall time.
-  size_t ccxRuns() const { return forward_runs_ + adjoint_runs_; }
+  size_t ccxRuns() const { return forward_runs_ + refinement_runs_ + adjoint_runs_; }
   double ccxSeconds() const { return ccx_seconds_; }
   const fe::ElasticProblem& problem() const { return *problem_; }
   // The full nodal field (3 per node) of the last forward.
@@ -49,8 +57,14 @@ class CalculixParticipant : public sdk::Participant {
   void requireCloud(const char* call) const;
   // One ccx run: writes <job>.inp with `steps`, runs it, counts it.
   void runJob(const std::string& job, const std::vector<Step>& steps, Printed printed, const std::string& what);
-  // The nodal fields (3 per node) for the control vectors, by one ccx run.
+  // The nodal fields (3 per node) for the control vectors: one ccx run,
+  // and two more that refine it (refine_).
   std::vector<Eigen::VectorXd> solveFields(const std::vector<std::vector<double>>& controls);
+  // u1 + e for each printed field u1 (3 per node, held dofs exact): the
+  // residual run and the correction run of the header.
+  void refine(std::vector<Eigen::VectorXd>& fields);
+  // The .dat blocks of `what` at every node, one 3-per-node vector per step.
+  std::vector<Eigen::VectorXd> readAllNodes(const std::string& job, const std::string& what, size_t steps) const;
   sdk::Diagnostics runDiagnostics() const;
 
   std::unique_ptr<fe::ElasticProblem> problem_;  // built to be checked only: it never factorizes
@@ -59,6 +73,8 @@ class CalculixParticipant : public sdk::Participant {
   std::filesystem::path work_folder_;  // RUN_DIR/calculix: the decks and ccx's files
   std::filesystem::path run_dir_;
   std::vector<DofValue> loads_;        // f on the free dofs (tractions, body force), by fe_core
+  Eigen::VectorXd f_;                  // the same, 3 per node
+  bool refine_ = true;
   std::vector<double> volumes_;
   std::unique_ptr<fe::PointLocator> locator_;
   Eigen::SparseMatrix<double> s3_;     // overlap values = s3_ · u
@@ -66,7 +82,8 @@ class CalculixParticipant : public sdk::Participant {
   Eigen::VectorXd last_u_;
   std::vector<double> evaluated_points_;
   Eigen::SparseMatrix<double> evaluation_;
-  size_t forward_runs_ = 0, adjoint_runs_ = 0, forward_vectors_ = 0, adjoint_seeds_ = 0;
+  size_t forward_runs_ = 0, refinement_runs_ = 0, adjoint_runs_ = 0, forward_vectors_ = 0, adjoint_seeds_ = 0;
+  double last_correction_ = 0;  // max |e| / max |u1| of the last refined batch
   double ccx_seconds_ = 0;
 };
 
