@@ -120,6 +120,12 @@ CcxRun runCcx(const CcxSettings& settings, const std::filesystem::path& folder, 
     ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (::getppid() != parent) ::_exit(127);
     ::setpgid(0, 0);
+    // ccx gets default signals: what this process ignores or blocks (the
+    // launcher hands it SIGINT ignored) would pass through exec.
+    sigset_t none;
+    sigemptyset(&none);
+    ::sigprocmask(SIG_SETMASK, &none, nullptr);
+    for (int s : {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGPIPE}) ::signal(s, SIG_DFL);
     if (::chdir(folder_text.c_str()) != 0) ::_exit(126);
     const int out = ::open(log_text.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (out < 0) ::_exit(126);
