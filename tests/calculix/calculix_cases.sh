@@ -85,8 +85,11 @@ SH
     [[ -f $work/out/calculix/killed_at ]] || fail "ccx was never killed: $(tail -n 2 "$work/out.console")"
     took=$(python3 -c "print(round($ended - $(cat "$work/out/calculix/killed_at"), 2))")
     echo "last line: $(last_line "$work/out"); the run ended $took s after the kill"
-    last_line "$work/out" | grep -q "FAILED: local (exit status [0-9]*): .*ccx (.*) was killed by signal 9" \
-      || fail "the last line does not name ccx's signal"
+    # Whichever exits first speaks: the participant itself, or the coordinator
+    # relaying the participant's error; both name the local side and the signal.
+    last_line "$work/out" |
+      grep -qE "FAILED: (local \(exit status [0-9]+\): |coordinator \(exit status [0-9]+\): .*the local participant 'ccx_participant.*' failed: ).*ccx \(adjoint.inp .*\) was killed by signal 9" \
+      || fail "the last line does not name the local participant and ccx's signal"
     heartbeat=$(sed -n 's/^heartbeat_timeout = //p' "$scene")
     python3 -c "import sys; sys.exit(0 if $took <= $heartbeat else 1)" || fail "took $took s, above the heartbeat timeout $heartbeat s"
     no_orphans ccxkilled1
