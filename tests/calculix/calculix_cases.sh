@@ -31,15 +31,19 @@ case ${1:-} in
     timeout 280 "$obm" run "$root/configs/pd_whole_bar.toml" --out "$work/ref" >"$work/ref.console" 2>&1 \
       || fail "whole-bar reference failed: $(tail -n 3 "$work/ref.console")"
     scene=$(small_bar bar "s#^horizon = .*#&\nreference = \"$work/ref/pd_solution.h5\"#")
+    # The ccx side by the path of the program (the killed case takes the
+    # scene's [launcher] local), the other by fe_solver's name.
     for side in ccx fe; do
-      option=(); [[ $side == fe ]] && option=(--local-bin fe_solver)
+      option=(--local-bin "$build/participants/calculix/ccx_participant")
+      [[ $side == fe ]] && option=(--local-bin fe_solver)
       SECONDS=0
       timeout 280 "$obm" run "$scene" --out "$work/$side" "${option[@]}" >"$work/$side.console" 2>&1 \
         || fail "$side run failed: $(tail -n 3 "$work/$side.console")"
       echo "$side: $SECONDS s wall; $(grep 'coordinator: finished' "$work/$side/coordinator.log" | tail -n 1)"
       grep -q "^obm: finished" "$work/$side.console" || fail "$side run did not stop by its rule: $(tail -n 1 "$work/$side.console")"
     done
-    grep -q "started local: .*/ccx_participant serve" "$work/ccx/launcher.log" || fail "the ccx run did not start ccx_participant"
+    grep -q "started local: .*/participants/calculix/ccx_participant serve" "$work/ccx/launcher.log" \
+      || fail "the ccx run did not start ccx_participant"
     grep -q "started local: .*/fe_solver serve" "$work/fe/launcher.log" || fail "the fe run did not start fe_solver"
     # Every forward and adjoint was a ccx run, and the log counts them.
     runs=$(grep -c "ccx run [0-9]* (" "$work/ccx/local.log")
@@ -64,7 +68,7 @@ case ${1:-} in
 
   killed)
     # A stand-in for ccx: the fourth run (the first adjoint) is the
-    # real ccx, killed (SIGKILL) 0.1 s after it started if it still runs,
+    # real ccx, killed (SIGKILL) 0.02 s after it started if it still runs,
     # and then the stand-in kills itself alike, so that the participant sees
     # its ccx killed by signal 9. (The run is in its own PID namespace, so
     # the stand-in cannot watch itself through the host's /proc.)
@@ -73,7 +77,7 @@ case ${1:-} in
 count=$(( $(cat run_count 2>/dev/null || echo 0) + 1 )); echo $count >run_count
 (( count == 4 )) || exec ccx "$@"
 ccx "$@" & pid=$!
-sleep 0.1
+sleep 0.02
 if kill -0 $pid 2>/dev/null; then date +%s.%N >killed_at; kill -KILL $pid; fi
 wait $pid
 kill -KILL $$
