@@ -94,7 +94,9 @@ SH
     last_line "$work/out" |
       grep -qE "FAILED: (local \(exit status [0-9]+\): |coordinator \(exit status [0-9]+\): .*the local participant 'ccx_participant.*' failed: ).*ccx \(adjoint.inp .*\) was killed by signal 9" \
       || fail "the last line does not name the local participant and ccx's signal"
-    heartbeat=$(sed -n 's/^heartbeat_timeout = //p' "$scene")
+    # The usual heartbeat timeout (configs/prenotched_bar.toml), not the
+    # longer one this scene allows for ccx's runs.
+    heartbeat=$(sed -n 's/^heartbeat_timeout = //p' "$root/configs/prenotched_bar.toml")
     python3 -c "import sys; sys.exit(0 if $took <= $heartbeat else 1)" || fail "took $took s, above the heartbeat timeout $heartbeat s"
     no_orphans ccxkilled1
     pgrep -f "ccx_killed.sh|ccx -i forward|ccx -i adjoint" >/dev/null && fail "a ccx is still running"

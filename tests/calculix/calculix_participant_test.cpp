@@ -170,6 +170,19 @@ TEST(CalculixDeck, RefusesTheTwentySevenNodeHexahedronByName) {
   }
 }
 
+TEST(CalculixDeck, AnOrderTwoHexahedralSceneIsRefusedAtSetUp) {
+  const std::filesystem::path dir = tempDir("hex27");
+  scene::Scene scene = scene::Scene::parse(blockScene("hex", 2), (dir / "scene.toml").string());
+  sdk::RunContext context = contextIn(dir, "ccx");
+  context.check_only = true;  // refused by check already, before any run
+  try {
+    CalculixParticipant participant(scene, context);
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("Q2 hexahedron elements (27 nodes)"), std::string::npos) << e.what();
+  }
+}
+
 // One forward's overlap values against fe_solver's on the same mesh, as
 // ccx prints them (one run) or refined (three runs), with the loads or
 // without. As printed: within 1e-6 of their largest (7 significant digits,
