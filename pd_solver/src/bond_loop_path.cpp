@@ -15,6 +15,13 @@ void BondLoopPath::build() {
   operator_ = std::make_unique<LpsOperator>(p, family_, s.material);
 }
 
+void BondLoopPath::removeBonds(const BondList& broken) {
+  // The operator refers to family_: released before the family changes.
+  operator_.reset();
+  family_ = withoutBonds(family_, broken);
+  operator_ = std::make_unique<LpsOperator>(context().points, family_, context().settings.material);
+}
+
 void BondLoopPath::checkConnected() const {
   checkNoFloatingPiece(context().points, [this](size_t i, auto&& visit) {
     for (int64_t b = family_.begin(i); b < family_.end(i); ++b) visit(size_t(family_.neighbours[b]));

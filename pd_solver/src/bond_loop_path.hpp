@@ -18,6 +18,8 @@ class BondLoopPath : public SolverPath {
   size_t bondTotal() const override { return family_.bondCount(); }
   const std::vector<size_t>& bondsCutByFilter() const override { return family_.cut_by_filter; }
   void checkConnected() const override;
+  // The families without the broken bonds (m kept) and the operator rebuilt on them.
+  void removeBonds(const BondList& broken) override;
 
  protected:
   const LpsOperator& bondLoop() const { return *operator_; }

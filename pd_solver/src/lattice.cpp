@@ -60,7 +60,8 @@ int32_t LatticeSites::neighbour(size_t i, const std::array<int, 3>& offset) cons
 }
 
 LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& settings,
-                                     const Stencil& stencil, const LatticeSites& sites, bool compact) {
+                                     const Stencil& stencil, const LatticeSites& sites, bool compact,
+                                     const BondList* broken) {
   const size_t n = points.size();
 
   const size_t filters = settings.bond_filters.size();
@@ -86,7 +87,7 @@ LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& s
           ++row.cut_count[f];
           cut = true;
         }
-      if (cut) continue;
+      if (cut || (broken && containsBond(*broken, int32_t(i), j))) continue;
       row.neighbours.push_back(j);
       row.stencil_index.push_back(int(q));
     }

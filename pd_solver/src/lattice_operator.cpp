@@ -123,7 +123,7 @@ struct LatticeLpsOperator::Fft {
 };
 
 LatticeLpsOperator::LatticeLpsOperator(const PointCloud& points, const Settings& settings)
-    : points_(points), stencil_(buildStencil(settings)), sites_(points) {
+    : points_(points), settings_(settings), stencil_(buildStencil(settings)), sites_(points) {
   const LatticeGrid& lattice = points.lattice;
   volume_ = std::pow(lattice.spacing, 3);
   for (double v : points.volume)
@@ -150,6 +150,14 @@ LatticeLpsOperator::LatticeLpsOperator(const PointCloud& points, const Settings&
 }
 
 LatticeLpsOperator::~LatticeLpsOperator() = default;
+
+void LatticeLpsOperator::removeBonds(const BondList& broken) {
+  mergeBonds(broken_, broken);
+  std::vector<double> kept_m = std::move(families_.family.m);
+  families_ = buildLatticeFamilies(points_, settings_, stencil_, sites_, /*compact=*/true, &broken_);
+  families_.family.m = std::move(kept_m);
+  std::vector<double>().swap(families_.family.weight);  // read from the stencil, as after construction
+}
 
 std::vector<uint32_t> LatticeLpsOperator::gridIndices(const Fft& f) const {
   if (double(f.real_count) >= 4294967296.0)

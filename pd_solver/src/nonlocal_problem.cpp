@@ -134,6 +134,15 @@ void NonlocalProblem::factorize() {
   if (const std::string line = path_->factorize(); !line.empty()) log(line);
 }
 
+void NonlocalProblem::removeBonds(const BondList& broken) {
+  if (!assembled_) throw NumericalError("NonlocalProblem: assemble() has to be called before removeBonds()");
+  if (broken.empty()) return;
+  path_->removeBonds(broken);
+  path_->checkConnected();
+  log(path_->prepare());
+  if (const std::string line = path_->factorize(); !line.empty()) log(line);
+}
+
 Eigen::VectorXd NonlocalProblem::extendFree(const Eigen::VectorXd& u_free) const {
   Eigen::VectorXd u = Eigen::VectorXd::Zero(Eigen::Index(3 * points().size()));
   for (size_t k = 0; k < free_points_.size(); ++k)
@@ -161,9 +170,9 @@ Eigen::VectorXd NonlocalProblem::knownValues(const std::vector<double>& controls
                          " control values, got " + std::to_string(controls.size()));
   const PointCloud& p = points();
   Eigen::VectorXd known = Eigen::VectorXd::Zero(Eigen::Index(3 * p.size()));
-  for (size_t i : dirichlet_points_) known.segment<3>(3 * i) = p.prescribed[i];
+  for (size_t i : dirichlet_points_) known.segment<3>(3 * i) = load_factor_ * p.prescribed[i];
   for (size_t k = 0; k < control_points_.size(); ++k)
-    for (int c = 0; c < 3; ++c) known[Eigen::Index(3 * control_points_[k] + c)] = controls[3 * k + c];
+    for (int c = 0; c < 3; ++c) known[Eigen::Index(3 * control_points_[k] + c)] = load_factor_ * controls[3 * k + c];
   return known;
 }
 

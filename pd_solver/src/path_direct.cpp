@@ -105,6 +105,7 @@ class DirectOptions : public SolverOptions {
     return bondFamilyBytes(shape.points, settings) + assembledFactorBytes(shape.free_count, settings);
   }
   std::string lighterAdvice() const override { return " or solver = \"lattice_fft\" (a lattice) or \"matrix_free\""; }
+  std::string bondFailureRefusal() const override { return ""; }  // K_FF assembled and factorized again on the new family
   std::unique_ptr<SolverPath> makePath(PathContext context) const override {
     return std::make_unique<DirectPath>(std::move(context), condition_estimate_);
   }

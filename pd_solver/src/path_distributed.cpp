@@ -101,6 +101,14 @@ class DistributedOptions : public SolverOptions {
     const double families = bondFamilyBytes(shape.points, settings);
     return method_ == Method::kMumpsCholesky ? families + assembledFactorBytes(shape.free_count, settings) : families;
   }
+  std::string bondFailureRefusal() const override {
+    // Each rank holds its piece of the families with a ghost layer, and the
+    // PETSc operator (or MUMPS' matrix) is laid out once from them: removing
+    // bonds would mean the pieces, their ghosts and the matrix rebuilt
+    // collectively on every rank, which this path does not do.
+    return "its families are spread over the MPI ranks with ghost layers and its PETSc operator is laid out once; "
+           "broken bonds would need both rebuilt on every rank. Use \"direct\", \"matrix_free\" or \"lattice_fft\"";
+  }
   std::unique_ptr<SolverPath> makePath(PathContext context) const override {
     return std::make_unique<DistributedPath>(std::move(context), method_);
   }

@@ -32,6 +32,7 @@ class LatticeFftPath : public SolverPath {
   void checkConnected() const override {
     checkNoFloatingPiece(context().points, [this](size_t i, auto&& visit) { lattice_->forEachNeighbour(i, visit); });
   }
+  void removeBonds(const BondList& broken) override { lattice_->removeBonds(broken); }
   std::string operatorSummary() const override;
   std::string prepare() override;
   double relaxTolerance(double relative_residual) override { return cg_->relax(relative_residual); }
@@ -77,6 +78,8 @@ class LatticeFftOptions : public SolverOptions {
   explicit LatticeFftOptions(PreconditionerKind preconditioner)
       : SolverOptions("lattice_fft"), preconditioner_(preconditioner) {}
   bool needsLattice() const override { return true; }
+  // A point with a broken bond leaves the convolution and takes its row from its stored bonds.
+  std::string bondFailureRefusal() const override { return ""; }
   double memoryBytes(const Settings& settings, const MemoryShape& shape) const override;
   std::string latticeRefusal(const Settings& settings, const std::array<long long, 3>& dims) const override;
   std::string memoryDetail(const Settings& settings, const std::array<long long, 3>& dims) const override {

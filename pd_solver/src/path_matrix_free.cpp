@@ -48,6 +48,7 @@ class MatrixFreeOptions : public SolverOptions {
   double memoryBytes(const Settings& settings, const MemoryShape& shape) const override {
     return bondFamilyBytes(shape.points, settings);
   }
+  std::string bondFailureRefusal() const override { return ""; }  // the bond loop rebuilt on the new family
   std::unique_ptr<SolverPath> makePath(PathContext context) const override {
     return std::make_unique<MatrixFreePath>(std::move(context));
   }

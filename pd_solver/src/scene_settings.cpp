@@ -7,6 +7,7 @@
 #include "obm/numbers.hpp"
 #include "obm/pd/family.hpp"
 #include "obm/pd/solver_path.hpp"
+#include "growth_settings.hpp"
 
 namespace obm::pd {
 namespace {
@@ -167,8 +168,9 @@ void choosePathAndCheckMemory(SceneSettings& read, RunMode mode) {
   Settings& s = read.settings;
   const bool lattice = read.mesh_file.empty();
   if (!s.solver) {
-    SolverChoice choice =
-        chooseSolver(pd, s, {lattice, read.point_estimate, read.lattice_dims, mode == RunMode::kCoupled});
+    SceneShape shape{lattice, read.point_estimate, read.lattice_dims, mode == RunMode::kCoupled};
+    shape.bond_failure = s.growth != nullptr;
+    SolverChoice choice = chooseSolver(pd, s, shape);
     s.solver = std::move(choice.solver);
     s.solver_choice = std::move(choice.reason);
     refuseMeshFor(pd, read.mesh_file, *s.solver);
@@ -240,6 +242,7 @@ SceneSettings readSceneSettings(scene::Scene& scene, RunMode mode) {
   read.settings.material = std::move(material);
   readLatticeKeys(read.pd, read.scene_file, read.settings);
   readRunKeys(read.pd, read.settings);
+  readGrowthTables(read.pd, read.settings, mode);
   read.reference_line = read.pd.lineOf("reference");
   // Evaluated only after the solve (output.cpp): checked here.
   read.pd.checkExpressions("force_where", read.settings.constants);

@@ -112,6 +112,11 @@ SolverChoice chooseSolver(scene::Table& pd, const Settings& settings, const Scen
   for (const Rule& rule : autoRules(pd, settings, shape, keys)) {
     const SolverPathEntry& entry = solverPath(rule.path);
     if (!readsAll(entry, keys)) continue;
+    if (shape.bond_failure)
+      if (const std::string why = optionsToWeigh(entry, pd, keys)->bondFailureRefusal(); !why.empty()) {
+        passed_over += "; not " + rule.path + ": it cannot carry [pd.failure]";
+        continue;
+      }
     last_allowed = rule;
     if (const std::string no = refusal(*optionsToWeigh(entry, pd, keys), settings, shape); !no.empty()) {
       passed_over += "; not " + rule.path + ": " + no;

@@ -50,6 +50,10 @@ void refuseOtherPathsKeys(scene::Table& pd, const SolverPathEntry& chosen) {
 
 }  // namespace
 
+void SolverPath::removeBonds(const BondList&) {
+  throw Error("SolverPath::removeBonds: this path cannot remove broken bonds (its options refuse [pd.failure])");
+}
+
 Eigen::MatrixXd SolverPath::solveBlock(const Eigen::MatrixXd&) {
   throw Error("SolverPath::solveBlock: this path solves one right-hand side at a time (solvesBlocks() is false)");
 }

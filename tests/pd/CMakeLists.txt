@@ -1,7 +1,8 @@
 # PD unit tests (pd_core only; no bus needed).
 add_executable(pd_tests pd_operator_test.cpp pd_solver_test.cpp pd_scene_test.cpp pd_mesh_test.cpp
                         pd_reference_test.cpp pd_field_evaluation_test.cpp pd_lattice_test.cpp
-                        pd_influence_test.cpp pd_solver_path_test.cpp pd_solver_auto_test.cpp)
+                        pd_influence_test.cpp pd_solver_path_test.cpp pd_solver_auto_test.cpp
+                        pd_bond_failure_test.cpp)
 target_link_libraries(pd_tests PRIVATE pd_core ${GMSH_LIBRARY} GTest::gtest_main)
 gtest_discover_tests(pd_tests DISCOVERY_TIMEOUT 30)
 

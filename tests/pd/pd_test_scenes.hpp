@@ -38,6 +38,17 @@ inline std::string coupledScene(const std::string& solver, double nu = 0.3) {
          "[[pd.overlap]]\nwhere = \"x > 2 && x < 10\"\n";
 }
 
+// A double cantilever beam: two grips pull the arms of a slab with a
+// prenotch (a bond filter) apart, mirror-symmetric about y = 5 and z = 1.5.
+inline std::string dcbScene(const std::string& solver, const std::string& growth_tables, int length = 24) {
+  return "[material]\nyoungs_modulus = 200.0\npoisson_ratio = 0.3\n"
+         "[pd]\nspacing = 1.0\nhorizon = 2.015\nsolver = \"" + solver + "\"\ncg_tolerance = 1e-13\n" + growth_tables +
+         "[[pd.boxes]]\nmin = [0, 0, 0]\nmax = [" + std::to_string(length) + ", 10, 3]\n"
+         "[[pd.bond_filters]]\norigin = [0, 5, 0]\nedge_a = [8, 0, 0]\nedge_b = [0, 0, 3]\n"
+         "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < 3 && y > 7\"\nu = [\"0\", \"0.02\", \"0\"]\n"
+         "[[pd.regions]]\nkind = \"dirichlet\"\nwhere = \"x < 3 && y < 3\"\nu = [\"0\", \"-0.02\", \"0\"]\n";
+}
+
 inline obm::pd::Discretization read(const std::string& text, obm::pd::RunMode mode) {
   auto scene = obm::scene::Scene::parse(text);
   return obm::pd::readDiscretization(scene, mode);

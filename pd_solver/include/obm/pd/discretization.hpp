@@ -24,6 +24,8 @@ enum class InfluenceKind { kConstant, kInverseDistance, kSmooth, kParabolicDecay
 enum class QuadratureKind { kFull, kPartial };
 // The solver path of [pd] solver with its own options (solver_path.hpp).
 class SolverOptions;
+// [pd.failure] and [pd.load_path] (bond_failure.hpp).
+struct GrowthSettings;
 // lattice_fft's CG preconditioner: per-component cosine/sine transforms with
 // the body's face conditions (reflected), or the periodic bulk operator on a
 // padded grid (circulant). docs/pd_benchmark.md measures both.
@@ -107,6 +109,8 @@ struct Settings {
   // the constants the scene's expressions see (the material's, h and delta).
   Quadrature quadrature_rule;
   std::map<std::string, double> constants;
+  // Crack growth ([pd.failure], [pd.load_path]): null without [pd.failure].
+  std::shared_ptr<const GrowthSettings> growth;
   // Sets quadrature_rule and constants from spacing, horizon, quadrature and
   // material: readDiscretization does once they are read; settings filled in
   // by hand call it before they are used.

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "obm/pd/bond_failure.hpp"
 #include "obm/pd/family.hpp"
 
 namespace obm::pd {
@@ -52,9 +53,12 @@ struct LatticeFamilies {
 };
 
 // Throws ConfigError for a bond filter that cuts no bond (as buildFamilies).
-// Runs on all OpenMP threads.
+// Runs on all OpenMP threads. The bonds of `broken` (pairs i < j, sorted)
+// are left out as a filter's are, so their points are not full; m is then
+// the sum over the bonds kept (bond failure keeps the m from before).
 LatticeFamilies buildLatticeFamilies(const PointCloud& points, const Settings& settings,
-                                     const Stencil& stencil, const LatticeSites& sites, bool compact);
+                                     const Stencil& stencil, const LatticeSites& sites, bool compact,
+                                     const BondList* broken = nullptr);
 
 // FFT grid size used for a lattice of `dims` cells: the next size ≥ dims[k]
 // whose prime factors are 2, 3 and 5, or only 2 and 3 (measured: FFTW's

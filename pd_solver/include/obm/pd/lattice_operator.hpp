@@ -32,6 +32,12 @@ class LatticeLpsOperator : public StiffnessOperator {
   LatticeLpsOperator(const LatticeLpsOperator&) = delete;
   LatticeLpsOperator& operator=(const LatticeLpsOperator&) = delete;
 
+  // Bond failure: the points of the bonds of `broken` (i < j, all broken so
+  // far or only the new ones) lose their full stencil and take their rows
+  // from their remaining bonds; every m stays as built (docs/design.md §2.12),
+  // so the full points' D_i and the kernels are unchanged.
+  void removeBonds(const BondList& broken);
+
   // Not reentrant: the FFT work grids are members.
   void applyInto(const Eigen::VectorXd& u, Eigen::VectorXd& y) const override;
   Eigen::VectorXd dilatation(const Eigen::VectorXd& u) const override;
@@ -78,6 +84,8 @@ class LatticeLpsOperator : public StiffnessOperator {
   int32_t neighbourAt(size_t i, size_t q) const { return sites_.neighbour(i, stencil_.offset[q]); }
 
   const PointCloud& points_;
+  Settings settings_;  // its bond filters, for families rebuilt without broken bonds
+  BondList broken_;    // every bond removed so far
   Stencil stencil_;
   LatticeSites sites_;
   LatticeFamilies families_;

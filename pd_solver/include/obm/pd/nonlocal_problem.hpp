@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "obm/timing.hpp"
+#include "obm/pd/bond_failure.hpp"
 #include "obm/pd/discretization.hpp"
 #include "obm/pd/family.hpp"
 #include "obm/pd/lattice_operator.hpp"
@@ -48,6 +49,15 @@ class NonlocalProblem {
   // solve() for several control vectors; a path with a factor solves them
   // as one block of right-hand sides (BLAS 3), CG one after another.
   std::vector<Eigen::VectorXd> solveMany(const std::vector<std::vector<double>>& controls);
+  // Displacement control (docs/design.md §2.12): the following solves take
+  // η_D's values and the controls ν_n times `factor` (1 by default).
+  void setLoadFactor(double factor) { load_factor_ = factor; }
+  double loadFactor() const { return load_factor_; }
+  // Bond failure: the path's families lose `broken` (pairs i < j, m kept),
+  // a free piece cut loose is a NumericalError (checkConnected), and the
+  // path is prepared again (assembly and factor, or preconditioner).
+  void removeBonds(const BondList& broken);
+
   // S_n u: overlap values, interleaved.
   std::vector<double> overlapValues(const Eigen::VectorXd& u) const;
   // (∂d/∂ν)ᵀ s = S_Cᵀ s − K_CF K_FF⁻¹ S_Fᵀ s (docs/design.md §2), same factor.
@@ -119,6 +129,7 @@ class NonlocalProblem {
   Eigen::VectorXd forward_start_, adjoint_start_;  // CG warm starts
   Eigen::VectorXd f_free_;
   bool set_up_ = false, assembled_ = false;
+  double load_factor_ = 1;
 };
 
 }  // namespace obm::pd

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "obm/pd/bond_failure.hpp"
 #include "obm/pd/discretization.hpp"
 #include "obm/pd/lps_operator.hpp"
 #include "obm/scene.hpp"
@@ -60,6 +61,9 @@ class SolverOptions {
   // For a memory refusal: what the estimate is made of, and a lighter path.
   virtual std::string memoryDetail(const Settings&, const std::array<long long, 3>&) const { return ""; }
   virtual std::string lighterAdvice() const { return ""; }
+  // Why this path cannot carry bond failure ([pd.failure]), empty if it
+  // can: a path removes broken bonds only where it says so.
+  virtual std::string bondFailureRefusal() const { return "it cannot remove broken bonds"; }
   virtual std::unique_ptr<SolverPath> makePath(PathContext context) const = 0;
 
  private:
@@ -93,6 +97,11 @@ class SolverPath {
   // Throws NumericalError when free points are not reached through bonds
   // from a constrained point (a floating piece: K_FF singular).
   virtual void checkConnected() const = 0;
+  // Bond failure (docs/design.md §2.12): the bonds of `broken` (i < j) stop
+  // carrying force, every point's weighted volume m kept. prepare() and
+  // factorize() follow before the next solve. Asked only of a path whose
+  // options have no bondFailureRefusal().
+  virtual void removeBonds(const BondList& broken);
 
   // assemble(): what the first solve needs (matrix, preconditioner). Returns
   // the log line.
@@ -167,6 +176,7 @@ struct SceneShape {
   double points = 0;    // estimated point count (box volumes / h³, or mesh elements)
   std::array<long long, 3> lattice_dims{1, 1, 1};
   bool coupled = false;  // pd_solver serve: a forward and an adjoint solve per evaluation
+  bool bond_failure = false;  // [pd.failure]: only a path that removes broken bonds
 };
 
 // Coupled scenes whose direct-path estimate (families, K_FF and its factor,
