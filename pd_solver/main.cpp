@@ -7,10 +7,13 @@
 //
 // Usage:
 //   pd_solver standalone SCENE [--run-dir D] [--constraints FILE]
-//                              [--constraint-mode displacement|force]
+//                              [--constraint-mode displacement|force] [--resume D]
 //       Pure PD run: η_D from the scene's dirichlet regions; η_c from FILE (a
 //       pd_constraints.csv of a coupled run: displacements as Dirichlet data,
 //       or force densities applied as body force there) or from [exact] u.
+//       With [pd.failure], quasi-static crack growth along [pd.load_path]
+//       (obm/pd/crack_growth.hpp); --resume D continues such a run in D from
+//       its last completed step.
 //   pd_solver check SCENE [--role R] [--write-overlap-cloud FILE]
 //       validate the scene and set up what a run sets up short of the matrix:
 //       points, η_c's width, families, bond filters (no factorization, no bus)
@@ -38,6 +41,7 @@
 #ifdef OBM_HAVE_PETSC
 #include "obm/mpi_ranks.hpp"
 #endif
+#include "obm/pd/crack_growth.hpp"
 #include "obm/pd/nonlocal_problem.hpp"
 #include "obm/pd/output.hpp"
 #include "obm/pd/solver_path.hpp"
@@ -49,7 +53,7 @@ namespace {
 obm::cli::Parser standaloneCommandLine() {
   obm::cli::Parser parser("pd_solver",
                           "pd_solver standalone SCENE [--run-dir DIR] [--constraints FILE] "
-                          "[--constraint-mode displacement|force]\n"
+                          "[--constraint-mode displacement|force] [--resume DIR]\n"
                           "  standalone  the PD problem alone (a scene of mode \"nonlocal\", no bus): η_D from the "
                           "scene, η_c from FILE or [exact] u; outputs in DIR");
   parser.command("standalone", {"SCENE"});
@@ -61,13 +65,17 @@ obm::cli::Parser standaloneCommandLine() {
   mode.choices = {"displacement", "force"};
   mode.help = "how FILE is applied; default pd.constraint_mode";
   parser.option(mode);
+  parser.text("--resume", "DIR", "",
+              "continue the crack growth run in DIR ([pd.failure]) from its last completed step; DIR is the run dir");
   obm::cli::addLogLevelOption(parser);
   return parser;
 }
 
 void standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_file,
                    obm::pd::Discretization discretization, const std::filesystem::path& run_dir,
-                   std::string constraints_file, const std::string& constraint_mode, bool root);
+                   std::string constraints_file, const std::string& constraint_mode, bool resume, bool root);
+void growthRun(obm::scene::Scene& scene, obm::pd::NonlocalProblem& problem, const std::vector<double>& nu,
+               const std::filesystem::path& run_dir, bool resume);
 
 // Ranks started by mpirun (Open MPI sets OMPI_COMM_WORLD_SIZE in each).
 int launchedRanks() {
@@ -143,7 +151,12 @@ int standalone(int argc, char** argv) {
   if (obm::cli::printedUsage(parser, options)) return 0;
   obm::cli::applyLogLevel(options);
   const std::filesystem::path scene_file = options.positional(0);
-  const std::filesystem::path run_dir = options.text("--run-dir");
+  const std::filesystem::path resume_dir = options.text("--resume");
+  if (!resume_dir.empty() && options.given("--run-dir") &&
+      std::filesystem::weakly_canonical(options.text("--run-dir")) != std::filesystem::weakly_canonical(resume_dir))
+    throw obm::ConfigError("--resume " + resume_dir.string() + " continues the run in that folder: --run-dir " +
+                           options.text("--run-dir") + " names another");
+  const std::filesystem::path run_dir = resume_dir.empty() ? std::filesystem::path(options.text("--run-dir")) : resume_dir;
   std::string constraints_file = options.text("--constraints");
   const std::string constraint_mode = options.given("--constraint-mode") ? options.text("--constraint-mode") : "";
   const obm::Stopwatch wall;
@@ -154,7 +167,7 @@ int standalone(int argc, char** argv) {
   const DistributedSession session(*discretization.settings.solver, scene_file);
   try {
     standaloneRun(scene, scene_file, std::move(discretization), run_dir, constraints_file, constraint_mode,
-                  session.root());
+                  !resume_dir.empty(), session.root());
     session.logPeakMemory();
     obm::log::info() << "standalone run done in " << wall.seconds() << " s";
     return 0;
@@ -167,7 +180,10 @@ int standalone(int argc, char** argv) {
 
 void standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_file,
                    obm::pd::Discretization discretization, const std::filesystem::path& run_dir,
-                   std::string constraints_file, const std::string& constraint_mode, bool root) {
+                   std::string constraints_file, const std::string& constraint_mode, bool resume, bool root) {
+  if (resume && !discretization.settings.growth)
+    throw obm::ConfigError(scene_file.string() + ": --resume continues a crack growth run, and the scene has no "
+                           "[pd.failure]");
   if (constraints_file.empty()) constraints_file = discretization.settings.constraints_file;
   auto mode = discretization.settings.constraint_mode;
   if (!constraint_mode.empty()) {
@@ -195,10 +211,15 @@ void standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_
     throw obm::ConfigError(scene_file.string() +
                            ": pd.regions: the control region η_c needs values in a standalone run: "
                            "give --constraints FILE (or pd.constraints_file) or an [exact] u");
+  const bool growth_scene = discretization.settings.growth != nullptr;
   // 4. Families, assembly, factorization.
   obm::pd::NonlocalProblem problem(std::move(discretization), &obm::log::stream(obm::log::Level::kInfo));
   problem.run();
   if (!nu_from_file && problem.controlCount() > 0) nu = problem.exactControls();
+  if (growth_scene) {
+    growthRun(scene, problem, nu, run_dir, resume);
+    return;
+  }
   // 5. Solve and write.
   const obm::Stopwatch solve_time;
   const Eigen::VectorXd u = problem.solve(nu);
@@ -208,6 +229,22 @@ void standaloneRun(obm::scene::Scene& scene, const std::filesystem::path& scene_
     scene.writeResolved(run_dir / "resolved_pd_solver_nonlocal.toml");  // the SDK's name in a coupled run
   }
   obm::pd::writeOutputs(run_dir, problem, u);
+}
+
+// 5'. Crack growth: the load path's steps, each written as it completes
+// (a body that comes apart stops the run, its completed steps kept), then
+// the last step's solution as a plain run writes it.
+void growthRun(obm::scene::Scene& scene, obm::pd::NonlocalProblem& problem, const std::vector<double>& nu,
+               const std::filesystem::path& run_dir, bool resume) {
+  std::filesystem::create_directories(run_dir);
+  scene.writeResolved(run_dir / "resolved_pd_solver_nonlocal.toml");
+  obm::pd::GrowthRun growth(problem, nu, run_dir);
+  if (resume) growth.resume();
+  const obm::Stopwatch growth_time;
+  growth.run();
+  obm::log::info() << "crack growth: " << growth.steps().size() << " steps in " << run_dir.string()
+                   << " (growth.csv, growth_fields.xdmf), " << growth_time.seconds() << " s";
+  if (growth.displacement().size() > 0) obm::pd::writeOutputs(run_dir, problem, growth.displacement());
 }
 
 // check: what a run sets up before it assembles (points, regions, η_c's

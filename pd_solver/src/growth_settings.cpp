@@ -31,9 +31,11 @@ void readThreshold(scene::Table& t, const Settings& s, FailureSettings& f) {
            stretch ? "give either critical_stretch or fracture_energy (G_c), not both"
                    : "bond failure needs critical_stretch = s_c or fracture_energy = G_c");
   if (stretch) {
+    t.declare("fracture_energy", "number > 0 (G_c, instead of critical_stretch)");
     f.critical_stretch = positiveFinite(t, "critical_stretch");
     return;
   }
+  t.declare("critical_stretch", "number > 0 (instead of fracture_energy)");
   f.fracture_energy = positiveFinite(t, "fracture_energy");
   f.critical_stretch = calibratedCriticalStretch(f.fracture_energy, s, t.location("fracture_energy"));
 }
@@ -46,7 +48,10 @@ FailureSettings readFailure(scene::Table& t, const Settings& s) {
     t.fail("tie_tolerance", "is a relative band for round-off (default 1e-6); at 0.01 or more it would break "
                             "bonds that are clearly below the threshold");
   f.max_resolves = t.positiveInteger("max_resolves", 100);
-  if (t.has("crack_tip")) f.crack_tip = vec3(t, "crack_tip", {0, 0, 0});
+  if (t.has("crack_tip"))
+    f.crack_tip = vec3(t, "crack_tip", {0, 0, 0});
+  else
+    t.declare("crack_tip", "3 numbers (without it no crack length)");
   const Vec3 direction = vec3(t, "crack_direction", {1, 0, 0});
   if (!(direction.norm() > 0)) t.fail("crack_direction", "must be a non-zero vector");
   f.crack_direction = direction.normalized();
@@ -64,9 +69,12 @@ LoadPath readLoadPath(scene::Table& t, const Settings& s) {
            steps ? "give either steps (with max_factor) or factors, not both"
                  : "a load path needs steps = N (factors max_factor·k/N) or factors = [...]");
   if (factors) {
+    t.declare("steps", "integer > 0 (instead of factors)");
+    t.declare("max_factor", "number (with steps; default 1)");
     if (t.has("max_factor")) t.fail("max_factor", "goes with steps, not with factors");
     path.factors = t.numbers("factors");  // non-empty, finite
   } else {
+    t.declare("factors", "array of numbers (instead of steps)");
     const long long n = t.integer("steps");
     if (n <= 0) t.fail("steps", "must be a positive integer (the number of load steps), found " + std::to_string(n));
     const double last = t.number("max_factor", 1.0);

@@ -2,7 +2,7 @@
 add_executable(pd_tests pd_operator_test.cpp pd_solver_test.cpp pd_scene_test.cpp pd_mesh_test.cpp
                         pd_reference_test.cpp pd_field_evaluation_test.cpp pd_lattice_test.cpp
                         pd_influence_test.cpp pd_solver_path_test.cpp pd_solver_auto_test.cpp
-                        pd_bond_failure_test.cpp)
+                        pd_bond_failure_test.cpp pd_crack_growth_test.cpp)
 target_link_libraries(pd_tests PRIVATE pd_core ${GMSH_LIBRARY} GTest::gtest_main)
 gtest_discover_tests(pd_tests DISCOVERY_TIMEOUT 30)
 
@@ -90,3 +90,20 @@ if(OBM_HAVE_PETSC)
   set_tests_properties(PdSolverProgram.SerialSolverUnderMpirunIsRefused PROPERTIES
                        PASS_REGULAR_EXPRESSION "pd.solver: the serial solvers.*under mpirun use.*exit=[1-9]")
 endif()
+
+# Crack growth in pure PD (configs/pd_dcb_growth.toml, docs/design.md §2.12):
+# the crack grows in the run's steps; --resume of the finished run has
+# nothing left to do; --resume of a folder without a checkpoint is refused.
+set(PD_GROWTH_DIR ${CMAKE_CURRENT_BINARY_DIR}/run_dcb_growth)
+add_test(NAME PdSolverProgram.DcbGrowthScene
+         COMMAND sh -c "rm -rf ${PD_GROWTH_DIR} && $<TARGET_FILE:pd_solver> standalone ${PROJECT_SOURCE_DIR}/configs/pd_dcb_growth.toml --run-dir ${PD_GROWTH_DIR} 2>&1")
+set_tests_properties(PdSolverProgram.DcbGrowthScene PROPERTIES FIXTURES_SETUP pd_dcb_growth
+                     PASS_REGULAR_EXPRESSION "step 10/10: load factor 5, .*crack length [1-9][0-9.]*, .*crack growth: 10 steps")
+add_test(NAME PdSolverProgram.DcbGrowthResumeOfAFinishedRun
+         COMMAND pd_solver standalone ${PROJECT_SOURCE_DIR}/configs/pd_dcb_growth.toml --resume ${PD_GROWTH_DIR})
+set_tests_properties(PdSolverProgram.DcbGrowthResumeOfAFinishedRun PROPERTIES FIXTURES_REQUIRED pd_dcb_growth
+                     PASS_REGULAR_EXPRESSION "resuming .* after step 10 of 10.*all 10 steps are done")
+add_test(NAME PdSolverProgram.ResumeWithoutCheckpointIsRefused
+         COMMAND sh -c "$<TARGET_FILE:pd_solver> standalone ${PROJECT_SOURCE_DIR}/configs/pd_dcb_growth.toml --resume ${CMAKE_CURRENT_BINARY_DIR}/no_such_run 2>&1; echo exit=$?")
+set_tests_properties(PdSolverProgram.ResumeWithoutCheckpointIsRefused PROPERTIES
+                     PASS_REGULAR_EXPRESSION "growth_checkpoint.txt: no checkpoint to resume from.*exit=2")
