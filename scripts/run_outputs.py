@@ -6,6 +6,7 @@ scripts/obm prints at the end of a run that wrote its outputs.
 
 deformed.png  the deformed shape (PD points, FE nodes), when the run wrote fields
 history.png   J/J0 and the solvers' errors against wall time, from history.csv
+growth.png    load against displacement and crack length against load, from growth.csv
 
 Plotting never fails a run: without matplotlib (or numpy, h5py), or when a
 plot fails, one line says so and the listing follows. Exit status 0 unless
@@ -42,9 +43,14 @@ DESCRIPTIONS = [
     ("fe_nonlocal_controls.csv", "the controls of fe_solver playing the nonlocal side: node, position, displacement"),
     ("fe_nonlocal_solution.h5", "the nonlocal side's FE mesh and displacements (HDF5)"),
     ("fe_nonlocal_solution.xdmf", "ParaView view of fe_nonlocal_solution.h5 (XDMF)"),
+    ("growth.csv", "crack growth, one row per load step: load factor, reaction, displacement, crack length, bonds"),
+    ("growth_fields.h5", "crack growth: the fields of every step (HDF5, a group per step)"),
+    ("growth_fields.xdmf", "ParaView time series of growth_fields.h5 (XDMF temporal collection)"),
+    ("growth_checkpoint.txt", "crack growth checkpoint: last step and broken bonds (pd_solver standalone SCENE --resume DIR)"),
     ("resolved_*.toml", "the scene as this program resolved it (defaults filled in)"),
     ("deformed.png", "plot: deformed shape, displacements magnified (XY projection)"),
     ("history.png", "plot: J/J0 and the errors against wall time"),
+    ("growth.png", "plot: load against displacement, crack length against load"),
     ("*.png", "plot"),
     ("*.log", "a process's log"),
 ]
@@ -78,6 +84,8 @@ def plots(run):
         wanted.append(("deformed.png", obm_study.deformed))
     if os.path.exists(os.path.join(run, "history.csv")):
         wanted.append(("history.png", obm_study.history))
+    if os.path.exists(os.path.join(run, "growth.csv")):
+        wanted.append(("growth.png", obm_study.growth))
     written = []
     for png, plot in wanted:
         try:

@@ -225,6 +225,38 @@ def history(run, png):
     print(f"wrote {png}")
 
 
+def growth(run, png):
+    """Crack growth (pd_solver standalone with [pd.failure]): the reaction of
+    the loaded points against their displacement, and the crack length
+    against the reaction, one marker per step of growth.csv."""
+    plt = pyplot()
+    with open(f"{run}/growth.csv") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise ValueError(f"{run}/growth.csv has no rows")
+    column = {k: np.array([float(r[k]) for r in rows]) for k in rows[0].keys()}
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4.2))
+    left.plot(column["displacement"], column["reaction"], "k.-", lw=0.8, ms=4)
+    left.set_xlabel("loaded displacement")
+    left.set_ylabel("reaction of the loaded points")
+    left.set_title("load against displacement", fontsize=9)
+    if np.isfinite(column["crack_length"]).any():
+        right.plot(column["reaction"], column["crack_length"], "r.-", lw=0.8, ms=4)
+    else:
+        right.text(0.5, 0.5, "no crack length ([pd.failure] crack_tip not given)", ha="center",
+                   transform=right.transAxes, fontsize=8)
+    right.set_xlabel("reaction of the loaded points")
+    right.set_ylabel("crack length")
+    right.set_title("crack length against load", fontsize=9)
+    for ax in (left, right):
+        ax.grid(True, lw=0.3)
+    fig.suptitle(f"{run.rstrip('/').split('/')[-1]}: crack growth, {len(rows)} steps", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(png, dpi=130)
+    plt.close(fig)
+    print(f"wrote {png}")
+
+
 # The FE field at points ---------------------------------------------------------
 
 def p1_at(x, u, tets, points, candidates=24):
