@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include "obm/errors.hpp"
 #include "obm/expression.hpp"
@@ -78,8 +79,9 @@ const std::vector<std::pair<std::string, int>>& stepFields() {
 
 std::string dataItem(const std::string& dataset, size_t rows, int columns) {
   std::ostringstream out;
-  out << "<DataItem Dimensions=\"" << rows << (columns > 1 ? " " + std::to_string(columns) : "")
-      << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << kFields << ".h5:" << dataset << "</DataItem>";
+  out << "<DataItem Dimensions=\"" << rows;
+  if (columns > 1) out << " " << columns;
+  out << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << kFields << ".h5:" << dataset << "</DataItem>";
   return out.str();
 }
 
@@ -271,8 +273,10 @@ GrowthStep GrowthRun::solveStep(size_t step, double factor) {
   GrowthStep s;
   s.step = step;
   s.load_factor = factor;
+  double reaction_before_failure = 0;
   for (;;) {
     u_ = problem_.solve(controls_);
+    if (s.resolves == 0) reaction_before_failure = loadAndDisplacement().first;
     const BondList breaking = failure_.overThreshold(u_);
     if (breaking.empty()) break;
     if (s.resolves == size_t(f.max_resolves)) {
@@ -291,13 +295,28 @@ GrowthStep GrowthRun::solveStep(size_t step, double factor) {
     } catch (const NumericalError& e) {
       // A floating piece (checkConnected), or points whose remaining bonds
       // cannot hold them (the factorization fails).
-      throw NumericalError("the body has come apart after " + std::to_string(failure_.broken().size()) +
-                           " broken bonds: " + e.what());
+      std::ostringstream msg;
+      msg << "the body has come apart after " << failure_.broken().size() << " broken bonds: " << e.what();
+      throw NumericalError(msg.str());
     }
     ++s.resolves;
   }
   s.broken_bonds = failure_.broken().size();
   s.crack_length = failure_.crackLength(failure_.damage());
+  std::tie(s.reaction, s.displacement) = loadAndDisplacement();
+  // At fixed displacement the load falls as bonds break within the step: the
+  // step's end is an equilibrium, the path to it is not resolved.
+  if (s.new_bonds > 0 && s.reaction < reaction_before_failure) {
+    std::ostringstream note;
+    note << "step " << step << ": the load fell from " << reaction_before_failure << " to " << s.reaction
+         << " at fixed displacement while " << s.new_bonds
+         << " bonds broke (unstable growth within the step; smaller steps resolve its path)";
+    obm::log::info() << note.str();
+  }
+  return s;
+}
+
+std::pair<double, double> GrowthRun::loadAndDisplacement() const {
   // The reaction: the force the grips exert on the body, (K u)_i = V_i (−L_i).
   const Eigen::VectorXd force_density = problem_.forceDensity(u_);
   Vec3 reaction = Vec3::Zero(), displacement = Vec3::Zero();
@@ -305,9 +324,7 @@ GrowthStep GrowthRun::solveStep(size_t step, double factor) {
     reaction += problem_.points().volume[i] * force_density.segment<3>(3 * Eigen::Index(i));
     displacement += u_.segment<3>(3 * Eigen::Index(i));
   }
-  s.reaction = reaction.dot(load_direction_);
-  s.displacement = displacement.dot(load_direction_) / double(loaded_.size());
-  return s;
+  return {reaction.dot(load_direction_), displacement.dot(load_direction_) / double(loaded_.size())};
 }
 
 void GrowthRun::writeStep(const GrowthStep& step) {

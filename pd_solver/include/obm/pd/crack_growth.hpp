@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "obm/pd/bond_failure.hpp"
@@ -69,6 +70,8 @@ class GrowthRun {
 
  private:
   GrowthStep solveStep(size_t step, double factor);
+  // Of the last solve: the loaded points' reaction and mean displacement along the load direction.
+  std::pair<double, double> loadAndDisplacement() const;
   void writeStep(const GrowthStep& step);
   void writeCsv() const;
   void writeXdmf() const;
