@@ -48,10 +48,12 @@ FailureSettings readFailure(scene::Table& t, const Settings& s) {
     t.fail("tie_tolerance", "is a relative band for round-off (default 1e-6); at 0.01 or more it would break "
                             "bonds that are clearly below the threshold");
   f.max_resolves = t.positiveInteger("max_resolves", 100);
-  if (t.has("crack_tip"))
-    f.crack_tip = vec3(t, "crack_tip", {0, 0, 0});
-  else
+  if (t.has("crack_tip")) {
+    const auto tip = t.numbers("crack_tip", 3);
+    f.crack_tip = Vec3(tip[0], tip[1], tip[2]);
+  } else {
     t.declare("crack_tip", "3 numbers (without it no crack length)");
+  }
   const Vec3 direction = vec3(t, "crack_direction", {1, 0, 0});
   if (!(direction.norm() > 0)) t.fail("crack_direction", "must be a non-zero vector");
   f.crack_direction = direction.normalized();
