@@ -233,6 +233,16 @@ void GrowthRun::resume() {
       throw ConfigError(source + ": (" + std::to_string(i) + ", " + std::to_string(j) +
                         ") is not a bond of this scene: not this scene's run");
   steps_ = readCsvRows(run_dir_ / kCsv, c.step);
+  // The load path may go on beyond the run's, not differ from it.
+  const std::vector<double>& factors = growth_.load_path.factors;
+  for (const GrowthStep& s : steps_)
+    if (std::abs(s.load_factor - factors[s.step - 1]) > 1e-12 * std::abs(factors[s.step - 1])) {
+      std::ostringstream msg;
+      msg.precision(17);
+      msg << (run_dir_ / kCsv).string() << ": step " << s.step << " ran at load factor " << s.load_factor
+          << ", the scene's pd.load_path gives " << factors[s.step - 1] << ": not this scene's run";
+      throw ConfigError(msg.str());
+    }
   failure_.markBroken(c.broken);
   problem_.removeBonds(c.broken);
   obm::log::info() << "resuming " << run_dir_.string() << " after step " << c.step << " of "

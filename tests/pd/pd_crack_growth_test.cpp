@@ -165,3 +165,42 @@ TEST(CrackGrowth, BodyThatComesApartSaysSoAndKeepsItsSteps) {
   EXPECT_EQ(readGrowthCheckpoint(dir / "growth_checkpoint.txt").step, 1u);
 }
 
+
+TEST(CrackGrowth, ResumeRefusesALoadPathThatDiffersFromTheRunsSteps) {
+  const std::filesystem::path dir = freshDir("other_path");
+  {
+    NonlocalProblem problem(pdtest::read(pdtest::dcbScene("direct", kGrowth), RunMode::kStandalone), nullptr);
+    problem.run();
+    GrowthRun growth(problem, {}, dir);
+    growth.run();
+  }
+  const std::string other = kFailure + "[pd.load_path]\nfactors = [1, 2, 2.6, 3, 3.5, 4, 4.5, 5]\nloaded_where = \"y > 5\"\n";
+  NonlocalProblem problem(pdtest::read(pdtest::dcbScene("direct", other), RunMode::kStandalone), nullptr);
+  problem.run();
+  GrowthRun growth(problem, {}, dir);
+  try {
+    growth.resume();
+    FAIL() << "no ConfigError";
+  } catch (const obm::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("step 3 ran at load factor 2.5"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CrackGrowth, StepThatDoesNotSettleWithinMaxResolvesIsReported) {
+  // At factor 3 the beam's crack starts and needs 6 rounds of breaking; 2 are allowed.
+  const std::string tables = "[pd.failure]\ncritical_stretch = 0.0042\nmax_resolves = 2\n"
+                             "[pd.load_path]\nfactors = [1, 3]\nloaded_where = \"y > 5\"\n";
+  NonlocalProblem problem(pdtest::read(pdtest::dcbScene("direct", tables), RunMode::kStandalone), nullptr);
+  problem.run();
+  const std::filesystem::path dir = freshDir("unsettled");
+  GrowthRun growth(problem, {}, dir);
+  try {
+    growth.run();
+    FAIL() << "no NumericalError";
+  } catch (const obm::NumericalError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("stopped at step 2 (load factor 3)"), std::string::npos) << m;
+    EXPECT_NE(m.find("after 2 re-solves at this load (pd.failure.max_resolves = 2)"), std::string::npos) << m;
+  }
+  EXPECT_EQ(readGrowthCheckpoint(dir / "growth_checkpoint.txt").step, 1u);
+}
