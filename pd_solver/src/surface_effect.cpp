@@ -99,6 +99,9 @@ SurfaceEffect surfaceEffect(const PointCloud& points, const Settings& settings) 
 }
 
 std::string surfaceEffectWarning(const PointCloud& points, const Settings& settings) {
+  // The position-aware correction removes the effect: its plates carry the
+  // thick body's stress to 0.3 % from 1δ thick on (docs/surface_effects.md).
+  if (settings.surface_correction != SurfaceCorrection::kNone) return "";
   const SurfaceEffect effect = surfaceEffect(points, settings);
   if (!(effect.thickness > 0) || effect.relative_excess <= kWarnAbove) return "";
   std::ostringstream text;
@@ -112,7 +115,8 @@ std::string surfaceEffectWarning(const PointCloud& points, const Settings& setti
        << (effect.measured ? "for this influence function" : "for influence = \"smooth\"")
        << "; docs/surface_effects.md), where FE carries what a thick body does: near its free faces the two "
           "models disagree by that much, whatever the coupling's J says; below 5 % it takes "
-       << std::setprecision(1) << effect.coefficient / kWarnAbove << " δ";
+       << std::setprecision(1) << effect.coefficient / kWarnAbove
+       << " δ; pd.surface_correction = \"position_aware\" removes the effect (docs/surface_effects.md)";
   return text.str();
 }
 

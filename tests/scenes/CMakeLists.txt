@@ -25,7 +25,7 @@ endif()
 # refusing what a run would refuse, with the run's words. Seconds each.
 set(OBM_CHECK_CASES help_obm help_obm_run help_obm_check help_pd_solver help_fe_solver help_coordinator
     unknown_option fe_hole bond_filter_outside local_bin_pd_solver eta_c_thin eta_c_narrow valid_scenes
-    surface_thin surface_thick)
+    surface_thin surface_thick surface_thin_corrected)
 foreach(case ${OBM_CHECK_CASES})
   add_test(NAME check.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_cases.sh ${case})

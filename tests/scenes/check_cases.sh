@@ -180,11 +180,14 @@ case ${1:-} in
     grep -q "^pd_solver: families: " "$work/linear_patch" || fail "pd_solver's check built no families"
     pass "valid scenes pass check, with families built and the overlap located, nothing factorized" ;;
 
-  surface_thin | surface_thick)
+  surface_thin | surface_thick | surface_thin_corrected)
     # The same PD plate (δ/h = 3, smooth, full volumes), 2δ or 8δ thick: the
     # thin one is warned with the measured excess (docs/surface_effects.md:
-    # c = 0.206, so 10.4 % at 6 layers, 1.99δ), the thick one (2.6 %) is not.
+    # c = 0.206, so 10.4 % at 6 layers, 1.99δ), the thick one (2.6 %) is not,
+    # nor the thin one with the position-aware correction (measured within
+    # 0.3 % of a thick body).
     layers=6; [[ $1 == surface_thick ]] && layers=24
+    correction='"none"'; [[ $1 == surface_thin_corrected ]] && correction='"position_aware"'
     cat >"$work/plate.toml" <<TOML
 [scene]
 name = "plate"
@@ -195,6 +198,7 @@ poisson_ratio = 0.25
 [pd]
 spacing = 1.0
 horizon = 3.015
+surface_correction = $correction
 [[pd.boxes]]
 min = [-18.0, -24.0, 0.0]
 max = [18.0, 24.0, $layers.0]
@@ -205,10 +209,16 @@ u = ["1e-3*x", "-0.25e-3*y", "0"]
 TOML
     out=$("$pd_solver" check "$work/plate.toml" 2>&1) || fail "check refused the plate: $out"
     if [[ $1 == surface_thin ]]; then
-      grep -qF "the PD body is 6 thick along z (1.99 δ): a PD plate that thin carries about 10.4 % more stress" <<<"$out" \
+      grep -qF "the PD body is 6 thick along z (1.99 δ, through (" <<<"$out" \
         || fail "no surface-effect warning for the thin plate: $out"
+      grep -qF "a PD plate that thin carries about 10.4 % more stress" <<<"$out" \
+        || fail "the warning does not give the measured excess: $out"
       grep -qF "below 5 % it takes 4.1 δ" <<<"$out" || fail "the warning does not say how thick is enough: $out"
+      grep -qF 'surface_correction = "position_aware"' <<<"$out" || fail "the warning does not name the correction: $out"
       pass "a 2δ plate is warned of its surface effect (10.4 %)"
+    elif [[ $1 == surface_thin_corrected ]]; then
+      grep -q "the PD body is" <<<"$out" && fail "a surface-effect warning for a corrected plate: $out"
+      pass "a 2δ plate with the position-aware correction is not warned"
     else
       grep -q "the PD body is" <<<"$out" && fail "a surface-effect warning for an 8δ plate: $out"
       pass "an 8δ plate is not warned"
