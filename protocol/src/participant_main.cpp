@@ -107,6 +107,11 @@ int Server::run() {
       last_hello = Clock::now();
     }
     bus_.poll(0.05);
+    // The coordinator's heartbeats that arrived while a request was computed
+    // are queued behind it: hear them before judging it silent, or a solve
+    // longer than heartbeat_timeout would end the run.
+    while (bus_.poll(0)) {
+    }
     const double silent = secondsSince(last_coordinator_);
     if (silent > transport.heartbeat_timeout)
       throw TimeoutError("the coordinator has been silent for " + std::to_string(silent) +

@@ -128,6 +128,37 @@ TEST(ProtocolLink, HandshakeForwardAdjointAndFinalize) {
   EXPECT_EQ(link.stats().rejected, 0);
 }
 
+// A forward that computes for longer than the heartbeat timeout: the
+// coordinator's heartbeats of that time wait in the participant's queue, and
+// the participant hears them before it judges the coordinator silent.
+class SlowParticipant : public DoublingParticipant {
+ public:
+  using DoublingParticipant::DoublingParticipant;
+  sdk::ForwardResult forward(const std::vector<double>& controls) override {
+    std::this_thread::sleep_for(std::chrono::duration<double>(1.2 * fastOptions().heartbeat_timeout));
+    return DoublingParticipant::forward(controls);
+  }
+};
+
+TEST(ProtocolLink, ASolveLongerThanTheHeartbeatTimeoutIsNotSilence) {
+  auto bus = protocol::MemoryBus::create();
+  obm::testing::InMemoryParticipant<SlowParticipant> nonlocal(bus, kRunId, "slow", 111, Role::kNonlocal);
+  ParticipantProcess local(bus, Role::kLocal, "fe_like", 112);
+  protocol::CoordinatorLink link(fastOptions(), bus->factory());
+  const std::vector<Role> roles = {Role::kNonlocal, Role::kLocal};
+  auto peers = link.awaitParticipants(roles);
+  link.setup(roles, peers.at(Role::kNonlocal).cloud);
+  auto results = link.forward({{Role::kNonlocal, {1, 2, 3}}, {Role::kLocal, {0, -1, 0.5}}});
+  EXPECT_EQ(results.at(Role::kNonlocal).overlap_values, (std::vector<double>{3, 5, 7}));
+  // A second request after the long one: the participant is still serving.
+  auto gradients = link.adjoint({{Role::kNonlocal, {1, 1, 1}}, {Role::kLocal, {0, 1, 2}}});
+  EXPECT_EQ(gradients.at(Role::kNonlocal), (std::vector<double>{2, 2, 2}));
+  link.finalize({{Role::kNonlocal, {0, 0, 0}}, {Role::kLocal, {0, 0, 0}}});
+  link.announceDone();
+  EXPECT_EQ(nonlocal.finish(), 0);
+  EXPECT_EQ(local.finish(), 0);
+}
+
 TEST(ProtocolLink, MalformedMessagesAreRejectedWithTheTypedErrorAndCounted) {
   auto bus = protocol::MemoryBus::create();
   ParticipantProcess nonlocal(bus, Role::kNonlocal, "pd_like", 201);
