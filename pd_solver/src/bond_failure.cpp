@@ -74,7 +74,7 @@ double calibratedCriticalStretch(double fracture_energy, const Settings& setting
   const double c = energyReleaseCoefficient(moments, settings.material);
   if (!(c > 0)) {
     std::ostringstream msg;
-    msg << key << ": the LPS relation G_c = C s_c² (docs/design.md §2.12) has C = " << c
+    msg << key << ": the LPS relation G_c = C s_c² (docs/design.md §2.13) has C = " << c
         << " ≤ 0 for this material (Poisson ratio " << settings.material.poisson_ratio
         << "): cutting a plane at a homogeneous stretch releases no energy, so G_c gives no critical stretch; "
            "give critical_stretch instead";
@@ -85,7 +85,7 @@ double calibratedCriticalStretch(double fracture_energy, const Settings& setting
 
 Family withoutBonds(const Family& family, const BondList& broken) {
   Family result;
-  result.m = family.m;  // kept: docs/design.md §2.12
+  result.m = family.m;  // kept: docs/design.md §2.13
   result.cut_by_filter = family.cut_by_filter;
   result.offsets.assign(family.size() + 1, 0);
   result.neighbours.reserve(family.bondCount());

@@ -103,6 +103,11 @@ void readGrowthTables(scene::Table& pd, Settings& s, RunMode mode) {
   if (mode == RunMode::kCoupled)
     pd.fail("failure", "bond failure runs in pd_solver standalone only (a scene of mode \"nonlocal\"); coupled "
                        "crack growth is not built");
+  if (s.surface_correction != SurfaceCorrection::kNone)
+    pd.fail("failure", "bond failure is not built for surface_correction = \"position_aware\": its influence "
+                       "functions are solved for each point's intact family, and after a bond breaks they would have "
+                       "to be solved again, which changes every other bond's energy at that point and the G_c "
+                       "relation with it");
   if (s.solver)
     if (const std::string why = s.solver->bondFailureRefusal(); !why.empty()) {
       std::ostringstream msg;

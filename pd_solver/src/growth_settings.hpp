@@ -1,6 +1,6 @@
 #pragma once
 // The reader of [pd.failure] and [pd.load_path] (crack growth, docs/design.md
-// §2.12), apart from the rest of [pd] (private to pd_core).
+// §2.13), apart from the rest of [pd] (private to pd_core).
 #include "obm/pd/discretization.hpp"
 #include "obm/scene.hpp"
 

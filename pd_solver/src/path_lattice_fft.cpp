@@ -80,6 +80,10 @@ class LatticeFftOptions : public SolverOptions {
   bool needsLattice() const override { return true; }
   // A point with a broken bond leaves the convolution and takes its row from its stored bonds.
   std::string bondFailureRefusal() const override { return ""; }
+  std::string surfaceCorrectionRefusal() const override {
+    return "its convolution applies one kernel to every full point, and position-aware influence functions differ "
+           "from point to point";
+  }
   double memoryBytes(const Settings& settings, const MemoryShape& shape) const override;
   std::string latticeRefusal(const Settings& settings, const std::array<long long, 3>& dims) const override;
   std::string memoryDetail(const Settings& settings, const std::array<long long, 3>& dims) const override {

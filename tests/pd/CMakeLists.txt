@@ -1,5 +1,5 @@
 # PD unit tests (pd_core only; no bus needed).
-add_executable(pd_tests pd_operator_test.cpp pd_solver_test.cpp pd_scene_test.cpp pd_mesh_test.cpp
+add_executable(pd_tests pd_operator_test.cpp pd_surface_test.cpp pd_solver_test.cpp pd_scene_test.cpp pd_mesh_test.cpp
                         pd_reference_test.cpp pd_field_evaluation_test.cpp pd_lattice_test.cpp
                         pd_influence_test.cpp pd_solver_path_test.cpp pd_solver_auto_test.cpp
                         pd_bond_failure_test.cpp pd_crack_growth_test.cpp)
@@ -91,7 +91,7 @@ if(OBM_HAVE_PETSC)
                        PASS_REGULAR_EXPRESSION "pd.solver: the serial solvers.*under mpirun use.*exit=[1-9]")
 endif()
 
-# Crack growth in pure PD (configs/pd_dcb_growth.toml, docs/design.md §2.12):
+# Crack growth in pure PD (configs/pd_dcb_growth.toml, docs/design.md §2.13):
 # the crack grows in the run's steps; --resume of the finished run has
 # nothing left to do; --resume of a folder without a checkpoint is refused.
 set(PD_GROWTH_DIR ${CMAKE_CURRENT_BINARY_DIR}/run_dcb_growth)

@@ -1,4 +1,4 @@
-// Bond failure (docs/design.md §2.12): the G_c relation against closed forms
+// Bond failure (docs/design.md §2.13): the G_c relation against closed forms
 // and against the energy a cut plane releases on a lattice; every serial
 // path breaks the same bonds as a dense bond-loop reference; bad
 // [pd.failure] and [pd.load_path] data are refused naming the key.
@@ -51,7 +51,7 @@ std::vector<double> pointEnergies(const PointCloud& p, const Family& f, const ob
 
 }  // namespace
 
-// β(z) and its integrals in closed form (docs/design.md §2.12): for ω = 1,
+// β(z) and its integrals in closed form (docs/design.md §2.13): for ω = 1,
 // β = 1/2 − 5t/8 + t⁵/8, I₁ = 5δ/24, I₂ = δ ∫β²; for ω = 1/r,
 // β = 1/2 − 2t/3 + t⁴/6, I₁ = δ/5, I₂ = 26δ/405 (t = z/δ).
 TEST(BondFailure, CutMomentsMatchClosedForms) {
@@ -81,7 +81,7 @@ TEST(BondFailure, RelationAgreesWithMadenciOterkusWhereTheDilatationTermVanishes
 }
 
 TEST(BondFailure, RelationRefusesAMaterialWhoseCutReleasesNoEnergy) {
-  const Settings s = settingsFor("smooth", 1.0, 0.5, 0.0);  // C < 0 at ν = 0 (docs/design.md §2.12)
+  const Settings s = settingsFor("smooth", 1.0, 0.5, 0.0);  // C < 0 at ν = 0 (docs/design.md §2.13)
   try {
     calibratedCriticalStretch(0.01, s, "pd.failure.fracture_energy");
     FAIL() << "no ConfigError";
@@ -95,13 +95,13 @@ TEST(BondFailure, RelationRefusesAMaterialWhoseCutReleasesNoEnergy) {
 // bonds crossing the plane z = Lz/2 are broken, m kept. The energy released
 // by the points of the columns whose families are whole (away from the
 // lateral faces) per unit area must be C s². Its deviation is the lattice's
-// quadrature error of the moments, measured here (docs/design.md §2.12).
+// quadrature error of the moments, measured here (docs/design.md §2.13).
 TEST(BondFailure, EnergyReleasedByACutPlaneIsFractureEnergyTimesArea) {
   struct Case {
     std::string influence;
     double delta_over_h, tolerance;
   };
-  // Tolerances: the deviations measured (docs/design.md §2.12 lists them),
+  // Tolerances: the deviations measured (docs/design.md §2.13 lists them),
   // rounded up by about a fifth. With the smooth influence they shrink
   // monotonically as δ/h grows, which is checked too; the constant one's
   // quadrature is erratic (§2.6), and so is its deviation.
@@ -334,6 +334,10 @@ TEST(BondFailureScene, PathsThatCannotCarryFailureAreRefused) {
     EXPECT_NE(m.find("MPI ranks"), std::string::npos) << m;
   }
 #endif
+  const std::string corrected =
+      readError(withTables("surface_correction = \"position_aware\"\n[pd.failure]\ncritical_stretch = 0.01\n"));
+  EXPECT_NE(corrected.find("pd.failure: bond failure is not built for surface_correction"), std::string::npos)
+      << corrected;
   const std::string coupled = readError(pdtest::coupledScene("direct") + "[pd.failure]\ncritical_stretch = 0.01\n",
                                         RunMode::kCoupled);
   EXPECT_NE(coupled.find("pd.failure: bond failure runs in pd_solver standalone only"), std::string::npos) << coupled;

@@ -1,4 +1,4 @@
-// Quasi-static crack growth (docs/design.md §2.12): a small double
+// Quasi-static crack growth (docs/design.md §2.13): a small double
 // cantilever beam grows its crack and stays mirror-symmetric, a resumed run
 // equals an uninterrupted one, a checkpoint of another scene is refused, and
 // a body that comes apart stops the run naming the step, its steps kept.

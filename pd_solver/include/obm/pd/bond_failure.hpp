@@ -1,5 +1,5 @@
 #pragma once
-// Bond failure (docs/design.md §2.12): a critical-stretch criterion on the
+// Bond failure (docs/design.md §2.13): a critical-stretch criterion on the
 // linearized bond stretch s = ξ·η/|ξ|², its threshold given or calibrated
 // from the fracture energy G_c by the LPS relation derived there, broken
 // bonds kept permanently, the damage field and the crack length. The
@@ -55,7 +55,7 @@ struct GrowthSettings {
 };
 
 // Moments of ω for the energy released by cutting a plane (docs/design.md
-// §2.12), of the continuum family of radius δ:
+// §2.13), of the continuum family of radius δ:
 //   m  = 4π ∫₀^δ ω r⁴ dr,
 //   β(z) = (2π/m) ∫_z^δ ω r⁴ (1 − z/r) dr  (the share of m a point at distance z loses),
 //   I₁ = ∫₀^δ β dz = (π/m) ∫₀^δ ω r⁵ dr,   I₂ = ∫₀^δ β² dz.
@@ -68,7 +68,7 @@ CutMoments cutMoments(const Settings& settings);
 
 // G_c = C s_c² with C = (18K − 15G) I₁ − (9K − 15G) I₂: the energy per unit
 // area that breaking every bond crossing a plane releases at a homogeneous
-// stretch s_c, m kept (docs/design.md §2.12).
+// stretch s_c, m kept (docs/design.md §2.13).
 double energyReleaseCoefficient(const CutMoments& moments, const Material& material);
 
 // s_c = √(G_c / C); ConfigError (naming `key`) where C ≤ 0, which happens
@@ -88,7 +88,7 @@ class BondFailure {
   BondFailure(const PointCloud& points, const Settings& settings, const FailureSettings& failure);
 
   // The intact bonds that break at displacement u by the rule of
-  // docs/design.md §2.12: none unless some bond's stretch exceeds s_c; then
+  // docs/design.md §2.13: none unless some bond's stretch exceeds s_c; then
   // every bond with s ≥ s_c (1 − tie_tolerance). Sorted (i < j).
   BondList overThreshold(const Eigen::VectorXd& u) const;
   // The largest stretch of an intact bond, over s_c.
@@ -99,7 +99,7 @@ class BondFailure {
 
   // Per point: broken bonds / initial bonds (0 for a point without bonds).
   std::vector<double> damage() const;
-  // The crack length of docs/design.md §2.12 (NaN without crack_tip).
+  // The crack length of docs/design.md §2.13 (NaN without crack_tip).
   double crackLength(const std::vector<double>& damage) const;
   // Whether (i, j) is one of the initial bonds.
   bool isBond(int32_t i, int32_t j) const;

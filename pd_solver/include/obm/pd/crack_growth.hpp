@@ -1,5 +1,5 @@
 #pragma once
-// Quasi-static crack growth in pure PD (docs/design.md §2.12): the load path
+// Quasi-static crack growth in pure PD (docs/design.md §2.13): the load path
 // of [pd.load_path] under displacement control, bonds broken by the rule of
 // [pd.failure] and equilibrium found again at the same load until none
 // breaks, then the next step. Each completed step is written at once:

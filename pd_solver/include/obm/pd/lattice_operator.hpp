@@ -34,7 +34,7 @@ class LatticeLpsOperator : public StiffnessOperator {
 
   // Bond failure: the points of the bonds of `broken` (i < j, all broken so
   // far or only the new ones) lose their full stencil and take their rows
-  // from their remaining bonds; every m stays as built (docs/design.md §2.12),
+  // from their remaining bonds; every m stays as built (docs/design.md §2.13),
   // so the full points' D_i and the kernels are unchanged.
   void removeBonds(const BondList& broken);
 

@@ -49,7 +49,7 @@ class NonlocalProblem {
   // solve() for several control vectors; a path with a factor solves them
   // as one block of right-hand sides (BLAS 3), CG one after another.
   std::vector<Eigen::VectorXd> solveMany(const std::vector<std::vector<double>>& controls);
-  // Displacement control (docs/design.md §2.12): the following solves take
+  // Displacement control (docs/design.md §2.13): the following solves take
   // η_D's values and the controls ν_n times `factor` (1 by default).
   void setLoadFactor(double factor) { load_factor_ = factor; }
   double loadFactor() const { return load_factor_; }

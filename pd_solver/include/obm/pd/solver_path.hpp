@@ -64,6 +64,9 @@ class SolverOptions {
   // Why this path cannot carry bond failure ([pd.failure]), empty if it
   // can: a path removes broken bonds only where it says so.
   virtual std::string bondFailureRefusal() const { return "it cannot remove broken bonds"; }
+  // Why this path cannot carry pd.surface_correction's point-by-point
+  // influence functions, empty if it can (the bond-loop paths).
+  virtual std::string surfaceCorrectionRefusal() const { return "the path does not read pd.surface_correction"; }
   virtual std::unique_ptr<SolverPath> makePath(PathContext context) const = 0;
 
  private:
@@ -97,7 +100,7 @@ class SolverPath {
   // Throws NumericalError when free points are not reached through bonds
   // from a constrained point (a floating piece: K_FF singular).
   virtual void checkConnected() const = 0;
-  // Bond failure (docs/design.md §2.12): the bonds of `broken` (i < j) stop
+  // Bond failure (docs/design.md §2.13): the bonds of `broken` (i < j) stop
   // carrying force, every point's weighted volume m kept. prepare() and
   // factorize() follow before the next solve. Asked only of a path whose
   // options have no bondFailureRefusal().
