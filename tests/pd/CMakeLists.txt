@@ -107,3 +107,18 @@ add_test(NAME PdSolverProgram.ResumeWithoutCheckpointIsRefused
          COMMAND sh -c "$<TARGET_FILE:pd_solver> standalone ${PROJECT_SOURCE_DIR}/configs/pd_dcb_growth.toml --resume ${CMAKE_CURRENT_BINARY_DIR}/no_such_run 2>&1; echo exit=$?")
 set_tests_properties(PdSolverProgram.ResumeWithoutCheckpointIsRefused PROPERTIES
                      PASS_REGULAR_EXPRESSION "growth_checkpoint.txt: no checkpoint to resume from.*exit=2")
+# A run stopped after step 7 (the scene's path cut there: steps = 7,
+# max_factor = 3.5 gives the same factors 0.5 k) and resumed with the whole
+# path writes what the uninterrupted run wrote, digit for digit.
+file(READ ${PROJECT_SOURCE_DIR}/configs/pd_dcb_growth.toml dcb_scene)
+string(REPLACE "steps = 10\nmax_factor = 5.0" "steps = 7\nmax_factor = 3.5" dcb_first_steps "${dcb_scene}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/dcb_growth_first_7_steps.toml "${dcb_first_steps}")
+set(PD_GROWTH_RESUMED_DIR ${CMAKE_CURRENT_BINARY_DIR}/run_dcb_growth_resumed)
+add_test(NAME PdSolverProgram.DcbGrowthResumedEqualsUninterrupted
+         COMMAND sh -c "rm -rf ${PD_GROWTH_RESUMED_DIR} &&
+           $<TARGET_FILE:pd_solver> standalone ${CMAKE_CURRENT_BINARY_DIR}/dcb_growth_first_7_steps.toml --run-dir ${PD_GROWTH_RESUMED_DIR} &&
+           $<TARGET_FILE:pd_solver> standalone ${PROJECT_SOURCE_DIR}/configs/pd_dcb_growth.toml --resume ${PD_GROWTH_RESUMED_DIR} &&
+           cmp ${PD_GROWTH_RESUMED_DIR}/growth.csv ${PD_GROWTH_DIR}/growth.csv &&
+           cmp ${PD_GROWTH_RESUMED_DIR}/growth_checkpoint.txt ${PD_GROWTH_DIR}/growth_checkpoint.txt && echo resumed run identical")
+set_tests_properties(PdSolverProgram.DcbGrowthResumedEqualsUninterrupted PROPERTIES FIXTURES_REQUIRED pd_dcb_growth
+                     PASS_REGULAR_EXPRESSION "resuming .* after step 7 of 10.*resumed run identical")
