@@ -1,5 +1,6 @@
 // The FE side of configs/big_block.toml: the cube [-L/2, L/2]^3 without the
-// cube [-a, a]^3 around the crack (the PD region's inner part). Units: mm.
+// cube [-a, a]^3 around the crack (the PD region's inner part); with
+// cut = 0 the whole cube (configs/fe_big_block.toml). Units: mm.
 // The hole's six faces are Γ_c; the PD points between them and the PD box's
 // faces lie inside FE elements (the overlap).
 // Physical groups: "interface" (the hole's faces), "top" (z = L/2),
@@ -13,6 +14,7 @@
 SetFactory("OpenCASCADE");
 DefineConstant[
   L = {60.0, Name "Parameters/L"},
+  cut = {1, Name "Parameters/cut"},
   a = {3.5, Name "Parameters/a"},
   h_near = {1.0, Name "Parameters/h_near"},
   h_far = {15.0, Name "Parameters/h_far"},
@@ -21,16 +23,20 @@ DefineConstant[
 ];
 
 Box(1) = {-0.5 * L, -0.5 * L, -0.5 * L, L, L, L};
-Box(2) = {-a, -a, -a, 2 * a, 2 * a, 2 * a};
-BooleanDifference(3) = { Volume{1}; Delete; }{ Volume{2}; Delete; };
+body = 1;
 e = 1e-3 * L;
-interface() = Surface In BoundingBox{-a - e, -a - e, -a - e, a + e, a + e, a + e};
+If (cut)
+  Box(2) = {-a, -a, -a, 2 * a, 2 * a, 2 * a};
+  BooleanDifference(3) = { Volume{1}; Delete; }{ Volume{2}; Delete; };
+  body = 3;
+  interface() = Surface In BoundingBox{-a - e, -a - e, -a - e, a + e, a + e, a + e};
+  Physical Surface("interface") = {interface()};
+EndIf
 top() = Surface In BoundingBox{-0.5 * L - e, -0.5 * L - e, 0.5 * L - e, 0.5 * L + e, 0.5 * L + e, 0.5 * L + e};
 bottom() = Surface In BoundingBox{-0.5 * L - e, -0.5 * L - e, -0.5 * L - e, 0.5 * L + e, 0.5 * L + e, -0.5 * L + e};
-Physical Surface("interface") = {interface()};
 Physical Surface("top") = {top()};
 Physical Surface("bottom") = {bottom()};
-Physical Volume("block") = {3};
+Physical Volume("block") = {body};
 
 Field[1] = Box;
 Field[1].XMin = -a - d;
