@@ -44,27 +44,41 @@ Eigen::SparseMatrix<double> PointLocator::evaluationOperator(const std::vector<d
   const size_t count = coordinates.size() / 3;
   std::vector<Eigen::Triplet<double>> triplets;
   std::vector<size_t> outside;
-  std::vector<std::pair<size_t, double>> matches;
+  std::vector<size_t> nearest;
+  std::vector<double> nearest_d2;
+  const size_t elements = mesh_.elementCount();
   withElement(mesh_.type, [&](auto element) {
     using E = decltype(element);
     for (size_t i = 0; i < count; ++i) {
       Eigen::Vector3d x(coordinates[3 * i], coordinates[3 * i + 1], coordinates[3 * i + 2]);
-      matches.clear();
       // Nearest centroids first: the element holding the point is almost
       // always among the first few, so few inverse maps (Newton on the
-      // quadratic and Q1 maps) are made before the loop stops.
-      index_->tree->radiusSearch(x.data(), search_radius_ * search_radius_, matches,
-                                 nanoflann::SearchParams(32, 0, true));
+      // quadratic and Q1 maps) are made before the loop stops. The candidates
+      // grow fourfold until one holds the point or they reach the largest
+      // element's radius: a radius search of that size would gather
+      // thousands of small elements of a graded mesh for every point.
       size_t best = SIZE_MAX;
       LocalPoint best_point;
       best_point.outside = 1e300;
-      for (auto [e, d2] : matches) {
-        LocalPoint p = inverseMap<E>(mesh_.coordinates<E>(e), x);
-        if (p.outside < best_point.outside) {
-          best_point = p;
-          best = e;
+      size_t tested = 0;
+      for (size_t k = std::min<size_t>(8, elements);; k = std::min(4 * k, elements)) {
+        nearest.resize(k);
+        nearest_d2.resize(k);
+        k = index_->tree->knnSearch(x.data(), k, nearest.data(), nearest_d2.data());
+        bool beyond_reach = false;
+        for (size_t q = tested; q < k && best_point.outside > 0; ++q) {
+          if (nearest_d2[q] > search_radius_ * search_radius_) {
+            beyond_reach = true;
+            break;
+          }
+          LocalPoint p = inverseMap<E>(mesh_.coordinates<E>(nearest[q]), x);
+          if (p.outside < best_point.outside) {
+            best_point = p;
+            best = nearest[q];
+          }
         }
-        if (p.outside <= 0) break;
+        tested = k;
+        if (best_point.outside <= 0 || beyond_reach || k == elements) break;
       }
       if (best == SIZE_MAX || best_point.outside > tolerance) {
         outside.push_back(i);
