@@ -183,6 +183,9 @@ def main():
     pure_text = open(os.path.join(ROOT, "scripts", "studies", "big_block_pd.toml")).read()
     fe_text = open(os.path.join(ROOT, "configs", "fe_big_block.toml")).read().replace(
         'file = "big_block_hole.geo"', f'file = "{os.path.join(ROOT, "configs", "big_block_hole.geo")}"')
+    # The models' own difference first, at the coarsest level; the table is
+    # written again after every level, so a stopped study keeps what it measured.
+    own_near, own_overlap, _, _ = own_difference(out, at_level(pure_text, levels[0]), fe_text)
     rows = []
     for cells in levels:
         h = EDGE / cells
@@ -205,8 +208,7 @@ def main():
             row["speedup"] = row["pure_wall_s"] / row["coupled_wall_s"]
             row["memory_ratio"] = row["coupled_peak_mib"] / row["pure_peak_mib"]
         rows.append(row)
-    own_near, own_overlap, _, _ = own_difference(out, at_level(pure_text, levels[0]), fe_text)
-    write_outputs(out, rows, own_near, own_overlap)
+        write_outputs(out, rows, own_near, own_overlap)
     return 0
 
 
