@@ -12,7 +12,9 @@ lattice planes). Per level: the coupled run, and the whole-body pure-PD run
 where its memory estimate lets it run (`pd_solver check` asks first; the
 refusal is recorded). At the coarsest level also the two models' own
 difference: whole-body PD without the crack against pure FE of the whole
-block (configs/fe_big_block.toml). Every run is a `scripts/obm run`,
+block (configs/fe_big_block.toml); and the PD box alone, η_c held by the
+affine field, once (standalone, set-up included: what one PD solve of the
+region costs). Every run is a `scripts/obm run`,
 sequential. Per run: wall time, CPU per side (the coordinator's last line),
 solves, CG iterations, and the peak memory of all its processes together
 (the sum of each one's VmHWM, sampled while it runs). Errors of the coupled
@@ -151,6 +153,17 @@ def region_errors(coupled, whole):
     return obm_study.relative_l2(u[inner], ref[inner]), obm_study.relative_l2(u[~inner], ref[~inner])
 
 
+def box_alone(coupled_text):
+    """The coupled scene's PD box solved once on its own (standalone, the same
+    path), η_c held by the crack-free block's affine field: what one PD solve
+    of the region costs, set-up included."""
+    text = coupled_text.replace('mode = "coupled"', 'mode = "nonlocal"')
+    text = text.replace('kind = "control"', 'kind = "dirichlet"\nu = ["-0.33e-3*x", "-0.33e-3*y", "1e-3*z"]')
+    text = re.sub(r"\[\[pd\.overlap\]\].*?(?=\n\[|\Z)", "", text, flags=re.S)
+    text = re.sub(r"\[coordinator\].*?(?=\n\[pd\])", "", text, flags=re.S)
+    return text[:text.index("[fe.mesh]")]
+
+
 def own_difference(out, pure_pd, fe_scene):
     """Whole-body PD without the crack against pure FE of the whole block, at
     the PD box's points (P2 at corner nodes: the field is affine, so the
@@ -200,6 +213,8 @@ def main():
             row.update({f"pure_{k}": v for k, v in figures.items() if k != "run"})
             row["pure_opening"] = opening(obm_study.load_pd(folder), h)
             row["pure_folder"] = folder
+        _, alone = run(out, f"box_alone_{cells}", box_alone(at_level(coupled_text, cells)))
+        row["box_alone_wall_s"] = alone["wall_s"]
         folder, figures = run(out, f"coupled_{cells}", at_level(coupled_text, cells))
         row.update({f"coupled_{k}": v for k, v in figures.items() if k != "run"})
         row["coupled_opening"] = opening(obm_study.load_pd(folder), h)
@@ -207,6 +222,7 @@ def main():
             row["error_near"], row["error_overlap"] = region_errors(folder, row["pure_folder"])
             row["speedup"] = row["pure_wall_s"] / row["coupled_wall_s"]
             row["memory_ratio"] = row["coupled_peak_mib"] / row["pure_peak_mib"]
+        row["pd_compute_over_box_alone"] = row["coupled_pd_compute_s"] / row["box_alone_wall_s"]
         rows.append(row)
         write_outputs(out, rows, own_near, own_overlap)
     return 0
@@ -247,8 +263,9 @@ def write_outputs(out, rows, own_near, own_overlap):
         f.write("| cells | h | whole-body points | PD box points | pure PD: wall s | CG its | peak MiB | "
                 "coupled: wall s | PD CPU s | FE CPU s | evaluations | solves (fwd + adj) | CG its | peak MiB "
                 "(all processes) | pure / coupled wall | coupled / pure memory | error near the crack | "
-                "error in the overlap | opening pure (mm) | opening coupled (mm) |\n")
-        f.write("|" + "---|" * 20 + "\n")
+                "error in the overlap | opening pure (mm) | opening coupled (mm) | PD box alone: wall s | "
+                "coupled PD CPU / box alone |\n")
+        f.write("|" + "---|" * 22 + "\n")
         for r in rows:
             solves = f"{r['coupled_forward_solves']} + {r['coupled_adjoint_solves']}"
             f.write(f"| {r['cells']} | {r['h']:.4g} | {r['whole_points']:,} | {r['region_points']:,} | "
@@ -258,7 +275,8 @@ def write_outputs(out, rows, own_near, own_overlap):
                     f"{r['coupled_cg_iterations']} | {r['coupled_peak_mib']:.0f} | {cell(r, 'speedup', '.2f')} | "
                     f"{cell(r, 'memory_ratio', '.3f')} | {cell(r, 'error_near', '.2e')} | "
                     f"{cell(r, 'error_overlap', '.2e')} | {cell(r, 'pure_opening', '.5e')} | "
-                    f"{r['coupled_opening']:.5e} |\n")
+                    f"{r['coupled_opening']:.5e} | {r['box_alone_wall_s']:.1f} | "
+                    f"{r['pd_compute_over_box_alone']:.1f} |\n")
         for r in rows:
             if "pure_pd_refused" in r:
                 f.write(f"\nPure PD at {r['cells']} cells: refused by its memory estimate: {r['pure_pd_refused']}\n")
