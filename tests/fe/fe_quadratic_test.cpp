@@ -390,6 +390,41 @@ max = [10.0, 10.0, 10.0]
   EXPECT_LT(mesh.elementCount(), 40000u);
 }
 
+// The locator on a graded mesh, where the largest element is ten times the
+// smallest: every point found in an element that holds it (the coordinate
+// field, which every element reproduces, comes back to round-off), points
+// near the fine box and far from it alike.
+TEST(FeQuadratic, GradedMeshLocatesEveryPoint) {
+  const Mesh mesh = meshFrom(R"(
+[fe.mesh]
+order = 2
+[fe.mesh.grading]
+min = [4.0, 4.0, 4.0]
+max = [6.0, 6.0, 6.0]
+fine = 0.25
+coarse = 2.5
+distance = 3.0
+[[fe.mesh.box]]
+min = [0.0, 0.0, 0.0]
+max = [10.0, 10.0, 10.0]
+)");
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> anywhere(0, 10), near_box(3.5, 6.5);
+  std::vector<double> xyz;
+  for (int i = 0; i < 1000; ++i) xyz.insert(xyz.end(), {anywhere(rng), anywhere(rng), anywhere(rng)});
+  for (int i = 0; i < 1000; ++i) xyz.insert(xyz.end(), {near_box(rng), near_box(rng), near_box(rng)});
+  const PointLocator locator(mesh);
+  const Eigen::SparseMatrix<double> S = locator.evaluationOperator(xyz, 1e-9);
+  double worst = 0;
+  for (int k = 0; k < 3; ++k) {
+    Eigen::VectorXd coordinate(Eigen::Index(mesh.nodeCount()));
+    for (size_t a = 0; a < mesh.nodeCount(); ++a) coordinate(Eigen::Index(a)) = mesh.nodes[a][size_t(k)];
+    const Eigen::VectorXd at = S * coordinate;
+    for (size_t i = 0; i < xyz.size() / 3; ++i) worst = std::max(worst, std::abs(at(Eigen::Index(i)) - xyz[3 * i + k]));
+  }
+  EXPECT_LT(worst, 1e-10);
+}
+
 TEST(FeQuadratic, MeshKeysRefuseBadInput) {
   const std::string box = "\n[[fe.mesh.box]]\nmin = [0.0, 0.0, 0.0]\nmax = [1.0, 1.0, 1.0]\n";
   EXPECT_NE(meshError("[fe.mesh]\norder = 3\nsize = 0.5" + box).find("element order is 1"), std::string::npos);
