@@ -100,7 +100,7 @@ SurfaceEffect surfaceEffect(const PointCloud& points, const Settings& settings) 
 
 std::string surfaceEffectWarning(const PointCloud& points, const Settings& settings) {
   // The position-aware correction removes the effect: its plates carry the
-  // thick body's stress to 0.3 % from 1δ thick on (docs/surface_effects.md).
+  // thick body's stress to 0.8 % at every thickness from 1δ on (docs/surface_effects.md).
   if (settings.surface_correction != SurfaceCorrection::kNone) return "";
   const SurfaceEffect effect = surfaceEffect(points, settings);
   if (!(effect.thickness > 0) || effect.relative_excess <= kWarnAbove) return "";

@@ -185,7 +185,7 @@ case ${1:-} in
     # thin one is warned with the measured excess (docs/surface_effects.md:
     # c = 0.206, so 10.4 % at 6 layers, 1.99δ), the thick one (2.6 %) is not,
     # nor the thin one with the position-aware correction (measured within
-    # 0.3 % of a thick body).
+    # 0.8 % of a thick body).
     layers=6; [[ $1 == surface_thick ]] && layers=24
     correction='"none"'; [[ $1 == surface_thin_corrected ]] && correction='"position_aware"'
     cat >"$work/plate.toml" <<TOML
