@@ -4,11 +4,11 @@ in uniaxial tension with a 3 mm square crack inside it, PD only in the
 12 mm cube around the crack, a 125th of the body) against whole-body pure PD
 (scripts/studies/big_block_pd.toml) on the same lattice, at several resolutions.
 
-    scripts/studies/study_big_block.py [--out DIR] [--cells "180 225 270 320"]
+    scripts/studies/study_big_block.py [--out DIR] [--cells "180 240 270 320"]
 
 --cells: lattice cells along the block's 60 mm edge, one level each
-(h = 60/cells, δ = 3h; a multiple of 5 keeps the PD box's faces, at ±6, on
-lattice planes). Per level: the coupled run, and the whole-body pure-PD run
+(h = 60/cells, δ = 3h; a multiple of 10 keeps the PD box's faces, at ±6, on
+lattice planes and the crack's plane between two). Per level: the coupled run, and the whole-body pure-PD run
 where its memory estimate lets it run (`pd_solver check` asks first; the
 refusal is recorded). At the coarsest level also the two models' own
 difference: whole-body PD without the crack against pure FE of the whole
@@ -27,6 +27,7 @@ and DIR/big_block.png. Opt-in: about an hour on 2 cores.
 """
 import argparse
 import csv
+import json
 import os
 import re
 import subprocess
@@ -91,9 +92,15 @@ class MemorySampler:
 
 
 def run(out, name, text):
-    """One `scripts/obm run` of the scene text; its figures."""
+    """One `scripts/obm run` of the scene text; its figures. A run whose
+    figures are on disk (DIR/NAME.json) from an earlier study with the same
+    scene text is not made again."""
     folder = os.path.join(out, name)
     scene = folder + ".toml"
+    saved = folder + ".json"
+    if os.path.exists(saved) and os.path.exists(scene) and open(scene).read() == text:
+        with open(saved) as f:
+            return folder, json.load(f)
     with open(scene, "w") as f:
         f.write(text)
     memory = MemorySampler(folder)
@@ -105,6 +112,14 @@ def run(out, name, text):
         f.write(done.stdout + done.stderr)
     if done.returncode != 0:
         sys.exit(f"{name}: scripts/obm run failed ({done.returncode}): {done.stdout[-2000:]}{done.stderr[-2000:]}")
+    figures = figures_of(folder, name, wall, peak)
+    with open(saved, "w") as f:
+        json.dump(figures, f)
+    return folder, figures
+
+
+def figures_of(folder, name, wall, peak):
+    """What a finished run's folder says, with its wall time and peak memory."""
     figures = dict(run=name, wall_s=wall, peak_mib=peak, cg_iterations=cg_iterations(folder))
     coordinator = os.path.join(folder, "coordinator.log")
     if os.path.exists(coordinator):
@@ -116,7 +131,7 @@ def run(out, name, text):
         figures["forward_solves"] = history[-1]["forward_solves"]
         figures["adjoint_solves"] = history[-1]["adjoint_solves"]
     print(f"{name}: {wall:.1f} s, {peak:.0f} MiB together, {figures['cg_iterations']} CG iterations", flush=True)
-    return folder, figures
+    return figures
 
 
 def cg_iterations(folder):
@@ -136,7 +151,10 @@ def refusal(text, out, name):
     done = subprocess.run([obm_study.program("pd_solver"), "check", scene], capture_output=True, text=True)
     if done.returncode == 0:
         return ""
-    return (re.findall(r"error: (.*)", done.stdout + done.stderr) or [done.stderr.strip()])[-1]
+    why = (re.findall(r"error: (.*)", done.stdout + done.stderr) or [done.stderr.strip()])[-1]
+    if "memory_limit_gib" not in why:
+        sys.exit(f"{name}: pd_solver check refused the scene for another reason than its memory: {why}")
+    return why
 
 
 def opening(pd, h):
@@ -174,7 +192,8 @@ def own_difference(out, pure_pd, fe_scene):
     box = np.abs(pd["points"]).max(axis=1) < 6
     points, u = pd["points"][box], pd["displacement"][box]
     fe = obm_study.load_fe(fe_folder)
-    at = obm_study.p1_at(fe["x"], fe["u"], fe["cells"][:, :4], points)
+    # Up to 200 candidate cells: 24 missed a few points beside the grading's large cells.
+    at = obm_study.p1_at(fe["x"], fe["u"], fe["cells"][:, :4], points, candidates=200)
     inner = np.abs(points).max(axis=1) < 3.5
     return (obm_study.relative_l2(at[inner], u[inner]), obm_study.relative_l2(at[~inner], u[~inner]),
             pd_figures, fe_figures)
@@ -184,13 +203,14 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", metavar="DIR", default=os.path.join(ROOT, "runs", "big_block"),
                         help="where the runs and the table go (default runs/big_block)")
-    parser.add_argument("--cells", default="180 225 270 320", help="cells along the 60 mm edge, one level each")
+    parser.add_argument("--cells", default="180 240 270 320", help="cells along the 60 mm edge, one level each")
     args = obm_study.parse_args(parser, ())
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
     levels = [int(c) for c in args.cells.split()]
-    if any(c % 5 for c in levels):
-        sys.exit("--cells: each level must be a multiple of 5 (the PD box's faces at ±6 on lattice planes)")
+    if any(c % 10 for c in levels):
+        sys.exit("--cells: each level must be a multiple of 10: of 5 for the PD box's faces (±6) to lie on lattice "
+                 "planes, even for the crack's plane z = 0 to lie between two (an odd count puts points on it)")
     coupled_text = open(os.path.join(ROOT, "configs", "big_block.toml")).read().replace(
         'file = "big_block_hole.geo"', f'file = "{os.path.join(ROOT, "configs", "big_block_hole.geo")}"')
     pure_text = open(os.path.join(ROOT, "scripts", "studies", "big_block_pd.toml")).read()
