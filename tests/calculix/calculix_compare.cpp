@@ -13,6 +13,8 @@
 #include <iostream>
 #include <random>
 
+#include <unistd.h>
+
 #include "obm/fe/participant.hpp"
 #include "obm/log.hpp"
 #include "obm/scene.hpp"
@@ -55,7 +57,10 @@ int main(int argc, char** argv) {
   try {
     const std::filesystem::path scene_file = argv[1];
     const obm::sdk::OverlapCloud cloud = obm::sdk::readOverlapCloud(argv[2]);
-    const std::filesystem::path dir = std::filesystem::temp_directory_path() / "obm_calculix_compare";
+    // One folder per process: CTest runs the comparisons of two scenes at once,
+    // and a shared folder let one's clean-up delete the other's ccx files.
+    const std::filesystem::path dir =
+        std::filesystem::temp_directory_path() / ("obm_calculix_compare-" + std::to_string(getpid()));
     std::filesystem::remove_all(dir);
     auto context = [&](const std::string& name) {
       obm::sdk::RunContext c;
@@ -129,6 +134,7 @@ int main(int argc, char** argv) {
     const bool ok = forward_max <= 1e-6 && worst_fd <= 1e-5;
     std::cout << (ok ? "PASS" : "FAIL") << ": forward within 1e-6 (" << forward_max
               << "), adjoint within 1e-5 of central differences (" << worst_fd << ")\n";
+    if (ok) std::filesystem::remove_all(dir);  // a failure keeps its decks and logs
     return ok ? 0 : 1;
   } catch (const std::exception& e) {
     obm::log::error() << e.what();
